@@ -1,0 +1,102 @@
+//! The library's one error type.
+//!
+//! Every fallible function returns [`Result`]. Variants carry the file (or
+//! other value) that was wrong and what was expected, and keep their cause in
+//! `#[source]`, so the binary can print a full chain with `{:#}`. The enum is
+//! `#[non_exhaustive]`: stages add variants as they grow.
+
+use std::path::PathBuf;
+
+/// Result with the crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything that can go wrong in innermouth.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// Reading or writing a file failed.
+    #[error("{op} {path}: {source}")]
+    Io {
+        /// What was being done ("reading", "writing", "renaming", ...).
+        op: &'static str,
+        /// The file concerned.
+        path: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An image file could not be decoded or encoded.
+    #[error("image {path}: {source}")]
+    Image {
+        /// The file concerned.
+        path: PathBuf,
+        /// The codec's error.
+        #[source]
+        source: image::ImageError,
+    },
+    /// `ffmpeg`/`ffprobe` is not installed or could not be started.
+    #[error("{program} not found ({source}); install it with `apt-get install ffmpeg`")]
+    FfmpegMissing {
+        /// `ffmpeg` or `ffprobe`.
+        program: &'static str,
+        /// Why it could not be started.
+        #[source]
+        source: std::io::Error,
+    },
+    /// ffmpeg failed on a file; `message` quotes ffmpeg's own stderr.
+    #[error("video {path}: {what}: {message}")]
+    Video {
+        /// The video concerned.
+        path: PathBuf,
+        /// What went wrong, in our words.
+        what: String,
+        /// ffmpeg's own message (last lines of its stderr), possibly empty.
+        message: String,
+    },
+    /// The landmark model file is missing or damaged.
+    #[error("landmark model {path}: {what}; install it with `apt-get install libdlib-data` \
+             (it provides /usr/share/dlib/shape_predictor_68_face_landmarks.dat), or pass --model \
+             / set INNERMOUTH_LANDMARK_MODEL")]
+    LandmarkModel {
+        /// The model path tried.
+        path: PathBuf,
+        /// What is wrong with it.
+        what: String,
+    },
+    /// No face was found where one is required (e.g. a teeth photo).
+    #[error("{path}: no face found")]
+    NoFace {
+        /// The image concerned.
+        path: PathBuf,
+    },
+    /// A parameter or input value is out of its valid range.
+    #[error("invalid {what}: {value} (expected {expected})")]
+    Invalid {
+        /// Which parameter.
+        what: &'static str,
+        /// The value given.
+        value: String,
+        /// What would have been valid.
+        expected: String,
+    },
+    /// A JSON document could not be written or read.
+    #[error("json {path}: {source}")]
+    Json {
+        /// The file concerned.
+        path: PathBuf,
+        /// serde_json's error.
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub fn io(op: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            op,
+            path: path.into(),
+            source,
+        }
+    }
+}

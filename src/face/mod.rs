@@ -1,0 +1,1 @@
+//! (face: not written yet.)

@@ -1,0 +1,1 @@
+//! (phonetics: not written yet.)

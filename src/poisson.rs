@@ -1,0 +1,1 @@
+//! (poisson: not written yet.)

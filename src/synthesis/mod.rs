@@ -1,0 +1,1 @@
+//! (synthesis: not written yet.)

@@ -1,0 +1,1 @@
+//! (teeth: not written yet.)

@@ -1,0 +1,1 @@
+//! (timing: not written yet.)

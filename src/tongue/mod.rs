@@ -1,0 +1,1 @@
+//! (tongue: not written yet.)
