@@ -7,6 +7,8 @@
 //! conversion; this module is called `raster` so as not to clash with that
 //! crate's name.
 
+pub mod draw;
+
 use std::path::Path;
 
 pub use image::{GrayImage, Rgb, RgbImage, Rgba, RgbaImage};

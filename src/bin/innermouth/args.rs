@@ -1,7 +1,9 @@
-//! Command-line arguments (clap). Validated into library configs in `main.rs`;
-//! the library never sees clap.
+//! Command-line arguments (clap). Validated into library configs in the
+//! `cmd_*` files; the library never sees clap.
 
-use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
 
 /// Photorealistic inner mouth (teeth and a moving tongue) for speech animations.
 #[derive(Debug, Parser)]
@@ -15,6 +17,38 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Print the version.
-    Version,
+    /// Find the face and its 68 landmarks in every frame of a video, an image
+    /// or a folder of frames.
+    Landmarks(LandmarksArgs),
+}
+
+/// `innermouth landmarks`.
+#[derive(Debug, Args)]
+pub struct LandmarksArgs {
+    /// A video (anything ffmpeg reads), a PNG/JPEG image, or a folder of frames.
+    pub input: PathBuf,
+    /// Write the landmarks as JSON here (schema: the library's
+    /// `pipeline::landmarks` docs).
+    #[arg(long, value_name = "FILE.json")]
+    pub out: Option<PathBuf>,
+    /// Draw the landmarks over the frames: a video (.mp4/.mkv/.mov), a
+    /// folder of PNGs, or a .png for a single-image input.
+    #[arg(long, value_name = "OUT.mp4|DIR")]
+    pub overlay: Option<PathBuf>,
+    /// The dlib 68-point model [default: $INNERMOUTH_LANDMARK_MODEL, else
+    /// /usr/share/dlib/shape_predictor_68_face_landmarks.dat].
+    #[arg(long, value_name = "FILE.dat")]
+    pub model: Option<PathBuf>,
+    /// Smooth landmarks over time (One-Euro filter; off by default).
+    #[arg(long)]
+    pub smooth: bool,
+    /// Re-detect the face every N frames (0: only when tracking is lost).
+    #[arg(long, value_name = "N", default_value_t = 50)]
+    pub redetect_every: u32,
+    /// Frame rate of image and folder inputs.
+    #[arg(long, value_name = "FPS", default_value = "25")]
+    pub fps: String,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
 }

@@ -5,6 +5,8 @@ use std::process::ExitCode;
 use clap::Parser;
 
 mod args;
+mod cmd_landmarks;
+mod progress;
 
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
@@ -29,9 +31,6 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
 
 fn run(cli: args::Cli) -> anyhow::Result<()> {
     match cli.command {
-        args::Command::Version => {
-            println!("innermouth {}", env!("CARGO_PKG_VERSION"));
-            Ok(())
-        }
+        args::Command::Landmarks(a) => cmd_landmarks::run(a),
     }
 }

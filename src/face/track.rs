@@ -1,0 +1,263 @@
+//! Following one face through a video.
+//!
+//! The HOG detector costs tens of milliseconds per 512x512 frame, the
+//! landmark fit about one. So the tracker detects on the first frame and then
+//! derives each frame's box from the previous frame's landmarks: the box that
+//! maps the model's mean shape best onto the stable points (brows, eyes,
+//! nose, upper jaw; not the mouth or chin, which move with speech), corrected
+//! by the offset measured between that derived box and the detector's box at
+//! the last detection, so tracked boxes keep dlib's convention. It detects
+//! again when the fit is lost (the face left the frame, or its scale jumped)
+//! and every [`TrackerConfig::redetect_every`] frames (a full-frame
+//! detection, so the box is dlib's again and drift cannot accumulate).
+//!
+//! A frame where no face is found returns `None`; the caller passes it
+//! through and counts it.
+
+use super::smooth::{OneEuro, OneEuroParams};
+use super::{Face, FaceBox, LandmarkDetector, Landmarks, LANDMARK_COUNT};
+use crate::raster::{Point, RgbImage};
+
+/// Tracking options.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerConfig {
+    /// Re-detect every this many frames (0 = only when lost). Default: 50.
+    pub redetect_every: u32,
+    /// One-Euro smoothing of the landmarks. Default: `None` (off).
+    pub smoothing: Option<OneEuroParams>,
+    /// Frame rate, for the smoothing filter. Default: 25.
+    pub fps: f64,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        TrackerConfig {
+            redetect_every: 50,
+            smoothing: None,
+            fps: 25.0,
+        }
+    }
+}
+
+/// How a frame's face was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FitSource {
+    /// The box came from the face detector.
+    Detected,
+    /// The box came from the previous frame's landmarks.
+    Tracked,
+}
+
+/// A face found by the tracker.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackedFace {
+    /// Box and landmarks (smoothed if smoothing is on).
+    pub face: Face,
+    /// Where the box came from.
+    pub source: FitSource,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Calibration {
+    /// Detector box minus derived box, in units of the derived box's size.
+    dl: f64,
+    dt: f64,
+    ds: f64,
+}
+
+/// Points that move with the skull, not with the jaw.
+fn is_stable(i: usize) -> bool {
+    matches!(i, 0..=3 | 13..=47)
+}
+
+/// The square box (left, top, side) whose unit square maps the mean shape's
+/// stable points best (least squares, scale + translation) onto `lm`.
+fn derive_box(mean: &Landmarks, lm: &Landmarks) -> (f64, f64, f64) {
+    let (mut mx, mut my, mut px, mut py, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in (0..LANDMARK_COUNT).filter(|&i| is_stable(i)) {
+        mx += mean.0[i].x as f64;
+        my += mean.0[i].y as f64;
+        px += lm.0[i].x as f64;
+        py += lm.0[i].y as f64;
+        n += 1.0;
+    }
+    let (mx, my, px, py) = (mx / n, my / n, px / n, py / n);
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in (0..LANDMARK_COUNT).filter(|&i| is_stable(i)) {
+        let (ax, ay) = (mean.0[i].x as f64 - mx, mean.0[i].y as f64 - my);
+        let (bx, by) = (lm.0[i].x as f64 - px, lm.0[i].y as f64 - py);
+        num += ax * bx + ay * by;
+        den += ax * ax + ay * ay;
+    }
+    let s = if den > 0.0 { num / den } else { 1.0 };
+    (px - s * mx, py - s * my, s)
+}
+
+/// Follows one face from frame to frame. See the module docs.
+#[derive(Debug)]
+pub struct FaceTracker<D: LandmarkDetector> {
+    detector: D,
+    config: TrackerConfig,
+    mean: Landmarks,
+    last: Option<(Landmarks, FaceBox)>,
+    calibration: Calibration,
+    since_detect: u32,
+    smoother: Option<OneEuro>,
+    scratch: Vec<f64>,
+}
+
+impl<D: LandmarkDetector> FaceTracker<D> {
+    /// A tracker over `detector`.
+    pub fn new(detector: D, config: TrackerConfig) -> Self {
+        let mean = detector.mean_shape();
+        let smoother = config
+            .smoothing
+            .map(|p| OneEuro::new(p, 2 * LANDMARK_COUNT, config.fps));
+        FaceTracker {
+            detector,
+            config,
+            mean,
+            last: None,
+            calibration: Calibration {
+                dl: 0.0,
+                dt: 0.0,
+                ds: 0.0,
+            },
+            since_detect: 0,
+            smoother,
+            scratch: vec![0.0; 2 * LANDMARK_COUNT],
+        }
+    }
+
+    /// The wrapped detector.
+    pub fn detector_mut(&mut self) -> &mut D {
+        &mut self.detector
+    }
+
+    /// Forgets the current face (e.g. at a scene cut): the next frame is
+    /// detected afresh.
+    pub fn reset(&mut self) {
+        self.last = None;
+        if let Some(s) = &mut self.smoother {
+            s.reset();
+        }
+    }
+
+    fn box_from_landmarks(&self, lm: &Landmarks) -> FaceBox {
+        let (l, t, s) = derive_box(&self.mean, lm);
+        let c = self.calibration;
+        let (l, t, s) = (l + c.dl * s, t + c.dt * s, s * (1.0 + c.ds));
+        FaceBox {
+            left: l.round() as i64,
+            top: t.round() as i64,
+            right: (l + s).round() as i64,
+            bottom: (t + s).round() as i64,
+        }
+    }
+
+    fn calibrate(&mut self, detected: &FaceBox, lm: &Landmarks) {
+        let (l, t, s) = derive_box(&self.mean, lm);
+        if s > 1.0 {
+            self.calibration = Calibration {
+                dl: (detected.left as f64 - l) / s,
+                dt: (detected.top as f64 - t) / s,
+                ds: (detected.width() as f64 - 1.0) / s - 1.0,
+            };
+        }
+    }
+
+    /// Pick the detection to follow: the one overlapping the last face
+    /// most, or the largest when there is no last face.
+    fn choose(&self, boxes: &[FaceBox]) -> Option<FaceBox> {
+        match &self.last {
+            Some((_, prev)) => boxes
+                .iter()
+                .copied()
+                .max_by(|a, b| prev.iou(a).total_cmp(&prev.iou(b))),
+            None => boxes.iter().copied().max_by_key(|b| b.area()),
+        }
+    }
+
+    fn lost(&self, img: &RgbImage, used: &FaceBox, lm: &Landmarks) -> bool {
+        let (l, t, s) = derive_box(&self.mean, lm);
+        // Fraction of the derived box inside the frame.
+        let (w, h) = (img.width() as f64, img.height() as f64);
+        let ix = ((l + s).min(w) - l.max(0.0)).max(0.0);
+        let iy = ((t + s).min(h) - t.max(0.0)).max(0.0);
+        let inside = ix * iy / (s * s).max(1.0);
+        let used_side = used.width() as f64;
+        let scale_jump = (s * (1.0 + self.calibration.ds) / used_side - 1.0).abs();
+        inside < 0.6 || scale_jump > 0.25 || s < 20.0
+    }
+
+    fn detect_full(&mut self, img: &RgbImage) -> Option<FaceBox> {
+        let boxes = self.detector.detect(img);
+        self.choose(&boxes)
+    }
+
+    /// The face in this frame, or `None` when there is none.
+    pub fn next_frame(&mut self, img: &RgbImage) -> Option<TrackedFace> {
+        let periodic =
+            self.config.redetect_every > 0 && self.since_detect + 1 >= self.config.redetect_every;
+        let mut result: Option<(FaceBox, Landmarks, FitSource)> = None;
+        if let Some((prev_lm, prev_box)) = self.last {
+            if periodic {
+                let boxes = self.detector.detect(img);
+                if let Some(b) = self.choose(&boxes).filter(|b| b.iou(&prev_box) > 0.3) {
+                    let lm = self.detector.fit(img, &b);
+                    self.calibrate(&b, &lm);
+                    result = Some((b, lm, FitSource::Detected));
+                }
+            }
+            if result.is_none() {
+                let b = self.box_from_landmarks(&prev_lm);
+                let lm = self.detector.fit(img, &b);
+                if !self.lost(img, &b, &lm) {
+                    result = Some((b, lm, FitSource::Tracked));
+                }
+            }
+        }
+        let result = match result {
+            Some(r) => r,
+            None => {
+                let b = self.detect_full(img);
+                let Some(b) = b else {
+                    self.reset();
+                    self.since_detect = 0;
+                    return None;
+                };
+                let lm = self.detector.fit(img, &b);
+                self.calibrate(&b, &lm);
+                if let Some(s) = &mut self.smoother {
+                    s.reset();
+                }
+                (b, lm, FitSource::Detected)
+            }
+        };
+        let (b, lm, source) = result;
+        self.since_detect = match source {
+            FitSource::Detected => 0,
+            FitSource::Tracked => self.since_detect + 1,
+        };
+        self.last = Some((lm, b));
+        let mut out = lm;
+        if let Some(s) = &mut self.smoother {
+            for (i, p) in lm.0.iter().enumerate() {
+                self.scratch[2 * i] = p.x as f64;
+                self.scratch[2 * i + 1] = p.y as f64;
+            }
+            s.filter(&mut self.scratch);
+            for (i, p) in out.0.iter_mut().enumerate() {
+                *p = Point::new(self.scratch[2 * i] as f32, self.scratch[2 * i + 1] as f32);
+            }
+        }
+        Some(TrackedFace {
+            face: Face {
+                face_box: b,
+                landmarks: out,
+            },
+            source,
+        })
+    }
+}
