@@ -76,13 +76,13 @@ impl OneEuro {
             return;
         }
         let ad = alpha(self.params.d_cutoff, self.dt);
-        for i in 0..v.len() {
-            let raw_dx = (v[i] - self.x[i]) / self.dt;
-            self.dx[i] += ad * (raw_dx - self.dx[i]);
-            let cutoff = self.params.min_cutoff + self.params.beta * self.dx[i].abs();
+        for ((v, x), dx) in v.iter_mut().zip(&mut self.x).zip(&mut self.dx) {
+            let raw_dx = (*v - *x) / self.dt;
+            *dx += ad * (raw_dx - *dx);
+            let cutoff = self.params.min_cutoff + self.params.beta * dx.abs();
             let a = alpha(cutoff, self.dt);
-            self.x[i] += a * (v[i] - self.x[i]);
-            v[i] = self.x[i];
+            *x += a * (*v - *x);
+            *v = *x;
         }
     }
 }

@@ -191,8 +191,8 @@ impl JsonStream {
 }
 
 enum Finder {
-    Image(DlibLandmarks),
-    Video(FaceTracker<DlibLandmarks>),
+    Image(Box<DlibLandmarks>),
+    Video(Box<FaceTracker<DlibLandmarks>>),
 }
 
 /// Runs the job, calling `progress` after every frame.
@@ -232,11 +232,11 @@ pub fn run(job: &LandmarksJob, progress: &mut dyn FnMut(Progress)) -> Result<Lan
         _ => None,
     };
     let mut finder = if single_image {
-        Finder::Image(dlib)
+        Finder::Image(Box::new(dlib))
     } else {
         let mut cfg = job.tracker.clone();
         cfg.fps = info.rate.fps();
-        Finder::Video(FaceTracker::new(dlib, cfg))
+        Finder::Video(Box::new(FaceTracker::new(dlib, cfg)))
     };
     let mut frame = RgbImage::new(info.width, info.height);
     let mut report = LandmarksReport {

@@ -104,7 +104,7 @@ pub struct VideoInfo {
 }
 
 /// A stream of RGB frames.
-pub trait FrameSource {
+pub trait FrameSource: std::fmt::Debug {
     /// Size, rate and length of the stream.
     fn info(&self) -> &VideoInfo;
     /// Decodes the next frame into `frame` (resized to the stream's size if
@@ -113,7 +113,7 @@ pub trait FrameSource {
 }
 
 /// A consumer of RGB frames that becomes a file (or folder) when finished.
-pub trait FrameSink {
+pub trait FrameSink: std::fmt::Debug {
     /// Appends one frame. Every frame must have the size the sink was made for.
     fn write_frame(&mut self, frame: &RgbImage) -> Result<()>;
     /// Completes the output and renames it into place. Dropping a sink
