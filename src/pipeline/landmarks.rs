@@ -195,12 +195,25 @@ enum Finder {
     Video(Box<FaceTracker<DlibLandmarks>>),
 }
 
-/// Runs the job, calling `progress` after every frame.
+/// Runs the job, calling `progress` after every frame. Loads the model
+/// named by the job; see [`run_with`] to reuse a loaded one.
 pub fn run(job: &LandmarksJob, progress: &mut dyn FnMut(Progress)) -> Result<LandmarksReport> {
     for out in [&job.json, &job.overlay].into_iter().flatten() {
         ensure_not_input(out, &[&job.input])?;
     }
     let dlib = DlibLandmarks::new(job.model.as_deref())?;
+    run_with(job, dlib, progress)
+}
+
+/// [`run`] with an already loaded landmark model (`job.model` is ignored).
+pub fn run_with(
+    job: &LandmarksJob,
+    dlib: DlibLandmarks,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<LandmarksReport> {
+    for out in [&job.json, &job.overlay].into_iter().flatten() {
+        ensure_not_input(out, &[&job.input])?;
+    }
     let single_image = job.input.is_file() && frame_dir::is_still_image(&job.input);
     let mut source = video::open(&job.input, job.still_rate)?;
     let info = source.info().clone();

@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Installs the Debian packages innermouth needs when they are missing:
+# ffmpeg (video), libdlib-data (the 68-point landmark model), and any extra
+# package names given as arguments.
+set -euo pipefail
+want=(ffmpeg libdlib-data "$@")
+missing=()
+for p in "${want[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "installing: ${missing[*]}" >&2
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}" >/dev/null
+fi

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The test suite: installs what the tests need when missing, checks
+# formatting and lints, builds the benchmarks, runs every test.
+# Tests that need ../shared (real footage) print SKIPPED when it is absent.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/deps.sh
+cargo fmt --all -- --check
+cargo clippy --all-targets --quiet -- -D warnings
+cargo bench --no-run --quiet
+cargo test --quiet
