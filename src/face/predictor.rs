@@ -219,7 +219,13 @@ impl ShapeModel {
                 };
                 s.features.push(v);
             }
+            // Two passes: first every tree's leaf (the features are fixed
+            // within a cascade), then the sum of the leaves. The leaves are
+            // 65 MB in all, so each is a cache miss; with the indices known
+            // up front the loads are independent and overlap, instead of
+            // each waiting behind a tree walk.
             let f = &s.features;
+            s.leaf_offsets.clear();
             for tree in 0..c.trees {
                 let splits = &c.splits[tree * self.splits_per_tree..][..self.splits_per_tree];
                 let mut i = 0usize;
@@ -233,7 +239,11 @@ impl ShapeModel {
                 }
                 let leaf = i - splits.len();
                 let off = (tree * leaves_per_tree + leaf) * leaf_len;
-                let vals = &c.leaves[off..off + leaf_len];
+                prefetch(&c.leaves[off..off + leaf_len]);
+                s.leaf_offsets.push(off as u32);
+            }
+            for &off in &s.leaf_offsets {
+                let vals = &c.leaves[off as usize..off as usize + leaf_len];
                 for (dst, src) in shape.iter_mut().zip(vals) {
                     *dst += *src;
                 }
@@ -248,10 +258,32 @@ impl ShapeModel {
     }
 }
 
+/// Asks the CPU to start loading `data` into cache (a hint: no effect on
+/// results). Measured with `cargo bench --bench landmarks fit_68`: the
+/// two-pass leaf sum took a fit from 1.45 to 1.16 ms, the prefetch on to
+/// 1.07 ms (medians on a loaded 2-core machine).
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+fn prefetch(data: &[f32]) {
+    for chunk in data.chunks(16) {
+        // SAFETY: `_mm_prefetch` needs SSE, which every x86_64 CPU has; it
+        // only hints the cache and never dereferences the pointer.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                chunk.as_ptr().cast(),
+            );
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn prefetch(_data: &[f32]) {}
+
 /// Reusable buffers for [`ShapeModel::fit_with`].
 #[derive(Debug, Default)]
 pub struct FitScratch {
     features: Vec<f32>,
+    leaf_offsets: Vec<u32>,
     current: Vec<Dpoint>,
 }
 
