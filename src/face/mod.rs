@@ -17,6 +17,7 @@
 //! its one real implementation.
 
 pub mod detector;
+pub mod mouth;
 pub mod predictor;
 pub mod smooth;
 pub mod track;
@@ -24,6 +25,7 @@ pub mod track;
 use std::path::Path;
 
 pub use detector::FaceDetector;
+pub use mouth::{MouthCrop, MouthGeometry};
 pub use predictor::{ShapeModel, DEFAULT_MODEL_PATH, MODEL_ENV};
 pub use smooth::OneEuro;
 pub use track::{FaceTracker, FitSource, TrackedFace, TrackerConfig};

@@ -8,6 +8,8 @@
 //! crate's name.
 
 pub mod draw;
+pub mod mask;
+pub mod warp;
 
 use std::path::Path;
 

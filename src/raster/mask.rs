@@ -1,0 +1,176 @@
+//! Masks: polygons and ellipses rasterised with soft (area-coverage) edges,
+//! dilation and erosion by a radius.
+//!
+//! Coverage is measured by 4x4 supersampling per pixel, so a mask edge is a
+//! 1-px ramp rather than a staircase: blends and alpha layers built from
+//! these masks do not show jaggies. A pixel `(x, y)` covers the square
+//! `[x - 0.5, x + 0.5] x [y - 0.5, y + 0.5]`, matching [`super::Point`]'s
+//! convention that pixel centres sit at integer coordinates.
+
+use super::{GrayImage, Point};
+
+const SUB: usize = 4;
+
+fn inside_polygon(pts: &[Point], x: f32, y: f32) -> bool {
+    // Even-odd rule.
+    let mut inside = false;
+    let n = pts.len();
+    let mut j = n - 1;
+    for i in 0..n {
+        let (a, b) = (pts[i], pts[j]);
+        if (a.y > y) != (b.y > y) {
+            let t = (y - a.y) / (b.y - a.y);
+            if x < a.x + t * (b.x - a.x) {
+                inside = !inside;
+            }
+        }
+        j = i;
+    }
+    inside
+}
+
+/// Fills `mask` (0-255 coverage) with the polygon `pts`, replacing its content.
+pub fn fill_polygon_into(mask: &mut GrayImage, pts: &[Point]) {
+    mask.pixels_mut().for_each(|p| p.0[0] = 0);
+    if pts.len() < 3 {
+        return;
+    }
+    let (w, h) = (mask.width() as i64, mask.height() as i64);
+    let min_x = pts.iter().map(|p| p.x).fold(f32::MAX, f32::min).floor() as i64 - 1;
+    let max_x = pts.iter().map(|p| p.x).fold(f32::MIN, f32::max).ceil() as i64 + 1;
+    let min_y = pts.iter().map(|p| p.y).fold(f32::MAX, f32::min).floor() as i64 - 1;
+    let max_y = pts.iter().map(|p| p.y).fold(f32::MIN, f32::max).ceil() as i64 + 1;
+    for y in min_y.max(0)..=max_y.min(h - 1) {
+        for x in min_x.max(0)..=max_x.min(w - 1) {
+            let mut hits = 0;
+            for sy in 0..SUB {
+                for sx in 0..SUB {
+                    let fx = x as f32 - 0.5 + (sx as f32 + 0.5) / SUB as f32;
+                    let fy = y as f32 - 0.5 + (sy as f32 + 0.5) / SUB as f32;
+                    hits += inside_polygon(pts, fx, fy) as u32;
+                }
+            }
+            mask.put_pixel(
+                x as u32,
+                y as u32,
+                image::Luma([((hits * 255 + 8) / (SUB * SUB) as u32) as u8]),
+            );
+        }
+    }
+}
+
+/// A `width x height` mask of the polygon `pts`.
+#[must_use]
+pub fn polygon(width: u32, height: u32, pts: &[Point]) -> GrayImage {
+    let mut m = GrayImage::new(width, height);
+    fill_polygon_into(&mut m, pts);
+    m
+}
+
+/// A `width x height` mask of the axis-aligned ellipse with centre `c` and
+/// radii `rx`, `ry`.
+#[must_use]
+pub fn ellipse(width: u32, height: u32, c: Point, rx: f32, ry: f32) -> GrayImage {
+    let mut m = GrayImage::new(width, height);
+    if rx <= 0.0 || ry <= 0.0 {
+        return m;
+    }
+    for (x, y, p) in m.enumerate_pixels_mut() {
+        let mut hits = 0u32;
+        for sy in 0..SUB {
+            for sx in 0..SUB {
+                let fx = x as f32 - 0.5 + (sx as f32 + 0.5) / SUB as f32 - c.x;
+                let fy = y as f32 - 0.5 + (sy as f32 + 0.5) / SUB as f32 - c.y;
+                hits += ((fx / rx).powi(2) + (fy / ry).powi(2) <= 1.0) as u32;
+            }
+        }
+        p.0[0] = ((hits * 255 + 8) / (SUB * SUB) as u32) as u8;
+    }
+    m
+}
+
+/// Grows (`radius > 0`) or shrinks (`radius < 0`) the set of pixels with
+/// value >= 128 by `|radius|` px (Euclidean disc), giving a hard 0/255 mask.
+#[must_use]
+pub fn morph(mask: &GrayImage, radius: i32) -> GrayImage {
+    let (w, h) = (mask.width() as i32, mask.height() as i32);
+    let r = radius.abs();
+    let grow = radius > 0;
+    let on = |x: i32, y: i32| -> bool {
+        x >= 0 && y >= 0 && x < w && y < h && mask.get_pixel(x as u32, y as u32).0[0] >= 128
+    };
+    let mut out = GrayImage::new(mask.width(), mask.height());
+    let offsets: Vec<(i32, i32)> = (-r..=r)
+        .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
+        .filter(|(dx, dy)| dx * dx + dy * dy <= r * r)
+        .collect();
+    for y in 0..h {
+        for x in 0..w {
+            let v = if grow {
+                offsets.iter().any(|(dx, dy)| on(x + dx, y + dy))
+            } else {
+                offsets.iter().all(|(dx, dy)| {
+                    let (xx, yy) = (x + dx, y + dy);
+                    // Outside the image does not erode: a region touching the
+                    // border keeps its border pixels.
+                    if xx < 0 || yy < 0 || xx >= w || yy >= h {
+                        true
+                    } else {
+                        on(xx, yy)
+                    }
+                })
+            };
+            out.put_pixel(x as u32, y as u32, image::Luma([if v { 255 } else { 0 }]));
+        }
+    }
+    out
+}
+
+/// Number of pixels with value >= 128.
+#[must_use]
+pub fn count(mask: &GrayImage) -> usize {
+    mask.pixels().filter(|p| p.0[0] >= 128).count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn square_polygon_has_its_area_and_soft_edges() {
+        let sq = [
+            Point::new(2.0, 2.0),
+            Point::new(12.0, 2.0),
+            Point::new(12.0, 7.0),
+            Point::new(2.0, 7.0),
+        ];
+        let m = polygon(20, 10, &sq);
+        let area: f64 = m.pixels().map(|p| p.0[0] as f64 / 255.0).sum();
+        assert!((area - 50.0).abs() < 0.5, "area {area}");
+        // Edge pixels at x = 2 are half covered.
+        let v = m.get_pixel(2, 4).0[0];
+        assert!((120..=135).contains(&v), "edge coverage {v}");
+        assert_eq!(m.get_pixel(7, 4).0[0], 255);
+        assert_eq!(m.get_pixel(15, 4).0[0], 0);
+    }
+
+    #[test]
+    fn ellipse_area_and_morphology() {
+        let m = ellipse(101, 81, Point::new(50.0, 40.0), 30.0, 20.0);
+        let area: f64 = m.pixels().map(|p| p.0[0] as f64 / 255.0).sum();
+        let exact = std::f64::consts::PI * 600.0;
+        assert!((area - exact).abs() < 0.01 * exact);
+        let grown = count(&morph(&m, 3));
+        let shrunk = count(&morph(&m, -3));
+        let exact_grown = std::f64::consts::PI * 33.0 * 23.0;
+        let exact_shrunk = std::f64::consts::PI * 27.0 * 17.0;
+        assert!(
+            (grown as f64 - exact_grown).abs() < 0.03 * exact_grown,
+            "{grown}"
+        );
+        assert!(
+            (shrunk as f64 - exact_shrunk).abs() < 0.03 * exact_shrunk,
+            "{shrunk}"
+        );
+    }
+}

@@ -1,0 +1,172 @@
+//! Similarity transforms (rotation, uniform scale, translation) and
+//! bilinear resampling through them.
+//!
+//! Every database crop and every placement in the method is "remove the
+//! head's roll, scale to the working inter-eye distance, cut a window around
+//! the mouth"; that is a similarity, so this is the only warp the crate
+//! needs. Sampling outside the source clamps to its border, so crops near
+//! the frame edge repeat the edge instead of inventing black.
+
+use image::{ImageBuffer, Pixel};
+
+use super::Point;
+
+/// `p' = [a -b; b a] p + t`: rotation by `atan2(b, a)`, scale `hypot(a, b)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Similarity {
+    /// `scale * cos(angle)`.
+    pub a: f32,
+    /// `scale * sin(angle)`.
+    pub b: f32,
+    /// Translation x.
+    pub tx: f32,
+    /// Translation y.
+    pub ty: f32,
+}
+
+impl Similarity {
+    /// The identity.
+    pub const IDENTITY: Similarity = Similarity {
+        a: 1.0,
+        b: 0.0,
+        tx: 0.0,
+        ty: 0.0,
+    };
+
+    /// Rotation by `angle` radians and scaling by `scale` about `centre`,
+    /// then moving `centre` to `to`.
+    #[must_use]
+    pub fn about(centre: Point, angle: f32, scale: f32, to: Point) -> Self {
+        let (a, b) = (scale * angle.cos(), scale * angle.sin());
+        Similarity {
+            a,
+            b,
+            tx: to.x - (a * centre.x - b * centre.y),
+            ty: to.y - (b * centre.x + a * centre.y),
+        }
+    }
+
+    /// Applies the transform to `p`.
+    #[must_use]
+    pub fn apply(&self, p: Point) -> Point {
+        Point::new(
+            self.a * p.x - self.b * p.y + self.tx,
+            self.b * p.x + self.a * p.y + self.ty,
+        )
+    }
+
+    /// The uniform scale factor.
+    #[must_use]
+    pub fn scale(&self) -> f32 {
+        self.a.hypot(self.b)
+    }
+
+    /// The rotation angle in radians.
+    #[must_use]
+    pub fn angle(&self) -> f32 {
+        self.b.atan2(self.a)
+    }
+
+    /// The inverse transform.
+    #[must_use]
+    pub fn inverse(&self) -> Self {
+        let d = self.a * self.a + self.b * self.b;
+        let (a, b) = (self.a / d, -self.b / d);
+        Similarity {
+            a,
+            b,
+            tx: -(a * self.tx - b * self.ty),
+            ty: -(b * self.tx + a * self.ty),
+        }
+    }
+
+    /// `self` after `first` (`self.apply(first.apply(p))`).
+    #[must_use]
+    pub fn compose(&self, first: &Similarity) -> Self {
+        Similarity {
+            a: self.a * first.a - self.b * first.b,
+            b: self.b * first.a + self.a * first.b,
+            tx: self.a * first.tx - self.b * first.ty + self.tx,
+            ty: self.b * first.tx + self.a * first.ty + self.ty,
+        }
+    }
+}
+
+/// Fills `dst` by sampling `src` bilinearly at `dst_to_src(x, y)` for every
+/// destination pixel (8-bit images with any channel count).
+pub fn warp_into<P>(
+    src: &ImageBuffer<P, Vec<u8>>,
+    dst: &mut ImageBuffer<P, Vec<u8>>,
+    dst_to_src: &Similarity,
+) where
+    P: Pixel<Subpixel = u8>,
+{
+    let c = P::CHANNEL_COUNT as usize;
+    let (sw, sh) = (src.width() as i64, src.height() as i64);
+    if sw == 0 || sh == 0 {
+        return;
+    }
+    let s = src.as_raw();
+    let dw = dst.width() as usize;
+    let t = *dst_to_src;
+    for (i, px) in dst.as_mut().chunks_exact_mut(c).enumerate() {
+        let (x, y) = ((i % dw) as f32, (i / dw) as f32);
+        let sx = t.a * x - t.b * y + t.tx;
+        let sy = t.b * x + t.a * y + t.ty;
+        let (x0, y0) = (sx.floor(), sy.floor());
+        let (fx, fy) = (sx - x0, sy - y0);
+        let cx = |v: i64| v.clamp(0, sw - 1) as usize;
+        let cy = |v: i64| v.clamp(0, sh - 1) as usize;
+        let (xa, xb) = (cx(x0 as i64), cx(x0 as i64 + 1));
+        let (ya, yb) = (cy(y0 as i64), cy(y0 as i64 + 1));
+        let w = sw as usize;
+        for (k, out) in px.iter_mut().enumerate() {
+            let p00 = s[(ya * w + xa) * c + k] as f32;
+            let p10 = s[(ya * w + xb) * c + k] as f32;
+            let p01 = s[(yb * w + xa) * c + k] as f32;
+            let p11 = s[(yb * w + xb) * c + k] as f32;
+            let top = p00 + (p10 - p00) * fx;
+            let bot = p01 + (p11 - p01) * fx;
+            *out = (top + (bot - top) * fy).round().clamp(0.0, 255.0) as u8;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raster::RgbImage;
+
+    #[test]
+    fn inverse_and_compose() {
+        let t = Similarity::about(Point::new(10.0, 20.0), 0.3, 1.7, Point::new(-4.0, 2.0));
+        let p = Point::new(3.0, -8.0);
+        let q = t.inverse().apply(t.apply(p));
+        assert!(p.distance(q) < 1e-4);
+        let u = t.compose(&t.inverse());
+        assert!((u.a - 1.0).abs() < 1e-5 && u.b.abs() < 1e-5 && u.tx.abs() < 1e-3);
+        assert!(
+            t.apply(Point::new(10.0, 20.0))
+                .distance(Point::new(-4.0, 2.0))
+                < 1e-4
+        );
+        assert!((t.scale() - 1.7).abs() < 1e-5 && (t.angle() - 0.3).abs() < 1e-5);
+    }
+
+    #[test]
+    fn identity_warp_is_exact_and_shift_moves_pixels() {
+        let mut src = RgbImage::new(16, 12);
+        for (x, y, p) in src.enumerate_pixels_mut() {
+            *p = image::Rgb([(x * 13) as u8, (y * 17) as u8, ((x + y) * 5) as u8]);
+        }
+        let mut dst = RgbImage::new(16, 12);
+        warp_into(&src, &mut dst, &Similarity::IDENTITY);
+        assert_eq!(dst, src);
+        let shift = Similarity {
+            tx: 2.0,
+            ..Similarity::IDENTITY
+        };
+        warp_into(&src, &mut dst, &shift);
+        assert_eq!(dst.get_pixel(3, 4), src.get_pixel(5, 4));
+    }
+}
