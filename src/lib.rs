@@ -19,6 +19,7 @@
 //! 4. [`pipeline`]: a clip-level plan and a per-frame render;
 //! 5. the `innermouth` binary (feature `cli`), which uses only this public API.
 
+pub mod animate;
 pub mod db;
 pub mod error;
 pub mod eval;
