@@ -27,6 +27,7 @@ fn kernel(r2: f64) -> f64 {
 
 /// Solves `a x = b` in place by Gaussian elimination with partial pivoting.
 /// Returns `None` for a singular system.
+#[allow(clippy::needless_range_loop)] // index arithmetic is the algorithm here
 fn solve(a: &mut [Vec<f64>], b: &mut [Vec<f64>]) -> Option<()> {
     let n = a.len();
     for col in 0..n {
