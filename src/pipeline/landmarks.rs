@@ -36,7 +36,7 @@ use crate::error::{Error, Result};
 use crate::face::{DlibLandmarks, Face, FaceTracker, FitSource, TrackerConfig};
 use crate::output::{ensure_not_input, AtomicOutput};
 use crate::raster::{draw, write_png, Rgb, RgbImage};
-use crate::video::{self, frame_dir, FrameRate, FrameSink};
+use crate::video::{self, frame_dir, Encoding, FrameRate, FrameSink};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -235,12 +235,13 @@ pub fn run_with(
             .as_deref()
             .is_some_and(frame_dir::is_still_image);
     let mut sink: Option<Box<dyn FrameSink>> = match &job.overlay {
-        Some(p) if !image_overlay => Some(video::create_sink(
+        Some(p) if !image_overlay => Some(video::create_sink_with(
             p,
             info.width,
             info.height,
             info.rate,
             Some(&info),
+            &Encoding::preview(),
         )?),
         _ => None,
     };

@@ -12,7 +12,7 @@ use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
-use super::{FrameRate, FrameSink, FrameSource, VideoInfo};
+use super::{Encoding, FrameRate, FrameSink, FrameSource, VideoInfo};
 use crate::error::{Error, Result};
 use crate::output::{ensure_not_input, AtomicOutput};
 use crate::raster::RgbImage;
@@ -313,7 +313,7 @@ impl Drop for FfmpegSource {
 /// Audio codecs MP4/MOV can carry as they are (stream copy).
 const MP4_AUDIO: &[&str] = &["aac", "mp3", "mp2", "alac", "ac3", "eac3", "opus", "flac"];
 
-/// Encodes RGB frames to H.264 (yuv420p, CRF 18) in MP4/MKV/MOV, with the
+/// Encodes RGB frames to H.264 (yuv420p, [`Encoding`] settings) in MP4/MKV/MOV, with the
 /// audio of another file copied (or re-encoded to AAC where the container
 /// cannot carry it).
 ///
@@ -348,6 +348,7 @@ impl FfmpegSink {
         height: u32,
         rate: FrameRate,
         audio_from: Option<&VideoInfo>,
+        encoding: &Encoding,
     ) -> Result<Self> {
         if width == 0 || height == 0 {
             return Err(Error::Invalid {
@@ -382,14 +383,13 @@ impl FfmpegSink {
         if width % 2 == 1 || height % 2 == 1 {
             cmd.args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"]);
         }
-        cmd.args([
-            "-c:v", "libx264", "-preset", "veryfast", "-crf", "18", "-pix_fmt", "yuv420p",
-        ])
-        .args(["-r", &rate.to_ffmpeg()])
-        .arg(output.temp_path())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
+        cmd.args(["-c:v", "libx264", "-preset", &encoding.preset])
+            .args(["-crf", &encoding.crf.to_string(), "-pix_fmt", "yuv420p"])
+            .args(["-r", &rate.to_ffmpeg()])
+            .arg(output.temp_path())
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
         let mut child = spawn("ffmpeg", &mut cmd)?;
         let stderr = StderrTail::start(&mut child);
         let stdin = child.stdin.take();

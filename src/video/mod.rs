@@ -132,9 +132,39 @@ pub fn open(path: &Path, still_rate: FrameRate) -> Result<Box<dyn FrameSource>> 
     }
 }
 
+/// H.264 encoder settings.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Encoding {
+    /// x264 preset. Default: `veryfast`.
+    pub preset: String,
+    /// x264 constant rate factor (lower = better). Default: 18.
+    pub crf: u8,
+}
+
+impl Default for Encoding {
+    fn default() -> Self {
+        Encoding {
+            preset: "veryfast".into(),
+            crf: 18,
+        }
+    }
+}
+
+impl Encoding {
+    /// For inspection videos (overlays): `ultrafast`, CRF 20. About 3x
+    /// cheaper than the default at 512x512.
+    #[must_use]
+    pub fn preview() -> Self {
+        Encoding {
+            preset: "ultrafast".into(),
+            crf: 20,
+        }
+    }
+}
+
 /// Where to write frames: an `.mp4`/`.mkv`/`.mov` file (H.264 through
 /// ffmpeg, with the audio of `audio_from` when given), or a folder of PNGs
-/// for any path without a video extension.
+/// for any path without a video extension. Default [`Encoding`].
 pub fn create_sink(
     path: &Path,
     width: u32,
@@ -142,12 +172,24 @@ pub fn create_sink(
     rate: FrameRate,
     audio_from: Option<&VideoInfo>,
 ) -> Result<Box<dyn FrameSink>> {
+    create_sink_with(path, width, height, rate, audio_from, &Encoding::default())
+}
+
+/// [`create_sink`] with explicit encoder settings.
+pub fn create_sink_with(
+    path: &Path,
+    width: u32,
+    height: u32,
+    rate: FrameRate,
+    audio_from: Option<&VideoInfo>,
+    encoding: &Encoding,
+) -> Result<Box<dyn FrameSink>> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
     match ext.as_deref() {
         Some("mp4" | "mkv" | "mov" | "m4v") => Ok(Box::new(FfmpegSink::create(
-            path, width, height, rate, audio_from,
+            path, width, height, rate, audio_from, encoding,
         )?)),
         _ => Ok(Box::new(PngSequenceSink::create(path)?)),
     }
