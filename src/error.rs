@@ -54,9 +54,11 @@ pub enum Error {
         message: String,
     },
     /// The landmark model file is missing or damaged.
-    #[error("landmark model {path}: {what}; install it with `apt-get install libdlib-data` \
+    #[error(
+        "landmark model {path}: {what}; install it with `apt-get install libdlib-data` \
              (it provides /usr/share/dlib/shape_predictor_68_face_landmarks.dat), or pass --model \
-             / set INNERMOUTH_LANDMARK_MODEL")]
+             / set INNERMOUTH_LANDMARK_MODEL"
+    )]
     LandmarkModel {
         /// The model path tried.
         path: PathBuf,
@@ -87,6 +89,34 @@ pub enum Error {
         /// serde_json's error.
         #[source]
         source: serde_json::Error,
+    },
+    // --- timing / tongue plan ---
+    /// A timing file could not be parsed.
+    #[error("{path}:{line}: {what} (expected {expected})")]
+    TimingParse {
+        /// The timing file.
+        path: PathBuf,
+        /// 1-based line of the problem.
+        line: usize,
+        /// What was found.
+        what: String,
+        /// What was expected there.
+        expected: String,
+    },
+    /// A timing file parsed but does not make sense as a whole (times that
+    /// go backwards across entries, frames outside the video, ...).
+    #[error("{path}: {what}")]
+    Timing {
+        /// The timing file.
+        path: PathBuf,
+        /// What is wrong, with the values concerned.
+        what: String,
+    },
+    /// A tongue plan could not be made.
+    #[error("tongue plan: {what}")]
+    Plan {
+        /// What is wrong, with the values concerned.
+        what: String,
     },
 }
 
