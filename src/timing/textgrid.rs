@@ -270,7 +270,7 @@ fn read_tiers(v: &mut Values<'_>) -> Result<Vec<Tier>> {
 fn tier_is(name: &str, what: &str) -> bool {
     let n = name.trim().to_ascii_lowercase();
     n == what
-        || n == &what[..what.len() - 1]
+        || n == what[..what.len() - 1]
         || n.ends_with(&format!(" {what}"))
         || n.ends_with(&format!("-{what}"))
 }

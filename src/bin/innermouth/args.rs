@@ -17,4 +17,6 @@ pub struct Cli {
 pub enum Command {
     /// Print the version.
     Version,
+    /// Plan the tongue from a timing file: groups, frames, database images.
+    Plan(crate::cmd_plan::PlanArgs),
 }
