@@ -1,6 +1,7 @@
 //! `innermouth plan`: read a timing file, print the tongue plan, and
 //! optionally write it as JSON (schema: `innermouth::tongue::plan`).
 
+use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -55,20 +56,23 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     let catalogue = Catalogue::full(args.db_images);
     let plan =
         TonguePlan::new(&timeline, args.frames, &catalogue).context("planning the tongue")?;
-    println!(
+    // Write through a handle so that a closed pipe is an error, not a panic.
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
         "{}: {} syllables read as {}",
         args.timing.display(),
         timeline.syllables.len(),
         timeline.format.name()
-    );
-    print!("{plan}");
-    if let Some(out) = &args.json {
+    )?;
+    write!(out, "{plan}")?;
+    if let Some(json) = &args.json {
         let mut inputs = vec![args.timing.clone()];
         inputs.extend(args.id_table.clone());
-        innermouth::output::ensure_not_input(out, &inputs)?;
+        innermouth::output::ensure_not_input(json, &inputs)?;
         let text = plan.to_json();
-        innermouth::output::write_atomic(out, format!("{text}\n").as_bytes())?;
-        println!("wrote {}", out.display());
+        innermouth::output::write_atomic(json, format!("{text}\n").as_bytes())?;
+        writeln!(out, "wrote {}", json.display())?;
     }
     Ok(())
 }
