@@ -90,6 +90,34 @@ pub enum Error {
         #[source]
         source: serde_json::Error,
     },
+    // --- timing / tongue plan ---
+    /// A timing file could not be parsed.
+    #[error("{path}:{line}: {what} (expected {expected})")]
+    TimingParse {
+        /// The timing file.
+        path: PathBuf,
+        /// 1-based line of the problem.
+        line: usize,
+        /// What was found.
+        what: String,
+        /// What was expected there.
+        expected: String,
+    },
+    /// A timing file parsed but does not make sense as a whole (times that
+    /// go backwards across entries, frames outside the video, ...).
+    #[error("{path}: {what}")]
+    Timing {
+        /// The timing file.
+        path: PathBuf,
+        /// What is wrong, with the values concerned.
+        what: String,
+    },
+    /// A tongue plan could not be made.
+    #[error("tongue plan: {what}")]
+    Plan {
+        /// What is wrong, with the values concerned.
+        what: String,
+    },
 }
 
 impl Error {

@@ -20,6 +20,8 @@ pub enum Command {
     /// Find the face and its 68 landmarks in every frame of a video, an image
     /// or a folder of frames.
     Landmarks(LandmarksArgs),
+    /// Plan the tongue from a timing file: groups, frames, database images.
+    Plan(crate::cmd_plan::PlanArgs),
 }
 
 /// `innermouth landmarks`.
