@@ -138,6 +138,43 @@ pub fn viseme_track(spans: &[PhoneSpan], frames: u32) -> Vec<Viseme> {
         .collect()
 }
 
+/// The phonemes of a timeline spread over its syllables' frames: within a
+/// syllable the vowel gets twice a consonant's share of the frames.
+#[must_use]
+pub fn phone_spans(timeline: &crate::timing::Timeline) -> Vec<PhoneSpan> {
+    let mut out = Vec::new();
+    for ts in &timeline.syllables {
+        let syl = &ts.syllable;
+        let phones: Vec<_> = syl
+            .onset
+            .iter()
+            .chain(syl.nucleus.iter())
+            .chain(syl.coda.iter())
+            .collect();
+        if phones.is_empty() || ts.end_frame <= ts.start_frame {
+            continue;
+        }
+        let weights: Vec<f32> = phones
+            .iter()
+            .map(|p| if p.is_vowel() { 2.0 } else { 1.0 })
+            .collect();
+        let total: f32 = weights.iter().sum();
+        let len = (ts.end_frame - ts.start_frame) as f32;
+        let mut at = 0.0f32;
+        for (p, w) in phones.iter().zip(&weights) {
+            let start = ts.start_frame + (at / total * len).round() as u32;
+            at += w;
+            let end = ts.start_frame + (at / total * len).round() as u32;
+            out.push(PhoneSpan {
+                phone: p.arpabet().to_string(),
+                start,
+                end: end.max(start + 1).min(ts.end_frame.max(start + 1)),
+            });
+        }
+    }
+    out
+}
+
 /// Largest inner-lip gap (for `open = 1`) as a fraction of the inter-eye distance.
 pub const MAX_GAP: f32 = 0.32;
 /// The thin gap left between the lips of the neutral (closed) pose,

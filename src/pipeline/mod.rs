@@ -1,5 +1,7 @@
 //! Whole jobs over a video, built from the stages below.
 //!
+//! * [`animate`]: a photo and a timing file -> the poor speech animation
+//!   the filter is shown on;
 //! * [`landmarks`]: decode -> track the face -> landmarks JSON and an
 //!   overlay video (the `innermouth landmarks` command).
 //!
@@ -7,6 +9,7 @@
 //! memory does not grow with the video's length. They report progress
 //! through a callback, so the library stays free of terminal code.
 
+pub mod animate;
 pub mod landmarks;
 
 /// How far a job has got.

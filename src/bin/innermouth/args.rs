@@ -20,6 +20,9 @@ pub enum Command {
     /// Find the face and its 68 landmarks in every frame of a video, an image
     /// or a folder of frames.
     Landmarks(LandmarksArgs),
+    /// Make a (poor) speech animation from one photo and a timing file, with
+    /// a dark, empty inner mouth: the kind of input the filter fixes.
+    Animate(crate::cmd_animate::AnimateArgs),
     /// Plan the tongue from a timing file: groups, frames, database images.
     Plan(crate::cmd_plan::PlanArgs),
 }

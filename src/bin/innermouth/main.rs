@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 mod args;
+mod cmd_animate;
 mod cmd_landmarks;
 mod cmd_plan;
 mod progress;
@@ -32,6 +33,7 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
 
 fn run(cli: args::Cli) -> anyhow::Result<()> {
     match cli.command {
+        args::Command::Animate(a) => cmd_animate::run(a),
         args::Command::Landmarks(a) => cmd_landmarks::run(a),
         args::Command::Plan(a) => cmd_plan::run(a),
     }

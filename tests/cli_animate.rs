@@ -1,0 +1,66 @@
+//! `innermouth animate`: the built-in speech-animation generator.
+
+mod common;
+
+use std::process::Command;
+
+use assert_cmd::prelude::*;
+use innermouth::eval::inner_mouth_mask;
+use innermouth::face::DlibLandmarks;
+use innermouth::raster::mask;
+use innermouth::raster::RgbImage;
+use innermouth::video::{self, FrameRate};
+
+#[test]
+fn animates_the_papers_sentence_with_a_dark_moving_mouth() {
+    let Some(photo) = common::shared("data/teeth/fgnet_franck_04117.jpg") else {
+        return;
+    };
+    let timing = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/timing/i_take_a_yellow_book_and.txt"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("anim.mp4");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["animate", "--quiet", "--photo"])
+        .arg(&photo)
+        .args(["--timing", timing, "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let mut src = video::open(&out, FrameRate::new(30, 1)).unwrap();
+    assert_eq!(src.info().rate, FrameRate::new(30, 1));
+    let mut dlib = DlibLandmarks::new(None).unwrap();
+    let mut frame = RgbImage::new(1, 1);
+    let mut openings = Vec::new();
+    let mut n = 0;
+    while src.read_frame(&mut frame).unwrap() {
+        if n % 6 == 3 {
+            let f = dlib.faces(&frame)[0];
+            // The inside of the mouth is dark: the poor animation's cavity.
+            let m = inner_mouth_mask(frame.width(), frame.height(), &f.landmarks, -1);
+            if f.landmarks.inner_opening() > 8.0 && mask::count(&m) > 30 {
+                let lum: f64 = frame
+                    .pixels()
+                    .zip(m.pixels())
+                    .filter(|(_, v)| v.0[0] >= 128)
+                    .map(|(p, _)| p.0.iter().map(|&c| c as f64).sum::<f64>() / 3.0)
+                    .sum::<f64>()
+                    / mask::count(&m) as f64;
+                assert!(lum < 90.0, "frame {n}: inner mouth luminance {lum}");
+            }
+            openings.push(f.landmarks.inner_opening());
+        }
+        n += 1;
+    }
+    assert_eq!(n, 81);
+    let (lo, hi) = openings
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), &o| (a.min(o), b.max(o)));
+    assert!(
+        hi - lo > 10.0,
+        "the mouth opens and closes: openings {openings:?}"
+    );
+}
