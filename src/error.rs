@@ -54,9 +54,11 @@ pub enum Error {
         message: String,
     },
     /// The landmark model file is missing or damaged.
-    #[error("landmark model {path}: {what}; install it with `apt-get install libdlib-data` \
+    #[error(
+        "landmark model {path}: {what}; install it with `apt-get install libdlib-data` \
              (it provides /usr/share/dlib/shape_predictor_68_face_landmarks.dat), or pass --model \
-             / set INNERMOUTH_LANDMARK_MODEL")]
+             / set INNERMOUTH_LANDMARK_MODEL"
+    )]
     LandmarkModel {
         /// The model path tried.
         path: PathBuf,
@@ -87,6 +89,48 @@ pub enum Error {
         /// serde_json's error.
         #[source]
         source: serde_json::Error,
+    },
+    // --- db ---
+    /// A database file is not a database, is of another version, is truncated
+    /// or its structure is inconsistent.
+    #[error("database {path}: {what}")]
+    DbFormat {
+        /// The database file.
+        path: PathBuf,
+        /// What is wrong, with the offending value and what was expected.
+        what: String,
+    },
+    /// A checksum in a database file does not match its content (the file is
+    /// damaged); nothing from the damaged part is ever returned.
+    #[error("database {path}: checksum mismatch in {part} (stored {stored:08x}, computed {computed:08x}); the file is damaged, rebuild it")]
+    DbChecksum {
+        /// The database file.
+        path: PathBuf,
+        /// Which part: "header", "metadata", "image 12", ...
+        part: String,
+        /// The checksum stored in the file.
+        stored: u32,
+        /// The checksum of the bytes read.
+        computed: u32,
+    },
+    /// A syllable-group annotation file has a bad line.
+    #[error("annotation {path}, line {line}: {what}")]
+    Annotation {
+        /// The annotation file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong and what was expected.
+        what: String,
+    },
+    /// A syllable-group annotation is well-formed but does not cover the
+    /// groups correctly (missing, repeated or overlapping groups).
+    #[error("annotation {path}: {what}")]
+    AnnotationGroups {
+        /// The annotation file.
+        path: PathBuf,
+        /// Which groups are missing or overlap.
+        what: String,
     },
 }
 

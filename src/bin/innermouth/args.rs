@@ -17,4 +17,6 @@ pub struct Cli {
 pub enum Command {
     /// Print the version.
     Version,
+    /// Inspect, view and build image databases (.imdb).
+    Db(crate::cmd_db::DbArgs),
 }

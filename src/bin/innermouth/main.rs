@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 mod args;
+mod cmd_db;
 
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
@@ -33,5 +34,6 @@ fn run(cli: args::Cli) -> anyhow::Result<()> {
             println!("innermouth {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        args::Command::Db(a) => cmd_db::run(a),
     }
 }
