@@ -26,6 +26,9 @@ pub struct SheetOptions {
     pub columns: u32,
     /// Scale of each cell relative to the stored image. Default: 0.5.
     pub scale: f32,
+    /// Colour under transparent pixels; `None` draws a checkerboard.
+    /// Default: `None`.
+    pub background: Option<[u8; 3]>,
 }
 
 impl Default for SheetOptions {
@@ -36,6 +39,7 @@ impl Default for SheetOptions {
             max: 48,
             columns: 8,
             scale: 0.5,
+            background: None,
         }
     }
 }
@@ -113,15 +117,19 @@ pub fn contact_sheet(db: &Database, opts: &SheetOptions) -> Result<RgbaImage> {
         let x0 = GUTTER + (k as u32 % cols) * (cw + GUTTER);
         let y0 = GUTTER + (k as u32 / cols) * (ch + GUTTER);
         for (x, y, p) in small.enumerate_pixels() {
-            let checker = if ((x / 8) + (y / 8)) % 2 == 0 {
+            let checker: u8 = if ((x / 8) + (y / 8)) % 2 == 0 {
                 200
             } else {
                 150
             };
+            let bg = opts.background.unwrap_or([checker; 3]);
             let a = f32::from(p[3]) / 255.0;
-            let mix =
-                |c: u8| (f32::from(c) * a + f32::from(checker as u8) * (1.0 - a)).round() as u8;
-            sheet.put_pixel(x0 + x, y0 + y, Rgba([mix(p[0]), mix(p[1]), mix(p[2]), 255]));
+            let mix = |c: u8, b: u8| (f32::from(c) * a + f32::from(b) * (1.0 - a)).round() as u8;
+            sheet.put_pixel(
+                x0 + x,
+                y0 + y,
+                Rgba([mix(p[0], bg[0]), mix(p[1], bg[1]), mix(p[2], bg[2]), 255]),
+            );
         }
     }
     Ok(sheet)

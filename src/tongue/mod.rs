@@ -1,1 +1,4 @@
 //! (tongue: not written yet.)
+
+pub mod procedural;
+pub mod segment;

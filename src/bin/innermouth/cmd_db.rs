@@ -48,13 +48,136 @@ pub enum DbCommand {
         /// Scale of each image.
         #[arg(long, default_value_t = 0.5)]
         scale: f32,
+        /// Colour under transparent pixels as R,G,B (default: a checkerboard).
+        #[arg(long, value_parser = parse_rgb)]
+        background: Option<[u8; 3]>,
     },
+    /// Tongue databases.
+    Tongue(TongueArgs),
+}
+
+/// `innermouth db tongue` arguments.
+#[derive(Debug, Args)]
+pub struct TongueArgs {
+    /// Which tongue database to make.
+    #[command(subcommand)]
+    pub command: TongueCommand,
+}
+
+/// The `db tongue` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum TongueCommand {
+    /// Render the built-in procedural tongue database (all 149 syllable groups).
+    Builtin {
+        /// The database to write (.imdb).
+        #[arg(long)]
+        out: PathBuf,
+        /// Render only these groups (repeatable), e.g. --only "D,A(te),B(ta)".
+        #[arg(long)]
+        only: Vec<String>,
+        /// Brightness multiplier of the tongue.
+        #[arg(long, default_value_t = 1.0)]
+        brightness: f32,
+        /// Strength of the moist specular highlight, 0..1.
+        #[arg(long, default_value_t = 0.45)]
+        specular: f32,
+        /// Strength of the papillae texture, 0..1.
+        #[arg(long, default_value_t = 1.0)]
+        papillae: f32,
+        /// Dorsum colour as R,G,B (sRGB 0..255).
+        #[arg(long, value_parser = parse_rgb)]
+        colour: Option<[u8; 3]>,
+        /// Seed of the texture noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u32,
+    },
+}
+
+fn parse_rgb(s: &str) -> Result<[u8; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("{s:?}: expected R,G,B such as 196,118,124"));
+    }
+    let mut out = [0u8; 3];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = p
+            .parse()
+            .map_err(|_| format!("{s:?}: {p:?} is not a number 0..255"))?;
+    }
+    Ok(out)
+}
+
+fn tongue(args: TongueArgs) -> anyhow::Result<()> {
+    use innermouth::tongue::procedural::{self, Group, TongueStyle};
+    match args.command {
+        TongueCommand::Builtin {
+            out,
+            only,
+            brightness,
+            specular,
+            papillae,
+            colour,
+            seed,
+        } => {
+            let groups: Vec<Group> = if only.is_empty() {
+                procedural::all_groups()
+            } else {
+                only.iter()
+                    .map(|n| {
+                        Group::parse(n).with_context(|| {
+                            format!(
+                                "--only {n:?} is not one of the 149 syllable groups \
+                                 (spelled like \"D,A(te),B(ta)\" or \"C(pe),A(e),D\")"
+                            )
+                        })
+                    })
+                    .collect::<anyhow::Result<_>>()?
+            };
+            let mut style = TongueStyle {
+                brightness,
+                specular,
+                papillae,
+                seed,
+                ..TongueStyle::default()
+            };
+            if let Some(c) = colour {
+                style.dorsum = c;
+            }
+            let bar = progress_bar(groups.len() as u64, "rendering groups");
+            let start = std::time::Instant::now();
+            let summary = procedural::write_database(&out, &groups, &style, |done, _| {
+                bar.set_position(done as u64)
+            })?;
+            bar.finish_and_clear();
+            println!(
+                "{}: {} images, {} groups, {} bytes, {:.1} s",
+                out.display(),
+                summary.entries,
+                groups.len(),
+                summary.file_len,
+                start.elapsed().as_secs_f32()
+            );
+            Ok(())
+        }
+    }
+}
+
+fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {elapsed}/{eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_owned());
+    bar
 }
 
 /// Runs `innermouth db ...`.
 pub fn run(args: DbArgs) -> anyhow::Result<()> {
     match args.command {
         DbCommand::Info { file, verify } => info(&file, verify),
+        DbCommand::Tongue(t) => tongue(t),
         DbCommand::Sheet {
             file,
             out,
@@ -63,6 +186,7 @@ pub fn run(args: DbArgs) -> anyhow::Result<()> {
             max,
             columns,
             scale,
+            background,
         } => {
             innermouth::output::ensure_not_input(&out, &[&file])?;
             let db = Database::open(&file)?;
@@ -72,6 +196,7 @@ pub fn run(args: DbArgs) -> anyhow::Result<()> {
                 max,
                 columns,
                 scale,
+                background,
             };
             let sheet = contact_sheet(&db, &opts)?;
             innermouth::raster::write_png(&out, &sheet)?;

@@ -1,0 +1,903 @@
+//! The built-in tongue database: a parametric tongue animated through the
+//! Table 3 patterns for all 149 syllable groups (METHOD 3.1).
+//!
+//! For users without a tongue capture, the project renders its own tongue
+//! database. The tongue is seen from the front, as through a mouth held open,
+//! in the 241x201 crop of the other databases. It is a parametric surface:
+//!
+//! * **body**: a dome whose cross-section is elliptical, spanning the mouth
+//!   width and running down out of the crop (towards the lower teeth);
+//! * **blade and tip**: the top of the silhouette, an elliptical cap whose
+//!   height ([`Pose::tip_y`]), half-width and roundness move per pose;
+//! * **underside**: when the tip is raised (/t/) or curled back (/r/) the
+//!   camera sees the smooth, redder underside with the frenulum and the two
+//!   lingual veins ([`Pose::underside`] blends the two materials).
+//!
+//! Shading is computed from the surface's height field: a diffuse term, a
+//! tight Blinn-Phong specular highlight broken up by noise (the moist look),
+//! a median groove (a shallow valley along the middle of the dorsum), a
+//! papillae texture (fine filiform grain plus sparse redder fungiform dots,
+//! denser towards the tip and margins) and occlusion darkening at the margins
+//! and for poses deep in the mouth. All noise is a deterministic hash of
+//! coordinates in the tongue's own frame, so the texture moves with the
+//! tongue and the database is reproducible.
+//!
+//! **Animation.** Each of the 14 Table 3 patterns is a short list of key
+//! poses (consonant pose, then vowel pose): /th/ puts the tip against the
+//! upper teeth, /t/ at the alveolar ridge (underside partly visible), /r/
+//! curls it back (underside fully visible), /j/ raises the front of the
+//! dorsum, /e/ shows the dorsum in the middle of the mouth, and hidden states
+//! keep the tongue low (behind the lower teeth), /k/ with the body bunched
+//! back. A syllable group is the concatenation of its patterns' key poses,
+//! framed by the hidden pose at both ends, spread over
+//! [`FRAMES_PER_GROUP`] frames (about 2 s at 30 fps, METHOD 3.1), each key
+//! held briefly and joined by smoothstep transitions.
+//!
+//! Syllable classes and patterns are a local enum here ([`Pattern`]); group
+//! names use the spelling `D,A(te),B(ta)` (classes joined by commas, a
+//! pattern in parentheses after A, B and C).
+
+use std::path::Path;
+
+use crate::db::{DbSummary, DbWriter, Entry, LayerKind, CROP_HEIGHT, CROP_WIDTH};
+use crate::error::{Error, Result};
+use crate::raster::{Rgba, RgbaImage};
+
+/// Frames of one rendered syllable group: about 2 s (METHOD 3.1) at 30 fps.
+pub const FRAMES_PER_GROUP: usize = 60;
+/// Frame rate the built-in database is rendered for.
+pub const FPS: f32 = 30.0;
+/// Number of syllable groups (METHOD 3.1: 4x5 + 4x5x5 + 1x4 + 1x5x5).
+pub const GROUP_COUNT: usize = 149;
+/// The person name stored in the built-in database's entries.
+pub const BUILTIN_PERSON: &str = "builtin";
+
+/// A syllable class of Table 3: consonant state -> vowel state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Class {
+    /// Visible -> visible.
+    A,
+    /// Visible -> hidden.
+    B,
+    /// Hidden -> visible.
+    C,
+    /// Hidden -> hidden.
+    D,
+}
+
+/// One of the 14 tongue-motion patterns of Table 3.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Pattern {
+    /// A: /e/.
+    E,
+    /// A: /th e/.
+    The,
+    /// A: /t e/.
+    Te,
+    /// A: /r e/.
+    Re,
+    /// A: /j e/.
+    Je,
+    /// B: /th a/.
+    Tha,
+    /// B: /t a/.
+    Ta,
+    /// B: /r a/.
+    Ra,
+    /// B: /j a/.
+    Ja,
+    /// C: /p e/.
+    Pe,
+    /// C: /f e/.
+    Fe,
+    /// C: /k e/.
+    Ke,
+    /// C: /h e/.
+    He,
+    /// D: all hidden -> hidden syllables merged.
+    D,
+}
+
+impl Pattern {
+    /// All 14 patterns, A's first.
+    pub const ALL: [Pattern; 14] = [
+        Pattern::E,
+        Pattern::The,
+        Pattern::Te,
+        Pattern::Re,
+        Pattern::Je,
+        Pattern::Tha,
+        Pattern::Ta,
+        Pattern::Ra,
+        Pattern::Ja,
+        Pattern::Pe,
+        Pattern::Fe,
+        Pattern::Ke,
+        Pattern::He,
+        Pattern::D,
+    ];
+
+    /// The pattern's class.
+    #[must_use]
+    pub const fn class(self) -> Class {
+        use Pattern::*;
+        match self {
+            E | The | Te | Re | Je => Class::A,
+            Tha | Ta | Ra | Ja => Class::B,
+            Pe | Fe | Ke | He => Class::C,
+            D => Class::D,
+        }
+    }
+
+    /// The spelling inside a group name: "e", "the", "te", ... ("" for D).
+    #[must_use]
+    pub const fn spelling(self) -> &'static str {
+        use Pattern::*;
+        match self {
+            E => "e",
+            The => "the",
+            Te => "te",
+            Re => "re",
+            Je => "je",
+            Tha => "tha",
+            Ta => "ta",
+            Ra => "ra",
+            Ja => "ja",
+            Pe => "pe",
+            Fe => "fe",
+            Ke => "ke",
+            He => "he",
+            D => "",
+        }
+    }
+
+    /// This pattern as written in a group name: `A(te)`, `D`.
+    #[must_use]
+    pub fn label(self) -> String {
+        match self.class() {
+            Class::D => "D".into(),
+            c => format!("{c:?}({})", self.spelling()),
+        }
+    }
+
+    fn of_class(class: Class) -> impl Iterator<Item = Pattern> {
+        Pattern::ALL.into_iter().filter(move |p| p.class() == class)
+    }
+
+    /// The key poses of this pattern: consonant, then vowel.
+    #[must_use]
+    pub fn key_poses(self) -> Vec<Pose> {
+        use Pattern::*;
+        match self {
+            E => vec![Pose::VOWEL_E],
+            The => vec![Pose::DENTAL, Pose::VOWEL_E],
+            Te => vec![Pose::ALVEOLAR, Pose::VOWEL_E],
+            Re => vec![Pose::RETROFLEX, Pose::VOWEL_E],
+            Je => vec![Pose::PALATAL, Pose::VOWEL_E],
+            Tha => vec![Pose::DENTAL, Pose::HIDDEN],
+            Ta => vec![Pose::ALVEOLAR, Pose::HIDDEN],
+            Ra => vec![Pose::RETROFLEX, Pose::HIDDEN],
+            Ja => vec![Pose::PALATAL, Pose::HIDDEN],
+            Pe | Fe | He => vec![Pose::HIDDEN, Pose::VOWEL_E],
+            Ke => vec![Pose::VELAR, Pose::VOWEL_E],
+            D => vec![Pose::HIDDEN],
+        }
+    }
+}
+
+/// A syllable group: a sequence of patterns that starts and ends hidden.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Group(pub Vec<Pattern>);
+
+impl Group {
+    /// The group's name, e.g. `D,A(te),B(ta)` or `C(pe),A(e),D`.
+    #[must_use]
+    pub fn name(&self) -> String {
+        self.0
+            .iter()
+            .map(|p| p.label())
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+
+    /// Parses a group name; `None` if it is not one of the 149 groups.
+    #[must_use]
+    pub fn parse(name: &str) -> Option<Group> {
+        let mut pats = Vec::new();
+        for part in name.split(',') {
+            let part = part.trim();
+            let p = Pattern::ALL.into_iter().find(|p| p.label() == part)?;
+            pats.push(p);
+        }
+        let g = Group(pats);
+        g.is_valid().then_some(g)
+    }
+
+    /// Whether the group has one of the four forms `C,(B|D)`, `C,A,(B|D)`,
+    /// `D,B`, `D,A,(B|D)` (METHOD 3.1).
+    #[must_use]
+    pub fn is_valid(&self) -> bool {
+        let c: Vec<Class> = self.0.iter().map(|p| p.class()).collect();
+        matches!(
+            c.as_slice(),
+            [Class::C, Class::B | Class::D]
+                | [Class::C, Class::A, Class::B | Class::D]
+                | [Class::D, Class::B]
+                | [Class::D, Class::A, Class::B | Class::D]
+        )
+    }
+
+    /// The group's per-frame poses: [`FRAMES_PER_GROUP`] frames from hidden
+    /// through every pattern's key poses back to hidden.
+    #[must_use]
+    pub fn poses(&self) -> Vec<Pose> {
+        let mut keys = vec![Pose::HIDDEN];
+        for p in &self.0 {
+            for k in p.key_poses() {
+                if keys.last() != Some(&k) {
+                    keys.push(k);
+                }
+            }
+        }
+        if keys.last() != Some(&Pose::HIDDEN) {
+            keys.push(Pose::HIDDEN);
+        }
+        animate(&keys, FRAMES_PER_GROUP)
+    }
+}
+
+/// All 149 syllable groups, in a fixed order: `C,(B|D)`, `C,A,(B|D)`,
+/// `D,B`, `D,A,(B|D)`.
+#[must_use]
+pub fn all_groups() -> Vec<Group> {
+    let ends = || Pattern::of_class(Class::B).chain([Pattern::D]);
+    let mut out = Vec::with_capacity(GROUP_COUNT);
+    for c in Pattern::of_class(Class::C) {
+        for e in ends() {
+            out.push(Group(vec![c, e]));
+        }
+    }
+    for c in Pattern::of_class(Class::C) {
+        for a in Pattern::of_class(Class::A) {
+            for e in ends() {
+                out.push(Group(vec![c, a, e]));
+            }
+        }
+    }
+    for b in Pattern::of_class(Class::B) {
+        out.push(Group(vec![Pattern::D, b]));
+    }
+    for a in Pattern::of_class(Class::A) {
+        for e in ends() {
+            out.push(Group(vec![Pattern::D, a, e]));
+        }
+    }
+    out
+}
+
+/// The names of all 149 groups, in [`all_groups`] order.
+#[must_use]
+pub fn all_group_names() -> Vec<String> {
+    all_groups().iter().map(Group::name).collect()
+}
+
+/// Interpolates key poses over `frames` frames: each key is held for a
+/// third of its interval, transitions use smoothstep. The first and last
+/// frames are exactly the first and last keys.
+#[must_use]
+pub fn animate(keys: &[Pose], frames: usize) -> Vec<Pose> {
+    match (keys.len(), frames) {
+        (_, 0) => return Vec::new(),
+        (0, _) => return Vec::new(),
+        (1, n) => return vec![keys[0]; n],
+        _ => {}
+    }
+    let segments = (keys.len() - 1) as f32;
+    (0..frames)
+        .map(|f| {
+            let t = if frames == 1 {
+                0.0
+            } else {
+                f as f32 / (frames - 1) as f32 * segments
+            };
+            let k = (t.floor() as usize).min(keys.len() - 2);
+            let local = t - k as f32;
+            // hold the first sixth and last sixth of each transition
+            let s = ((local - 1.0 / 6.0) / (4.0 / 6.0)).clamp(0.0, 1.0);
+            let s = s * s * (3.0 - 2.0 * s);
+            keys[k].lerp(&keys[k + 1], s)
+        })
+        .collect()
+}
+
+/// One tongue configuration, in crop pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// Height of the top of the silhouette (the tip, or the dorsum when the
+    /// tip is down), px from the crop's top.
+    pub tip_y: f32,
+    /// Half-width of the body at the bottom of the cap, px.
+    pub half_width: f32,
+    /// Vertical extent of the rounded cap (tip/blade), px: small = blunt and
+    /// flat, large = pointed.
+    pub cap_height: f32,
+    /// 0 = the dorsum (upper surface) faces the camera, 1 = the underside.
+    pub underside: f32,
+    /// Darkening for a tongue deep in the mouth, 0 (lit) to 1 (black).
+    pub depth_shade: f32,
+    /// Relative doming of the cross-section (1 = round, 0.4 = flat).
+    pub doming: f32,
+    /// How much the top of the silhouette recedes into the mouth (0 = the
+    /// tip faces the camera, 1 = the dorsum curves back into the dark).
+    pub recede: f32,
+}
+
+impl Pose {
+    /// Hidden: low behind the lower teeth, in the mouth's shadow.
+    pub const HIDDEN: Pose = Pose {
+        tip_y: 172.0,
+        half_width: 64.0,
+        cap_height: 22.0,
+        underside: 0.0,
+        depth_shade: 0.45,
+        doming: 0.6,
+        recede: 0.7,
+    };
+    /// /k/: body bunched back towards the soft palate, front still low.
+    pub const VELAR: Pose = Pose {
+        tip_y: 150.0,
+        half_width: 58.0,
+        cap_height: 34.0,
+        underside: 0.0,
+        depth_shade: 0.5,
+        doming: 1.0,
+        recede: 0.9,
+    };
+    /// /e/: the dorsum in the middle of the mouth, tip behind the lower teeth.
+    pub const VOWEL_E: Pose = Pose {
+        tip_y: 112.0,
+        half_width: 62.0,
+        cap_height: 34.0,
+        underside: 0.0,
+        depth_shade: 0.12,
+        doming: 0.8,
+        recede: 0.6,
+    };
+    /// /th/: the tip against (between) the upper teeth, flat and wide.
+    pub const DENTAL: Pose = Pose {
+        tip_y: 78.0,
+        half_width: 60.0,
+        cap_height: 34.0,
+        underside: 0.0,
+        depth_shade: 0.0,
+        doming: 0.55,
+        recede: 0.0,
+    };
+    /// /t/: the tip at the alveolar ridge behind the upper teeth; the blade
+    /// rises steeply so the underside shows.
+    pub const ALVEOLAR: Pose = Pose {
+        tip_y: 64.0,
+        half_width: 50.0,
+        cap_height: 40.0,
+        underside: 0.65,
+        depth_shade: 0.08,
+        doming: 0.75,
+        recede: 0.1,
+    };
+    /// /r/: the tip curled back: the underside faces the camera.
+    pub const RETROFLEX: Pose = Pose {
+        tip_y: 70.0,
+        half_width: 46.0,
+        cap_height: 36.0,
+        underside: 1.0,
+        depth_shade: 0.15,
+        doming: 0.9,
+        recede: 0.0,
+    };
+    /// /j/: the front of the dorsum raised to the hard palate: a broad hump.
+    pub const PALATAL: Pose = Pose {
+        tip_y: 84.0,
+        half_width: 66.0,
+        cap_height: 46.0,
+        underside: 0.0,
+        depth_shade: 0.05,
+        doming: 1.0,
+        recede: 0.35,
+    };
+
+    /// Linear interpolation from `self` (t = 0) to `other` (t = 1).
+    #[must_use]
+    pub fn lerp(&self, other: &Pose, t: f32) -> Pose {
+        let l = |a: f32, b: f32| a + (b - a) * t;
+        Pose {
+            tip_y: l(self.tip_y, other.tip_y),
+            half_width: l(self.half_width, other.half_width),
+            cap_height: l(self.cap_height, other.cap_height),
+            underside: l(self.underside, other.underside),
+            depth_shade: l(self.depth_shade, other.depth_shade),
+            doming: l(self.doming, other.doming),
+            recede: l(self.recede, other.recede),
+        }
+    }
+}
+
+/// The look of the rendered tongue: colours, brightness and texture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TongueStyle {
+    /// sRGB colour of the dorsum. Default: (196, 118, 124), a healthy pink
+    /// sampled from the real tongue photos.
+    pub dorsum: [u8; 3],
+    /// sRGB colour of the margins and tip (redder). Default: (204, 96, 106).
+    pub margin: [u8; 3],
+    /// sRGB colour of the underside. Default: (176, 80, 102).
+    pub underside: [u8; 3],
+    /// Brightness multiplier of the whole tongue (METHOD 5 changes it to
+    /// change the mouth's impression). Default: 1.0; valid 0..=3.
+    pub brightness: f32,
+    /// Strength of the moist specular highlight, 0..=1. Default: 0.45.
+    pub specular: f32,
+    /// Strength of the papillae texture, 0..=1. Default: 1.0.
+    pub papillae: f32,
+    /// Depth of the median groove, 0..=1. Default: 1.0.
+    pub groove: f32,
+    /// Seed of the texture noise. Default: 1.
+    pub seed: u32,
+}
+
+impl Default for TongueStyle {
+    fn default() -> Self {
+        TongueStyle {
+            dorsum: [196, 118, 124],
+            margin: [204, 96, 106],
+            underside: [176, 80, 102],
+            brightness: 1.0,
+            specular: 0.45,
+            papillae: 1.0,
+            groove: 1.0,
+            seed: 1,
+        }
+    }
+}
+
+impl TongueStyle {
+    /// Checks the parameters' ranges.
+    pub fn validate(&self) -> Result<()> {
+        let check = |what: &'static str, v: f32, hi: f32| {
+            if (0.0..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(Error::Invalid {
+                    what,
+                    value: v.to_string(),
+                    expected: format!("0..={hi}"),
+                })
+            }
+        };
+        check("tongue brightness", self.brightness, 3.0)?;
+        check("tongue specular strength", self.specular, 1.0)?;
+        check("tongue papillae strength", self.papillae, 1.0)?;
+        check("tongue groove depth", self.groove, 1.0)
+    }
+}
+
+fn hash(x: i32, y: i32, seed: u32) -> f32 {
+    let mut h = (x as u32)
+        .wrapping_mul(0x8da6_b343)
+        .wrapping_add((y as u32).wrapping_mul(0xd816_3841))
+        .wrapping_add(seed.wrapping_mul(0xcb1a_b31f));
+    h ^= h >> 13;
+    h = h.wrapping_mul(0x5bd1_e995);
+    h ^= h >> 15;
+    (h & 0xff_ffff) as f32 / 16_777_215.0
+}
+
+/// Smooth value noise in [0, 1] at scale `cell` px.
+fn value_noise(x: f32, y: f32, cell: f32, seed: u32) -> f32 {
+    let (fx, fy) = (x / cell, y / cell);
+    let (ix, iy) = (fx.floor() as i32, fy.floor() as i32);
+    let (tx, ty) = (fx - ix as f32, fy - iy as f32);
+    let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+    let a = hash(ix, iy, seed);
+    let b = hash(ix + 1, iy, seed);
+    let c = hash(ix, iy + 1, seed);
+    let d = hash(ix + 1, iy + 1, seed);
+    let top = a + (b - a) * sx;
+    let bottom = c + (d - c) * sx;
+    top + (bottom - top) * sy
+}
+
+/// Fungiform papillae: sparse round dots of radius ~1.2 px; returns 0..1.
+fn fungiform(x: f32, y: f32, density: f32, seed: u32) -> f32 {
+    const CELL: f32 = 5.0;
+    let (cx, cy) = ((x / CELL).floor() as i32, (y / CELL).floor() as i32);
+    let mut best: f32 = 0.0;
+    for dy in -1..=1 {
+        for dx in -1..=1 {
+            let (gx, gy) = (cx + dx, cy + dy);
+            if hash(gx, gy, seed ^ 0x55) > density {
+                continue;
+            }
+            let px = (gx as f32 + hash(gx, gy, seed ^ 0x77)) * CELL;
+            let py = (gy as f32 + hash(gx, gy, seed ^ 0x99)) * CELL;
+            let d = ((x - px).powi(2) + (y - py).powi(2)).sqrt();
+            best = best.max((1.0 - d / 1.3).clamp(0.0, 1.0));
+        }
+    }
+    best
+}
+
+fn srgb_to_linear(c: u8) -> f32 {
+    let c = f32::from(c) / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn linear_to_srgb(c: f32) -> u8 {
+    let c = c.clamp(0.0, 1.0);
+    let s = if c <= 0.003_130_8 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0).round() as u8
+}
+
+fn lin3(c: [u8; 3]) -> [f32; 3] {
+    c.map(srgb_to_linear)
+}
+
+fn mix3(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
+    [
+        a[0] + (b[0] - a[0]) * t,
+        a[1] + (b[1] - a[1]) * t,
+        a[2] + (b[2] - a[2]) * t,
+    ]
+}
+
+/// Horizontal centre of the tongue in the crop.
+const CENTRE_X: f32 = (CROP_WIDTH as f32 - 1.0) / 2.0;
+
+/// Exponent of the superellipse of the tip's outline (2 = ellipse).
+const CAP_EXPONENT: f32 = 2.1;
+/// Relative widening of the body per px below the cap.
+const BODY_FLARE: f32 = 0.0012;
+
+/// Geometry of one pose: silhouette and height field.
+struct Shape {
+    pose: Pose,
+}
+
+impl Shape {
+    /// Half-width of the silhouette at row `y`, or `None` above the top.
+    fn half_width(&self, y: f32) -> Option<f32> {
+        let p = &self.pose;
+        let v = y - p.tip_y;
+        if v < 0.0 {
+            return None;
+        }
+        if v < p.cap_height {
+            // superellipse cap: broad and slightly flattened, like a real tip
+            let t = 1.0 - v / p.cap_height;
+            Some(p.half_width * (1.0 - t.powf(CAP_EXPONENT)).powf(1.0 / CAP_EXPONENT))
+        } else {
+            // the body widens towards the front of the mouth
+            Some(p.half_width * (1.0 + BODY_FLARE * (v - p.cap_height)))
+        }
+    }
+
+    /// Coverage in 0..1 (1 px anti-aliasing) and the normalised cross
+    /// coordinate u in -1..1 and distance down from the top v (px).
+    fn sample(&self, x: f32, y: f32) -> Option<(f32, f32, f32)> {
+        let dx = x - CENTRE_X;
+        let hw = self.half_width(y + 0.5).unwrap_or(0.0);
+        if hw <= 0.0 {
+            return None;
+        }
+        let side = (hw - dx.abs() + 0.5).clamp(0.0, 1.0);
+        // vertical anti-aliasing at the top of the cap
+        let top = {
+            let p = &self.pose;
+            let u = (dx / p.half_width).abs().min(1.0);
+            let y_top = p.tip_y
+                + p.cap_height
+                    * (1.0
+                        - (1.0 - u.powf(CAP_EXPONENT))
+                            .max(0.0)
+                            .powf(1.0 / CAP_EXPONENT));
+            (y - y_top + 0.5).clamp(0.0, 1.0)
+        };
+        let cov = side.min(top);
+        if cov <= 0.0 {
+            return None;
+        }
+        Some((cov, (dx / hw).clamp(-1.0, 1.0), y - self.pose.tip_y))
+    }
+
+    /// Height of the surface towards the camera (px), including the groove
+    /// and papillae bumps; used for normals.
+    fn height(&self, x: f32, y: f32, style: &TongueStyle, with_bumps: bool) -> f32 {
+        let p = &self.pose;
+        let Some(hw) = self.half_width(y) else {
+            return 0.0;
+        };
+        let dx = x - CENTRE_X;
+        let u = (dx / hw.max(1.0)).clamp(-1.0, 1.0);
+        let v = y - p.tip_y;
+        let dome = (1.0 - u * u).max(0.0).sqrt() * p.doming * hw * 0.55;
+        // the cap rounds away from the camera near the top edge
+        let cap = {
+            let t = (v / (p.cap_height * 1.6)).clamp(0.0, 1.0);
+            (t * (2.0 - t)).sqrt()
+        };
+        let dorsum = 1.0 - p.underside;
+        // the median groove fades out towards the tip
+        let groove_fade = ((v - 8.0) / 30.0).clamp(0.0, 1.0);
+        let groove =
+            style.groove * dorsum * groove_fade * 1.2 * (-(dx * dx) / (2.0 * 4.0 * 4.0)).exp();
+        // the frenulum: a soft vertical fold on the underside
+        let frenulum = p.underside
+            * ((v - 22.0) / 25.0).clamp(0.0, 1.0)
+            * 2.0
+            * (-(dx * dx) / (2.0 * 2.0 * 2.0)).exp();
+        let bumps = f32::from(u8::from(with_bumps))
+            * style.papillae
+            * dorsum
+            * 0.18
+            * (value_noise(dx, v, 1.3, style.seed) - 0.5);
+        dome * cap - groove + frenulum + bumps
+    }
+}
+
+/// Renders one tongue pose as a 241x201 RGBA layer (straight alpha).
+#[must_use]
+pub fn render(pose: &Pose, style: &TongueStyle) -> RgbaImage {
+    let mut img = RgbaImage::new(CROP_WIDTH, CROP_HEIGHT);
+    render_into(pose, style, &mut img);
+    img
+}
+
+/// Renders into a caller-owned buffer (any size; the tongue is placed as in
+/// the 241x201 crop).
+pub fn render_into(pose: &Pose, style: &TongueStyle, img: &mut RgbaImage) {
+    let shape = Shape { pose: *pose };
+    let dorsum_c = lin3(style.dorsum);
+    let margin_c = lin3(style.margin);
+    let under_c = lin3(style.underside);
+    let coat_c = mix3(dorsum_c, [0.62, 0.42, 0.42], 0.5);
+    let vein_c = lin3([96, 60, 112]);
+    let light = normalize([0.0, -0.45, 1.0]);
+    let half = normalize([light[0], light[1], light[2] + 1.0]);
+    let seed = style.seed;
+    for (x, y, px) in img.enumerate_pixels_mut() {
+        let (xf, yf) = (x as f32, y as f32);
+        let Some((cov, u, v)) = shape.sample(xf, yf) else {
+            *px = Rgba([0, 0, 0, 0]);
+            continue;
+        };
+        // normal from the height field
+        let grad = |bumps: bool| {
+            let hx =
+                shape.height(xf + 0.5, yf, style, bumps) - shape.height(xf - 0.5, yf, style, bumps);
+            let hy =
+                shape.height(xf, yf + 0.5, style, bumps) - shape.height(xf, yf - 0.5, style, bumps);
+            normalize([-hx, -hy, 1.0])
+        };
+        // the bumpy normal shades the papillae, the smooth one carries the
+        // wet film's highlight
+        let n = grad(true);
+        let n_smooth = grad(false);
+        let diffuse = dot(n, light).max(0.0);
+        let dx = xf - CENTRE_X;
+        let under = pose.underside;
+        // material colour
+        let edge = u.abs().powi(3);
+        let tipness = (1.0 - v / 40.0).clamp(0.0, 1.0);
+        let mut c = mix3(dorsum_c, margin_c, (edge + 0.5 * tipness).min(1.0));
+        // whitish coating in the middle of the dorsum, patchy
+        let coat = (1.0 - u.abs() * 1.6).clamp(0.0, 1.0)
+            * ((v - 15.0) / 40.0).clamp(0.0, 1.0)
+            * value_noise(dx, v, 9.0, seed ^ 3);
+        c = mix3(c, coat_c, 0.45 * coat * style.papillae);
+        // papillae: fine filiform grain and fungiform red dots
+        let grain = value_noise(dx, v, 0.9, seed ^ 11) - 0.5;
+        let fung = fungiform(dx, v, 0.12 + 0.35 * (edge + tipness).min(1.0), seed);
+        let tex = style.papillae * (1.0 - under);
+        c = c.map(|k| k * (1.0 + 0.22 * grain * tex));
+        c = mix3(c, margin_c.map(|k| k * 1.1), 0.55 * fung * tex);
+        // underside: smooth, with two lingual veins either side of the middle
+        let mut uc = under_c;
+        let vein = {
+            let side = if dx < 0.0 { 1 } else { 2 };
+            let off = 10.0 + 0.1 * v + 3.0 * (value_noise(side as f32 * 50.0, v, 14.0, seed) - 0.5);
+            let d = (dx.abs() - off).abs();
+            (-(d * d) / (2.0 * 1.1 * 1.1)).exp() * ((v - 14.0) / 24.0).clamp(0.0, 1.0)
+        };
+        uc = mix3(uc, vein_c, 0.4 * vein);
+        c = mix3(c, uc, under);
+        // groove darkening
+        let groove_line = style.groove
+            * (1.0 - under)
+            * ((v - 8.0) / 30.0).clamp(0.0, 1.0)
+            * (-(dx * dx) / (2.0 * 2.6 * 2.6)).exp();
+        c = c.map(|k| k * (1.0 - 0.3 * groove_line));
+        // lighting: diffuse + ambient, occlusion at the margins and depth
+        let receding = 1.0 - 0.75 * pose.recede * (1.0 - v / 55.0).clamp(0.0, 1.0).powf(1.5);
+        let occlusion = (1.0 - 0.55 * u.abs().powi(4)) * (1.0 - pose.depth_shade) * receding;
+        let shade = (0.28 + 0.8 * diffuse) * occlusion * style.brightness;
+        let mut rgb = c.map(|k| k * shade);
+        // moist specular highlight, broken up by noise
+        let wet = (value_noise(dx, v, 3.0, seed ^ 21) - 0.35).clamp(0.0, 1.0) * 1.6;
+        let spec_exp = 60.0 + 40.0 * under;
+        let spec = style.specular
+            * dot(n_smooth, half).max(0.0).powf(spec_exp)
+            * (0.4 + wet)
+            * (1.0 - pose.depth_shade)
+            * receding
+            * style.brightness.min(1.5);
+        // a broad wet sheen on top of the tight highlight
+        let sheen = 0.25
+            * style.specular
+            * dot(n_smooth, half).max(0.0).powf(8.0)
+            * (1.0 - pose.depth_shade)
+            * receding;
+        rgb = rgb.map(|k| k + spec * 0.9 + sheen * k.max(0.05));
+        *px = Rgba([
+            linear_to_srgb(rgb[0]),
+            linear_to_srgb(rgb[1]),
+            linear_to_srgb(rgb[2]),
+            (cov * 255.0).round() as u8,
+        ]);
+    }
+}
+
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn normalize(a: [f32; 3]) -> [f32; 3] {
+    let l = dot(a, a).sqrt().max(1e-9);
+    [a[0] / l, a[1] / l, a[2] / l]
+}
+
+/// Renders `groups` and writes them as a tongue database to `path`
+/// (atomically, one image at a time). `progress` is called after each
+/// group with (groups done, groups total).
+pub fn write_database(
+    path: &Path,
+    groups: &[Group],
+    style: &TongueStyle,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<DbSummary> {
+    style.validate()?;
+    let description = format!(
+        "built-in procedural tongue: {} groups x {FRAMES_PER_GROUP} frames at {FPS} fps; \
+         dorsum {:?}, margin {:?}, underside {:?}, brightness {}, specular {}, papillae {}, \
+         groove {}, seed {}",
+        groups.len(),
+        style.dorsum,
+        style.margin,
+        style.underside,
+        style.brightness,
+        style.specular,
+        style.papillae,
+        style.groove,
+        style.seed
+    );
+    let mut w = DbWriter::create(path, &description)?;
+    let mut img = RgbaImage::new(CROP_WIDTH, CROP_HEIGHT);
+    for (gi, g) in groups.iter().enumerate() {
+        let name = g.name();
+        for (i, pose) in g.poses().iter().enumerate() {
+            render_into(pose, style, &mut img);
+            let mut e = Entry::new(LayerKind::TongueRgba, BUILTIN_PERSON);
+            e.group = Some(name.clone());
+            e.group_index = Some(i as u32);
+            w.push_rgba(e, &img)?;
+        }
+        progress(gi + 1, groups.len());
+    }
+    w.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn there_are_149_distinct_valid_groups() {
+        let groups = all_groups();
+        assert_eq!(groups.len(), GROUP_COUNT);
+        let names: std::collections::HashSet<String> = groups.iter().map(Group::name).collect();
+        assert_eq!(names.len(), GROUP_COUNT);
+        for g in &groups {
+            assert!(g.is_valid());
+            assert_eq!(Group::parse(&g.name()).as_ref(), Some(g));
+        }
+        assert!(names.contains("D,A(te),B(ta)"));
+        assert!(names.contains("C(pe),A(e),D"));
+        assert!(names.contains("D,B(ja)"));
+        assert!(!names.contains("D,D"));
+        assert_eq!(Group::parse("D,D"), None);
+        assert_eq!(Group::parse("A(te),B(ta)"), None);
+        assert_eq!(Group::parse("D,A(xe),D"), None);
+    }
+
+    #[test]
+    fn groups_start_and_end_hidden_and_last_two_seconds() {
+        for g in all_groups() {
+            let poses = g.poses();
+            assert_eq!(poses.len(), FRAMES_PER_GROUP);
+            assert_eq!(poses[0], Pose::HIDDEN);
+            assert_eq!(*poses.last().unwrap(), Pose::HIDDEN);
+            let top = poses.iter().map(|p| p.tip_y).fold(f32::MAX, f32::min);
+            // every group shows the tongue at some point (each has A, B or C)
+            assert!(top < 130.0, "{} never shows the tongue", g.name());
+        }
+        let secs = FRAMES_PER_GROUP as f32 / FPS;
+        assert!((1.5..=2.5).contains(&secs));
+    }
+
+    #[test]
+    fn animation_passes_through_every_key() {
+        let keys = [Pose::HIDDEN, Pose::RETROFLEX, Pose::VOWEL_E, Pose::HIDDEN];
+        let frames = animate(&keys, 60);
+        for k in &keys {
+            assert!(frames.contains(k), "{k:?} is never reached");
+        }
+    }
+
+    #[test]
+    fn patterns_look_different() {
+        let style = TongueStyle::default();
+        let r = render(&Pose::RETROFLEX, &style);
+        let th = render(&Pose::DENTAL, &style);
+        let hidden = render(&Pose::HIDDEN, &style);
+        let top_row = |img: &RgbaImage| {
+            (0..img.height())
+                .find(|&y| (0..img.width()).any(|x| img.get_pixel(x, y)[3] > 128))
+                .unwrap()
+        };
+        assert!(top_row(&th) < 90 && top_row(&hidden) > 160);
+        // the underside (/r/) is darker and bluer than the dorsum (/th/)
+        let mean = |img: &RgbaImage, y0: u32| {
+            let mut s = [0f32; 3];
+            let mut n = 0.0;
+            for y in y0..y0 + 30 {
+                for x in 105..135 {
+                    let p = img.get_pixel(x, y);
+                    if p[3] == 255 {
+                        for c in 0..3 {
+                            s[c] += f32::from(p[c]);
+                        }
+                        n += 1.0;
+                    }
+                }
+            }
+            s.map(|v| v / n)
+        };
+        let (mr, mt) = (mean(&r, 100), mean(&th, 100));
+        assert!(mr[0] + mr[1] < mt[0] + mt[1], "{mr:?} vs {mt:?}");
+        // brightness is a real parameter
+        let bright = render(
+            &Pose::DENTAL,
+            &TongueStyle {
+                brightness: 1.5,
+                ..style.clone()
+            },
+        );
+        assert!(mean(&bright, 100)[0] > mt[0] + 10.0);
+    }
+
+    #[test]
+    fn style_is_validated() {
+        let bad = TongueStyle {
+            brightness: -1.0,
+            ..TongueStyle::default()
+        };
+        assert!(bad.validate().is_err());
+        assert!(TongueStyle::default().validate().is_ok());
+    }
+}
