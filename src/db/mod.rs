@@ -38,6 +38,7 @@
 
 #![allow(unsafe_code)] // one memory map in `Database::open`, see the SAFETY note there
 
+pub mod capture;
 pub mod format;
 pub mod sheet;
 

@@ -67,6 +67,26 @@ pub struct TongueArgs {
 /// The `db tongue` subcommands.
 #[derive(Debug, Subcommand)]
 pub enum TongueCommand {
+    /// Build a tongue database from a capture video and its syllable-group
+    /// annotation (lines "GROUP FIRST LAST", 0-based inclusive frames, e.g.
+    /// "D,A(te),B(ta) 120 181"; all 149 groups, no overlaps).
+    Build {
+        /// The capture video (tongue visible, mouth held open).
+        video: PathBuf,
+        /// The annotation file giving each syllable group's frame range.
+        #[arg(long)]
+        groups: PathBuf,
+        /// The database to write (.imdb).
+        #[arg(long)]
+        out: PathBuf,
+        /// Name of the person filmed (default: the video's file name).
+        #[arg(long)]
+        person: Option<String>,
+        /// Region of the frame to crop as X,Y,W,H (default: the largest
+        /// centred 241:201 region); it is resized to 241x201.
+        #[arg(long, value_parser = parse_rect)]
+        crop: Option<innermouth::db::capture::CropRect>,
+    },
     /// Render the built-in procedural tongue database (all 149 syllable groups).
     Builtin {
         /// The database to write (.imdb).
@@ -107,9 +127,60 @@ fn parse_rgb(s: &str) -> Result<[u8; 3], String> {
     Ok(out)
 }
 
+fn parse_rect(s: &str) -> Result<innermouth::db::capture::CropRect, String> {
+    let v: Vec<u32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<u32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{s:?}: expected X,Y,W,H in px, such as 100,180,320,267"))?;
+    match v[..] {
+        [x, y, width, height] => Ok(innermouth::db::capture::CropRect {
+            x,
+            y,
+            width,
+            height,
+        }),
+        _ => Err(format!("{s:?}: expected four numbers X,Y,W,H")),
+    }
+}
+
 fn tongue(args: TongueArgs) -> anyhow::Result<()> {
+    use innermouth::db::capture;
     use innermouth::tongue::procedural::{self, Group, TongueStyle};
+    use innermouth::tongue::segment::{segment, tongue_layer, SegmentParams};
     match args.command {
+        TongueCommand::Build {
+            video,
+            groups,
+            out,
+            person,
+            crop,
+        } => {
+            innermouth::output::ensure_not_input(&out, &[&video, &groups])?;
+            let spans = capture::read_annotation(&groups, &procedural::all_group_names())?;
+            let total: u64 = spans.iter().map(|s| u64::from(s.last - s.first) + 1).sum();
+            let bar = progress_bar(total, "segmenting frames");
+            let params = SegmentParams::default();
+            let start = std::time::Instant::now();
+            let summary = capture::build_tongue_db(
+                &video,
+                &spans,
+                &out,
+                &capture::CaptureOptions { person, crop },
+                |mouth| tongue_layer(mouth, &segment(mouth, &params)),
+                |done, _| bar.set_position(done),
+            )?;
+            bar.finish_and_clear();
+            println!(
+                "{}: {} images, {} groups, {} bytes, {:.1} s",
+                out.display(),
+                summary.entries,
+                spans.len(),
+                summary.file_len,
+                start.elapsed().as_secs_f32()
+            );
+            Ok(())
+        }
         TongueCommand::Builtin {
             out,
             only,
