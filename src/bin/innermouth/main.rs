@@ -6,6 +6,8 @@ use clap::Parser;
 
 mod args;
 mod cmd_db;
+mod cmd_landmarks;
+mod progress;
 
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
@@ -30,10 +32,7 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
 
 fn run(cli: args::Cli) -> anyhow::Result<()> {
     match cli.command {
-        args::Command::Version => {
-            println!("innermouth {}", env!("CARGO_PKG_VERSION"));
-            Ok(())
-        }
+        args::Command::Landmarks(a) => cmd_landmarks::run(a),
         args::Command::Db(a) => cmd_db::run(a),
     }
 }
