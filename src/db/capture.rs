@@ -26,18 +26,16 @@
 //! The layer extraction (segmenting the tongue and removing the teeth) is
 //! passed in as a function, so this model-layer module does not depend on
 //! the tongue stage; the binary wires in `tongue::segment`. Frames are
-//! decoded by an `ffmpeg` child process into raw RGB and processed one at a
-//! time, and entries are streamed into a [`DbWriter`], so memory stays at a
+//! decoded by [`FfmpegSource`] and processed one at a time, and entries are streamed into a [`DbWriter`], so memory stays at a
 //! few frames whatever the capture's length.
 
-use std::io::Read;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::path::Path;
 
 use image::imageops::{self, FilterType};
 
 use crate::error::{Error, Result};
 use crate::raster::{RgbImage, RgbaImage};
+use crate::video::{FfmpegSource, FrameSource};
 
 use super::{DbSummary, DbWriter, Entry, LayerKind, SourceFrame, CROP_HEIGHT, CROP_WIDTH};
 
@@ -212,160 +210,6 @@ pub struct CaptureOptions {
     pub crop: Option<CropRect>,
 }
 
-/// Raw RGB frames decoded by an `ffmpeg` child process.
-pub struct FfmpegFrames {
-    path: PathBuf,
-    child: Child,
-    width: u32,
-    height: u32,
-    next: u32,
-}
-
-impl std::fmt::Debug for FfmpegFrames {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("FfmpegFrames")
-            .field("path", &self.path)
-            .field("width", &self.width)
-            .field("height", &self.height)
-            .field("next", &self.next)
-            .finish()
-    }
-}
-
-fn stderr_tail(bytes: &[u8]) -> String {
-    let text = String::from_utf8_lossy(bytes);
-    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
-    lines[lines.len().saturating_sub(3)..].join(" / ")
-}
-
-impl FfmpegFrames {
-    /// Probes `path` with ffprobe and starts decoding it.
-    pub fn open(path: &Path) -> Result<Self> {
-        if !path.is_file() {
-            return Err(Error::Video {
-                path: path.to_path_buf(),
-                what: "cannot read the video".into(),
-                message: "no such file".into(),
-            });
-        }
-        let probe = Command::new("ffprobe")
-            .args([
-                "-v",
-                "error",
-                "-select_streams",
-                "v:0",
-                "-show_entries",
-                "stream=width,height",
-                "-of",
-                "csv=p=0:s=x",
-            ])
-            .arg(path)
-            .output()
-            .map_err(|source| Error::FfmpegMissing {
-                program: "ffprobe",
-                source,
-            })?;
-        let text = String::from_utf8_lossy(&probe.stdout);
-        let dims = text
-            .lines()
-            .next()
-            .and_then(|l| l.trim().split_once('x'))
-            .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)));
-        let Some((width, height)) = dims.filter(|&(w, h)| w > 0 && h > 0) else {
-            return Err(Error::Video {
-                path: path.to_path_buf(),
-                what: "not a readable video (no video stream found)".into(),
-                message: stderr_tail(&probe.stderr),
-            });
-        };
-        let child = Command::new("ffmpeg")
-            .args(["-v", "error", "-nostdin", "-i"])
-            .arg(path)
-            .args(["-map", "0:v:0", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .map_err(|source| Error::FfmpegMissing {
-                program: "ffmpeg",
-                source,
-            })?;
-        Ok(FfmpegFrames {
-            path: path.to_path_buf(),
-            child,
-            width,
-            height,
-            next: 0,
-        })
-    }
-
-    /// Frame width in px.
-    #[must_use]
-    pub fn width(&self) -> u32 {
-        self.width
-    }
-
-    /// Frame height in px.
-    #[must_use]
-    pub fn height(&self) -> u32 {
-        self.height
-    }
-
-    /// Index of the frame the next call to [`read_into`](Self::read_into)
-    /// returns.
-    #[must_use]
-    pub fn position(&self) -> u32 {
-        self.next
-    }
-
-    /// Reads the next frame into `buf` (resized as needed); `Ok(false)` at
-    /// the end of the video.
-    pub fn read_into(&mut self, buf: &mut RgbImage) -> Result<bool> {
-        if buf.dimensions() != (self.width, self.height) {
-            *buf = RgbImage::new(self.width, self.height);
-        }
-        let out = self.child.stdout.as_mut().expect("stdout is piped");
-        let bytes: &mut [u8] = buf;
-        let mut filled = 0;
-        while filled < bytes.len() {
-            match out.read(&mut bytes[filled..]) {
-                Ok(0) => break,
-                Ok(n) => filled += n,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(Error::io("reading frames of", &self.path, e)),
-            }
-        }
-        if filled == bytes.len() {
-            self.next += 1;
-            return Ok(true);
-        }
-        // end of stream: a clean end only if ffmpeg succeeded
-        let status = self
-            .child
-            .wait()
-            .map_err(|e| Error::io("waiting for ffmpeg on", &self.path, e))?;
-        let mut err = Vec::new();
-        if let Some(mut s) = self.child.stderr.take() {
-            let _ = s.read_to_end(&mut err);
-        }
-        if !status.success() || filled != 0 {
-            return Err(Error::Video {
-                path: self.path.clone(),
-                what: format!("decoding failed after {} frames", self.next),
-                message: stderr_tail(&err),
-            });
-        }
-        Ok(false)
-    }
-}
-
-impl Drop for FfmpegFrames {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 /// Builds a tongue database from `video` and its annotation `spans`:
 /// every annotated frame is cropped to 241x201, turned into an RGBA tongue
 /// layer by `extract` (which must remove the teeth) and written to `out`
@@ -379,8 +223,8 @@ pub fn build_tongue_db(
     mut progress: impl FnMut(u64, u64),
 ) -> Result<DbSummary> {
     crate::output::ensure_not_input(out, &[video])?;
-    let mut frames = FfmpegFrames::open(video)?;
-    let (w, h) = (frames.width(), frames.height());
+    let mut frames = FfmpegSource::open(video)?;
+    let (w, h) = (frames.info().width, frames.info().height);
     let crop = options.crop.unwrap_or_else(|| CropRect::centred(w, h));
     if crop.width == 0
         || crop.height == 0
@@ -420,12 +264,13 @@ pub fn build_tongue_db(
     let mut writer = DbWriter::create(out, &description)?;
     let mut frame = RgbImage::new(w, h);
     let mut done = 0u64;
+    let mut position = 0u32; // index of the next frame the source returns
     for span in order {
         for f in span.first..=span.last {
             // skip to frame f
             loop {
-                let at = frames.position();
-                if !frames.read_into(&mut frame)? {
+                let at = position;
+                if !frames.read_frame(&mut frame)? {
                     return Err(Error::AnnotationGroups {
                         path: video.to_path_buf(),
                         what: format!(
@@ -435,6 +280,7 @@ pub fn build_tongue_db(
                         ),
                     });
                 }
+                position += 1;
                 if at == f {
                     break;
                 }
