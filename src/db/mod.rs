@@ -40,6 +40,7 @@
 
 pub mod capture;
 pub mod format;
+pub mod lips;
 pub mod sheet;
 
 use std::fs::File;

@@ -54,6 +54,150 @@ pub enum DbCommand {
     },
     /// Tongue databases.
     Tongue(TongueArgs),
+    /// Lip databases.
+    Lip(LipArgs),
+}
+
+/// `innermouth db lip` arguments.
+#[derive(Debug, Args)]
+pub struct LipArgs {
+    /// Which lip database to make.
+    #[command(subcommand)]
+    pub command: LipCommand,
+}
+
+/// The `db lip` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum LipCommand {
+    /// Build a lip database from ordinary speech videos: landmarks, roll
+    /// removed, scale normalised by the inter-eye distance, crops centred on
+    /// the mouth; blurred, faceless and near-duplicate frames skipped.
+    Build {
+        /// The speech videos.
+        #[arg(required = true)]
+        videos: Vec<PathBuf>,
+        /// The person of each video, in order (give it once per video, or
+        /// not at all to use the file names).
+        #[arg(long)]
+        person: Vec<String>,
+        /// The database to write (.imdb).
+        #[arg(long)]
+        out: PathBuf,
+        /// Inter-eye distance of the working scale, px.
+        #[arg(long, default_value_t = innermouth::db::lips::WORKING_EYE_DISTANCE)]
+        eye_distance: f32,
+        /// Crop size as WxH.
+        #[arg(long, default_value = "241x201")]
+        crop: String,
+        /// Relative blur threshold (fraction of the video's median sharpness).
+        #[arg(long, default_value_t = 0.5)]
+        blur_ratio: f32,
+        /// Near-duplicate threshold (mean absolute grey difference).
+        #[arg(long, default_value_t = 0.75)]
+        duplicate_threshold: f32,
+        /// The dlib 68-point model [default: $INNERMOUTH_LANDMARK_MODEL, else
+        /// /usr/share/dlib/shape_predictor_68_face_landmarks.dat].
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+}
+
+fn lip(args: LipArgs) -> anyhow::Result<()> {
+    use innermouth::db::lips::{build_lip_db, LipBuildOptions, LipSource};
+    let LipCommand::Build {
+        videos,
+        person,
+        out,
+        eye_distance,
+        crop,
+        blur_ratio,
+        duplicate_threshold,
+        model,
+        quiet,
+    } = args.command;
+    if !person.is_empty() && person.len() != videos.len() {
+        anyhow::bail!(
+            "{} --person names for {} videos (give one per video, in order, or none)",
+            person.len(),
+            videos.len()
+        );
+    }
+    let (cw, ch) = crop
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
+        .with_context(|| format!("--crop {crop:?}: expected WxH such as 241x201"))?;
+    let sources: Vec<LipSource> = videos
+        .iter()
+        .enumerate()
+        .map(|(i, v)| LipSource {
+            video: v.clone(),
+            person: person.get(i).cloned().unwrap_or_else(|| {
+                v.file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| format!("person{i}"))
+            }),
+        })
+        .collect();
+    let opts = LipBuildOptions {
+        eye_distance,
+        crop_width: cw,
+        crop_height: ch,
+        blur_ratio,
+        duplicate_threshold,
+        ..LipBuildOptions::default()
+    };
+    let detector = innermouth::face::DlibLandmarks::new(model.as_deref())?;
+    let bar = progress_bar(0, "");
+    if quiet {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let start = std::time::Instant::now();
+    let mut current = usize::MAX;
+    let report = build_lip_db(&sources, &out, &opts, detector, |vi, done, expected| {
+        if vi != current {
+            current = vi;
+            bar.set_message(format!(
+                "{}/{} {}",
+                vi + 1,
+                sources.len(),
+                sources[vi].video.display()
+            ));
+            bar.set_length(expected.unwrap_or(0));
+        }
+        if expected.is_some_and(|e| done > e) {
+            bar.set_length(done);
+        }
+        bar.set_position(done);
+    })?;
+    bar.finish_and_clear();
+    let secs = start.elapsed().as_secs_f32();
+    println!("video\tperson\tframes\tkept\tno-face\tblurred\tduplicates");
+    for r in &report.videos {
+        println!(
+            "{}\t{}\t{}\t{}\t{}\t{}\t{}",
+            r.video.display(),
+            r.person,
+            r.frames,
+            r.kept,
+            r.no_face,
+            r.blurred,
+            r.duplicates
+        );
+    }
+    let mut persons: Vec<&str> = report.videos.iter().map(|r| r.person.as_str()).collect();
+    persons.sort_unstable();
+    persons.dedup();
+    println!(
+        "{}: {} entries, {} persons, {} bytes, built in {secs:.1} s",
+        out.display(),
+        report.summary.entries,
+        persons.len(),
+        report.summary.file_len
+    );
+    Ok(())
 }
 
 /// `innermouth db tongue` arguments.
@@ -249,6 +393,7 @@ pub fn run(args: DbArgs) -> anyhow::Result<()> {
     match args.command {
         DbCommand::Info { file, verify } => info(&file, verify),
         DbCommand::Tongue(t) => tongue(t),
+        DbCommand::Lip(l) => lip(l),
         DbCommand::Sheet {
             file,
             out,

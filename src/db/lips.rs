@@ -1,0 +1,507 @@
+//! Building the lip database from ordinary speech video (METHOD 3.2).
+//!
+//! For every frame of every input video: find the face and its 68 landmarks
+//! (through the [`LandmarkDetector`] seam, tracked with [`FaceTracker`]),
+//! remove the head's roll (the eye line becomes horizontal), scale so that
+//! the inter-eye distance is the working scale's
+//! ([`LipBuildOptions::eye_distance`]), and cut a 241x201 crop centred on the
+//! mouth (the centroid of the outer lip contour) with bilinear sampling. The
+//! landmarks are stored mapped into the crop's coordinates (eyes and brows
+//! fall outside it, at negative y; they are kept, so later stages can
+//! measure scale).
+//!
+//! Frames are skipped, and counted, when
+//!
+//! * no face is found;
+//! * the crop is **blurred**: the variance of the Laplacian of its grey
+//!   levels (the standard focus measure; motion blur and defocus both lower
+//!   it) is below [`LipBuildOptions::min_sharpness`], or below
+//!   [`LipBuildOptions::blur_ratio`] times the median of the video's face
+//!   frames so far (after a warm-up of [`BLUR_WARMUP`] frames). The relative
+//!   test matters: the focus measure depends on the video's resolution and
+//!   contrast (sharp HDTF crops measure 25-190, the soft upscaled
+//!   video-retalking clips 5-9 throughout), so one absolute threshold would
+//!   either keep blurred HDTF frames or reject whole soft videos;
+//! * it **nearly duplicates** an earlier kept crop of the same video: the
+//!   mean absolute difference of 24x20 grey thumbnails is below
+//!   [`LipBuildOptions::duplicate_threshold`] (talking heads hold poses for
+//!   several frames; duplicates add size and no variety to eq. 3's search).
+//!
+//! A person with no usable frame at all is an error naming the person and
+//! the counts, and no database is written.
+
+use std::path::{Path, PathBuf};
+
+use image::imageops::{self, FilterType};
+
+use crate::error::{Error, Result};
+use crate::face::{FaceTracker, LandmarkDetector, Landmarks, TrackerConfig};
+use crate::raster::{GrayImage, Point, RgbImage};
+use crate::video::{FfmpegSource, FrameSource};
+
+use super::{DbSummary, DbWriter, Entry, LayerKind, SourceFrame, CROP_HEIGHT, CROP_WIDTH};
+
+/// Inter-eye distance of the working scale, px: the median measured on the
+/// 512x512 HDTF clips in `shared/data/talking` (108-120 px), the frame size
+/// the paper works at (METHOD 1).
+pub const WORKING_EYE_DISTANCE: f32 = 115.0;
+
+/// Options of [`build_lip_db`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct LipBuildOptions {
+    /// Target inter-eye distance in px. Default: [`WORKING_EYE_DISTANCE`].
+    pub eye_distance: f32,
+    /// Crop width in px. Default: 241 (METHOD 3.2).
+    pub crop_width: u32,
+    /// Crop height in px. Default: 201 (METHOD 3.2).
+    pub crop_height: u32,
+    /// Frames whose crop has a Laplacian variance below this are blurred
+    /// whatever the video. Default: 3 (grey levels squared: a nearly flat
+    /// crop).
+    pub min_sharpness: f32,
+    /// Frames sharper than `min_sharpness` are still blurred below this
+    /// fraction of the video's running median sharpness. Default: 0.5.
+    pub blur_ratio: f32,
+    /// Crops whose thumbnail differs from an earlier kept one of the same
+    /// video by less than this mean absolute grey difference (0-255 scale)
+    /// are duplicates. Default: 0.75 (consecutive HDTF frames differ by
+    /// 1.4-4.7, held poses of the soft clips by 0.4-0.9).
+    pub duplicate_threshold: f32,
+}
+
+impl Default for LipBuildOptions {
+    fn default() -> Self {
+        LipBuildOptions {
+            eye_distance: WORKING_EYE_DISTANCE,
+            crop_width: CROP_WIDTH,
+            crop_height: CROP_HEIGHT,
+            min_sharpness: 3.0,
+            blur_ratio: 0.5,
+            duplicate_threshold: 0.75,
+        }
+    }
+}
+
+impl LipBuildOptions {
+    /// Checks the options' ranges.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.eye_distance > 4.0 && self.eye_distance < 4096.0) {
+            return Err(Error::Invalid {
+                what: "inter-eye distance",
+                value: self.eye_distance.to_string(),
+                expected: "a distance in px between 4 and 4096".into(),
+            });
+        }
+        if self.crop_width < 8
+            || self.crop_height < 8
+            || self.crop_width > 4096
+            || self.crop_height > 4096
+        {
+            return Err(Error::Invalid {
+                what: "lip crop size",
+                value: format!("{}x{}", self.crop_width, self.crop_height),
+                expected: "8..=4096 px per side".into(),
+            });
+        }
+        if !(self.min_sharpness >= 0.0
+            && self.duplicate_threshold >= 0.0
+            && (0.0..=1.0).contains(&self.blur_ratio))
+        {
+            return Err(Error::Invalid {
+                what: "blur/duplicate thresholds",
+                value: format!(
+                    "min sharpness {}, blur ratio {}, duplicate threshold {}",
+                    self.min_sharpness, self.blur_ratio, self.duplicate_threshold
+                ),
+                expected: "thresholds >= 0 and a blur ratio in 0..=1".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One input video and whose speech it is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LipSource {
+    /// The video.
+    pub video: PathBuf,
+    /// The person speaking.
+    pub person: String,
+}
+
+/// What happened to one video's frames.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct LipVideoReport {
+    /// The video.
+    pub video: PathBuf,
+    /// The person.
+    pub person: String,
+    /// Frames decoded.
+    pub frames: u64,
+    /// Crops written to the database.
+    pub kept: u64,
+    /// Frames without a face.
+    pub no_face: u64,
+    /// Frames skipped as blurred.
+    pub blurred: u64,
+    /// Frames skipped as near-duplicates.
+    pub duplicates: u64,
+}
+
+/// The result of [`build_lip_db`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LipBuildReport {
+    /// Per video, in input order.
+    pub videos: Vec<LipVideoReport>,
+    /// The written file.
+    pub summary: DbSummary,
+}
+
+/// A similarity transform from frame to crop: rotation about the mouth
+/// centre, uniform scale, translation to the crop centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MouthAlignment {
+    /// Mouth centre in the frame.
+    pub centre: Point,
+    /// Roll removed, radians (the eye line's angle in the frame).
+    pub roll: f32,
+    /// Crop px per frame px.
+    pub scale: f32,
+    /// Crop size.
+    pub crop: (u32, u32),
+}
+
+impl MouthAlignment {
+    /// The alignment for a face with these landmarks.
+    #[must_use]
+    pub fn from_landmarks(lm: &Landmarks, opts: &LipBuildOptions) -> MouthAlignment {
+        MouthAlignment {
+            centre: lm.centroid(crate::face::idx::OUTER_LIP),
+            roll: lm.eye_roll(),
+            scale: opts.eye_distance / lm.inter_eye_distance().max(1e-3),
+            crop: (opts.crop_width, opts.crop_height),
+        }
+    }
+
+    fn crop_centre(&self) -> Point {
+        Point::new(
+            (self.crop.0 as f32 - 1.0) / 2.0,
+            (self.crop.1 as f32 - 1.0) / 2.0,
+        )
+    }
+
+    /// Maps a frame point into the crop.
+    #[must_use]
+    pub fn to_crop(&self, p: Point) -> Point {
+        let (s, c) = (-self.roll).sin_cos();
+        let (dx, dy) = (p.x - self.centre.x, p.y - self.centre.y);
+        let cc = self.crop_centre();
+        Point::new(
+            cc.x + self.scale * (c * dx - s * dy),
+            cc.y + self.scale * (s * dx + c * dy),
+        )
+    }
+
+    /// Maps a crop point back into the frame.
+    #[must_use]
+    pub fn to_frame(&self, q: Point) -> Point {
+        let (s, c) = self.roll.sin_cos();
+        let cc = self.crop_centre();
+        let (dx, dy) = ((q.x - cc.x) / self.scale, (q.y - cc.y) / self.scale);
+        Point::new(
+            self.centre.x + c * dx - s * dy,
+            self.centre.y + s * dx + c * dy,
+        )
+    }
+
+    /// Cuts the crop out of `frame` into `out` (bilinear, edges clamped).
+    pub fn crop_into(&self, frame: &RgbImage, out: &mut RgbImage) {
+        if out.dimensions() != self.crop {
+            *out = RgbImage::new(self.crop.0, self.crop.1);
+        }
+        let (w, h) = (frame.width() as f32, frame.height() as f32);
+        let (wi, hi) = (frame.width() as usize, frame.height() as usize);
+        let src = frame.as_raw();
+        for (x, y, px) in out.enumerate_pixels_mut() {
+            let p = self.to_frame(Point::new(x as f32, y as f32));
+            let fx = p.x.clamp(0.0, w - 1.0);
+            let fy = p.y.clamp(0.0, h - 1.0);
+            let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+            let (x1, y1) = ((x0 + 1).min(wi - 1), (y0 + 1).min(hi - 1));
+            let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
+            for c in 0..3 {
+                let at = |xx: usize, yy: usize| f32::from(src[(yy * wi + xx) * 3 + c]);
+                let top = at(x0, y0) * (1.0 - tx) + at(x1, y0) * tx;
+                let bottom = at(x0, y1) * (1.0 - tx) + at(x1, y1) * tx;
+                px[c] = (top * (1.0 - ty) + bottom * ty).round() as u8;
+            }
+        }
+    }
+}
+
+/// Variance of the 4-neighbour Laplacian of the grey levels (a focus
+/// measure: higher = sharper).
+#[must_use]
+pub fn sharpness(img: &RgbImage) -> f32 {
+    let g = imageops::grayscale(img);
+    let (w, h) = g.dimensions();
+    if w < 3 || h < 3 {
+        return 0.0;
+    }
+    let (mut sum, mut sum2, mut n) = (0f64, 0f64, 0f64);
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let v = |xx: u32, yy: u32| f64::from(g.get_pixel(xx, yy)[0]);
+            let l = v(x - 1, y) + v(x + 1, y) + v(x, y - 1) + v(x, y + 1) - 4.0 * v(x, y);
+            sum += l;
+            sum2 += l * l;
+            n += 1.0;
+        }
+    }
+    let mean = sum / n;
+    (sum2 / n - mean * mean) as f32
+}
+
+/// Face frames of a video before the relative blur test starts.
+pub const BLUR_WARMUP: usize = 10;
+
+/// Side of the duplicate-test thumbnails.
+const THUMB: (u32, u32) = (24, 20);
+
+fn thumbnail(img: &RgbImage) -> GrayImage {
+    imageops::resize(
+        &imageops::grayscale(img),
+        THUMB.0,
+        THUMB.1,
+        FilterType::Triangle,
+    )
+}
+
+fn median(v: &[f32]) -> f32 {
+    let mut s = v.to_vec();
+    s.sort_by(f32::total_cmp);
+    s[s.len() / 2]
+}
+
+fn mean_abs_diff(a: &GrayImage, b: &GrayImage) -> f32 {
+    let total: u32 = a
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(&x, &y)| u32::from(x.abs_diff(y)))
+        .sum();
+    total as f32 / a.as_raw().len() as f32
+}
+
+/// Builds a lip database from `sources` into `out` (atomically). `detector`
+/// finds the landmarks; `progress` gets (video index, frames done in it,
+/// frames expected in it if known).
+pub fn build_lip_db<D: LandmarkDetector>(
+    sources: &[LipSource],
+    out: &Path,
+    opts: &LipBuildOptions,
+    detector: D,
+    mut progress: impl FnMut(usize, u64, Option<u64>),
+) -> Result<LipBuildReport> {
+    opts.validate()?;
+    if sources.is_empty() {
+        return Err(Error::Invalid {
+            what: "lip database inputs",
+            value: "no videos".into(),
+            expected: "at least one video".into(),
+        });
+    }
+    let videos: Vec<&Path> = sources.iter().map(|s| s.video.as_path()).collect();
+    crate::output::ensure_not_input(out, &videos)?;
+    // Probe every input first, so a bad one fails before any work.
+    let mut opened = Vec::with_capacity(sources.len());
+    for s in sources {
+        opened.push(FfmpegSource::open(&s.video)?);
+    }
+    let description = format!(
+        "lip database: {} videos, {} persons; eye distance {} px, crop {}x{}, \
+         min sharpness {}, blur ratio {}, duplicate threshold {}",
+        sources.len(),
+        {
+            let mut p: Vec<&str> = sources.iter().map(|s| s.person.as_str()).collect();
+            p.sort_unstable();
+            p.dedup();
+            p.len()
+        },
+        opts.eye_distance,
+        opts.crop_width,
+        opts.crop_height,
+        opts.min_sharpness,
+        opts.blur_ratio,
+        opts.duplicate_threshold
+    );
+    let mut writer = DbWriter::create(out, &description)?;
+    let mut tracker = FaceTracker::new(detector, TrackerConfig::default());
+    let mut reports = Vec::with_capacity(sources.len());
+    let mut frame = RgbImage::new(1, 1);
+    let mut crop = RgbImage::new(opts.crop_width, opts.crop_height);
+    for (vi, (source, mut frames)) in sources.iter().zip(opened).enumerate() {
+        tracker.reset();
+        let expected = frames.info().frames;
+        let name = source
+            .video
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| source.video.display().to_string());
+        let mut r = LipVideoReport {
+            video: source.video.clone(),
+            person: source.person.clone(),
+            ..LipVideoReport::default()
+        };
+        let mut kept_thumbs: Vec<GrayImage> = Vec::new();
+        let mut sharp_seen: Vec<f32> = Vec::new();
+        while frames.read_frame(&mut frame)? {
+            let index = r.frames;
+            r.frames += 1;
+            progress(vi, r.frames, expected);
+            let Some(face) = tracker.next_frame(&frame) else {
+                r.no_face += 1;
+                continue;
+            };
+            let lm = face.face.landmarks;
+            let align = MouthAlignment::from_landmarks(&lm, opts);
+            align.crop_into(&frame, &mut crop);
+            let sharp = sharpness(&crop);
+            sharp_seen.push(sharp);
+            let relative_floor = if sharp_seen.len() > BLUR_WARMUP {
+                opts.blur_ratio * median(&sharp_seen)
+            } else {
+                0.0
+            };
+            if sharp < opts.min_sharpness || sharp < relative_floor {
+                r.blurred += 1;
+                continue;
+            }
+            let thumb = thumbnail(&crop);
+            if kept_thumbs
+                .iter()
+                .any(|t| mean_abs_diff(t, &thumb) < opts.duplicate_threshold)
+            {
+                r.duplicates += 1;
+                continue;
+            }
+            kept_thumbs.push(thumb);
+            let mut e = Entry::new(LayerKind::LipRgb, source.person.clone());
+            e.source = Some(SourceFrame {
+                video: name.clone(),
+                frame: u32::try_from(index).unwrap_or(u32::MAX),
+            });
+            e.landmarks = lm.0.iter().map(|&p| align.to_crop(p)).collect();
+            writer.push_rgb(e, &crop)?;
+            r.kept += 1;
+        }
+        reports.push(r);
+    }
+    // every person must have contributed
+    let mut persons: Vec<&str> = sources.iter().map(|s| s.person.as_str()).collect();
+    persons.sort_unstable();
+    persons.dedup();
+    for person in persons {
+        let theirs: Vec<&LipVideoReport> = reports.iter().filter(|r| r.person == person).collect();
+        if theirs.iter().all(|r| r.kept == 0) {
+            let detail: Vec<String> = theirs
+                .iter()
+                .map(|r| {
+                    format!(
+                        "{}: {} frames, {} without a face, {} blurred, {} near-duplicates",
+                        r.video.display(),
+                        r.frames,
+                        r.no_face,
+                        r.blurred,
+                        r.duplicates
+                    )
+                })
+                .collect();
+            return Err(Error::Video {
+                path: theirs[0].video.clone(),
+                what: format!("person {person:?} has no usable frame"),
+                message: detail.join("; "),
+            });
+        }
+    }
+    let summary = writer.finish()?;
+    Ok(LipBuildReport {
+        videos: reports,
+        summary,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn lm_with_eyes(re: Point, le: Point, mouth: Point) -> Landmarks {
+        let mut pts = [mouth; 68];
+        for p in &mut pts[36..42] {
+            *p = re;
+        }
+        for p in &mut pts[42..48] {
+            *p = le;
+        }
+        Landmarks(pts)
+    }
+
+    proptest! {
+        #[test]
+        fn alignment_levels_eyes_scales_and_centres(
+            roll in -0.6f32..0.6, d in 30f32..300.0, mx in 100f32..400.0, my in 100f32..400.0
+        ) {
+            let mouth = Point::new(mx, my);
+            let mid = Point::new(mx, my - d);
+            let (s, c) = roll.sin_cos();
+            let re = Point::new(mid.x - c * d / 2.0, mid.y - s * d / 2.0);
+            let le = Point::new(mid.x + c * d / 2.0, mid.y + s * d / 2.0);
+            let lm = lm_with_eyes(re, le, mouth);
+            let opts = LipBuildOptions::default();
+            let a = MouthAlignment::from_landmarks(&lm, &opts);
+            let (r2, l2, m2) = (a.to_crop(re), a.to_crop(le), a.to_crop(mouth));
+            prop_assert!((r2.y - l2.y).abs() < 1e-2);
+            prop_assert!((r2.distance(l2) - opts.eye_distance).abs() < 1e-2);
+            prop_assert!(r2.x < l2.x);
+            prop_assert!((m2.x - 120.0).abs() < 1e-2 && (m2.y - 100.0).abs() < 1e-2);
+            let back = a.to_frame(m2);
+            prop_assert!(back.distance(mouth) < 1e-2);
+        }
+    }
+
+    #[test]
+    fn crop_samples_the_rotated_frame() {
+        // a frame with a bright dot 20 px right of the mouth centre
+        let mut frame = RgbImage::new(300, 300);
+        frame.put_pixel(170, 150, image::Rgb([255, 255, 255]));
+        let a = MouthAlignment {
+            centre: Point::new(150.0, 150.0),
+            roll: std::f32::consts::FRAC_PI_2, // the eye line points down
+            scale: 1.0,
+            crop: (241, 201),
+        };
+        let mut crop = RgbImage::new(1, 1);
+        a.crop_into(&frame, &mut crop);
+        // removing a 90 degree roll moves the dot from right of the centre to above it
+        let q = a.to_crop(Point::new(170.0, 150.0));
+        assert!(
+            (q.x - 120.0).abs() < 1e-3 && (q.y - 80.0).abs() < 1e-3,
+            "{q:?}"
+        );
+        assert_eq!(crop.get_pixel(120, 80)[0], 255);
+        assert_eq!(crop.get_pixel(140, 100)[0], 0);
+    }
+
+    #[test]
+    fn sharpness_ranks_blur() {
+        let sharp = RgbImage::from_fn(60, 50, |x, y| {
+            let v = if (x / 3 + y / 3) % 2 == 0 { 200 } else { 40 };
+            image::Rgb([v, v, v])
+        });
+        let blurred = imageops::blur(&sharp, 3.0);
+        assert!(sharpness(&sharp) > 10.0 * sharpness(&blurred));
+        let flat = RgbImage::from_pixel(60, 50, image::Rgb([90, 90, 90]));
+        assert_eq!(sharpness(&flat), 0.0);
+    }
+}
