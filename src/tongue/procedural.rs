@@ -496,7 +496,9 @@ fn value_noise(x: f32, y: f32, cell: f32, seed: u32) -> f32 {
     let (fx, fy) = (x / cell, y / cell);
     let (ix, iy) = (fx.floor() as i32, fy.floor() as i32);
     let (tx, ty) = (fx - ix as f32, fy - iy as f32);
-    let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+    // quintic fade: no visible grid, unlike smoothstep
+    let fade = |t: f32| t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
+    let (sx, sy) = (fade(tx), fade(ty));
     let a = hash(ix, iy, seed);
     let b = hash(ix + 1, iy, seed);
     let c = hash(ix, iy + 1, seed);
@@ -504,6 +506,12 @@ fn value_noise(x: f32, y: f32, cell: f32, seed: u32) -> f32 {
     let top = a + (b - a) * sx;
     let bottom = c + (d - c) * sx;
     top + (bottom - top) * sy
+}
+
+/// Two octaves of value noise in [0, 1].
+fn fbm(x: f32, y: f32, cell: f32, seed: u32) -> f32 {
+    0.65 * value_noise(x, y, cell, seed)
+        + 0.35 * value_noise(x + 17.3, y - 9.1, cell * 0.45, seed ^ 0x3c)
 }
 
 /// Fungiform papillae: sparse round dots of radius ~1.2 px; returns 0..1.
@@ -563,7 +571,7 @@ const CENTRE_X: f32 = (CROP_WIDTH as f32 - 1.0) / 2.0;
 /// Exponent of the superellipse of the tip's outline (2 = ellipse).
 const CAP_EXPONENT: f32 = 2.1;
 /// Relative widening of the body per px below the cap.
-const BODY_FLARE: f32 = 0.0012;
+const BODY_FLARE: f32 = 0.0022;
 
 /// Geometry of one pose: silhouette and height field.
 struct Shape {
@@ -699,7 +707,7 @@ pub fn render_into(pose: &Pose, style: &TongueStyle, img: &mut RgbaImage) {
         // whitish coating in the middle of the dorsum, patchy
         let coat = (1.0 - u.abs() * 1.6).clamp(0.0, 1.0)
             * ((v - 15.0) / 40.0).clamp(0.0, 1.0)
-            * value_noise(dx, v, 9.0, seed ^ 3);
+            * fbm(dx, v, 11.0, seed ^ 3);
         c = mix3(c, coat_c, 0.45 * coat * style.papillae);
         // papillae: fine filiform grain and fungiform red dots
         let grain = value_noise(dx, v, 0.9, seed ^ 11) - 0.5;
@@ -721,15 +729,15 @@ pub fn render_into(pose: &Pose, style: &TongueStyle, img: &mut RgbaImage) {
         let groove_line = style.groove
             * (1.0 - under)
             * ((v - 8.0) / 30.0).clamp(0.0, 1.0)
-            * (-(dx * dx) / (2.0 * 2.6 * 2.6)).exp();
-        c = c.map(|k| k * (1.0 - 0.3 * groove_line));
+            * (-(dx * dx) / (2.0 * 3.5 * 3.5)).exp();
+        c = c.map(|k| k * (1.0 - 0.22 * groove_line));
         // lighting: diffuse + ambient, occlusion at the margins and depth
         let receding = 1.0 - 0.75 * pose.recede * (1.0 - v / 55.0).clamp(0.0, 1.0).powf(1.5);
-        let occlusion = (1.0 - 0.55 * u.abs().powi(4)) * (1.0 - pose.depth_shade) * receding;
+        let occlusion = (1.0 - 0.7 * u.abs().powi(3)) * (1.0 - pose.depth_shade) * receding;
         let shade = (0.28 + 0.8 * diffuse) * occlusion * style.brightness;
         let mut rgb = c.map(|k| k * shade);
         // moist specular highlight, broken up by noise
-        let wet = (value_noise(dx, v, 3.0, seed ^ 21) - 0.35).clamp(0.0, 1.0) * 1.6;
+        let wet = (fbm(dx, v, 7.0, seed ^ 21) - 0.3).clamp(0.0, 1.0) * 1.4;
         let spec_exp = 60.0 + 40.0 * under;
         let spec = style.specular
             * dot(n_smooth, half).max(0.0).powf(spec_exp)
