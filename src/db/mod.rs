@@ -18,12 +18,15 @@
 //!   process memory beyond the pages actually touched (the raw pixels at
 //!   most; `benches/db_open.rs` measures it).
 //! * **Per-image checksums are verified lazily**, on an image's first access
-//!   (then remembered), or all at once by [`Database::verify`]. Hashing the
-//!   320 MB of a full lip database at open would read every page from disk
-//!   and cost several hundred ms on a cold cache, far beyond the 100 ms open
-//!   budget; verifying at first access costs about 30 µs per 241x201 RGB
-//!   image and still guarantees that no damaged image is ever returned.
-//!   `innermouth db info --verify` runs the full check.
+//!   (then remembered), or all at once by [`Database::verify`]. The
+//!   trade-off against the 100 ms open budget: hashing all 320 MB of a
+//!   2213-image lip database takes about 40 ms even with the file in the page
+//!   cache (`benches/db_open.rs`: open 3 ms, open + verify 42 ms) and, on a
+//!   cold cache, as long as reading 320 MB from disk, which alone can exceed
+//!   the budget; and it would make every open touch every page. Verifying on
+//!   first access costs about 20 µs per 241x201 RGB image, is paid only for
+//!   images actually used, and still guarantees that no damaged image is
+//!   ever returned. `innermouth db info --verify` runs the full check.
 //! * **Streaming, atomic writing.** [`DbWriter`] writes each image as it is
 //!   pushed (a builder never holds all images in RAM) under a temporary name
 //!   through [`AtomicOutput`](crate::output::AtomicOutput); the metadata and
@@ -204,7 +207,8 @@ impl DbWriter<BufWriter<File>> {
     pub fn create(path: impl AsRef<Path>, description: &str) -> Result<Self> {
         let output = AtomicOutput::new(path.as_ref())?;
         let file = output.create_file()?;
-        let name = output.temp_path().to_path_buf();
+        // errors name the file the user asked for, not the temporary name
+        let name = output.final_path().to_path_buf();
         let mut w =
             DbWriter::from_writer(BufWriter::with_capacity(1 << 20, file), name, description)?;
         w.output = Some(output);
