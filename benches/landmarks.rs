@@ -15,7 +15,9 @@ use innermouth::pipeline::landmarks::{self, LandmarksJob};
 use innermouth::raster::read_rgb;
 
 fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared").join(rel);
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared")
+        .join(rel);
     if p.exists() {
         Some(p)
     } else {
@@ -34,7 +36,9 @@ fn fit(c: &mut Criterion) {
     let face = dlib.detect(&img)[0];
     let mut g = c.benchmark_group("landmarks");
     g.throughput(Throughput::Elements(1));
-    g.bench_function("fit_68_points_per_face", |b| b.iter(|| dlib.fit(&img, &face)));
+    g.bench_function("fit_68_points_per_face", |b| {
+        b.iter(|| dlib.fit(&img, &face))
+    });
     g.bench_function("hog_detect_512x512", |b| b.iter(|| dlib.detect(&img)));
     g.finish();
 }

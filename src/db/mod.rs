@@ -6,7 +6,7 @@
 //! page boundary) and a metadata block describing every entry: its
 //! [`LayerKind`], the person, the source video and frame, the syllable group
 //! and the image's position in it, the teeth opening distance and landmarks in
-//! crop coordinates. The byte layout is documented in [`format`].
+//! crop coordinates. The byte layout is documented in [`format`](mod@format).
 //!
 //! ## Design
 //!
@@ -29,7 +29,7 @@
 //!   ever returned. `innermouth db info --verify` runs the full check.
 //! * **Streaming, atomic writing.** [`DbWriter`] writes each image as it is
 //!   pushed (a builder never holds all images in RAM) under a temporary name
-//!   through [`AtomicOutput`](crate::output::AtomicOutput); the metadata and
+//!   through [`AtomicOutput`]; the metadata and
 //!   the header are written by [`DbWriter::finish`], which syncs and renames.
 //!   Any error (a full disk included) drops the writer, which removes the
 //!   temporary file: a partial database never appears under the final name.
