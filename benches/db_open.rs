@@ -2,7 +2,8 @@
 //! of 241x201 px, with 68 landmarks each). Target: open in at most 100 ms.
 //!
 //! Also measures the first access of one image (its lazy checksum) and, for
-//! comparison, the full `verify()` that open deliberately does not do.
+//! comparison, the full `verify()` that open deliberately does not do. Set
+//! `INNERMOUTH_BENCH_DB=path.imdb` to also time opening a real database.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use innermouth::db::{Database, DbWriter, Entry, LayerKind, SourceFrame};
@@ -53,6 +54,12 @@ fn bench_open(c: &mut Criterion) {
             db.verify().expect("verify");
         })
     });
+    if let Some(real) = std::env::var_os("INNERMOUTH_BENCH_DB") {
+        let real = std::path::PathBuf::from(real);
+        g.bench_function("open_real_database", |b| {
+            b.iter(|| Database::open(&real).expect("open").len())
+        });
+    }
     g.finish();
 }
 

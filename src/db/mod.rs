@@ -20,17 +20,18 @@
 //! * **Per-image checksums are verified lazily**, on an image's first access
 //!   (then remembered), or all at once by [`Database::verify`]. The
 //!   trade-off against the 100 ms open budget: hashing all 320 MB of a
-//!   2213-image lip database takes about 40 ms even with the file in the page
-//!   cache (`benches/db_open.rs`: open 3 ms, open + verify 42 ms) and, on a
-//!   cold cache, as long as reading 320 MB from disk, which alone can exceed
-//!   the budget; and it would make every open touch every page. Verifying on
-//!   first access costs about 20 µs per 241x201 RGB image, is paid only for
+//!   2213-image lip database takes 40-90 ms even with the file in the page
+//!   cache (`benches/db_open.rs` on a noisy 2-core machine: open 3-5 ms,
+//!   open + verify 42-92 ms) and, on a cold cache, as long as reading 320 MB
+//!   from disk, which alone can exceed the budget; and it would make every
+//!   open touch every page. Verifying on first access costs 20-40 µs per
+//!   241x201 RGB image, is paid only for
 //!   images actually used, and still guarantees that no damaged image is
 //!   ever returned. `innermouth db info --verify` runs the full check.
 //! * **Streaming, atomic writing.** [`DbWriter`] writes each image as it is
 //!   pushed (a builder never holds all images in RAM) under a temporary name
-//!   through [`AtomicOutput`]; the metadata and
-//!   the header are written by [`DbWriter::finish`], which syncs and renames.
+//!   through [`AtomicOutput`]; the metadata and the header are written by
+//!   [`DbWriter::finish`], which syncs and renames.
 //!   Any error (a full disk included) drops the writer, which removes the
 //!   temporary file: a partial database never appears under the final name.
 //!
