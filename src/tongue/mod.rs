@@ -11,13 +11,17 @@
 //!   every video frame of a group's span to one of its database images.
 //!   The result, [`plan::TonguePlan`], answers "which group and image at
 //!   frame f" and is written as JSON by `innermouth plan`.
-//! - a procedural tongue (`procedural`, to come), which draws a tongue
-//!   where no database image is available; it consumes the same plan.
+//! - [`procedural`]: the built-in tongue database, all 149 groups drawn
+//!   from a parametric tongue, for users without a tongue capture;
+//! - [`segment`]: tongue / teeth / lips / cavity segmentation of mouth
+//!   images, used to build a tongue database from a capture.
 //!
 //! Planning needs the whole timeline (groups span several syllables), so it
 //! sits in the pipeline's clip-level phase; the per-frame render only asks
 //! the plan.
 
 pub mod plan;
+pub mod procedural;
+pub mod segment;
 
 pub use plan::{eq2_image, FrameTongue, PlannedGroup, Substitution, TonguePlan};

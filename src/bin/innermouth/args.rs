@@ -25,6 +25,8 @@ pub enum Command {
     Animate(crate::cmd_animate::AnimateArgs),
     /// Plan the tongue from a timing file: groups, frames, database images.
     Plan(crate::cmd_plan::PlanArgs),
+    /// Inspect, view and build image databases (.imdb).
+    Db(crate::cmd_db::DbArgs),
 }
 
 /// `innermouth landmarks`.

@@ -6,6 +6,7 @@ use clap::Parser;
 
 mod args;
 mod cmd_animate;
+mod cmd_db;
 mod cmd_landmarks;
 mod cmd_plan;
 mod progress;
@@ -36,5 +37,6 @@ fn run(cli: args::Cli) -> anyhow::Result<()> {
         args::Command::Animate(a) => cmd_animate::run(a),
         args::Command::Landmarks(a) => cmd_landmarks::run(a),
         args::Command::Plan(a) => cmd_plan::run(a),
+        args::Command::Db(a) => cmd_db::run(a),
     }
 }
