@@ -28,7 +28,14 @@
 //!
 //! Why not mean shift or a learned model: this needs no model file, runs in
 //! a few ms per 241x201 crop, and is explainable; the trade-off is that it
-//! assumes the studio's even lighting (as the paper does, section 7).
+//! assumes neutral, even studio lighting (as the paper does, section 7).
+//!
+//! **Known limit.** The hue prior is absolute, so coloured light breaks it:
+//! in `shared/data/tongue/lp_d9_scream.jpg` (golden light off a yellow wall)
+//! the tongue's hue is about 51° against 62° for the skin, above the
+//! clamp, and the tongue comes out as "other". A border-relative threshold
+//! was tried and scored worse on the four labelled photos. Captures must be
+//! filmed under neutral light or white-balanced first.
 
 use std::collections::VecDeque;
 
