@@ -795,15 +795,29 @@ pub fn write_database(
         style.seed
     );
     let mut w = DbWriter::create(path, &description)?;
-    let mut img = RgbaImage::new(CROP_WIDTH, CROP_HEIGHT);
+    // One group at a time (memory stays at one group's 60 frames), its
+    // frames rendered on all cores.
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut frames: Vec<RgbaImage> = Vec::new();
     for (gi, g) in groups.iter().enumerate() {
         let name = g.name();
-        for (i, pose) in g.poses().iter().enumerate() {
-            render_into(pose, style, &mut img);
+        let poses = g.poses();
+        frames.resize_with(poses.len(), || RgbaImage::new(CROP_WIDTH, CROP_HEIGHT));
+        let per = poses.len().div_ceil(threads).max(1);
+        std::thread::scope(|scope| {
+            for (chunk_poses, chunk_frames) in poses.chunks(per).zip(frames.chunks_mut(per)) {
+                scope.spawn(move || {
+                    for (pose, img) in chunk_poses.iter().zip(chunk_frames) {
+                        render_into(pose, style, img);
+                    }
+                });
+            }
+        });
+        for (i, img) in frames.iter().enumerate() {
             let mut e = Entry::new(LayerKind::TongueRgba, BUILTIN_PERSON);
             e.group = Some(name.clone());
             e.group_index = Some(i as u32);
-            w.push_rgba(e, &img)?;
+            w.push_rgba(e, img)?;
         }
         progress(gi + 1, groups.len());
     }
