@@ -77,8 +77,13 @@ fn lip_database_from_two_people() {
         assert!((re.1 - le.1).abs() < 0.05, "{re:?} {le:?}");
         let d = (le.0 - re.0).hypot(le.1 - re.1);
         assert!((d - opts.eye_distance).abs() < 0.05, "{d}");
-        let (mx, my) = eye(48..60);
-        assert!((mx - 120.0).abs() < 0.05 && (my - 100.0).abs() < 0.05);
+        // the mouth corners' midpoint at the crop centre
+        let (l, r) = (e.landmarks[48], e.landmarks[54]);
+        let (mx, my) = ((l.x + r.x) / 2.0, (l.y + r.y) / 2.0);
+        assert!(
+            (mx - 120.0).abs() < 0.05 && (my - 100.0).abs() < 0.05,
+            "{mx} {my}"
+        );
         assert!(e.source.as_ref().unwrap().video.ends_with(".mp4"));
     }
 }

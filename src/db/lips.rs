@@ -5,7 +5,8 @@
 //! remove the head's roll (the eye line becomes horizontal), scale so that
 //! the inter-eye distance is the working scale's
 //! ([`LipBuildOptions::eye_distance`]), and cut a 241x201 crop centred on the
-//! mouth (the centroid of the outer lip contour) with bilinear sampling. The
+//! mouth with bilinear sampling: the shared [`MouthCrop`] (mouth corners at
+//! the centre), so database crops align with the filter's own crops. The
 //! landmarks are stored mapped into the crop's coordinates (eyes and brows
 //! fall outside it, at negative y; they are kept, so later stages can
 //! measure scale).
@@ -35,16 +36,15 @@ use std::path::{Path, PathBuf};
 use image::imageops::{self, FilterType};
 
 use crate::error::{Error, Result};
-use crate::face::{FaceTracker, LandmarkDetector, Landmarks, TrackerConfig};
-use crate::raster::{GrayImage, Point, RgbImage};
+use crate::face::mouth::{MouthCrop, MouthGeometry, WORKING_INTER_EYE};
+use crate::face::{FaceTracker, LandmarkDetector, TrackerConfig};
+use crate::raster::{GrayImage, RgbImage};
 use crate::video::{FfmpegSource, FrameSource};
 
 use super::{DbSummary, DbWriter, Entry, LayerKind, SourceFrame, CROP_HEIGHT, CROP_WIDTH};
 
-/// Inter-eye distance of the working scale, px: the median measured on the
-/// 512x512 HDTF clips in `shared/data/talking` (108-120 px), the frame size
-/// the paper works at (METHOD 1).
-pub const WORKING_EYE_DISTANCE: f32 = 115.0;
+/// Inter-eye distance of the working scale, px (see [`WORKING_INTER_EYE`]).
+pub const WORKING_EYE_DISTANCE: f32 = WORKING_INTER_EYE;
 
 /// Options of [`build_lip_db`].
 #[derive(Debug, Clone, PartialEq)]
@@ -157,84 +157,14 @@ pub struct LipBuildReport {
     pub summary: DbSummary,
 }
 
-/// A similarity transform from frame to crop: rotation about the mouth
-/// centre, uniform scale, translation to the crop centre.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MouthAlignment {
-    /// Mouth centre in the frame.
-    pub centre: Point,
-    /// Roll removed, radians (the eye line's angle in the frame).
-    pub roll: f32,
-    /// Crop px per frame px.
-    pub scale: f32,
-    /// Crop size.
-    pub crop: (u32, u32),
-}
-
-impl MouthAlignment {
-    /// The alignment for a face with these landmarks.
+impl LipBuildOptions {
+    /// The mouth-crop geometry these options describe.
     #[must_use]
-    pub fn from_landmarks(lm: &Landmarks, opts: &LipBuildOptions) -> MouthAlignment {
-        MouthAlignment {
-            centre: lm.centroid(crate::face::idx::OUTER_LIP),
-            roll: lm.eye_roll(),
-            scale: opts.eye_distance / lm.inter_eye_distance().max(1e-3),
-            crop: (opts.crop_width, opts.crop_height),
-        }
-    }
-
-    fn crop_centre(&self) -> Point {
-        Point::new(
-            (self.crop.0 as f32 - 1.0) / 2.0,
-            (self.crop.1 as f32 - 1.0) / 2.0,
-        )
-    }
-
-    /// Maps a frame point into the crop.
-    #[must_use]
-    pub fn to_crop(&self, p: Point) -> Point {
-        let (s, c) = (-self.roll).sin_cos();
-        let (dx, dy) = (p.x - self.centre.x, p.y - self.centre.y);
-        let cc = self.crop_centre();
-        Point::new(
-            cc.x + self.scale * (c * dx - s * dy),
-            cc.y + self.scale * (s * dx + c * dy),
-        )
-    }
-
-    /// Maps a crop point back into the frame.
-    #[must_use]
-    pub fn to_frame(&self, q: Point) -> Point {
-        let (s, c) = self.roll.sin_cos();
-        let cc = self.crop_centre();
-        let (dx, dy) = ((q.x - cc.x) / self.scale, (q.y - cc.y) / self.scale);
-        Point::new(
-            self.centre.x + c * dx - s * dy,
-            self.centre.y + s * dx + c * dy,
-        )
-    }
-
-    /// Cuts the crop out of `frame` into `out` (bilinear, edges clamped).
-    pub fn crop_into(&self, frame: &RgbImage, out: &mut RgbImage) {
-        if out.dimensions() != self.crop {
-            *out = RgbImage::new(self.crop.0, self.crop.1);
-        }
-        let (w, h) = (frame.width() as f32, frame.height() as f32);
-        let (wi, hi) = (frame.width() as usize, frame.height() as usize);
-        let src = frame.as_raw();
-        for (x, y, px) in out.enumerate_pixels_mut() {
-            let p = self.to_frame(Point::new(x as f32, y as f32));
-            let fx = p.x.clamp(0.0, w - 1.0);
-            let fy = p.y.clamp(0.0, h - 1.0);
-            let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
-            let (x1, y1) = ((x0 + 1).min(wi - 1), (y0 + 1).min(hi - 1));
-            let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
-            for c in 0..3 {
-                let at = |xx: usize, yy: usize| f32::from(src[(yy * wi + xx) * 3 + c]);
-                let top = at(x0, y0) * (1.0 - tx) + at(x1, y0) * tx;
-                let bottom = at(x0, y1) * (1.0 - tx) + at(x1, y1) * tx;
-                px[c] = (top * (1.0 - ty) + bottom * ty).round() as u8;
-            }
+    pub fn geometry(&self) -> MouthGeometry {
+        MouthGeometry {
+            width: self.crop_width,
+            height: self.crop_height,
+            inter_eye: self.eye_distance,
         }
     }
 }
@@ -364,8 +294,8 @@ pub fn build_lip_db<D: LandmarkDetector>(
                 continue;
             };
             let lm = face.face.landmarks;
-            let align = MouthAlignment::from_landmarks(&lm, opts);
-            align.crop_into(&frame, &mut crop);
+            let align = MouthCrop::new(&lm, opts.geometry());
+            align.extract_into(&frame, &mut crop);
             let sharp = sharpness(&crop);
             sharp_seen.push(sharp);
             let relative_floor = if sharp_seen.len() > BLUR_WARMUP {
@@ -391,7 +321,7 @@ pub fn build_lip_db<D: LandmarkDetector>(
                 video: name.clone(),
                 frame: u32::try_from(index).unwrap_or(u32::MAX),
             });
-            e.landmarks = lm.0.iter().map(|&p| align.to_crop(p)).collect();
+            e.landmarks = lm.0.iter().map(|&p| align.to_crop.apply(p)).collect();
             writer.push_rgb(e, &crop)?;
             r.kept += 1;
         }
@@ -434,6 +364,8 @@ pub fn build_lip_db<D: LandmarkDetector>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::face::Landmarks;
+    use crate::raster::Point;
     use proptest::prelude::*;
 
     fn lm_with_eyes(re: Point, le: Point, mouth: Point) -> Landmarks {
@@ -459,38 +391,15 @@ mod tests {
             let le = Point::new(mid.x + c * d / 2.0, mid.y + s * d / 2.0);
             let lm = lm_with_eyes(re, le, mouth);
             let opts = LipBuildOptions::default();
-            let a = MouthAlignment::from_landmarks(&lm, &opts);
-            let (r2, l2, m2) = (a.to_crop(re), a.to_crop(le), a.to_crop(mouth));
+            let a = MouthCrop::new(&lm, opts.geometry());
+            let (r2, l2, m2) = (a.to_crop.apply(re), a.to_crop.apply(le), a.to_crop.apply(mouth));
             prop_assert!((r2.y - l2.y).abs() < 1e-2);
             prop_assert!((r2.distance(l2) - opts.eye_distance).abs() < 1e-2);
             prop_assert!(r2.x < l2.x);
             prop_assert!((m2.x - 120.0).abs() < 1e-2 && (m2.y - 100.0).abs() < 1e-2);
-            let back = a.to_frame(m2);
+            let back = a.to_frame().apply(m2);
             prop_assert!(back.distance(mouth) < 1e-2);
         }
-    }
-
-    #[test]
-    fn crop_samples_the_rotated_frame() {
-        // a frame with a bright dot 20 px right of the mouth centre
-        let mut frame = RgbImage::new(300, 300);
-        frame.put_pixel(170, 150, image::Rgb([255, 255, 255]));
-        let a = MouthAlignment {
-            centre: Point::new(150.0, 150.0),
-            roll: std::f32::consts::FRAC_PI_2, // the eye line points down
-            scale: 1.0,
-            crop: (241, 201),
-        };
-        let mut crop = RgbImage::new(1, 1);
-        a.crop_into(&frame, &mut crop);
-        // removing a 90 degree roll moves the dot from right of the centre to above it
-        let q = a.to_crop(Point::new(170.0, 150.0));
-        assert!(
-            (q.x - 120.0).abs() < 1e-3 && (q.y - 80.0).abs() < 1e-3,
-            "{q:?}"
-        );
-        assert_eq!(crop.get_pixel(120, 80)[0], 255);
-        assert_eq!(crop.get_pixel(140, 100)[0], 0);
     }
 
     #[test]
