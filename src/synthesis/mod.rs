@@ -1,1 +1,335 @@
-//! (synthesis: not written yet.)
+//! Re-generating the mouth crop from the lip database: the paper's extended
+//! Visio-lization (METHOD.md 4.4), with an exact search, a fast approximate
+//! one, a better seam and a temporal-coherence term.
+//!
+//! The input crop (241x201 px) is cut into 6x6 patches every 3 px
+//! ([`PATCH_SIZE`], [`PATCH_STEP`]: 50 % overlap). Each patch is replaced by
+//! the database patch of least RGB sum of squared differences (eq. 3) among
+//! every database crop ([`LipCrops`]) and every displacement within
+//! +-[`SynthesisParams::radius`] px of the same position (the paper's
+//! "widened" search window), and the winners are composited
+//! ([`Seam::Average`] as in the paper, or [`Seam::MinErrorCut`]).
+//!
+//! ## Design
+//! * The search ([`search`]) has an obviously-right [`brute_force`] oracle, an
+//!   exact tile-blocked search ([`SearchMode::Exact`]) and an approximate
+//!   tile search over per-tile shortlists of crops ([`SearchMode::Shortlist`]),
+//!   which is what makes a frame fast at the paper's scale (2213 crops, R = 8:
+//!   3.3e9 candidate distances per frame exactly). Its error is measured, not
+//!   assumed: the benches report its mean patch SSD against the exact one.
+//! * [`Resynthesizer`] keeps the previous frame's matches. They seed the next
+//!   frame's shortlists (a patch's crop rarely changes between frames) and feed
+//!   the optional temporal term ([`TemporalCoherence`]): a patch keeps the
+//!   previous frame's source (crop and offset) when that costs at most a
+//!   little more than the new winner, which removes most patch flicker, the
+//!   paper's admitted weakness.
+//! * A keep mask (pixels that must stay the input, e.g. outside the lips) is a
+//!   parameter of the call; patches entirely inside it are not searched.
+//! * Everything per frame writes into buffers owned by the caller or the
+//!   [`Resynthesizer`].
+
+pub mod compose;
+pub mod lipcrops;
+pub mod search;
+
+use std::sync::Arc;
+
+pub use compose::Seam;
+pub use lipcrops::LipCrops;
+pub use search::{brute_force, PatchGrid, PatchMatch, SearchMode};
+
+use crate::error::{Error, Result};
+use crate::raster::{GrayImage, RgbImage};
+
+/// Side of the square patches in px: 6 px, about a third of a tooth
+/// (METHOD.md 4.4).
+pub const PATCH_SIZE: usize = 6;
+
+/// Distance between neighbouring patches in px: 3 px, i.e. 50 % overlap
+/// (METHOD.md 4.4).
+pub const PATCH_STEP: usize = 3;
+
+/// Width of the mouth crops in px (METHOD.md 3.1, 3.2).
+pub const CROP_WIDTH: usize = 241;
+
+/// Height of the mouth crops in px (METHOD.md 3.1, 3.2).
+pub const CROP_HEIGHT: usize = 201;
+
+/// Default search radius R in px. R = 8 is the paper-scale setting the speed
+/// target is set at; the measurements in `benches/synthesis.rs` (mean patch
+/// SSD falls by a shrinking amount from R = 0 to 8 while the cost grows as
+/// (2R + 1)^2) are what this default rests on.
+pub const DEFAULT_RADIUS: usize = 8;
+
+/// Default shortlist length per tile for [`SearchMode::Shortlist`].
+pub const DEFAULT_SHORTLIST: usize = 4;
+
+/// The temporal term: keep the previous frame's source of a patch when its
+/// SSD on the current frame is at most `relative` x (new best) + `absolute`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TemporalCoherence {
+    /// Allowed relative excess over the new best SSD. Default: 0.25.
+    pub relative: f32,
+    /// Allowed absolute excess (SSD units, summed over 108 values).
+    /// Default: 432 (an RMS difference of 2 levels per value).
+    pub absolute: u32,
+}
+
+impl Default for TemporalCoherence {
+    fn default() -> Self {
+        TemporalCoherence {
+            relative: 0.25,
+            absolute: 432,
+        }
+    }
+}
+
+/// Parameters of the re-synthesis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SynthesisParams {
+    /// Search window half-size R in px (offsets -R..=R both ways).
+    /// Default: [`DEFAULT_RADIUS`].
+    pub radius: usize,
+    /// How the search is done. Default: shortlist of [`DEFAULT_SHORTLIST`].
+    pub search: SearchMode,
+    /// How overlapping patches are joined. Default: [`Seam::MinErrorCut`].
+    pub seam: Seam,
+    /// The temporal term, or `None` to treat every frame alone.
+    /// Default: `Some(TemporalCoherence::default())`.
+    pub temporal: Option<TemporalCoherence>,
+}
+
+impl Default for SynthesisParams {
+    fn default() -> Self {
+        SynthesisParams {
+            radius: DEFAULT_RADIUS,
+            search: SearchMode::Shortlist {
+                k: DEFAULT_SHORTLIST,
+            },
+            seam: Seam::MinErrorCut,
+            temporal: Some(TemporalCoherence::default()),
+        }
+    }
+}
+
+/// Figures of one re-synthesised frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrameStats {
+    /// Patches searched (not entirely inside the keep mask).
+    pub patches: usize,
+    /// Mean SSD (eq. 3) of the chosen patches.
+    pub mean_ssd: f64,
+    /// Patches that kept the previous frame's source through the temporal term.
+    pub kept_from_previous: usize,
+}
+
+/// Re-synthesises mouth crops frame after frame, keeping the previous frame's
+/// matches for the temporal term.
+#[derive(Debug)]
+pub struct Resynthesizer {
+    db: Arc<LipCrops>,
+    params: SynthesisParams,
+    grid: PatchGrid,
+    matches: Vec<PatchMatch>,
+    previous: Option<Vec<PatchMatch>>,
+    skip: Vec<bool>,
+    compose: compose::ComposeScratch,
+}
+
+impl Resynthesizer {
+    /// A re-synthesiser over `db` with `params`.
+    pub fn new(db: Arc<LipCrops>, params: SynthesisParams) -> Result<Self> {
+        if params.radius > i8::MAX as usize {
+            return Err(Error::Invalid {
+                what: "synthesis radius",
+                value: params.radius.to_string(),
+                expected: "0..=127 px".into(),
+            });
+        }
+        if let SearchMode::Shortlist { k: 0 } = params.search {
+            return Err(Error::Invalid {
+                what: "synthesis shortlist length",
+                value: "0".into(),
+                expected: "at least 1 crop per tile".into(),
+            });
+        }
+        if let Some(t) = params.temporal {
+            if !(t.relative >= 0.0 && t.relative.is_finite()) {
+                return Err(Error::Invalid {
+                    what: "temporal coherence relative slack",
+                    value: t.relative.to_string(),
+                    expected: "a finite value >= 0".into(),
+                });
+            }
+        }
+        let grid = PatchGrid::new(db.width(), db.height());
+        Ok(Resynthesizer {
+            db,
+            params,
+            grid,
+            matches: Vec::new(),
+            previous: None,
+            skip: Vec::new(),
+            compose: compose::ComposeScratch::default(),
+        })
+    }
+
+    /// The parameters.
+    #[must_use]
+    pub fn params(&self) -> &SynthesisParams {
+        &self.params
+    }
+
+    /// The patch grid of the database's crop size.
+    #[must_use]
+    pub fn grid(&self) -> &PatchGrid {
+        &self.grid
+    }
+
+    /// The matches of the last frame (one per patch, row-major).
+    #[must_use]
+    pub fn matches(&self) -> &[PatchMatch] {
+        &self.matches
+    }
+
+    /// Forgets the previous frame (e.g. at a cut).
+    pub fn reset(&mut self) {
+        self.previous = None;
+    }
+
+    /// Re-synthesises `input` (the database's crop size) into `out`, which is
+    /// reallocated only if its size differs. Pixels where `keep_mask` is 255
+    /// keep the input (values between blend linearly).
+    pub fn resynthesize_into(
+        &mut self,
+        input: &RgbImage,
+        keep_mask: Option<&GrayImage>,
+        out: &mut RgbImage,
+    ) -> Result<FrameStats> {
+        let (w, h) = (self.db.width(), self.db.height());
+        if input.dimensions() != (w as u32, h as u32) {
+            return Err(Error::Invalid {
+                what: "synthesis input crop size",
+                value: format!("{}x{}", input.width(), input.height()),
+                expected: format!("{w}x{h} like the lip database"),
+            });
+        }
+        if let Some(m) = keep_mask {
+            if m.dimensions() != (w as u32, h as u32) {
+                return Err(Error::Invalid {
+                    what: "synthesis keep-mask size",
+                    value: format!("{}x{}", m.width(), m.height()),
+                    expected: format!("{w}x{h} like the input crop"),
+                });
+            }
+        }
+        if out.dimensions() != (w as u32, h as u32) {
+            *out = RgbImage::new(w as u32, h as u32);
+        }
+        let raw = input.as_raw();
+        self.skip.clear();
+        self.skip.resize(self.grid.len(), false);
+        if let Some(m) = keep_mask {
+            for p in 0..self.grid.len() {
+                let (x0, y0) = self.grid.corner(p);
+                self.skip[p] = (y0..y0 + PATCH_SIZE)
+                    .all(|y| (x0..x0 + PATCH_SIZE).all(|x| m.as_raw()[y * w + x] == 255));
+            }
+        }
+        let r = self.params.radius;
+        match self.params.search {
+            SearchMode::BruteForce => {
+                self.matches = brute_force(&self.db, raw, &self.grid, r, &self.skip);
+            }
+            SearchMode::Exact => {
+                search::tile_search(
+                    &self.db,
+                    raw,
+                    &self.grid,
+                    r,
+                    &self.skip,
+                    None,
+                    None,
+                    &mut self.matches,
+                );
+            }
+            SearchMode::Shortlist { k } => {
+                search::tile_search(
+                    &self.db,
+                    raw,
+                    &self.grid,
+                    r,
+                    &self.skip,
+                    Some(k),
+                    self.previous.as_deref(),
+                    &mut self.matches,
+                );
+            }
+        }
+        let mut kept = 0;
+        if let (Some(t), Some(prev)) = (self.params.temporal, &self.previous) {
+            for (p, m) in self.matches.iter_mut().enumerate() {
+                let q = prev[p];
+                if m.is_none() || q.is_none() || (q.image, q.dx, q.dy) == (m.image, m.dx, m.dy) {
+                    continue;
+                }
+                let (x, y) = self.grid.corner(p);
+                let ssd = search::patch_ssd(
+                    raw,
+                    self.db.crop(q.image as usize),
+                    w,
+                    x,
+                    y,
+                    isize::from(q.dx),
+                    isize::from(q.dy),
+                );
+                if f64::from(ssd)
+                    <= f64::from(m.ssd) * (1.0 + f64::from(t.relative)) + f64::from(t.absolute)
+                {
+                    *m = PatchMatch { ssd, ..q };
+                    kept += 1;
+                }
+            }
+        }
+        compose::compose(
+            &self.db,
+            raw,
+            &self.grid,
+            &self.matches,
+            self.params.seam,
+            &mut self.compose,
+            out,
+        );
+        if let Some(m) = keep_mask {
+            compose::apply_keep_mask(raw, m.as_raw(), out);
+        }
+        let searched: Vec<u32> = self
+            .matches
+            .iter()
+            .filter(|m| !m.is_none())
+            .map(|m| m.ssd)
+            .collect();
+        let stats = FrameStats {
+            patches: searched.len(),
+            mean_ssd: if searched.is_empty() {
+                0.0
+            } else {
+                searched.iter().map(|&s| f64::from(s)).sum::<f64>() / searched.len() as f64
+            },
+            kept_from_previous: kept,
+        };
+        self.previous = Some(self.matches.clone());
+        Ok(stats)
+    }
+
+    /// [`Resynthesizer::resynthesize_into`] into a new image.
+    pub fn resynthesize(
+        &mut self,
+        input: &RgbImage,
+        keep_mask: Option<&GrayImage>,
+    ) -> Result<RgbImage> {
+        let mut out = RgbImage::new(input.width(), input.height());
+        self.resynthesize_into(input, keep_mask, &mut out)?;
+        Ok(out)
+    }
+}

@@ -1,0 +1,467 @@
+//! The patch search of eq. (3): for every 6x6 patch of the input crop, the
+//! database crop and the offset within +-R px whose patch has the least RGB
+//! sum of squared differences.
+//!
+//! Three ways to compute it, all returning [`PatchMatch`]es with the same tie
+//! rule (least SSD, then lowest crop index, then lowest dy, then lowest dx):
+//!
+//! * [`brute_force`]: the obvious triple loop, one 108-value distance per
+//!   candidate. The oracle for the others; about 3.3e9 distances per frame at
+//!   the paper's scale, so only for tests and for a subset in the benches.
+//! * tile search over all crops ([`SearchMode::Exact`]): the same minimum,
+//!   computed per tile of patches and per (crop, offset): the per-pixel
+//!   squared differences of the tile's footprint are computed once and summed
+//!   into every patch of the tile, so a pixel shared by four overlapping
+//!   patches is differenced once instead of four times, and the footprint of
+//!   the input and the crop's window stay in L1. Exact, but still
+//!   proportional to crops x offsets.
+//! * tile search over a shortlist ([`SearchMode::Shortlist`]): per tile,
+//!   only the `k` crops whose coarse (3x3-mean) image is closest to the
+//!   input's over the tile at zero offset, plus the crops the previous frame
+//!   used there, are searched, exactly, over the full window. Approximate: the
+//!   error is measured as the mean-SSD gap to the exact search.
+//!
+//! Tiles are independent, so they run in parallel (rayon).
+
+use rayon::prelude::*;
+
+use super::lipcrops::{LipCrops, COARSE_CELL};
+use super::PATCH_SIZE;
+
+/// How the patch search is done.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SearchMode {
+    /// The slow obvious loop ([`brute_force`]); exact.
+    BruteForce,
+    /// Tile search over every database crop; exact (the same matches as
+    /// [`SearchMode::BruteForce`]).
+    Exact,
+    /// Tile search over the `k` crops that are closest to the input over each
+    /// tile at the coarse level (plus the previous frame's crops); approximate.
+    Shortlist {
+        /// Crops searched per tile.
+        k: usize,
+    },
+}
+
+/// The winning source of one patch: database crop `image`, displaced by
+/// (`dx`, `dy`) from the patch's own position, at `ssd` (eq. 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PatchMatch {
+    /// Index of the database crop; [`PatchMatch::NONE`]'s for a patch that
+    /// was not searched (fully inside the keep mask).
+    pub image: u32,
+    /// Horizontal displacement in px, within +-R.
+    pub dx: i8,
+    /// Vertical displacement in px, within +-R.
+    pub dy: i8,
+    /// Sum over the 36 px and 3 channels of the squared difference.
+    pub ssd: u32,
+}
+
+impl PatchMatch {
+    /// No match (a patch that keeps the input).
+    pub const NONE: PatchMatch = PatchMatch {
+        image: u32::MAX,
+        dx: 0,
+        dy: 0,
+        ssd: u32::MAX,
+    };
+
+    /// Whether this is [`PatchMatch::NONE`].
+    #[must_use]
+    pub fn is_none(&self) -> bool {
+        self.image == u32::MAX
+    }
+
+    /// The tie rule: `self` beats `other` if it has less SSD, or equal SSD and
+    /// a lower (image, dy, dx).
+    #[must_use]
+    pub fn better_than(&self, other: &PatchMatch) -> bool {
+        (self.ssd, self.image, self.dy, self.dx) < (other.ssd, other.image, other.dy, other.dx)
+    }
+}
+
+/// Where the patches of a W x H crop are: top-left corners every
+/// [`super::PATCH_STEP`] px, plus one last row/column flush with the border
+/// when the step does not land there, so every pixel is covered.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PatchGrid {
+    /// Left edges of the patch columns.
+    pub xs: Vec<usize>,
+    /// Top edges of the patch rows.
+    pub ys: Vec<usize>,
+}
+
+impl PatchGrid {
+    /// The grid for a crop of `width x height` (both at least the patch size).
+    #[must_use]
+    pub fn new(width: usize, height: usize) -> Self {
+        PatchGrid {
+            xs: positions(width),
+            ys: positions(height),
+        }
+    }
+
+    /// Number of patches.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.xs.len() * self.ys.len()
+    }
+
+    /// Never true.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Top-left corner of patch `p` (row-major patch index).
+    #[must_use]
+    pub fn corner(&self, p: usize) -> (usize, usize) {
+        (self.xs[p % self.xs.len()], self.ys[p / self.xs.len()])
+    }
+}
+
+fn positions(len: usize) -> Vec<usize> {
+    let last = len - PATCH_SIZE;
+    let mut v: Vec<usize> = (0..=last).step_by(super::PATCH_STEP).collect();
+    if *v.last().expect("len >= PATCH_SIZE") != last {
+        v.push(last);
+    }
+    v
+}
+
+/// SSD of the 6x6 patch at (x, y) of `a` and at (x + dx, y + dy) of `b`, both
+/// interleaved RGB of `width` px rows. The caller keeps both inside.
+#[inline]
+pub(crate) fn patch_ssd(
+    a: &[u8],
+    b: &[u8],
+    width: usize,
+    x: usize,
+    y: usize,
+    dx: isize,
+    dy: isize,
+) -> u32 {
+    let mut s = 0u32;
+    for r in 0..PATCH_SIZE {
+        let ia = ((y + r) * width + x) * 3;
+        let ib = (((y + r) as isize + dy) as usize * width + (x as isize + dx) as usize) * 3;
+        for (&p, &q) in a[ia..ia + PATCH_SIZE * 3]
+            .iter()
+            .zip(&b[ib..ib + PATCH_SIZE * 3])
+        {
+            let d = i32::from(p) - i32::from(q);
+            s += (d * d) as u32;
+        }
+    }
+    s
+}
+
+/// Whether offset (dx, dy) keeps the patch at (x, y) inside a W x H crop.
+#[inline]
+fn inside(x: usize, y: usize, dx: isize, dy: isize, w: usize, h: usize) -> bool {
+    let (sx, sy) = (x as isize + dx, y as isize + dy);
+    sx >= 0 && sy >= 0 && sx as usize + PATCH_SIZE <= w && sy as usize + PATCH_SIZE <= h
+}
+
+/// The exact matches of eq. (3) by the obvious loop: every crop, every
+/// offset within +-`radius`, in the order (crop, dy, dx), a candidate
+/// replacing the best only when strictly better. Patches with
+/// `skip[p] == true` get [`PatchMatch::NONE`].
+///
+/// `input` is interleaved RGB of the database's crop size.
+#[must_use]
+pub fn brute_force(
+    db: &LipCrops,
+    input: &[u8],
+    grid: &PatchGrid,
+    radius: usize,
+    skip: &[bool],
+) -> Vec<PatchMatch> {
+    let (w, h) = (db.width(), db.height());
+    let r = radius as isize;
+    (0..grid.len())
+        .into_par_iter()
+        .map(|p| {
+            if skip[p] {
+                return PatchMatch::NONE;
+            }
+            let (x, y) = grid.corner(p);
+            let mut best = PatchMatch::NONE;
+            for i in 0..db.len() {
+                let crop = db.crop(i);
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        if !inside(x, y, dx, dy, w, h) {
+                            continue;
+                        }
+                        let ssd = patch_ssd(input, crop, w, x, y, dx, dy);
+                        if ssd < best.ssd {
+                            best = PatchMatch {
+                                image: i as u32,
+                                dx: dx as i8,
+                                dy: dy as i8,
+                                ssd,
+                            };
+                        }
+                    }
+                }
+            }
+            best
+        })
+        .collect()
+}
+
+/// Patches per tile side (tiles of 8x8 patches: 27x27 px footprints).
+pub(crate) const TILE_PATCHES: usize = 8;
+
+/// A rectangle of patches: columns `k0..k1`, rows `m0..m1` of the grid.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Tile {
+    k0: usize,
+    k1: usize,
+    m0: usize,
+    m1: usize,
+}
+
+pub(crate) fn tiles(grid: &PatchGrid) -> Vec<Tile> {
+    let mut v = Vec::new();
+    for m0 in (0..grid.ys.len()).step_by(TILE_PATCHES) {
+        for k0 in (0..grid.xs.len()).step_by(TILE_PATCHES) {
+            v.push(Tile {
+                k0,
+                k1: (k0 + TILE_PATCHES).min(grid.xs.len()),
+                m0,
+                m1: (m0 + TILE_PATCHES).min(grid.ys.len()),
+            });
+        }
+    }
+    v
+}
+
+/// Reusable per-thread buffers of the tile search.
+#[derive(Default)]
+struct TileScratch {
+    /// Per-pixel SSD over the tile's footprint.
+    pix: Vec<u32>,
+    /// Per-row horizontal patch sums: footprint rows x tile columns.
+    rows: Vec<u32>,
+}
+
+/// Searches `images` (ascending) over all offsets within +-`radius` for the
+/// patches of `tile`, updating `best` (indexed like the grid) where strictly
+/// better, so that the tie rule matches [`brute_force`].
+#[allow(clippy::too_many_arguments)]
+fn search_tile(
+    db: &LipCrops,
+    input: &[u8],
+    grid: &PatchGrid,
+    tile: Tile,
+    images: &[u32],
+    radius: usize,
+    skip: &[bool],
+    best: &mut [PatchMatch],
+    scratch: &mut TileScratch,
+) {
+    let (w, h) = (db.width(), db.height());
+    let nx = grid.xs.len();
+    let fx0 = grid.xs[tile.k0];
+    let fx1 = grid.xs[tile.k1 - 1] + PATCH_SIZE;
+    let fy0 = grid.ys[tile.m0];
+    let fy1 = grid.ys[tile.m1 - 1] + PATCH_SIZE;
+    let fw = fx1 - fx0;
+    let fh = fy1 - fy0;
+    let tk = tile.k1 - tile.k0;
+    scratch.pix.resize(fw * fh, 0);
+    scratch.rows.resize(fh * tk, 0);
+    let any_active = (tile.m0..tile.m1).any(|m| (tile.k0..tile.k1).any(|k| !skip[m * nx + k]));
+    if !any_active {
+        return;
+    }
+    let r = radius as isize;
+    for &img in images {
+        let crop = db.crop(img as usize);
+        for dy in -r..=r {
+            // Footprint rows whose displaced row is inside the crop.
+            let y0 = fy0.max((-dy).max(0) as usize);
+            let y1 = fy1.min((h as isize - dy.max(0)) as usize);
+            if y0 >= y1 {
+                continue;
+            }
+            for dx in -r..=r {
+                let x0 = fx0.max((-dx).max(0) as usize);
+                let x1 = fx1.min((w as isize - dx.max(0)) as usize);
+                if x0 >= x1 {
+                    continue;
+                }
+                // Per-pixel SSD of the valid part of the footprint.
+                for y in y0..y1 {
+                    let ia = (y * w + x0) * 3;
+                    let ib = (((y as isize + dy) as usize) * w + (x0 as isize + dx) as usize) * 3;
+                    let n = x1 - x0;
+                    let a = &input[ia..ia + n * 3];
+                    let b = &crop[ib..ib + n * 3];
+                    let out = &mut scratch.pix[(y - fy0) * fw + (x0 - fx0)..][..n];
+                    pixel_ssd_row(a, b, out);
+                }
+                // Horizontal patch sums per row, then vertical sums per patch.
+                for y in y0..y1 {
+                    let row = &scratch.pix[(y - fy0) * fw..(y - fy0 + 1) * fw];
+                    let hs = &mut scratch.rows[(y - fy0) * tk..(y - fy0 + 1) * tk];
+                    for (k, slot) in (tile.k0..tile.k1).zip(hs.iter_mut()) {
+                        let lx = grid.xs[k] - fx0;
+                        *slot = row[lx..lx + PATCH_SIZE].iter().sum();
+                    }
+                }
+                for m in tile.m0..tile.m1 {
+                    let py = grid.ys[m];
+                    for k in tile.k0..tile.k1 {
+                        let p = m * nx + k;
+                        let px = grid.xs[k];
+                        if skip[p] || !inside(px, py, dx, dy, w, h) {
+                            continue;
+                        }
+                        let mut s = 0u32;
+                        for yy in py - fy0..py - fy0 + PATCH_SIZE {
+                            s += scratch.rows[yy * tk + (k - tile.k0)];
+                        }
+                        if s < best[p].ssd {
+                            best[p] = PatchMatch {
+                                image: img,
+                                dx: dx as i8,
+                                dy: dy as i8,
+                                ssd: s,
+                            };
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `out[x] = sum over the 3 channels of (a - b)^2` for one row of pixels.
+#[inline]
+fn pixel_ssd_row(a: &[u8], b: &[u8], out: &mut [u32]) {
+    for ((pa, pb), o) in a.chunks_exact(3).zip(b.chunks_exact(3)).zip(out.iter_mut()) {
+        let d0 = i32::from(pa[0]) - i32::from(pb[0]);
+        let d1 = i32::from(pa[1]) - i32::from(pb[1]);
+        let d2 = i32::from(pa[2]) - i32::from(pb[2]);
+        *o = (d0 * d0 + d1 * d1 + d2 * d2) as u32;
+    }
+}
+
+/// Ranks crops for a tile by the SSD of their coarse images against the
+/// input's coarse image over the tile's cells, at zero offset; returns the
+/// `k` best (ascending index order).
+fn shortlist_tile(
+    db: &LipCrops,
+    input_coarse: &[u8],
+    grid: &PatchGrid,
+    tile: Tile,
+    k: usize,
+    out: &mut Vec<u32>,
+) {
+    let (cw, ch) = db.coarse_dims();
+    let cx0 = grid.xs[tile.k0] / COARSE_CELL;
+    let cx1 = ((grid.xs[tile.k1 - 1] + PATCH_SIZE) / COARSE_CELL).min(cw);
+    let cy0 = grid.ys[tile.m0] / COARSE_CELL;
+    let cy1 = ((grid.ys[tile.m1 - 1] + PATCH_SIZE) / COARSE_CELL).min(ch);
+    let mut scored: Vec<(u32, u32)> = (0..db.len())
+        .map(|i| {
+            let c = db.coarse(i);
+            let mut s = 0u32;
+            for cy in cy0..cy1 {
+                let a = &input_coarse[(cy * cw + cx0) * 3..(cy * cw + cx1) * 3];
+                let b = &c[(cy * cw + cx0) * 3..(cy * cw + cx1) * 3];
+                for (&p, &q) in a.iter().zip(b) {
+                    let d = i32::from(p) - i32::from(q);
+                    s += (d * d) as u32;
+                }
+            }
+            (s, i as u32)
+        })
+        .collect();
+    let k = k.min(scored.len());
+    if k < scored.len() {
+        scored.select_nth_unstable(k);
+    }
+    out.clear();
+    out.extend(scored[..k].iter().map(|&(_, i)| i));
+}
+
+/// The tile search (exact over all crops, or over per-tile shortlists).
+/// `seed` holds extra crops per patch (e.g. the previous frame's matches)
+/// that join their tile's shortlist.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn tile_search(
+    db: &LipCrops,
+    input: &[u8],
+    grid: &PatchGrid,
+    radius: usize,
+    skip: &[bool],
+    shortlist: Option<usize>,
+    seed: Option<&[PatchMatch]>,
+    out: &mut Vec<PatchMatch>,
+) {
+    let nx = grid.xs.len();
+    let tiles = tiles(grid);
+    let input_coarse = shortlist.map(|_| {
+        let (cw, ch) = db.coarse_dims();
+        let mut c = vec![0u8; cw * ch * 3];
+        super::lipcrops::coarse_means(input, db.width(), cw, ch, &mut c);
+        c
+    });
+    let results: Vec<(Tile, Vec<PatchMatch>)> = tiles
+        .par_iter()
+        .map_init(
+            || (TileScratch::default(), Vec::<u32>::new()),
+            |(scratch, list), &tile| {
+                let mut best = vec![PatchMatch::NONE; grid.len()];
+                match (shortlist, &input_coarse) {
+                    (Some(k), Some(c)) => {
+                        shortlist_tile(db, c, grid, tile, k, list);
+                        if let Some(seed) = seed {
+                            for m in tile.m0..tile.m1 {
+                                for kk in tile.k0..tile.k1 {
+                                    let s = seed[m * nx + kk];
+                                    if !s.is_none() && (s.image as usize) < db.len() {
+                                        list.push(s.image);
+                                    }
+                                }
+                            }
+                        }
+                        list.sort_unstable();
+                        list.dedup();
+                    }
+                    _ => {
+                        list.clear();
+                        list.extend(0..db.len() as u32);
+                    }
+                }
+                search_tile(
+                    db, input, grid, tile, list, radius, skip, &mut best, scratch,
+                );
+                let mut local = Vec::with_capacity((tile.k1 - tile.k0) * (tile.m1 - tile.m0));
+                for m in tile.m0..tile.m1 {
+                    for k in tile.k0..tile.k1 {
+                        local.push(best[m * nx + k]);
+                    }
+                }
+                (tile, local)
+            },
+        )
+        .collect();
+    out.clear();
+    out.resize(grid.len(), PatchMatch::NONE);
+    for (tile, local) in results {
+        let mut it = local.into_iter();
+        for m in tile.m0..tile.m1 {
+            for k in tile.k0..tile.k1 {
+                out[m * nx + k] = it.next().expect("one match per tile patch");
+            }
+        }
+    }
+}
