@@ -92,7 +92,9 @@ pub fn ellipse_mask(width: u32, height: u32) -> GrayImage {
 }
 
 /// One level of the operator: a symmetric 5-point stencil on an `nx x ny`
-/// grid; `diag == 0` marks cells that are not unknowns.
+/// grid stored with a one-cell margin of zeros all round (row stride
+/// `nx + 2`), so the stencil loops have no edge cases and vectorise;
+/// `diag == 0` marks cells that are not unknowns.
 #[derive(Debug, Clone, Default)]
 struct Level {
     nx: usize,
@@ -108,60 +110,66 @@ struct Level {
 }
 
 impl Level {
-    /// y = A x.
+    fn zeros(nx: usize, ny: usize) -> Level {
+        let n = (nx + 2) * (ny + 2);
+        Level {
+            nx,
+            ny,
+            diag: vec![0.0; n],
+            inv_diag: vec![0.0; n],
+            we: vec![0.0; n],
+            ws: vec![0.0; n],
+            active: vec![0.0; n],
+        }
+    }
+
+    fn stride(&self) -> usize {
+        self.nx + 2
+    }
+
+    /// Storage index of logical cell (i, j).
+    fn at(&self, i: usize, j: usize) -> usize {
+        (j + 1) * (self.nx + 2) + i + 1
+    }
+
+    /// y = A x (on the interior; the margin of y is left alone).
     fn apply(&self, x: &[f32], y: &mut [f32]) {
-        let nx = self.nx;
+        let s = self.stride();
         for j in 0..self.ny {
-            let row = j * nx..(j + 1) * nx;
-            for i in row.clone() {
-                let mut s = self.diag[i] * x[i];
-                if i % nx + 1 < nx {
-                    s -= self.we[i] * x[i + 1];
-                }
-                if i % nx > 0 {
-                    s -= self.we[i - 1] * x[i - 1];
-                }
-                if j + 1 < self.ny {
-                    s -= self.ws[i] * x[i + nx];
-                }
-                if j > 0 {
-                    s -= self.ws[i - nx] * x[i - nx];
-                }
-                y[i] = s;
+            let b = (j + 1) * s + 1;
+            let e = b + self.nx;
+            let yr = &mut y[b..e];
+            let (xc, xl, xr) = (&x[b..e], &x[b - 1..e - 1], &x[b + 1..e + 1]);
+            let (xu, xd) = (&x[b - s..e - s], &x[b + s..e + s]);
+            let (d, wc, wl) = (&self.diag[b..e], &self.we[b..e], &self.we[b - 1..e - 1]);
+            let (sc, su) = (&self.ws[b..e], &self.ws[b - s..e - s]);
+            for k in 0..self.nx {
+                yr[k] =
+                    d[k] * xc[k] - wc[k] * xr[k] - wl[k] * xl[k] - sc[k] * xd[k] - su[k] * xu[k];
             }
         }
     }
 
     /// Galerkin coarsening by 2x2 aggregation.
     fn coarsen(&self) -> Level {
-        let (cnx, cny) = (self.nx.div_ceil(2), self.ny.div_ceil(2));
-        let n = cnx * cny;
-        let mut c = Level {
-            nx: cnx,
-            ny: cny,
-            diag: vec![0.0; n],
-            inv_diag: vec![0.0; n],
-            we: vec![0.0; n],
-            ws: vec![0.0; n],
-            active: vec![0.0; n],
-        };
+        let mut c = Level::zeros(self.nx.div_ceil(2), self.ny.div_ceil(2));
         for j in 0..self.ny {
             for i in 0..self.nx {
-                let f = j * self.nx + i;
+                let f = self.at(i, j);
                 if self.active[f] == 0.0 {
                     continue;
                 }
-                let a = (j / 2) * cnx + i / 2;
+                let a = c.at(i / 2, j / 2);
                 c.diag[a] += self.diag[f];
                 c.active[a] = 1.0;
-                if i + 1 < self.nx && self.we[f] != 0.0 {
+                if self.we[f] != 0.0 {
                     if (i + 1) / 2 == i / 2 {
                         c.diag[a] -= 2.0 * self.we[f];
                     } else {
                         c.we[a] += self.we[f];
                     }
                 }
-                if j + 1 < self.ny && self.ws[f] != 0.0 {
+                if self.ws[f] != 0.0 {
                     if (j + 1) / 2 == j / 2 {
                         c.diag[a] -= 2.0 * self.ws[f];
                     } else {
@@ -170,7 +178,7 @@ impl Level {
                 }
             }
         }
-        for a in 0..n {
+        for a in 0..c.diag.len() {
             c.inv_diag[a] = if c.diag[a] > 0.0 {
                 1.0 / c.diag[a]
             } else {
@@ -181,11 +189,11 @@ impl Level {
     }
 
     fn len(&self) -> usize {
-        self.nx * self.ny
+        self.diag.len()
     }
 }
 
-/// Multigrid hierarchy plus scratch vectors per level.
+/// Multigrid hierarchy.
 #[derive(Debug, Clone, Default)]
 struct Hierarchy {
     levels: Vec<Level>,
@@ -193,6 +201,7 @@ struct Hierarchy {
 
 const SMOOTH_SWEEPS: usize = 2;
 const JACOBI_OMEGA: f32 = 0.8;
+const COARSE_SCALE: f32 = 1.6;
 const COARSEST_CELLS: usize = 64;
 const COARSEST_SWEEPS: usize = 30;
 
@@ -206,11 +215,12 @@ struct VScratch {
 impl Hierarchy {
     fn new(fine: Level) -> Self {
         let mut levels = vec![fine];
-        while levels.last().expect("non-empty").len() > COARSEST_CELLS
-            && levels.last().expect("non-empty").nx > 2
-            && levels.last().expect("non-empty").ny > 2
-        {
-            let c = levels.last().expect("non-empty").coarsen();
+        loop {
+            let l = levels.last().expect("non-empty");
+            if l.nx * l.ny <= COARSEST_CELLS || l.nx <= 2 || l.ny <= 2 {
+                break;
+            }
+            let c = l.coarsen();
             levels.push(c);
         }
         Hierarchy { levels }
@@ -227,8 +237,8 @@ impl Hierarchy {
     fn jacobi(l: &Level, x: &mut [f32], b: &[f32], r: &mut [f32], sweeps: usize) {
         for _ in 0..sweeps {
             l.apply(x, r);
-            for i in 0..x.len() {
-                x[i] += JACOBI_OMEGA * l.inv_diag[i] * (b[i] - r[i]);
+            for ((x, r), (b, d)) in x.iter_mut().zip(r.iter()).zip(b.iter().zip(&l.inv_diag)) {
+                *x += JACOBI_OMEGA * d * (b - r);
             }
         }
     }
@@ -259,9 +269,11 @@ impl Hierarchy {
             let (bf, bc) = (&lo[k], &mut hi[0]);
             bc.iter_mut().for_each(|v| *v = 0.0);
             for j in 0..l.ny {
+                let fb = l.at(0, j);
+                let cb = c.at(0, j / 2);
                 for i in 0..l.nx {
-                    let f = j * l.nx + i;
-                    bc[(j / 2) * c.nx + i / 2] += (bf[f] - s.r[k][f]) * l.active[f];
+                    let f = fb + i;
+                    bc[cb + i / 2] += (bf[f] - s.r[k][f]) * l.active[f];
                 }
             }
         }
@@ -271,9 +283,11 @@ impl Hierarchy {
             let (lo, hi) = s.x.split_at_mut(k + 1);
             let (xf, xc) = (&mut lo[k], &hi[0]);
             for j in 0..l.ny {
+                let fb = l.at(0, j);
+                let cb = c.at(0, j / 2);
                 for i in 0..l.nx {
-                    let f = j * l.nx + i;
-                    xf[f] += xc[(j / 2) * c.nx + i / 2] * l.active[f];
+                    let f = fb + i;
+                    xf[f] += COARSE_SCALE * xc[cb + i / 2] * l.active[f];
                 }
             }
             let (x, b, rr) = (&mut s.x[k], &s.b[k], &mut s.r[k]);
@@ -341,16 +355,7 @@ impl Region {
         let (bx0, by0) = ((x0 - 1).max(0), (y0 - 1).max(0));
         let (bx1, by1) = ((x1 + 1).min(fw - 1), (y1 + 1).min(fh - 1));
         let (nx, ny) = ((bx1 - bx0 + 1) as usize, (by1 - by0 + 1) as usize);
-        let n = nx * ny;
-        let mut l = Level {
-            nx,
-            ny,
-            diag: vec![0.0; n],
-            inv_diag: vec![0.0; n],
-            we: vec![0.0; n],
-            ws: vec![0.0; n],
-            active: vec![0.0; n],
-        };
+        let mut l = Level::zeros(nx, ny);
         let mut pixels = 0;
         for j in 0..ny {
             for i in 0..nx {
@@ -359,7 +364,7 @@ impl Region {
                     continue;
                 }
                 pixels += 1;
-                let c = j * nx + i;
+                let c = l.at(i, j);
                 l.active[c] = 1.0;
                 let nb = [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)]
                     .iter()
@@ -583,7 +588,7 @@ impl PoissonBlender {
         }
         let l = &region.hier.levels[0];
         let (nx, ny) = (l.nx, l.ny);
-        let n = nx * ny;
+        let n = l.len();
         let (fw, fh) = (frame.width() as i64, frame.height() as i64);
         let (sw, sh) = (i64::from(source.width()), i64::from(source.height()));
         let (bx, by) = (region.bx as i64, region.by as i64);
@@ -596,10 +601,10 @@ impl PoissonBlender {
 
         // Dirichlet values, with the temporal smoothing of the offset.
         let mut dirichlet = vec![[0f32; 3]; n];
-        let mut is_boundary = vec![false; n];
+        let mut boundary: Vec<(usize, i64, i64)> = Vec::new();
         for j in 0..ny {
             for i in 0..nx {
-                let c = j * nx + i;
+                let c = l.at(i, j);
                 if l.active[c] != 0.0 {
                     continue;
                 }
@@ -612,12 +617,12 @@ impl PoissonBlender {
                             && jj >= 0
                             && (ii as usize) < nx
                             && (jj as usize) < ny
-                            && l.active[jj as usize * nx + ii as usize] != 0.0
+                            && l.active[l.at(ii as usize, jj as usize)] != 0.0
                     });
                 if !touches {
                     continue;
                 }
-                is_boundary[c] = true;
+                boundary.push((c, x, y));
                 let t = target(x, y);
                 dirichlet[c] = [f32::from(t[0]), f32::from(t[1]), f32::from(t[2])];
             }
@@ -626,11 +631,7 @@ impl PoissonBlender {
             if self.offset.len() != n {
                 self.offset = vec![[f32::NAN; 3]; n];
             }
-            for c in 0..n {
-                if !is_boundary[c] {
-                    continue;
-                }
-                let (x, y) = (bx + (c % nx) as i64, by + (c / nx) as i64);
+            for &(c, x, y) in &boundary {
                 let Some(s) = src(x, y) else { continue };
                 for ch in 0..3 {
                     let g = dirichlet[c][ch] - f32::from(s[ch]);
@@ -649,11 +650,7 @@ impl PoissonBlender {
         // Mean boundary offset for the cold start.
         let mut mean = [0f64; 3];
         let mut count = 0usize;
-        for c in 0..n {
-            if !is_boundary[c] {
-                continue;
-            }
-            let (x, y) = (bx + (c % nx) as i64, by + (c / nx) as i64);
+        for &(c, x, y) in &boundary {
             if let Some(s) = src(x, y) {
                 for ch in 0..3 {
                     mean[ch] += f64::from(dirichlet[c][ch]) - f64::from(s[ch]);
@@ -674,7 +671,7 @@ impl PoissonBlender {
             .collect();
         for j in 0..ny {
             for i in 0..nx {
-                let c = j * nx + i;
+                let c = l.at(i, j);
                 if l.active[c] == 0.0 {
                     continue;
                 }
@@ -687,7 +684,7 @@ impl PoissonBlender {
                     if qx < 0 || qy < 0 || qx >= fw || qy >= fh {
                         continue;
                     }
-                    let qc = ((qy - by) as usize) * nx + (qx - bx) as usize;
+                    let qc = l.at((qx - bx) as usize, (qy - by) as usize);
                     let tq = target(qx, qy);
                     let sq = src(qx, qy);
                     for ch in 0..3 {
@@ -751,7 +748,7 @@ impl PoissonBlender {
         }
         for j in 0..ny {
             for i in 0..nx {
-                let c = j * nx + i;
+                let c = l.at(i, j);
                 if l.active[c] == 0.0 {
                     continue;
                 }
