@@ -29,6 +29,7 @@
 //!   [`Resynthesizer`].
 
 pub mod compose;
+pub mod kernel;
 pub mod lipcrops;
 pub mod search;
 

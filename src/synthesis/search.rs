@@ -244,15 +244,22 @@ pub(crate) fn tiles(grid: &PatchGrid) -> Vec<Tile> {
 /// Reusable per-thread buffers of the tile search.
 #[derive(Default)]
 struct TileScratch {
-    /// Per-pixel SSD over the tile's footprint.
-    pix: Vec<u32>,
-    /// Per-row horizontal patch sums: footprint rows x tile columns.
-    rows: Vec<u32>,
+    /// Per-byte squared differences summed over the 3 rows of a cell band.
+    band: Vec<u32>,
+    /// 3x3-cell SSDs over the tile's footprint.
+    cells: Vec<u32>,
 }
 
 /// Searches `images` (ascending) over all offsets within +-`radius` for the
 /// patches of `tile`, updating `best` (indexed like the grid) where strictly
 /// better, so that the tie rule matches [`brute_force`].
+///
+/// Per (crop, offset) the footprint is cut into 3x3 cells aligned with the
+/// tile's first patch; the squared differences are summed down each 3-row
+/// band (contiguous, vectorised), then across each 9-byte cell, and a patch
+/// on the 3-px lattice is the sum of its 2x2 cells. The few patches off the
+/// lattice (the last column or row when W - 6 or H - 6 is not a multiple of
+/// 3) are computed directly.
 #[allow(clippy::too_many_arguments)]
 fn search_tile(
     db: &LipCrops,
@@ -267,89 +274,97 @@ fn search_tile(
 ) {
     let (w, h) = (db.width(), db.height());
     let nx = grid.xs.len();
-    let fx0 = grid.xs[tile.k0];
-    let fx1 = grid.xs[tile.k1 - 1] + PATCH_SIZE;
-    let fy0 = grid.ys[tile.m0];
-    let fy1 = grid.ys[tile.m1 - 1] + PATCH_SIZE;
-    let fw = fx1 - fx0;
-    let fh = fy1 - fy0;
-    let tk = tile.k1 - tile.k0;
-    scratch.pix.resize(fw * fh, 0);
-    scratch.rows.resize(fh * tk, 0);
     let any_active = (tile.m0..tile.m1).any(|m| (tile.k0..tile.k1).any(|k| !skip[m * nx + k]));
     if !any_active {
         return;
     }
+    let cell = COARSE_CELL;
+    let fx0 = grid.xs[tile.k0];
+    let fy0 = grid.ys[tile.m0];
+    let on_lattice_x = |k: usize| (grid.xs[k] - fx0) % cell == 0;
+    let on_lattice_y = |m: usize| (grid.ys[m] - fy0) % cell == 0;
+    // Cells covering the lattice patches of the tile.
+    let ncx = (tile.k0..tile.k1)
+        .filter(|&k| on_lattice_x(k))
+        .map(|k| (grid.xs[k] - fx0) / cell + 2)
+        .max()
+        .unwrap_or(0);
+    let ncy = (tile.m0..tile.m1)
+        .filter(|&m| on_lattice_y(m))
+        .map(|m| (grid.ys[m] - fy0) / cell + 2)
+        .max()
+        .unwrap_or(0);
+    // The tile's searched patches: (index, x, y, cell index or NONE).
+    let patches: Vec<(usize, usize, usize, usize)> = (tile.m0..tile.m1)
+        .flat_map(|m| (tile.k0..tile.k1).map(move |k| (m, k)))
+        .filter(|&(m, k)| !skip[m * nx + k])
+        .map(|(m, k)| {
+            let (px, py) = (grid.xs[k], grid.ys[m]);
+            let ci = if on_lattice_x(k) && on_lattice_y(m) {
+                ((py - fy0) / cell) * ncx + (px - fx0) / cell
+            } else {
+                usize::MAX
+            };
+            (m * nx + k, px, py, ci)
+        })
+        .collect();
+    let row_bytes = ncx * cell * 3;
+    scratch.band.resize(row_bytes, 0);
+    scratch.cells.resize(ncx * ncy, 0);
     let r = radius as isize;
     for &img in images {
         let crop = db.crop(img as usize);
         for dy in -r..=r {
-            // Footprint rows whose displaced row is inside the crop.
-            let y0 = fy0.max((-dy).max(0) as usize);
-            let y1 = fy1.min((h as isize - dy.max(0)) as usize);
-            if y0 >= y1 {
-                continue;
-            }
             for dx in -r..=r {
+                // Valid input pixels: displaced position inside the crop.
                 let x0 = fx0.max((-dx).max(0) as usize);
-                let x1 = fx1.min((w as isize - dx.max(0)) as usize);
-                if x0 >= x1 {
-                    continue;
-                }
-                // Per-pixel SSD of the valid part of the footprint.
-                for y in y0..y1 {
-                    let ia = (y * w + x0) * 3;
-                    let ib = (((y as isize + dy) as usize) * w + (x0 as isize + dx) as usize) * 3;
-                    let n = x1 - x0;
-                    let a = &input[ia..ia + n * 3];
-                    let b = &crop[ib..ib + n * 3];
-                    let out = &mut scratch.pix[(y - fy0) * fw + (x0 - fx0)..][..n];
-                    pixel_ssd_row(a, b, out);
-                }
-                // Horizontal patch sums per row, then vertical sums per patch.
-                for y in y0..y1 {
-                    let row = &scratch.pix[(y - fy0) * fw..(y - fy0 + 1) * fw];
-                    let hs = &mut scratch.rows[(y - fy0) * tk..(y - fy0 + 1) * tk];
-                    for (k, slot) in (tile.k0..tile.k1).zip(hs.iter_mut()) {
-                        let lx = grid.xs[k] - fx0;
-                        *slot = row[lx..lx + PATCH_SIZE].iter().sum();
+                let x1 = (fx0 + ncx * cell).min((w as isize - dx.max(0)) as usize);
+                let y0 = fy0.max((-dy).max(0) as usize);
+                let y1 = (fy0 + ncy * cell).min((h as isize - dy.max(0)) as usize);
+                if x0 < x1 && y0 < y1 {
+                    let j0 = (x0 - fx0) * 3;
+                    let j1 = (x1 - fx0) * 3;
+                    for cy in 0..ncy {
+                        let band = &mut scratch.band[..row_bytes];
+                        band.iter_mut().for_each(|v| *v = 0);
+                        for y in fy0 + cy * cell..fy0 + (cy + 1) * cell {
+                            if y < y0 || y >= y1 {
+                                continue;
+                            }
+                            let ia = (y * w + fx0) * 3;
+                            let ib = ((y as isize + dy) as usize * w) as isize * 3
+                                + (fx0 as isize + dx) * 3;
+                            let a = &input[ia + j0..ia + j1];
+                            let b = &crop[(ib + j0 as isize) as usize..(ib + j1 as isize) as usize];
+                            super::kernel::accumulate_sq_diff(&mut band[j0..j1], a, b);
+                        }
+                        let cells = &mut scratch.cells[cy * ncx..(cy + 1) * ncx];
+                        for (c, chunk) in cells.iter_mut().zip(band.chunks_exact(cell * 3)) {
+                            *c = chunk.iter().sum();
+                        }
                     }
                 }
-                for m in tile.m0..tile.m1 {
-                    let py = grid.ys[m];
-                    for k in tile.k0..tile.k1 {
-                        let p = m * nx + k;
-                        let px = grid.xs[k];
-                        if skip[p] || !inside(px, py, dx, dy, w, h) {
-                            continue;
-                        }
-                        let mut s = 0u32;
-                        for yy in py - fy0..py - fy0 + PATCH_SIZE {
-                            s += scratch.rows[yy * tk + (k - tile.k0)];
-                        }
-                        if s < best[p].ssd {
-                            best[p] = PatchMatch {
-                                image: img,
-                                dx: dx as i8,
-                                dy: dy as i8,
-                                ssd: s,
-                            };
-                        }
+                let c = &scratch.cells;
+                for &(p, px, py, ci) in &patches {
+                    if !inside(px, py, dx, dy, w, h) {
+                        continue;
+                    }
+                    let s = if ci != usize::MAX {
+                        c[ci] + c[ci + 1] + c[ci + ncx] + c[ci + ncx + 1]
+                    } else {
+                        patch_ssd(input, crop, w, px, py, dx, dy)
+                    };
+                    if s < best[p].ssd {
+                        best[p] = PatchMatch {
+                            image: img,
+                            dx: dx as i8,
+                            dy: dy as i8,
+                            ssd: s,
+                        };
                     }
                 }
             }
         }
-    }
-}
-
-/// `out[x] = sum over the 3 channels of (a - b)^2` for one row of pixels.
-#[inline]
-fn pixel_ssd_row(a: &[u8], b: &[u8], out: &mut [u32]) {
-    for ((pa, pb), o) in a.chunks_exact(3).zip(b.chunks_exact(3)).zip(out.iter_mut()) {
-        let d0 = i32::from(pa[0]) - i32::from(pb[0]);
-        let d1 = i32::from(pa[1]) - i32::from(pb[1]);
-        let d2 = i32::from(pa[2]) - i32::from(pb[2]);
-        *o = (d0 * d0 + d1 * d1 + d2 * d2) as u32;
     }
 }
 
