@@ -409,7 +409,10 @@ fn shortlist_tile(
 
 /// The tile search (exact over all crops, or over per-tile shortlists).
 /// `seed` holds extra crops per patch (e.g. the previous frame's matches)
-/// that join their tile's shortlist.
+/// that join their tile's shortlist. With a shortlist of `k`, a second pass
+/// searches, per tile, up to `k` further crops: those that won most often in
+/// the tile and its eight neighbours in the first pass (spatial propagation:
+/// a crop that fits one region often fits the next).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn tile_search(
     db: &LipCrops,
@@ -423,55 +426,114 @@ pub(crate) fn tile_search(
 ) {
     let nx = grid.xs.len();
     let tiles = tiles(grid);
-    let input_coarse = shortlist.map(|_| {
-        let (cw, ch) = db.coarse_dims();
-        let mut c = vec![0u8; cw * ch * 3];
-        super::lipcrops::coarse_means(input, db.width(), cw, ch, &mut c);
-        c
-    });
-    let results: Vec<(Tile, Vec<PatchMatch>)> = tiles
-        .par_iter()
-        .map_init(
-            || (TileScratch::default(), Vec::<u32>::new()),
-            |(scratch, list), &tile| {
-                let mut best = vec![PatchMatch::NONE; grid.len()];
-                match (shortlist, &input_coarse) {
-                    (Some(k), Some(c)) => {
-                        shortlist_tile(db, c, grid, tile, k, list);
-                        if let Some(seed) = seed {
-                            for m in tile.m0..tile.m1 {
-                                for kk in tile.k0..tile.k1 {
-                                    let s = seed[m * nx + kk];
-                                    if !s.is_none() && (s.image as usize) < db.len() {
-                                        list.push(s.image);
-                                    }
+    let tiles_x = nx.div_ceil(TILE_PATCHES);
+    // First-pass lists.
+    let lists: Vec<Vec<u32>> = match shortlist {
+        Some(k) => {
+            let (cw, ch) = db.coarse_dims();
+            let mut c = vec![0u8; cw * ch * 3];
+            super::lipcrops::coarse_means(input, db.width(), cw, ch, &mut c);
+            tiles
+                .par_iter()
+                .map(|&tile| {
+                    let mut list = Vec::new();
+                    shortlist_tile(db, &c, grid, tile, k, &mut list);
+                    if let Some(seed) = seed {
+                        for m in tile.m0..tile.m1 {
+                            for kk in tile.k0..tile.k1 {
+                                let s = seed[m * nx + kk];
+                                if !s.is_none() && (s.image as usize) < db.len() {
+                                    list.push(s.image);
                                 }
                             }
                         }
-                        list.sort_unstable();
-                        list.dedup();
                     }
-                    _ => {
-                        list.clear();
-                        list.extend(0..db.len() as u32);
-                    }
-                }
-                search_tile(
-                    db, input, grid, tile, list, radius, skip, &mut best, scratch,
-                );
-                let mut local = Vec::with_capacity((tile.k1 - tile.k0) * (tile.m1 - tile.m0));
-                for m in tile.m0..tile.m1 {
-                    for k in tile.k0..tile.k1 {
-                        local.push(best[m * nx + k]);
-                    }
-                }
-                (tile, local)
-            },
-        )
-        .collect();
+                    list.sort_unstable();
+                    list.dedup();
+                    list
+                })
+                .collect()
+        }
+        None => vec![(0..db.len() as u32).collect(); tiles.len()],
+    };
     out.clear();
     out.resize(grid.len(), PatchMatch::NONE);
-    for (tile, local) in results {
+    run_pass(db, input, grid, radius, skip, &tiles, &lists, out);
+    let Some(k) = shortlist else { return };
+    // Second pass: the neighbourhood's most frequent winners not yet searched.
+    let second: Vec<Vec<u32>> = tiles
+        .par_iter()
+        .enumerate()
+        .map(|(t, _)| {
+            let (tx, ty) = ((t % tiles_x) as isize, (t / tiles_x) as isize);
+            let mut counts: Vec<(u32, u32)> = Vec::new();
+            for ny_ in ty - 1..=ty + 1 {
+                for nx_ in tx - 1..=tx + 1 {
+                    if nx_ < 0 || ny_ < 0 || nx_ as usize >= tiles_x || ny_ as usize * tiles_x >= tiles.len() {
+                        continue;
+                    }
+                    let nt = tiles[ny_ as usize * tiles_x + nx_ as usize];
+                    for m in nt.m0..nt.m1 {
+                        for kk in nt.k0..nt.k1 {
+                            let w = out[m * nx + kk];
+                            if !w.is_none() {
+                                counts.push((w.image, 0));
+                            }
+                        }
+                    }
+                }
+            }
+            counts.sort_unstable();
+            let mut freq: Vec<(u32, u32)> = Vec::new();
+            for (img, _) in counts {
+                match freq.last_mut() {
+                    Some((i, n)) if *i == img => *n += 1,
+                    _ => freq.push((img, 1)),
+                }
+            }
+            let searched = &lists[t];
+            freq.retain(|(img, _)| searched.binary_search(img).is_err());
+            freq.sort_unstable_by_key(|&(img, n)| (std::cmp::Reverse(n), img));
+            let mut l: Vec<u32> = freq.iter().take(k).map(|&(img, _)| img).collect();
+            l.sort_unstable();
+            l
+        })
+        .collect();
+    run_pass(db, input, grid, radius, skip, &tiles, &second, out);
+}
+
+/// Searches each tile's list, improving `out` in place.
+#[allow(clippy::too_many_arguments)]
+fn run_pass(
+    db: &LipCrops,
+    input: &[u8],
+    grid: &PatchGrid,
+    radius: usize,
+    skip: &[bool],
+    tiles: &[Tile],
+    lists: &[Vec<u32>],
+    out: &mut [PatchMatch],
+) {
+    let nx = grid.xs.len();
+    let prev: &[PatchMatch] = out;
+    let results: Vec<Vec<PatchMatch>> = tiles
+        .par_iter()
+        .zip(lists)
+        .map_init(TileScratch::default, |scratch, (&tile, list)| {
+            let mut best = prev.to_vec();
+            if !list.is_empty() {
+                search_tile(db, input, grid, tile, list, radius, skip, &mut best, scratch);
+            }
+            let mut local = Vec::with_capacity((tile.k1 - tile.k0) * (tile.m1 - tile.m0));
+            for m in tile.m0..tile.m1 {
+                for k in tile.k0..tile.k1 {
+                    local.push(best[m * nx + k]);
+                }
+            }
+            local
+        })
+        .collect();
+    for (tile, local) in tiles.iter().zip(results) {
         let mut it = local.into_iter();
         for m in tile.m0..tile.m1 {
             for k in tile.k0..tile.k1 {
