@@ -136,18 +136,12 @@ fn main() -> innermouth::Result<()> {
     if exact {
         let mut r = Resynthesizer::new(db.clone(), base(SearchMode::Exact, Seam::Average))?;
         let mut times = Vec::new();
+        let mut out = RgbImage::new(1, 1);
         for f in &sampled {
+            r.reset();
             let t = Instant::now();
-            let s = r.resynthesize(f, None).map(|_| ())?;
-            let _ = s;
+            exact_ssd.push(r.resynthesize_into(f, None, &mut out)?.mean_ssd);
             times.push(t.elapsed().as_secs_f64() * 1e3);
-            r.reset();
-        }
-        // Re-run to collect SSD (stats of last call).
-        for f in &sampled {
-            let mut o = RgbImage::new(1, 1);
-            exact_ssd.push(r.resynthesize_into(f, None, &mut o)?.mean_ssd);
-            r.reset();
         }
         println!(
             "exact: median {:.1} ms/frame, mean SSD per frame {:?}",
