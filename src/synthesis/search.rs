@@ -469,7 +469,11 @@ pub(crate) fn tile_search(
             let mut counts: Vec<(u32, u32)> = Vec::new();
             for ny_ in ty - 1..=ty + 1 {
                 for nx_ in tx - 1..=tx + 1 {
-                    if nx_ < 0 || ny_ < 0 || nx_ as usize >= tiles_x || ny_ as usize * tiles_x >= tiles.len() {
+                    if nx_ < 0
+                        || ny_ < 0
+                        || nx_ as usize >= tiles_x
+                        || ny_ as usize * tiles_x >= tiles.len()
+                    {
                         continue;
                     }
                     let nt = tiles[ny_ as usize * tiles_x + nx_ as usize];
@@ -522,7 +526,9 @@ fn run_pass(
         .map_init(TileScratch::default, |scratch, (&tile, list)| {
             let mut best = prev.to_vec();
             if !list.is_empty() {
-                search_tile(db, input, grid, tile, list, radius, skip, &mut best, scratch);
+                search_tile(
+                    db, input, grid, tile, list, radius, skip, &mut best, scratch,
+                );
             }
             let mut local = Vec::with_capacity((tile.k1 - tile.k0) * (tile.m1 - tile.m0));
             for m in tile.m0..tile.m1 {

@@ -1,0 +1,74 @@
+//! Poisson blending speed: a 241x201 crop into a 512x512 frame over the
+//! inscribed ellipse.
+//!
+//! Uses a real frame and crop when `$INNERMOUTH_TEST_FRAME` and
+//! `$INNERMOUTH_TEST_SOURCE` (defaults from `scripts/make_crops.sh` in
+//! `/tmp/im_crops`) exist, otherwise smooth synthetic images.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use innermouth::poisson::{
+    blend_into, ellipse_mask, BoundarySmoothing, PoissonBlender, PoissonOptions,
+};
+use innermouth::raster::{read_rgb, RgbImage};
+
+fn synthetic(w: u32, h: u32, phase: u32) -> RgbImage {
+    RgbImage::from_fn(w, h, |x, y| {
+        let v = ((x * 3 + y * 2 + phase) % 200) as u8;
+        image::Rgb([v + 20, (v / 2) + 60, 200 - v / 2])
+    })
+}
+
+fn bench(c: &mut Criterion) {
+    let frame_p = std::env::var("INNERMOUTH_TEST_FRAME")
+        .unwrap_or("/tmp/im_crops/test_frames/f_0050.png".into());
+    let src_p = std::env::var("INNERMOUTH_TEST_SOURCE")
+        .unwrap_or("/tmp/im_crops/db/lp_d10_woman_0100.png".into());
+    let (frame, source) = match (read_rgb(&frame_p), read_rgb(&src_p)) {
+        (Ok(f), Ok(s)) => (f, s),
+        _ => {
+            eprintln!("no real images at {frame_p} / {src_p}: synthetic");
+            (synthetic(512, 512, 0), synthetic(241, 201, 77))
+        }
+    };
+    let mask = ellipse_mask(source.width(), source.height());
+    let origin = (176, 274);
+    let opts = PoissonOptions::default();
+    let mut g = c.benchmark_group("poisson");
+    g.sample_size(20).measurement_time(Duration::from_secs(5));
+    let mut out = frame.clone();
+    g.bench_function("blend_into_241x201_ellipse_512", |b| {
+        b.iter(|| {
+            out.clone_from(&frame);
+            black_box(blend_into(&mut out, &source, origin, &mask, &opts).expect("blend"))
+        })
+    });
+    let mut cached = PoissonBlender::new(opts, None).expect("opts");
+    g.bench_function("blender_cached_region_cold_start", |b| {
+        b.iter(|| {
+            out.clone_from(&frame);
+            cached.reset();
+            black_box(
+                cached
+                    .blend_into(&mut out, &source, origin, &mask)
+                    .expect("blend"),
+            )
+        })
+    });
+    let mut warm = PoissonBlender::new(opts, Some(BoundarySmoothing::default())).expect("opts");
+    g.bench_function("blender_warm_smoothed", |b| {
+        b.iter(|| {
+            out.clone_from(&frame);
+            black_box(
+                warm.blend_into(&mut out, &source, origin, &mask)
+                    .expect("blend"),
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

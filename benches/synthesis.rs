@@ -1,0 +1,174 @@
+//! Patch re-synthesis speed at the paper's scale (2213 crops of 241x201,
+//! R = 8).
+//!
+//! Real crops are read from `$INNERMOUTH_LIP_CROPS` (default `/tmp/im_crops/db`,
+//! made by `scripts/make_crops.sh`) and the input frame from
+//! `$INNERMOUTH_TEST_CROPS` (default `/tmp/im_crops/test`); without them a
+//! random database of the same size is used. The brute force and the exact
+//! search run on a subset and are printed extrapolated to the whole database
+//! (both are linear in the number of crops).
+
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use innermouth::raster::{read_rgb, RgbImage};
+use innermouth::synthesis::{
+    brute_force, kernel, LipCrops, PatchGrid, Resynthesizer, Seam, SearchMode, SynthesisParams,
+    CROP_HEIGHT, CROP_WIDTH,
+};
+
+const PAPER_DB_LEN: usize = 2213;
+
+fn random_crop(seed: u64) -> RgbImage {
+    let mut x = seed | 1;
+    RgbImage::from_fn(CROP_WIDTH as u32, CROP_HEIGHT as u32, |_, _| {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        image::Rgb([(x >> 56) as u8, (x >> 48) as u8, (x >> 40) as u8])
+    })
+}
+
+fn load() -> (Arc<LipCrops>, RgbImage) {
+    let db_dir = std::env::var_os("INNERMOUTH_LIP_CROPS")
+        .map_or(PathBuf::from("/tmp/im_crops/db"), PathBuf::from);
+    let test_dir = std::env::var_os("INNERMOUTH_TEST_CROPS")
+        .map_or(PathBuf::from("/tmp/im_crops/test"), PathBuf::from);
+    if let Ok(db) = LipCrops::from_dir(&db_dir) {
+        let mut tests: Vec<_> = std::fs::read_dir(&test_dir)
+            .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+            .unwrap_or_default();
+        tests.sort();
+        if let Some(p) = tests.get(tests.len() / 2) {
+            eprintln!(
+                "real lip database: {} crops from {}",
+                db.len(),
+                db_dir.display()
+            );
+            return (Arc::new(db), read_rgb(p).expect("test crop"));
+        }
+    }
+    eprintln!(
+        "no real crops at {}: using {PAPER_DB_LEN} random crops",
+        db_dir.display()
+    );
+    let db =
+        LipCrops::from_images((0..PAPER_DB_LEN as u64).map(random_crop).collect()).expect("db");
+    (Arc::new(db), random_crop(999_999))
+}
+
+fn params(search: SearchMode) -> SynthesisParams {
+    SynthesisParams {
+        radius: 8,
+        search,
+        seam: Seam::Average,
+        temporal: None,
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let (db, input) = load();
+    let grid = PatchGrid::new(db.width(), db.height());
+    let skip = vec![false; grid.len()];
+    let mut g = c.benchmark_group("synthesis");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(5));
+
+    let sub4 = db.subset(&(0..4.min(db.len())).collect::<Vec<_>>());
+    g.bench_function("brute_force_4_crops", |b| {
+        b.iter(|| black_box(brute_force(&sub4, input.as_raw(), &grid, 8, &skip)))
+    });
+    let sub16 = Arc::new(db.subset(&(0..16.min(db.len())).collect::<Vec<_>>()));
+    let mut exact = Resynthesizer::new(sub16, params(SearchMode::Exact)).expect("params");
+    let mut out = RgbImage::new(1, 1);
+    g.bench_function("exact_16_crops", |b| {
+        b.iter(|| {
+            exact.reset();
+            black_box(
+                exact
+                    .resynthesize_into(&input, None, &mut out)
+                    .expect("frame"),
+            )
+        })
+    });
+    for k in [4usize, 8] {
+        let mut fast =
+            Resynthesizer::new(db.clone(), params(SearchMode::Shortlist { k })).expect("params");
+        g.bench_function(format!("shortlist_k{k}_{}_crops_cold", db.len()), |b| {
+            b.iter(|| {
+                fast.reset();
+                black_box(
+                    fast.resynthesize_into(&input, None, &mut out)
+                        .expect("frame"),
+                )
+            })
+        });
+    }
+    let mut seamed = Resynthesizer::new(
+        db.clone(),
+        SynthesisParams {
+            seam: Seam::MinErrorCut,
+            ..params(SearchMode::Shortlist { k: 4 })
+        },
+    )
+    .expect("params");
+    g.bench_function(
+        format!("shortlist_k4_min_error_cut_{}_crops_cold", db.len()),
+        |b| {
+            b.iter(|| {
+                seamed.reset();
+                black_box(
+                    seamed
+                        .resynthesize_into(&input, None, &mut out)
+                        .expect("frame"),
+                )
+            })
+        },
+    );
+    g.finish();
+
+    // The inner kernel, portable vs dispatched (AVX2 when present): one tile
+    // row band of 81 bytes, 3 rows.
+    let a: Vec<u8> = (0..81 * 3).map(|i| (i * 37 % 251) as u8).collect();
+    let bb: Vec<u8> = (0..81 * 3).map(|i| (i * 91 % 241) as u8).collect();
+    let mut acc = vec![0u32; 81];
+    let mut g = c.benchmark_group("kernel");
+    g.bench_function("band_portable", |b| {
+        b.iter(|| {
+            for r in 0..3 {
+                kernel::accumulate_sq_diff_portable(
+                    &mut acc,
+                    &a[r * 81..(r + 1) * 81],
+                    &bb[r * 81..(r + 1) * 81],
+                );
+            }
+            black_box(&acc);
+        })
+    });
+    g.bench_function("band_dispatched", |b| {
+        b.iter(|| {
+            for r in 0..3 {
+                kernel::accumulate_sq_diff_dispatched(
+                    &mut acc,
+                    &a[r * 81..(r + 1) * 81],
+                    &bb[r * 81..(r + 1) * 81],
+                );
+            }
+            black_box(&acc);
+        })
+    });
+    g.finish();
+    eprintln!(
+        "extrapolate: brute force x {:.0} and exact x {:.0} for {} crops",
+        db.len() as f64 / 4.0,
+        db.len() as f64 / 16.0,
+        db.len()
+    );
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,195 @@
+//! The searches on real mouth crops (cut from the oracle frames in
+//! shared/oracle/landmarks around dlib's mouth points), and the SIMD kernel
+//! against the portable one.
+
+mod common;
+
+use std::sync::Arc;
+
+use innermouth::raster::{read_rgb, RgbImage};
+use innermouth::synthesis::{
+    brute_force, kernel, LipCrops, PatchGrid, Resynthesizer, Seam, SearchMode, SynthesisParams,
+    TemporalCoherence, CROP_HEIGHT, CROP_WIDTH,
+};
+use proptest::prelude::*;
+
+/// 241x201 crops centred on the mouth (landmarks 48-67) of every oracle frame
+/// large enough to hold one.
+fn real_crops() -> Option<Vec<RgbImage>> {
+    let jsonl = common::shared("oracle/landmarks/dlib_cpp_reference.jsonl")?;
+    let dir = jsonl.parent().expect("parent").to_path_buf();
+    let mut crops = Vec::new();
+    for line in std::fs::read_to_string(&jsonl).expect("read").lines() {
+        let v: serde_json::Value = serde_json::from_str(line).expect("json");
+        let path = dir.join(v["image"].as_str().expect("image"));
+        let Ok(img) = read_rgb(&path) else { continue };
+        let Some(face) = v["faces"].get(0) else {
+            continue;
+        };
+        let pts = face["landmarks68"].as_array().expect("points");
+        let mouth: Vec<(f64, f64)> = pts[48..68]
+            .iter()
+            .map(|p| (p[0].as_f64().expect("x"), p[1].as_f64().expect("y")))
+            .collect();
+        let cx = mouth.iter().map(|p| p.0).sum::<f64>() / 20.0;
+        let cy = mouth.iter().map(|p| p.1).sum::<f64>() / 20.0;
+        let x0 =
+            (cx as i64 - CROP_WIDTH as i64 / 2).clamp(0, img.width() as i64 - CROP_WIDTH as i64);
+        let y0 =
+            (cy as i64 - CROP_HEIGHT as i64 / 2).clamp(0, img.height() as i64 - CROP_HEIGHT as i64);
+        if x0 < 0 || y0 < 0 {
+            continue;
+        }
+        crops.push(
+            image::imageops::crop_imm(
+                &img,
+                x0 as u32,
+                y0 as u32,
+                CROP_WIDTH as u32,
+                CROP_HEIGHT as u32,
+            )
+            .to_image(),
+        );
+    }
+    assert!(
+        crops.len() >= 4,
+        "expected several oracle frames, found {}",
+        crops.len()
+    );
+    Some(crops)
+}
+
+/// Exact and shortlist searches against the brute force on real crops: one
+/// crop held out as the input, the others the database.
+#[test]
+fn real_crops_exact_equals_brute_force() {
+    let Some(mut crops) = real_crops() else {
+        return;
+    };
+    let input = crops.remove(0);
+    let db = Arc::new(LipCrops::from_images(crops).expect("db"));
+    let grid = PatchGrid::new(db.width(), db.height());
+    for radius in [0usize, 2] {
+        let oracle = brute_force(&db, input.as_raw(), &grid, radius, &vec![false; grid.len()]);
+        let p = SynthesisParams {
+            radius,
+            search: SearchMode::Exact,
+            seam: Seam::Average,
+            temporal: None,
+        };
+        let mut exact = Resynthesizer::new(db.clone(), p).expect("params");
+        let out = exact.resynthesize(&input, None).expect("frame");
+        assert_eq!(exact.matches(), &oracle[..], "radius {radius}");
+        assert_eq!(out.dimensions(), input.dimensions());
+        let exact_mean = oracle.iter().map(|m| m.ssd as f64).sum::<f64>() / oracle.len() as f64;
+        let mut short = Resynthesizer::new(
+            db.clone(),
+            SynthesisParams {
+                search: SearchMode::Shortlist { k: 2 },
+                ..p
+            },
+        )
+        .expect("params");
+        let stats = short
+            .resynthesize_into(&input, None, &mut RgbImage::new(1, 1))
+            .expect("frame");
+        assert!(stats.mean_ssd >= exact_mean - 1e-9);
+        for (a, b) in short.matches().iter().zip(&oracle) {
+            assert!(a.ssd >= b.ssd);
+        }
+        // A shortlist as long as the database is exact.
+        let mut full = Resynthesizer::new(
+            db.clone(),
+            SynthesisParams {
+                search: SearchMode::Shortlist { k: db.len() },
+                ..p
+            },
+        )
+        .expect("params");
+        full.resynthesize(&input, None).expect("frame");
+        assert_eq!(full.matches(), &oracle[..]);
+        eprintln!(
+            "radius {radius}: exact mean SSD {exact_mean:.1}, shortlist k=2 {:.1}",
+            stats.mean_ssd
+        );
+    }
+}
+
+/// The temporal term: with unbounded slack the second frame keeps every
+/// source of the first; with zero slack it is the frame's own exact answer.
+#[test]
+fn temporal_term_keeps_or_releases_sources() {
+    let Some(mut crops) = real_crops() else {
+        return;
+    };
+    let a = crops.remove(0);
+    let b = crops.remove(0);
+    let db = Arc::new(LipCrops::from_images(crops).expect("db"));
+    let base = SynthesisParams {
+        radius: 2,
+        search: SearchMode::Exact,
+        seam: Seam::MinErrorCut,
+        temporal: None,
+    };
+    let mut fresh = Resynthesizer::new(db.clone(), base).expect("params");
+    fresh.resynthesize(&a, None).expect("frame");
+    let a_matches = fresh.matches().to_vec();
+    fresh.reset();
+    fresh.resynthesize(&b, None).expect("frame");
+    let b_matches = fresh.matches().to_vec();
+    assert_ne!(a_matches, b_matches);
+    let sticky = TemporalCoherence {
+        relative: 1e9,
+        absolute: u32::MAX / 2,
+    };
+    let mut r = Resynthesizer::new(
+        db.clone(),
+        SynthesisParams {
+            temporal: Some(sticky),
+            ..base
+        },
+    )
+    .expect("params");
+    r.resynthesize(&a, None).expect("frame");
+    let stats = r
+        .resynthesize_into(&b, None, &mut RgbImage::new(1, 1))
+        .expect("frame");
+    assert!(stats.kept_from_previous > 0);
+    for (m, q) in r.matches().iter().zip(&a_matches) {
+        assert_eq!((m.image, m.dx, m.dy), (q.image, q.dx, q.dy));
+    }
+    let strict = TemporalCoherence {
+        relative: 0.0,
+        absolute: 0,
+    };
+    let mut r = Resynthesizer::new(
+        db,
+        SynthesisParams {
+            temporal: Some(strict),
+            ..base
+        },
+    )
+    .expect("params");
+    r.resynthesize(&a, None).expect("frame");
+    r.resynthesize(&b, None).expect("frame");
+    for (m, q) in r.matches().iter().zip(&b_matches) {
+        assert_eq!(m.ssd, q.ssd, "zero slack keeps a source only at equal cost");
+    }
+}
+
+proptest! {
+    /// The dispatched (AVX2 where available) kernel equals the portable one.
+    #[test]
+    fn kernel_dispatch_equals_portable(a in proptest::collection::vec(any::<u8>(), 0..300), seed in any::<u8>(), start in proptest::collection::vec(0u32..1_000_000, 300)) {
+        let b: Vec<u8> = a.iter().map(|&v| v.wrapping_mul(seed).wrapping_add(7)).collect();
+        let mut p = start[..a.len()].to_vec();
+        let mut d = p.clone();
+        kernel::accumulate_sq_diff_portable(&mut p, &a, &b);
+        kernel::accumulate_sq_diff_dispatched(&mut d, &a, &b);
+        prop_assert_eq!(&p, &d);
+        for j in 0..a.len() {
+            let diff = a[j] as i64 - b[j] as i64;
+            prop_assert_eq!(p[j] as i64, start[j] as i64 + diff * diff);
+        }
+    }
+}
