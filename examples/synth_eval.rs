@@ -253,29 +253,13 @@ fn main() -> innermouth::Result<()> {
             let mut kept = 0;
             let mut times = Vec::new();
             for f in &run {
+                let mut o = RgbImage::new(1, 1);
                 let t = Instant::now();
-                let s = r
-                    .resynthesize_into(f, None, &mut RgbImage::new(1, 1))
-                    .map(|s| s)?;
+                let s = r.resynthesize_into(f, None, &mut o)?;
                 times.push(t.elapsed().as_secs_f64() * 1e3);
                 ssd += s.mean_ssd;
                 kept += s.kept_from_previous;
-                outs.push(r.resynthesize(f, None)?);
-                let _ = outs.last();
-            }
-            // The second call above ran with the first as previous frame; redo cleanly.
-            let mut r = Resynthesizer::new(
-                db.clone(),
-                SynthesisParams {
-                    radius,
-                    search: SearchMode::Shortlist { k: ks[0] },
-                    seam: Seam::MinErrorCut,
-                    temporal,
-                },
-            )?;
-            outs.clear();
-            for f in &run {
-                outs.push(r.resynthesize(f, None)?);
+                outs.push(o);
             }
             println!("flicker {name}: output {:.3} vs input {input_flicker:.3} (ratio {:.3}); mean SSD {:.1}; kept {:.1} % of patches; median {:.1} ms/frame (warm)",
                 flicker(&outs), flicker(&outs) / input_flicker, ssd / run.len() as f64, kept as f64 * 100.0 / (run.len() as f64 * r.grid().len() as f64), median(times));

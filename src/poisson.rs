@@ -38,6 +38,8 @@
 //! offset, so the seam error stays bounded and a real change (a cut, a head
 //! turn) is followed at once.
 
+#![allow(clippy::needless_range_loop)] // index-heavy stencil code reads best with indices
+
 use crate::error::{Error, Result};
 use crate::raster::{GrayImage, RgbImage};
 
@@ -163,14 +165,14 @@ impl Level {
                 c.diag[a] += self.diag[f];
                 c.active[a] = 1.0;
                 if self.we[f] != 0.0 {
-                    if (i + 1) / 2 == i / 2 {
+                    if i % 2 == 0 {
                         c.diag[a] -= 2.0 * self.we[f];
                     } else {
                         c.we[a] += self.we[f];
                     }
                 }
                 if self.ws[f] != 0.0 {
-                    if (j + 1) / 2 == j / 2 {
+                    if j % 2 == 0 {
                         c.diag[a] -= 2.0 * self.ws[f];
                     } else {
                         c.ws[a] += self.ws[f];
@@ -532,7 +534,10 @@ impl PoissonBlender {
             });
         }
         if let Some(s) = smoothing {
-            if !(0.0..1.0).contains(&s.previous_weight) || !(s.max_deviation >= 0.0) {
+            if !(0.0..1.0).contains(&s.previous_weight)
+                || s.max_deviation.is_nan()
+                || s.max_deviation < 0.0
+            {
                 return Err(Error::Invalid {
                     what: "boundary smoothing",
                     value: format!("{s:?}"),
@@ -572,7 +577,7 @@ impl PoissonBlender {
         }
         let org = (i64::from(origin.0), i64::from(origin.1));
         let key = (frame.width(), frame.height(), org.0, org.1, mask_hash(mask));
-        if self.region.as_ref().is_none_or(|r| r.key != key) {
+        if self.region.as_ref().map_or(true, |r| r.key != key) {
             self.region = Region::new(frame.dimensions(), org, mask);
             self.reset();
         }

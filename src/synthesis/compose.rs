@@ -14,6 +14,8 @@
 //! Either way pixels of the keep mask then take the input back (a soft mask
 //! blends linearly).
 
+#![allow(clippy::needless_range_loop)] // per-channel loops over 3 values
+
 use super::lipcrops::LipCrops;
 use super::search::{PatchGrid, PatchMatch};
 use super::PATCH_SIZE;
