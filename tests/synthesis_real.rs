@@ -193,3 +193,28 @@ proptest! {
         }
     }
 }
+
+/// The exact search gives the same matches on the portable path as on the
+/// AVX2 path (when the CPU has it).
+#[test]
+fn portable_path_equals_fast_path() {
+    let Some(mut crops) = real_crops() else {
+        return;
+    };
+    let input = crops.remove(0);
+    let db = Arc::new(LipCrops::from_images(crops).expect("db"));
+    let p = SynthesisParams {
+        radius: 3,
+        search: SearchMode::Exact,
+        seam: Seam::Average,
+        temporal: None,
+    };
+    let mut fast = Resynthesizer::new(db.clone(), p).expect("params");
+    fast.resynthesize(&input, None).expect("frame");
+    kernel::force_portable(true);
+    let mut slow = Resynthesizer::new(db, p).expect("params");
+    let r = slow.resynthesize(&input, None);
+    kernel::force_portable(false);
+    r.expect("frame");
+    assert_eq!(fast.matches(), slow.matches());
+}

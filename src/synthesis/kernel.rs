@@ -1,16 +1,19 @@
-//! The innermost loop of the tile search: add the squared byte differences of
-//! one row to a band accumulator, `acc[j] += (a[j] - b[j])^2`.
+//! The innermost loop of the tile search, `acc[j] += (a[j] - b[j])^2` over a
+//! row of a cell band, and the run-time choice of instruction set for the
+//! whole search.
 //!
-//! The loop is written so that the compiler vectorises it; the crate is built
-//! for baseline x86-64 (SSE2), so on x86-64 a copy compiled with AVX2 enabled
-//! is chosen at run time when the CPU has it (2x the lanes; measured in
-//! `benches/synthesis.rs`). Both copies are the same source, so they return
-//! the same integers (also tested).
+//! The loops are written so that the compiler vectorises them. The crate is
+//! built for baseline x86-64 (SSE2), so [`run_fast`] runs a piece of work
+//! (a tile search, a shortlist) inside a function compiled with AVX2 enabled
+//! when the CPU has it; the work's `#[inline(always)]` loops are then
+//! compiled for AVX2 (twice the lanes) with no call per row. Both paths are
+//! the same source and return the same integers (tested, with
+//! [`force_portable`] selecting the fallback).
 #![allow(unsafe_code)]
 
 /// Portable version.
 #[inline(always)]
-fn accumulate_portable(acc: &mut [u32], a: &[u8], b: &[u8]) {
+pub(crate) fn accumulate_portable(acc: &mut [u32], a: &[u8], b: &[u8]) {
     let n = acc.len().min(a.len()).min(b.len());
     let (acc, a, b) = (&mut acc[..n], &a[..n], &b[..n]);
     for j in 0..n {
@@ -56,4 +59,32 @@ pub fn accumulate_sq_diff_portable(acc: &mut [u32], a: &[u8], b: &[u8]) {
 #[doc(hidden)]
 pub fn accumulate_sq_diff_dispatched(acc: &mut [u32], a: &[u8], b: &[u8]) {
     accumulate_sq_diff(acc, a, b);
+}
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static FORCE_PORTABLE: AtomicBool = AtomicBool::new(false);
+
+/// Makes [`run_fast`] use the portable path even when AVX2 is present (for
+/// tests and benchmarks of the fallback).
+#[doc(hidden)]
+pub fn force_portable(on: bool) {
+    FORCE_PORTABLE.store(on, Ordering::Relaxed);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+/// Runs `f`, compiled with AVX2 when the CPU has it (see the module docs).
+#[inline]
+pub(crate) fn run_fast<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() && !FORCE_PORTABLE.load(Ordering::Relaxed) {
+        // SAFETY: the CPU supports AVX2 (checked at run time just above).
+        return unsafe { run_avx2(f) };
+    }
+    f()
 }

@@ -261,6 +261,7 @@ struct TileScratch {
 /// lattice (the last column or row when W - 6 or H - 6 is not a multiple of
 /// 3) are computed directly.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn search_tile(
     db: &LipCrops,
     input: &[u8],
@@ -336,7 +337,7 @@ fn search_tile(
                                 + (fx0 as isize + dx) * 3;
                             let a = &input[ia + j0..ia + j1];
                             let b = &crop[(ib + j0 as isize) as usize..(ib + j1 as isize) as usize];
-                            super::kernel::accumulate_sq_diff(&mut band[j0..j1], a, b);
+                            super::kernel::accumulate_portable(&mut band[j0..j1], a, b);
                         }
                         let cells = &mut scratch.cells[cy * ncx..(cy + 1) * ncx];
                         for (c, chunk) in cells.iter_mut().zip(band.chunks_exact(cell * 3)) {
@@ -371,6 +372,7 @@ fn search_tile(
 /// Ranks crops for a tile by the SSD of their coarse images against the
 /// input's coarse image over the tile's cells, at zero offset; returns the
 /// `k` best (ascending index order).
+#[inline(always)]
 fn shortlist_tile(
     db: &LipCrops,
     input_coarse: &[u8],
@@ -437,7 +439,7 @@ pub(crate) fn tile_search(
                 .par_iter()
                 .map(|&tile| {
                     let mut list = Vec::new();
-                    shortlist_tile(db, &c, grid, tile, k, &mut list);
+                    super::kernel::run_fast(|| shortlist_tile(db, &c, grid, tile, k, &mut list));
                     if let Some(seed) = seed {
                         for m in tile.m0..tile.m1 {
                             for kk in tile.k0..tile.k1 {
@@ -526,9 +528,11 @@ fn run_pass(
         .map_init(TileScratch::default, |scratch, (&tile, list)| {
             let mut best = prev.to_vec();
             if !list.is_empty() {
-                search_tile(
-                    db, input, grid, tile, list, radius, skip, &mut best, scratch,
-                );
+                super::kernel::run_fast(|| {
+                    search_tile(
+                        db, input, grid, tile, list, radius, skip, &mut best, scratch,
+                    )
+                });
             }
             let mut local = Vec::with_capacity((tile.k1 - tile.k0) * (tile.m1 - tile.m0));
             for m in tile.m0..tile.m1 {
