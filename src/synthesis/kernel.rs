@@ -23,6 +23,19 @@ pub(crate) fn accumulate_portable(acc: &mut [u32], a: &[u8], b: &[u8]) {
     }
 }
 
+/// `sum_j (a[j] - b[j])^2` over the common length.
+#[inline(always)]
+pub(crate) fn sq_diff_sum(a: &[u8], b: &[u8]) -> u32 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = 0u32;
+    for j in 0..n {
+        let d = i16::from(a[j]) - i16::from(b[j]);
+        s += u32::from(d.wrapping_mul(d) as u16);
+    }
+    s
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn accumulate_avx2(acc: &mut [u32], a: &[u8], b: &[u8]) {

@@ -386,21 +386,17 @@ fn shortlist_tile(
     let cx1 = ((grid.xs[tile.k1 - 1] + PATCH_SIZE) / COARSE_CELL).min(cw);
     let cy0 = grid.ys[tile.m0] / COARSE_CELL;
     let cy1 = ((grid.ys[tile.m1 - 1] + PATCH_SIZE) / COARSE_CELL).min(ch);
-    let mut scored: Vec<(u32, u32)> = (0..db.len())
-        .map(|i| {
-            let c = db.coarse(i);
-            let mut s = 0u32;
-            for cy in cy0..cy1 {
-                let a = &input_coarse[(cy * cw + cx0) * 3..(cy * cw + cx1) * 3];
-                let b = &c[(cy * cw + cx0) * 3..(cy * cw + cx1) * 3];
-                for (&p, &q) in a.iter().zip(b) {
-                    let d = i32::from(p) - i32::from(q);
-                    s += (d * d) as u32;
-                }
-            }
-            (s, i as u32)
-        })
-        .collect();
+    let mut scored: Vec<(u32, u32)> = Vec::with_capacity(db.len());
+    for i in 0..db.len() {
+        let c = db.coarse(i);
+        let mut s = 0u32;
+        for cy in cy0..cy1 {
+            let a = &input_coarse[(cy * cw + cx0) * 3..(cy * cw + cx1) * 3];
+            let b = &c[(cy * cw + cx0) * 3..(cy * cw + cx1) * 3];
+            s += super::kernel::sq_diff_sum(a, b);
+        }
+        scored.push((s, i as u32));
+    }
     let k = k.min(scored.len());
     if k < scored.len() {
         scored.select_nth_unstable(k);
