@@ -42,11 +42,18 @@ def main():
     bx0, bx1, by0, by1 = xs.min(), xs.max(), ys.min(), ys.max()
     centre = (int(x + (bx0 + bx1 + 1) // 2), int(y + (by0 + by1 + 1) // 2))
     times = []
-    out_cv = None
+    outs_cv = []
     for _ in range(repeats):
+        # seamlessClone writes into its mask argument (seen with 5.1: every
+        # second call on the same array gives a broken result), so each call
+        # gets a fresh copy; the copy is outside the timed span.
+        m = mask.copy()
         t = time.perf_counter()
-        out_cv = cv2.seamlessClone(src, frame, mask, centre, cv2.NORMAL_CLONE)
+        outs_cv.append(cv2.seamlessClone(src, frame, m, centre, cv2.NORMAL_CLONE))
         times.append((time.perf_counter() - t) * 1e3)
+    stack = np.stack([o.astype(np.int32) for o in outs_cv])
+    spread = [np.abs(o - stack[0]).max() for o in stack]
+    out_cv = outs_cv[0]
     times.sort()
     cv_ms = times[len(times) // 2]
 
@@ -74,7 +81,8 @@ def main():
             shifts[(dx, dy)] = np.abs(ours.astype(np.int32) - rolled)[inner].mean()
     best = min(shifts, key=shifts.get)
     changed_cv = (np.abs(out_cv.astype(np.int32) - frame.astype(np.int32)).sum(axis=2) > 0)
-    print(f"opencv seamlessClone (cv2 {cv2.__version__}): median {cv_ms:.2f} ms over {repeats}")
+    print(f"opencv seamlessClone (cv2 {cv2.__version__}): median {cv_ms:.2f} ms over {repeats}; "
+          f"its own runs differ from the first by up to {max(spread)} levels")
     print(f"innermouth blend_into: median {ours_ms:.2f} ms (region cached: {cached_ms:.2f} ms); {res.strip()}")
     print(f"ratio opencv / innermouth: {cv_ms / ours_ms:.2f}x (cached {cv_ms / cached_ms:.2f}x)")
     print(f"difference in the region: mean abs {d.mean():.3f}, max {d.max()} levels; "
