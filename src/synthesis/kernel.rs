@@ -3,7 +3,7 @@
 //! whole search.
 //!
 //! The loops are written so that the compiler vectorises them. The crate is
-//! built for baseline x86-64 (SSE2), so [`run_fast`] runs a piece of work
+//! built for baseline x86-64 (SSE2), so `run_fast` runs a piece of work
 //! (a tile search, a shortlist) inside a function compiled with AVX2 enabled
 //! when the CPU has it; the work's `#[inline(always)]` loops are then
 //! compiled for AVX2 (twice the lanes) with no call per row. Both paths are

@@ -14,9 +14,13 @@
 //! * The search ([`search`]) has an obviously-right [`brute_force`] oracle, an
 //!   exact tile-blocked search ([`SearchMode::Exact`]) and an approximate
 //!   tile search over per-tile shortlists of crops ([`SearchMode::Shortlist`]),
-//!   which is what makes a frame fast at the paper's scale (2213 crops, R = 8:
-//!   3.3e9 candidate distances per frame exactly). Its error is measured, not
-//!   assumed: the benches report its mean patch SSD against the exact one.
+//!   the fast path at the paper's scale (2213 crops, R = 8: 3.3e9 candidate
+//!   distances per frame exactly). Its error is measured, not assumed:
+//!   `examples/synth_eval.rs` reports its mean patch SSD against the exact
+//!   search on held-out real frames, and `benches/synthesis.rs` the times.
+//!   At that scale it is still far from exact (the shortlist misses most of
+//!   the crops that hold a patch's best match); a content index over the
+//!   database's patches is the known way to close that gap.
 //! * [`Resynthesizer`] keeps the previous frame's matches. They seed the next
 //!   frame's shortlists (a patch's crop rarely changes between frames) and feed
 //!   the optional temporal term ([`TemporalCoherence`]): a patch keeps the
