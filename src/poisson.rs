@@ -400,6 +400,31 @@ struct ChannelProblem {
     x0: Vec<f32>,
 }
 
+/// `sum a[i] * b[i]`: eight f32 lanes per block of 256 (vectorises), blocks
+/// summed in f64 (keeps the 1e-5 stopping test meaningful).
+fn dot(a: &[f32], b: &[f32]) -> f64 {
+    const BLOCK: usize = 256;
+    let mut total = 0.0f64;
+    for (x, y) in a.chunks(BLOCK).zip(b.chunks(BLOCK)) {
+        let mut acc = [0.0f32; 8];
+        let mut xs = x.chunks_exact(8);
+        let mut ys = y.chunks_exact(8);
+        for (cx, cy) in (&mut xs).zip(&mut ys) {
+            for l in 0..8 {
+                acc[l] += cx[l] * cy[l];
+            }
+        }
+        let tail: f32 = xs
+            .remainder()
+            .iter()
+            .zip(ys.remainder())
+            .map(|(p, q)| p * q)
+            .sum();
+        total += acc.iter().map(|&v| f64::from(v)).sum::<f64>() + f64::from(tail);
+    }
+    total
+}
+
 /// Preconditioned conjugate gradients on the region's fine operator.
 fn pcg(hier: &Hierarchy, p: &ChannelProblem, tol: f64, max_it: usize) -> (Vec<f32>, usize, f64) {
     let l = &hier.levels[0];
@@ -411,65 +436,38 @@ fn pcg(hier: &Hierarchy, p: &ChannelProblem, tol: f64, max_it: usize) -> (Vec<f3
     for i in 0..n {
         r[i] = (p.b[i] - r[i]) * l.active[i];
     }
-    let norm_b =
-        p.b.iter()
-            .map(|&v| f64::from(v) * f64::from(v))
-            .sum::<f64>()
-            .sqrt()
-            .max(1e-30);
-    let mut rel = r
-        .iter()
-        .map(|&v| f64::from(v) * f64::from(v))
-        .sum::<f64>()
-        .sqrt()
-        / norm_b;
+    let norm_b = dot(&p.b, &p.b).sqrt().max(1e-30);
+    let mut rel = dot(&r, &r).sqrt() / norm_b;
     if rel <= tol {
         return (x, 0, rel);
     }
     let mut z = vec![0.0f32; n];
     hier.precondition(&r, &mut z, &mut s);
     let mut d = z.clone();
-    let mut rz: f64 = r
-        .iter()
-        .zip(&z)
-        .map(|(&a, &b)| f64::from(a) * f64::from(b))
-        .sum();
+    let mut rz = dot(&r, &z);
     let mut q = vec![0.0f32; n];
     for it in 1..=max_it {
+        // q = A d; A d is zero off the region (no couplings there).
         l.apply(&d, &mut q);
-        let dq: f64 = d
-            .iter()
-            .zip(&q)
-            .zip(&l.active)
-            .map(|((&a, &b), &m)| f64::from(a * b * m))
-            .sum();
+        let dq = dot(&d, &q);
         if dq <= 0.0 {
             return (x, it, rel);
         }
         let alpha = (rz / dq) as f32;
-        for i in 0..n {
-            x[i] += alpha * d[i];
-            r[i] -= alpha * q[i] * l.active[i];
+        for ((x, r), (d, q)) in x.iter_mut().zip(r.iter_mut()).zip(d.iter().zip(&q)) {
+            *x += alpha * d;
+            *r -= alpha * q;
         }
-        rel = r
-            .iter()
-            .map(|&v| f64::from(v) * f64::from(v))
-            .sum::<f64>()
-            .sqrt()
-            / norm_b;
+        rel = dot(&r, &r).sqrt() / norm_b;
         if rel <= tol {
             return (x, it, rel);
         }
         hier.precondition(&r, &mut z, &mut s);
-        let rz_new: f64 = r
-            .iter()
-            .zip(&z)
-            .map(|(&a, &b)| f64::from(a) * f64::from(b))
-            .sum();
+        let rz_new = dot(&r, &z);
         let beta = (rz_new / rz) as f32;
         rz = rz_new;
-        for i in 0..n {
-            d[i] = z[i] + beta * d[i];
+        for (d, z) in d.iter_mut().zip(&z) {
+            *d = z + beta * *d;
         }
     }
     (x, max_it, rel)
