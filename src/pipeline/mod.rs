@@ -2,6 +2,8 @@
 //!
 //! * [`animate`]: a photo and a timing file -> the poor speech animation
 //!   the filter is shown on;
+//! * [`apply`]: the filter (tongue plan, then per frame [`render`]: layers,
+//!   re-synthesis, Poisson), with [`tongue_source`] for the tongue layers;
 //! * [`landmarks`]: decode -> track the face -> landmarks JSON and an
 //!   overlay video (the `innermouth landmarks` command).
 //!
@@ -10,7 +12,10 @@
 //! through a callback, so the library stays free of terminal code.
 
 pub mod animate;
+pub mod apply;
 pub mod landmarks;
+pub mod render;
+pub mod tongue_source;
 
 /// How far a job has got.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -20,6 +20,9 @@ pub enum Command {
     /// Find the face and its 68 landmarks in every frame of a video, an image
     /// or a folder of frames.
     Landmarks(LandmarksArgs),
+    /// The filter: give a speech animation real teeth, a moving tongue and a
+    /// re-synthesised mouth.
+    Apply(crate::cmd_apply::ApplyArgs),
     /// Make a (poor) speech animation from one photo and a timing file, with
     /// a dark, empty inner mouth: the kind of input the filter fixes.
     Animate(crate::cmd_animate::AnimateArgs),

@@ -6,6 +6,7 @@ use clap::Parser;
 
 mod args;
 mod cmd_animate;
+mod cmd_apply;
 mod cmd_db;
 mod cmd_landmarks;
 mod cmd_plan;
@@ -35,6 +36,7 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
 fn run(cli: args::Cli) -> anyhow::Result<()> {
     match cli.command {
         args::Command::Animate(a) => cmd_animate::run(a),
+        args::Command::Apply(a) => cmd_apply::run(a),
         args::Command::Landmarks(a) => cmd_landmarks::run(a),
         args::Command::Plan(a) => cmd_plan::run(a),
         args::Command::Db(a) => cmd_db::run(a),

@@ -1,0 +1,100 @@
+//! `innermouth apply`: the filter.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use innermouth::face::TrackerConfig;
+use innermouth::pipeline::apply::{self, ApplyJob};
+use innermouth::pipeline::render::RenderConfig;
+use innermouth::timing::Format;
+use innermouth::tongue::procedural::TongueStyle;
+
+use crate::progress::FrameBar;
+
+/// `innermouth apply`.
+#[derive(Debug, Args)]
+pub struct ApplyArgs {
+    /// The speech animation to fix (any video ffmpeg reads).
+    #[arg(long)]
+    pub video: PathBuf,
+    /// The syllable timing (sentence text, TextGrid, Rhubarb, Papagayo, ...);
+    /// without it no tongue is inserted.
+    #[arg(long)]
+    pub timing: Option<PathBuf>,
+    /// Timing format.
+    #[arg(long, default_value = "auto")]
+    pub format: String,
+    /// The lip database (.imdb, `innermouth db lip build`); without it the
+    /// mouth is not re-synthesised.
+    #[arg(long)]
+    pub lips: Option<PathBuf>,
+    /// Leave this person's entries out of the lip database.
+    #[arg(long)]
+    pub exclude_person: Option<String>,
+    /// A tongue database (.imdb); default: the built-in procedural tongue.
+    #[arg(long)]
+    pub tongue: Option<PathBuf>,
+    /// Brightness of the built-in tongue (1 = default).
+    #[arg(long, default_value_t = 1.0)]
+    pub tongue_brightness: f32,
+    /// The output video.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Write input | output side by side.
+    #[arg(long)]
+    pub side_by_side: bool,
+    /// The dlib 68-point model.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
+    let style = TongueStyle {
+        brightness: a.tongue_brightness,
+        ..TongueStyle::default()
+    };
+    let job = ApplyJob {
+        video: a.video.clone(),
+        timing: a.timing,
+        format: Format::from_name(&a.format)?,
+        lips: a.lips,
+        exclude_person: a.exclude_person,
+        tongue: a.tongue,
+        out: a.out.clone(),
+        side_by_side: a.side_by_side,
+        model: a.model,
+        render: RenderConfig::default(),
+        tracker: TrackerConfig::default(),
+        tongue_style: style,
+    };
+    let bar = FrameBar::new("apply", a.quiet);
+    let started = std::time::Instant::now();
+    let r = apply::run(&job, &mut |p| bar.update(p))
+        .with_context(|| format!("applying the filter to {}", a.video.display()))?;
+    bar.finish();
+    for n in &r.notes {
+        eprintln!("note: {n}");
+    }
+    if !r.frames_without_face.is_empty() {
+        eprintln!(
+            "no face in {} of {} frames (passed through untouched)",
+            r.frames_without_face.len(),
+            r.frames
+        );
+    }
+    if !a.quiet {
+        let secs = started.elapsed().as_secs_f64();
+        eprintln!(
+            "wrote {} ({} frames, {} with a tongue) in {secs:.1} s ({:.1} frames/s)",
+            a.out.display(),
+            r.frames,
+            r.tongue_frames,
+            r.frames as f64 / secs.max(1e-9)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,215 @@
+//! `innermouth apply`: the whole filter over a video (METHOD 4).
+//!
+//! Two phases, as the method has them:
+//! 1. clip level: the timing file becomes a [`Timeline`](crate::timing::Timeline)
+//!    and then a [`TonguePlan`] over the video's frames (which tongue group
+//!    plays when, eq. 2);
+//! 2. per frame, streaming: decode -> landmarks (tracked) -> layers (tongue
+//!    from the plan) -> [`FrameRenderer`] (composite, re-synthesise, Poisson)
+//!    -> encode with the input's audio.
+//!
+//! Frames without a face pass through untouched and are counted.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use super::render::{FrameRenderer, MouthLayers, RenderConfig};
+use super::tongue_source::TongueSource;
+use super::Progress;
+use crate::db::{Database, LayerKind};
+use crate::error::{Error, Result};
+use crate::face::{DlibLandmarks, FaceTracker, TrackerConfig};
+use crate::output::ensure_not_input;
+use crate::raster::{RgbImage, RgbaImage};
+use crate::synthesis::LipCrops;
+use crate::timing::{self, Format};
+use crate::tongue::TonguePlan;
+use crate::video::{self, FrameRate};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct ApplyJob {
+    /// The input animation.
+    pub video: PathBuf,
+    /// The timing file (None: no tongue).
+    pub timing: Option<PathBuf>,
+    /// Its format.
+    pub format: Format,
+    /// The lip database (None: no re-synthesis).
+    pub lips: Option<PathBuf>,
+    /// Use only lip entries of other people than this one.
+    pub exclude_person: Option<String>,
+    /// The tongue database (None: the built-in procedural tongue).
+    pub tongue: Option<PathBuf>,
+    /// The output video.
+    pub out: PathBuf,
+    /// Write input | output side by side.
+    pub side_by_side: bool,
+    /// The landmark model.
+    pub model: Option<PathBuf>,
+    /// Per-frame render settings.
+    pub render: RenderConfig,
+    /// Tracking settings.
+    pub tracker: TrackerConfig,
+    /// Look of the built-in tongue.
+    pub tongue_style: crate::tongue::procedural::TongueStyle,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ApplyReport {
+    /// Frames written.
+    pub frames: u64,
+    /// Frames without a face (passed through).
+    pub frames_without_face: Vec<u64>,
+    /// Frames that showed a tongue.
+    pub tongue_frames: u64,
+    /// Plan warnings and substitutions, for the user.
+    pub notes: Vec<String>,
+}
+
+/// The RGB crops of a lip database as a contiguous [`LipCrops`] view,
+/// leaving out the entries of `exclude_person`.
+pub fn lip_crops(db: &Database, exclude_person: Option<&str>) -> Result<LipCrops> {
+    let mut bytes = Vec::new();
+    let mut n = 0;
+    let (mut w, mut h) = (0, 0);
+    for (i, e) in db.entries().iter().enumerate() {
+        if e.kind != LayerKind::LipRgb || Some(e.person.as_str()) == exclude_person {
+            continue;
+        }
+        if n == 0 {
+            (w, h) = (e.width, e.height);
+        } else if (e.width, e.height) != (w, h) {
+            return Err(Error::DbFormat {
+                path: db.path().to_path_buf(),
+                what: format!(
+                    "entry {i} is {}x{}, the first lip crop {w}x{h}",
+                    e.width, e.height
+                ),
+            });
+        }
+        bytes.extend_from_slice(db.pixels(i)?);
+        n += 1;
+    }
+    if n == 0 {
+        return Err(Error::DbFormat {
+            path: db.path().to_path_buf(),
+            what: "holds no lip crops (of other people)".into(),
+        });
+    }
+    LipCrops::from_bytes(w as usize, h as usize, n, bytes)
+}
+
+/// Runs the filter.
+pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyReport> {
+    let mut inputs = vec![job.video.clone()];
+    inputs.extend(job.timing.iter().cloned());
+    inputs.extend(job.lips.iter().cloned());
+    inputs.extend(job.tongue.iter().cloned());
+    ensure_not_input(&job.out, &inputs)?;
+    let mut source = video::open(&job.video, FrameRate::new(25, 1))?;
+    let info = source.info().clone();
+    let mut report = ApplyReport::default();
+    let frames_hint = info.frames.unwrap_or(0) as u32;
+    // Clip level: the tongue plan.
+    let mut tongue = match &job.tongue {
+        Some(p) => TongueSource::database(Database::open(p)?)?,
+        None => TongueSource::builtin(job.tongue_style.clone())?,
+    };
+    let plan = match &job.timing {
+        Some(t) => {
+            let timeline = timing::load(t, job.format, info.rate.fps())?;
+            let last = timeline
+                .syllables
+                .iter()
+                .map(|s| s.end_frame)
+                .max()
+                .unwrap_or(0);
+            // The container's frame count; the timeline's end if it has none.
+            let frames = if frames_hint > 0 {
+                frames_hint
+            } else {
+                last.max(1)
+            };
+            let plan = TonguePlan::new(&timeline, frames, &tongue.catalogue())?;
+            report.notes.extend(plan.warnings.iter().cloned());
+            for s in &plan.substitutions {
+                report
+                    .notes
+                    .push(format!("tongue group {} replaced by {}", s.wanted, s.used));
+            }
+            Some(plan)
+        }
+        None => None,
+    };
+    let lips = match &job.lips {
+        Some(p) => Some(Arc::new(lip_crops(
+            &Database::open(p)?,
+            job.exclude_person.as_deref(),
+        )?)),
+        None => None,
+    };
+    let mut renderer = FrameRenderer::new(job.render.clone(), lips)?;
+    let dlib = DlibLandmarks::new(job.model.as_deref())?;
+    let mut cfg = job.tracker.clone();
+    cfg.fps = info.rate.fps();
+    let mut tracker = FaceTracker::new(dlib, cfg);
+    let out_w = if job.side_by_side {
+        info.width * 2
+    } else {
+        info.width
+    };
+    let mut sink = video::create_sink(&job.out, out_w, info.height, info.rate, Some(&info))?;
+    let mut frame = RgbImage::new(info.width, info.height);
+    let mut original = RgbImage::new(info.width, info.height);
+    let mut side = RgbImage::new(out_w, info.height);
+    let g = job.render.geometry;
+    let mut tongue_layer = RgbaImage::new(g.width, g.height);
+    let mut index: u64 = 0;
+    while source.read_frame(&mut frame)? {
+        if job.side_by_side {
+            original.clone_from(&frame);
+        }
+        match tracker.next_frame(&frame) {
+            None => {
+                report.frames_without_face.push(index);
+                renderer.reset();
+            }
+            Some(t) => {
+                let mut layers = MouthLayers {
+                    tongue: None,
+                    upper_teeth: None,
+                    lower_teeth: None,
+                    tongue_over_lower_teeth: false,
+                };
+                if let Some(ft) = plan.as_ref().and_then(|p| {
+                    let ft = p.at_frame(index as u32)?;
+                    Some((p.groups[ft.group].entry.clone(), ft.image))
+                }) {
+                    if tongue.layer_into(&ft.0, ft.1, &mut tongue_layer)? {
+                        layers.tongue_over_lower_teeth = ft.0.contains("(th");
+                        layers.tongue = Some(tongue_layer.clone());
+                        report.tongue_frames += 1;
+                    }
+                }
+                renderer.render(&mut frame, &t.face.landmarks, &layers)?;
+            }
+        }
+        if job.side_by_side {
+            image::imageops::replace(&mut side, &original, 0, 0);
+            image::imageops::replace(&mut side, &frame, info.width as i64, 0);
+            sink.write_frame(&side)?;
+        } else {
+            sink.write_frame(&frame)?;
+        }
+        index += 1;
+        report.frames = index;
+        progress(Progress {
+            done: index,
+            total: info.frames,
+        });
+    }
+    sink.finish()?;
+    Ok(report)
+}

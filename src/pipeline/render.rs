@@ -1,0 +1,216 @@
+//! The per-frame render of the filter (METHOD 4): in the face-aligned mouth
+//! crop, composite the inner mouth in depth order (dark cavity, tongue,
+//! teeth) clipped by the inner-lip polygon, re-synthesise the mouth from the
+//! lip database (extended Visio-lization), and blend the result back into
+//! the frame with Poisson image editing over an ellipse around the mouth.
+//!
+//! Everything is done in crop coordinates ([`MouthCrop`]) so the layers
+//! of every database line up with the frame's mouth whatever the head's
+//! roll and scale; only the final blend works in frame coordinates.
+
+use std::sync::Arc;
+
+use crate::error::Result;
+use crate::face::{Landmarks, MouthCrop, MouthGeometry};
+use crate::poisson::{BoundarySmoothing, PoissonBlender, PoissonOptions};
+use crate::raster::{mask, GrayImage, Point, Rgb, RgbImage, RgbaImage};
+use crate::synthesis::{LipCrops, Resynthesizer, SynthesisParams};
+
+/// The colour of the back of the mouth behind tongue and teeth.
+pub const CAVITY_COLOUR: Rgb<u8> = Rgb([52, 22, 26]);
+
+/// Settings of the per-frame render.
+#[derive(Debug, Clone)]
+pub struct RenderConfig {
+    /// Crop geometry. Default: 241x201 at the working scale.
+    pub geometry: MouthGeometry,
+    /// Re-synthesis settings.
+    pub synthesis: SynthesisParams,
+    /// Poisson settings.
+    pub poisson: PoissonOptions,
+    /// Temporal smoothing of the Poisson boundary. Default: on.
+    pub boundary_smoothing: Option<BoundarySmoothing>,
+    /// The blend ellipse's half-axes relative to the outer lip's
+    /// half-extent. Default: 1.35.
+    pub ellipse_scale: f32,
+}
+
+impl Default for RenderConfig {
+    fn default() -> Self {
+        RenderConfig {
+            geometry: MouthGeometry::default(),
+            synthesis: SynthesisParams::default(),
+            poisson: PoissonOptions::default(),
+            boundary_smoothing: Some(BoundarySmoothing::default()),
+            ellipse_scale: 1.35,
+        }
+    }
+}
+
+/// The layers of one frame's inner mouth, in crop coordinates.
+#[derive(Debug, Clone)]
+pub struct MouthLayers {
+    /// Tongue layer (None: no tongue this frame).
+    pub tongue: Option<RgbaImage>,
+    /// Upper teeth layer.
+    pub upper_teeth: Option<RgbaImage>,
+    /// Lower teeth layer.
+    pub lower_teeth: Option<RgbaImage>,
+    /// Whether the tongue tip goes in front of the lower teeth (/th/).
+    pub tongue_over_lower_teeth: bool,
+}
+
+/// Per-frame render state (buffers and temporal state reused frame to frame).
+#[derive(Debug)]
+pub struct FrameRenderer {
+    config: RenderConfig,
+    resynth: Option<Resynthesizer>,
+    blender: PoissonBlender,
+    crop: RgbImage,
+    synth: RgbImage,
+}
+
+fn over(dst: &mut RgbImage, layer: &RgbaImage, clip: &GrayImage) {
+    for ((d, s), c) in dst.pixels_mut().zip(layer.pixels()).zip(clip.pixels()) {
+        let a = s.0[3] as u32 * c.0[0] as u32 / 255;
+        if a == 0 {
+            continue;
+        }
+        for k in 0..3 {
+            d.0[k] = ((d.0[k] as u32 * (255 - a) + s.0[k] as u32 * a + 127) / 255) as u8;
+        }
+    }
+}
+
+/// Bounding box of an ellipse of the crop (centre, half-axes) mapped to the frame.
+fn ellipse_in_crop(lmc: &Landmarks, scale: f32) -> (Point, f32, f32) {
+    let lip = lmc.outer_lip();
+    let (mut x0, mut x1, mut y0, mut y1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+    for p in &lip {
+        x0 = x0.min(p.x);
+        x1 = x1.max(p.x);
+        y0 = y0.min(p.y);
+        y1 = y1.max(p.y);
+    }
+    let c = Point::new((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    (
+        c,
+        ((x1 - x0) / 2.0 * scale).max(6.0),
+        ((y1 - y0) / 2.0 * scale).max(6.0),
+    )
+}
+
+impl FrameRenderer {
+    /// A renderer; `lips` is the lip database (None: no re-synthesis, the
+    /// composited crop is blended as it is).
+    pub fn new(config: RenderConfig, lips: Option<Arc<LipCrops>>) -> Result<Self> {
+        let resynth = match lips {
+            Some(db) => Some(Resynthesizer::new(db, config.synthesis)?),
+            None => None,
+        };
+        let blender = PoissonBlender::new(config.poisson, config.boundary_smoothing)?;
+        Ok(FrameRenderer {
+            config,
+            resynth,
+            blender,
+            crop: RgbImage::new(1, 1),
+            synth: RgbImage::new(1, 1),
+        })
+    }
+
+    /// Forgets temporal state (after a cut or a frame without a face).
+    pub fn reset(&mut self) {
+        if let Some(r) = &mut self.resynth {
+            r.reset();
+        }
+        self.blender.reset();
+    }
+
+    /// The mouth crop of `lm`.
+    #[must_use]
+    pub fn crop_of(&self, lm: &Landmarks) -> MouthCrop {
+        MouthCrop::new(lm, self.config.geometry)
+    }
+
+    /// Renders one frame in place. Returns the composited crop before
+    /// re-synthesis and after it (for debugging output).
+    pub fn render(
+        &mut self,
+        frame: &mut RgbImage,
+        lm: &Landmarks,
+        layers: &MouthLayers,
+    ) -> Result<(RgbImage, RgbImage)> {
+        let crop = self.crop_of(lm);
+        crop.extract_into(frame, &mut self.crop);
+        let lmc = crop.landmarks_in_crop(lm);
+        let (cw, ch) = self.crop.dimensions();
+        // 1. The inner mouth in depth order, clipped by the inner-lip polygon.
+        let inner = mask::polygon(cw, ch, &lmc.inner_lip());
+        let cavity = RgbaImage::from_pixel(
+            cw,
+            ch,
+            image::Rgba([CAVITY_COLOUR[0], CAVITY_COLOUR[1], CAVITY_COLOUR[2], 255]),
+        );
+        over(&mut self.crop, &cavity, &inner);
+        let draw = |img: &mut RgbImage, l: &Option<RgbaImage>| {
+            if let Some(l) = l {
+                if l.dimensions() == (cw, ch) {
+                    over(img, l, &inner);
+                }
+            }
+        };
+        if layers.tongue_over_lower_teeth {
+            draw(&mut self.crop, &layers.upper_teeth);
+            draw(&mut self.crop, &layers.lower_teeth);
+            draw(&mut self.crop, &layers.tongue);
+        } else {
+            draw(&mut self.crop, &layers.tongue);
+            draw(&mut self.crop, &layers.upper_teeth);
+            draw(&mut self.crop, &layers.lower_teeth);
+        }
+        let composited = self.crop.clone();
+        // 2. Re-synthesis of the mouth (lips and inside) from the lip database.
+        let (ec, erx, ery) = ellipse_in_crop(&lmc, self.config.ellipse_scale);
+        if let Some(r) = &mut self.resynth {
+            let inside = mask::ellipse(cw, ch, ec, erx, ery);
+            let keep = GrayImage::from_fn(cw, ch, |x, y| {
+                image::Luma([255 - inside.get_pixel(x, y).0[0]])
+            });
+            r.resynthesize_into(&self.crop, Some(&keep), &mut self.synth)?;
+        } else {
+            self.synth.clone_from(&self.crop);
+        }
+        // 3. Back into the frame: sample the crop over the ellipse's
+        //    bounding box in frame coordinates, then Poisson-blend it.
+        let to_frame = crop.to_frame();
+        let corners = [
+            Point::new(ec.x - erx, ec.y - ery),
+            Point::new(ec.x + erx, ec.y - ery),
+            Point::new(ec.x + erx, ec.y + ery),
+            Point::new(ec.x - erx, ec.y + ery),
+        ]
+        .map(|p| to_frame.apply(p));
+        let bx0 = corners.iter().map(|p| p.x).fold(f32::MAX, f32::min).floor() as i32 - 1;
+        let by0 = corners.iter().map(|p| p.y).fold(f32::MAX, f32::min).floor() as i32 - 1;
+        let bx1 = corners.iter().map(|p| p.x).fold(f32::MIN, f32::max).ceil() as i32 + 1;
+        let by1 = corners.iter().map(|p| p.y).fold(f32::MIN, f32::max).ceil() as i32 + 1;
+        let (bw, bh) = ((bx1 - bx0 + 1).max(1) as u32, (by1 - by0 + 1).max(1) as u32);
+        let mut source = RgbImage::new(bw, bh);
+        let mut region = GrayImage::new(bw, bh);
+        let shift = crate::raster::warp::Similarity {
+            tx: bx0 as f32,
+            ty: by0 as f32,
+            ..crate::raster::warp::Similarity::IDENTITY
+        };
+        let box_to_crop = crop.to_crop.compose(&shift);
+        crate::raster::warp::warp_into(&self.synth, &mut source, &box_to_crop);
+        for (x, y, m) in region.enumerate_pixels_mut() {
+            let q = box_to_crop.apply(Point::new(x as f32, y as f32));
+            let (u, v) = ((q.x - ec.x) / erx, (q.y - ec.y) / ery);
+            m.0[0] = if u * u + v * v <= 1.0 { 255 } else { 0 };
+        }
+        self.blender
+            .blend_into(frame, &source, (bx0, by0), &region)?;
+        Ok((composited, self.synth.clone()))
+    }
+}

@@ -1,0 +1,120 @@
+//! Where the tongue layer of a frame comes from: a tongue database on disk
+//! (captured, or written by `innermouth db tongue builtin`), or the built-in
+//! procedural tongue rendered on demand.
+//!
+//! Rendering on demand is the default when no database is given: the full
+//! built-in database is 149 groups x 60 RGBA frames (1.7 GB), but a clip
+//! needs only the frames its plan names, and one render costs a few
+//! milliseconds.
+
+use std::collections::HashMap;
+
+use crate::db::{Database, LayerKind};
+use crate::error::{Error, Result};
+use crate::phonetics::{Catalogue, GroupKey};
+use crate::raster::RgbaImage;
+use crate::tongue::procedural::{self, Group, Pose, TongueStyle, FRAMES_PER_GROUP};
+
+/// A source of tongue layers, keyed by group name and image index.
+#[derive(Debug)]
+pub enum TongueSource {
+    /// The procedural tongue, rendered per frame.
+    Builtin {
+        /// Its look.
+        style: TongueStyle,
+        /// Poses per group, computed on first use.
+        poses: HashMap<String, Vec<Pose>>,
+    },
+    /// A tongue database: per group, its images in order.
+    Database {
+        /// The open database.
+        db: Database,
+        /// Group name -> entry indices in sequence order.
+        groups: HashMap<String, Vec<usize>>,
+    },
+}
+
+impl TongueSource {
+    /// The built-in tongue with `style`.
+    pub fn builtin(style: TongueStyle) -> Result<Self> {
+        style.validate()?;
+        Ok(TongueSource::Builtin {
+            style,
+            poses: HashMap::new(),
+        })
+    }
+
+    /// A tongue database; every RGBA tongue entry with a group name counts.
+    pub fn database(db: Database) -> Result<Self> {
+        let mut groups: HashMap<String, Vec<(u32, usize)>> = HashMap::new();
+        for (i, e) in db.entries().iter().enumerate() {
+            if e.kind == LayerKind::TongueRgba {
+                if let Some(g) = &e.group {
+                    groups
+                        .entry(g.clone())
+                        .or_default()
+                        .push((e.group_index.unwrap_or(i as u32), i));
+                }
+            }
+        }
+        if groups.is_empty() {
+            return Err(Error::DbFormat {
+                path: db.path().to_path_buf(),
+                what: "holds no tongue layers with a syllable group".into(),
+            });
+        }
+        let groups = groups
+            .into_iter()
+            .map(|(k, mut v)| {
+                v.sort_unstable();
+                (k, v.into_iter().map(|(_, i)| i).collect())
+            })
+            .collect();
+        Ok(TongueSource::Database { db, groups })
+    }
+
+    /// The groups this source holds, with their image counts, as a
+    /// catalogue for planning.
+    #[must_use]
+    pub fn catalogue(&self) -> Catalogue {
+        match self {
+            TongueSource::Builtin { .. } => Catalogue::full(FRAMES_PER_GROUP as u32),
+            TongueSource::Database { groups, .. } => Catalogue::new(
+                groups
+                    .iter()
+                    .filter_map(|(name, v)| Some((GroupKey::parse(name).ok()?, v.len() as u32))),
+            ),
+        }
+    }
+
+    /// Writes the tongue layer of `group` image `image` into `out`
+    /// (241x201 crop coordinates). Returns false when the source lacks it.
+    pub fn layer_into(&mut self, group: &str, image: u32, out: &mut RgbaImage) -> Result<bool> {
+        match self {
+            TongueSource::Builtin { style, poses } => {
+                if !poses.contains_key(group) {
+                    let Some(g) = Group::parse(group) else {
+                        return Ok(false);
+                    };
+                    poses.insert(group.to_string(), g.poses());
+                }
+                let seq = &poses[group];
+                let Some(pose) = seq.get(image as usize).or(seq.last()) else {
+                    return Ok(false);
+                };
+                procedural::render_into(pose, style, out);
+                Ok(true)
+            }
+            TongueSource::Database { db, groups } => {
+                let Some(seq) = groups.get(group) else {
+                    return Ok(false);
+                };
+                let Some(&i) = seq.get(image as usize).or(seq.last()) else {
+                    return Ok(false);
+                };
+                *out = db.to_rgba(i)?;
+                Ok(true)
+            }
+        }
+    }
+}
