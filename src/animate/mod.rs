@@ -20,7 +20,7 @@
 
 pub mod tps;
 
-use crate::eval::EMPTY_COLOUR;
+use crate::face::mouth::EMPTY_COLOUR;
 use crate::face::Landmarks;
 use crate::raster::{mask, Point, RgbImage};
 
