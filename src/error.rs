@@ -90,6 +90,24 @@ pub enum Error {
         #[source]
         source: serde_json::Error,
     },
+    // --- teeth ---
+    /// A teeth photo cannot give a teeth database (closed lips, no visible
+    /// teeth, several faces of similar size).
+    #[error("teeth photo {path}: {what}")]
+    TeethPhoto {
+        /// The photo concerned.
+        path: PathBuf,
+        /// What is wrong, with the measured values.
+        what: String,
+    },
+    /// A teeth database file is damaged or of another format.
+    #[error("teeth database {path}: {what}")]
+    TeethDb {
+        /// The file concerned.
+        path: PathBuf,
+        /// What is wrong, with the expected value.
+        what: String,
+    },
 }
 
 impl Error {

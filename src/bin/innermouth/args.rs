@@ -20,6 +20,8 @@ pub enum Command {
     /// Find the face and its 68 landmarks in every frame of a video, an image
     /// or a folder of frames.
     Landmarks(LandmarksArgs),
+    /// The teeth database from one photo, teeth placement, contact sheets.
+    Teeth(crate::cmd_teeth::TeethArgs),
 }
 
 /// `innermouth landmarks`.

@@ -6,6 +6,7 @@ use clap::Parser;
 
 mod args;
 mod cmd_landmarks;
+mod cmd_teeth;
 mod progress;
 
 fn main() -> ExitCode {
@@ -32,5 +33,6 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
 fn run(cli: args::Cli) -> anyhow::Result<()> {
     match cli.command {
         args::Command::Landmarks(a) => cmd_landmarks::run(a),
+        args::Command::Teeth(a) => cmd_teeth::run(a),
     }
 }

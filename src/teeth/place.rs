@@ -1,0 +1,347 @@
+//! Teeth placement by the skull's constant distances (METHOD 4.2).
+//!
+//! The nose tip and the upper teeth are both fixed to the skull, and the
+//! chin and the lower teeth both to the jaw, so the vector from the nose tip
+//! to the upper teeth's lower-edge centre, and from the chin to the lower
+//! teeth's upper-edge centre, stay the same whether the mouth is open or
+//! closed. [`SkullAnchors`] holds the two vectors, measured once at a
+//! closed-mouth reference frame where the lip boundary is taken as the
+//! teeth boundary. For every frame the two edges are predicted from that
+//! frame's nose tip and chin; their distance is the opening `d_I,f`, and
+//! eq. (1) picks the database image ([`TeethDb::nearest`]).
+//!
+//! All vectors live in the face-aligned frame of [`MouthCrop`] (eye-line
+//! roll removed, inter-eye distance normalised): a head that tilts in the
+//! image plane, or comes closer to the camera, changes neither vector nor
+//! the opening. Translation of that frame does not matter, as only
+//! differences of points are used.
+//!
+//! [`TeethPlacer::place_into`] then writes, for one frame, the upper layer
+//! moved to its predicted edge (following the nose) and the lower layer
+//! moved to its own (following the chin), in the frame's mouth-crop
+//! coordinates, with alpha clipped by the frame's inner-lip polygon so
+//! that teeth never cover the lips.
+
+use crate::error::{Error, Result};
+use crate::face::mouth::WORKING_INTER_EYE;
+use crate::face::{idx, Landmarks, MouthCrop, MouthGeometry};
+use crate::raster::{mask, GrayImage, Point, RgbImage, RgbaImage};
+
+use super::db::{translate_into, TeethDb};
+
+/// Frames averaged around each candidate when looking for the closed-mouth
+/// reference (a closed stretch, not a one-frame landmark glitch).
+pub const REFERENCE_WINDOW: usize = 5;
+
+/// The two skull-constant vectors, in the face-aligned crop frame.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SkullAnchors {
+    /// Nose tip -> upper teeth's lower-edge centre.
+    pub nose_to_upper: Point,
+    /// Chin -> lower teeth's upper-edge centre.
+    pub chin_to_lower: Point,
+    /// The crop geometry the vectors were measured in.
+    pub inter_eye: f32,
+}
+
+/// The two predicted teeth edges of one frame, in its crop coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TeethEdges {
+    /// Upper teeth's lower-edge centre.
+    pub upper: Point,
+    /// Lower teeth's upper-edge centre.
+    pub lower: Point,
+    /// Teeth opening distance `d_I,f`: the vertical gap, px (>= 0).
+    pub opening: f32,
+}
+
+fn sub(a: Point, b: Point) -> Point {
+    Point::new(a.x - b.x, a.y - b.y)
+}
+
+fn add(a: Point, b: Point) -> Point {
+    Point::new(a.x + b.x, a.y + b.y)
+}
+
+impl SkullAnchors {
+    /// The anchors of a closed-mouth reference frame: both teeth edges sit
+    /// at the centre of the lip boundary, the midpoint of the inner-lip
+    /// centre points 62 and 66 (METHOD 4.2).
+    #[must_use]
+    pub fn from_closed_mouth(reference: &Landmarks, geometry: MouthGeometry) -> Self {
+        let crop = MouthCrop::new(reference, geometry);
+        let l = crop.landmarks_in_crop(reference);
+        let m = l
+            .get(idx::INNER_UPPER_MID)
+            .midpoint(l.get(idx::INNER_LOWER_MID));
+        Self::from_edges_in_crop(&l, m, m, geometry)
+    }
+
+    /// The anchors of a reference frame whose teeth edges were measured
+    /// (`upper`, `lower` in that frame's crop coordinates, e.g. by
+    /// [`super::segment::segment_mouth`]).
+    #[must_use]
+    pub fn from_edges(
+        reference: &Landmarks,
+        geometry: MouthGeometry,
+        upper: Point,
+        lower: Point,
+    ) -> Self {
+        let crop = MouthCrop::new(reference, geometry);
+        let l = crop.landmarks_in_crop(reference);
+        Self::from_edges_in_crop(&l, upper, lower, geometry)
+    }
+
+    fn from_edges_in_crop(l: &Landmarks, upper: Point, lower: Point, g: MouthGeometry) -> Self {
+        SkullAnchors {
+            nose_to_upper: sub(upper, l.get(idx::NOSE_TIP)),
+            chin_to_lower: sub(lower, l.get(idx::CHIN)),
+            inter_eye: g.inter_eye,
+        }
+    }
+
+    /// The edges of the face with landmarks `lm`, in the coordinates of
+    /// `crop` (which must be that face's crop at the anchors' geometry).
+    #[must_use]
+    pub fn predict(&self, lm: &Landmarks, crop: &MouthCrop) -> TeethEdges {
+        let l = crop.landmarks_in_crop(lm);
+        let upper = add(l.get(idx::NOSE_TIP), self.nose_to_upper);
+        let lower = add(l.get(idx::CHIN), self.chin_to_lower);
+        TeethEdges {
+            upper,
+            lower,
+            opening: (lower.y - upper.y).max(0.0),
+        }
+    }
+}
+
+/// The inner-lip opening of `lm` at the working scale (px), for comparing
+/// frames of a head that moves towards or away from the camera.
+#[must_use]
+pub fn normalized_opening(lm: &Landmarks) -> f32 {
+    lm.inner_opening() * WORKING_INTER_EYE / lm.inter_eye_distance().max(1e-3)
+}
+
+/// The closed-mouth reference frame: the frame whose `window` frames around
+/// it (frames without a face skipped) have the smallest mean
+/// [`normalized_opening`]. `None` when no frame has a face.
+#[must_use]
+pub fn find_closed_frame(openings: &[Option<f32>], window: usize) -> Option<usize> {
+    let half = window / 2;
+    let mut best: Option<(usize, f32)> = None;
+    for (f, o) in openings.iter().enumerate() {
+        if o.is_none() {
+            continue;
+        }
+        let lo = f.saturating_sub(half);
+        let hi = (f + half + 1).min(openings.len());
+        let v: Vec<f32> = openings[lo..hi].iter().flatten().copied().collect();
+        let mean = v.iter().sum::<f32>() / v.len() as f32;
+        if best.map_or(true, |(_, b)| mean < b) {
+            best = Some((f, mean));
+        }
+    }
+    best.map(|(f, _)| f)
+}
+
+/// One frame's placement.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PlacedTeeth {
+    /// The database image chosen by eq. (1).
+    pub index: usize,
+    /// The predicted opening `d_I,f`, px.
+    pub opening: f32,
+    /// The chosen image's opening `d_D,i*`, px.
+    pub db_opening: f32,
+    /// The predicted edges, in the frame's crop coordinates.
+    pub edges: TeethEdges,
+}
+
+/// Places a database's teeth frame after frame.
+#[derive(Debug)]
+pub struct TeethPlacer<'a> {
+    db: &'a TeethDb,
+    anchors: SkullAnchors,
+    clip: GrayImage,
+}
+
+impl<'a> TeethPlacer<'a> {
+    /// A placer whose anchors come from the closed-mouth `reference` frame.
+    #[must_use]
+    pub fn new(db: &'a TeethDb, reference: &Landmarks) -> Self {
+        Self::with_anchors(
+            db,
+            SkullAnchors::from_closed_mouth(reference, db.geometry()),
+        )
+    }
+
+    /// A placer with given anchors (measured at the database's geometry).
+    #[must_use]
+    pub fn with_anchors(db: &'a TeethDb, anchors: SkullAnchors) -> Self {
+        TeethPlacer {
+            db,
+            anchors,
+            clip: GrayImage::new(db.meta.width, db.meta.height),
+        }
+    }
+
+    /// The anchors in use.
+    #[must_use]
+    pub fn anchors(&self) -> &SkullAnchors {
+        &self.anchors
+    }
+
+    /// The crop a frame with landmarks `lm` must be rendered in.
+    #[must_use]
+    pub fn crop_for(&self, lm: &Landmarks) -> MouthCrop {
+        MouthCrop::new(lm, self.db.geometry())
+    }
+
+    /// Writes the frame's upper and lower teeth layers (crop coordinates of
+    /// `crop`, resized to the crop size if needed) and returns the choice.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] when `crop` was made with another geometry than
+    /// the database's.
+    pub fn place_into(
+        &mut self,
+        lm: &Landmarks,
+        crop: &MouthCrop,
+        upper: &mut RgbaImage,
+        lower: &mut RgbaImage,
+    ) -> Result<PlacedTeeth> {
+        let g = self.db.geometry();
+        if crop.geometry != g {
+            return Err(Error::Invalid {
+                what: "mouth crop geometry",
+                value: format!(
+                    "{}x{} px, {} px between the eyes",
+                    crop.geometry.width, crop.geometry.height, crop.geometry.inter_eye
+                ),
+                expected: format!(
+                    "the teeth database's {}x{} px, {} px between the eyes",
+                    g.width, g.height, g.inter_eye
+                ),
+            });
+        }
+        for layer in [&mut *upper, &mut *lower] {
+            if layer.dimensions() != (g.width, g.height) {
+                *layer = RgbaImage::new(g.width, g.height);
+            }
+        }
+        let edges = self.anchors.predict(lm, crop);
+        let index = self.db.nearest(edges.opening);
+        let im = &self.db.images[index];
+        translate_into(
+            &im.upper,
+            upper,
+            edges.upper.x - im.upper_edge.x,
+            edges.upper.y - im.upper_edge.y,
+        );
+        translate_into(
+            &im.lower,
+            lower,
+            edges.lower.x - im.lower_edge.x,
+            edges.lower.y - im.lower_edge.y,
+        );
+        let l = crop.landmarks_in_crop(lm);
+        mask::fill_polygon_into(&mut self.clip, &l.inner_lip());
+        for layer in [&mut *upper, &mut *lower] {
+            for (p, c) in layer.pixels_mut().zip(self.clip.pixels()) {
+                p.0[3] = ((p.0[3] as u32 * c.0[0] as u32 + 127) / 255) as u8;
+            }
+        }
+        Ok(PlacedTeeth {
+            index,
+            opening: edges.opening,
+            db_opening: im.opening,
+            edges,
+        })
+    }
+}
+
+/// Alpha-blends `layer` (in the coordinates of `crop`) onto `frame`.
+pub fn composite_into_frame(frame: &mut RgbImage, crop: &MouthCrop, layer: &RgbaImage) {
+    let to_frame = crop.to_frame();
+    let (lw, lh) = (layer.width() as f32, layer.height() as f32);
+    let corners = [
+        Point::new(-1.0, -1.0),
+        Point::new(lw, -1.0),
+        Point::new(-1.0, lh),
+        Point::new(lw, lh),
+    ]
+    .map(|p| to_frame.apply(p));
+    let x0 = corners
+        .iter()
+        .map(|p| p.x)
+        .fold(f32::MAX, f32::min)
+        .floor()
+        .max(0.0) as u32;
+    let y0 = corners
+        .iter()
+        .map(|p| p.y)
+        .fold(f32::MAX, f32::min)
+        .floor()
+        .max(0.0) as u32;
+    let x1 = (corners.iter().map(|p| p.x).fold(f32::MIN, f32::max).ceil() as i64)
+        .clamp(0, frame.width() as i64 - 1) as u32;
+    let y1 = (corners.iter().map(|p| p.y).fold(f32::MIN, f32::max).ceil() as i64)
+        .clamp(0, frame.height() as i64 - 1) as u32;
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let q = crop.to_crop.apply(Point::new(x as f32, y as f32));
+            let (fx, fy) = (q.x.floor(), q.y.floor());
+            if fx < 0.0 || fy < 0.0 || fx + 1.0 >= lw || fy + 1.0 >= lh {
+                continue;
+            }
+            let (ax, ay) = (q.x - fx, q.y - fy);
+            let (ix, iy) = (fx as u32, fy as u32);
+            let mut acc = [0f32; 4];
+            for (dx, dy, wgt) in [
+                (0, 0, (1.0 - ax) * (1.0 - ay)),
+                (1, 0, ax * (1.0 - ay)),
+                (0, 1, (1.0 - ax) * ay),
+                (1, 1, ax * ay),
+            ] {
+                let p = layer.get_pixel(ix + dx, iy + dy).0;
+                let a = p[3] as f32 / 255.0 * wgt;
+                for k in 0..3 {
+                    acc[k] += p[k] as f32 * a;
+                }
+                acc[3] += a;
+            }
+            if acc[3] <= 1e-4 {
+                continue;
+            }
+            let px = frame.get_pixel_mut(x, y);
+            for k in 0..3 {
+                let src = acc[k] / acc[3];
+                px.0[k] = (px.0[k] as f32 * (1.0 - acc[3]) + src * acc[3]).round() as u8;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closed_frame_is_the_smallest_window() {
+        let o = [
+            Some(10.0),
+            Some(0.5),
+            Some(9.0),
+            Some(9.0),
+            Some(2.0),
+            Some(2.0),
+            Some(2.0),
+            None,
+            Some(8.0),
+        ];
+        // Frame 1 is a one-frame dip; frames 4-6 are a closed stretch.
+        assert_eq!(find_closed_frame(&o, 3), Some(5));
+        assert_eq!(find_closed_frame(&o, 1), Some(1));
+        assert_eq!(find_closed_frame(&[None, None], 5), None);
+    }
+}
