@@ -1,0 +1,247 @@
+//! Teeth placement: eq. (1), face-aligned constancy under head rotation and
+//! scale, and the accuracy bound on a photo warped with known jaw openings.
+
+mod common;
+
+use innermouth::face::{DlibLandmarks, Landmarks, MouthCrop, MouthGeometry};
+use innermouth::raster::warp::{warp_into, Similarity};
+use innermouth::raster::{read_rgb, Point, RgbImage, RgbaImage};
+use innermouth::teeth::accuracy::{measure_frame, segment_frame};
+use innermouth::teeth::{build_from_photo, SkullAnchors, TeethDb, TeethPlacer};
+use proptest::prelude::*;
+
+/// Jaw points (lower jaw line, lower lip, chin) that move when the mouth opens.
+fn jaw_points() -> Vec<usize> {
+    let mut v: Vec<usize> = (4..=12).collect();
+    v.extend(55..=59);
+    v.extend(65..=67);
+    v
+}
+
+/// `lm` with the jaw opened by `k` px of the crop at `g` (along the face's down).
+fn open_jaw(lm: &Landmarks, g: MouthGeometry, k: f32) -> Landmarks {
+    let crop = MouthCrop::new(lm, g);
+    let back = crop.to_frame();
+    let mut out = *lm;
+    for i in jaw_points() {
+        let c = crop.to_crop.apply(lm.get(i));
+        out.0[i] = back.apply(Point::new(c.x, c.y + k));
+    }
+    out
+}
+
+fn moved(lm: &Landmarks, t: &Similarity) -> Landmarks {
+    let mut out = *lm;
+    for p in out.0.iter_mut() {
+        *p = t.apply(*p);
+    }
+    out
+}
+
+fn photo_db() -> Option<&'static (TeethDb, Landmarks)> {
+    static DB: std::sync::OnceLock<Option<(TeethDb, Landmarks)>> = std::sync::OnceLock::new();
+    DB.get_or_init(|| {
+        let photo = common::shared("data/teeth/fgnet_franck_04117.jpg")?;
+        let mut f = DlibLandmarks::new(None).ok()?;
+        let (db, _) = build_from_photo(&photo, &mut f, None).unwrap();
+        let lm = f.faces(&read_rgb(&photo).unwrap())[0].landmarks;
+        Some((db, lm))
+    })
+    .as_ref()
+}
+
+#[test]
+fn eq1_chooses_the_image_of_the_jaw_opening() {
+    let Some((db, lm)) = photo_db().map(|(d, l)| (d, *l)) else {
+        return;
+    };
+    let g = db.geometry();
+    // Reference: the lips closed onto their centre line.
+    let mut closed = lm;
+    for (u, l) in [(61, 67), (62, 66), (63, 65)] {
+        let m = closed.0[u].midpoint(closed.0[l]);
+        closed.0[u] = m;
+        closed.0[l] = m;
+    }
+    let mut placer = TeethPlacer::new(&db, &closed);
+    let (mut up, mut lo) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
+    for k in 0..=50 {
+        let frame = open_jaw(&closed, g, k as f32);
+        let crop = placer.crop_for(&frame);
+        let p = placer.place_into(&frame, &crop, &mut up, &mut lo).unwrap();
+        assert!((p.opening - k as f32).abs() < 0.05, "k {k}: {p:?}");
+        assert_eq!(p.index, k, "k {k}: {p:?}");
+        assert_eq!(p.db_opening, k as f32);
+    }
+    // Wider than the database: the last image.
+    let frame = open_jaw(&closed, g, 70.0);
+    let crop = placer.crop_for(&frame);
+    assert_eq!(
+        placer
+            .place_into(&frame, &crop, &mut up, &mut lo)
+            .unwrap()
+            .index,
+        50
+    );
+    // A crop of another geometry is refused, not misplaced.
+    let other = MouthCrop::new(&frame, MouthGeometry { width: 101, ..g });
+    let e = placer
+        .place_into(&frame, &other, &mut up, &mut lo)
+        .unwrap_err();
+    assert!(e.to_string().contains("mouth crop geometry"), "{e}");
+}
+
+#[test]
+fn placed_teeth_stay_inside_the_inner_lips() {
+    let Some((db, lm)) = photo_db().map(|(d, l)| (d, *l)) else {
+        return;
+    };
+    let mut placer = TeethPlacer::new(&db, &lm);
+    let frame = open_jaw(&lm, db.geometry(), 8.0);
+    let crop = placer.crop_for(&frame);
+    let (mut up, mut lo) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
+    placer.place_into(&frame, &crop, &mut up, &mut lo).unwrap();
+    let inner = innermouth::raster::mask::polygon(
+        up.width(),
+        up.height(),
+        &crop.landmarks_in_crop(&frame).inner_lip(),
+    );
+    let opaque = up.pixels().filter(|p| p.0[3] > 0).count();
+    assert!(opaque > 300, "{opaque}");
+    for (p, m) in up
+        .pixels()
+        .chain(lo.pixels())
+        .zip(inner.pixels().chain(inner.pixels()))
+    {
+        assert!(
+            p.0[3] <= m.0[0],
+            "alpha {} over coverage {}",
+            p.0[3],
+            m.0[0]
+        );
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    /// A head that tilts, comes closer or moves in the image does not open
+    /// or shift the teeth (everything is measured in the face-aligned frame).
+    #[test]
+    fn head_rotation_and_scale_do_not_change_the_opening(
+        angle in -0.5f32..0.5,
+        scale in 0.5f32..2.0,
+        tx in -80.0f32..80.0,
+        ty in -80.0f32..80.0,
+        k in 0.0f32..40.0,
+    ) {
+        let Some((db, lm)) = photo_db().map(|(d, l)| (d, *l)) else { return Ok(()) };
+        let g = db.geometry();
+        let anchors = SkullAnchors::from_closed_mouth(&lm, g);
+        let frame = open_jaw(&lm, g, k);
+        let base = anchors.predict(&frame, &MouthCrop::new(&frame, g));
+        let t = Similarity::about(Point::new(300.0, 300.0), angle, scale, Point::new(300.0 + tx, 300.0 + ty));
+        let head = moved(&frame, &t);
+        let got = anchors.predict(&head, &MouthCrop::new(&head, g));
+        prop_assert!((got.opening - base.opening).abs() < 0.02, "{got:?} vs {base:?}");
+        prop_assert!(got.upper.distance(base.upper) < 0.02);
+        prop_assert!(got.lower.distance(base.lower) < 0.02);
+        prop_assert_eq!(db.nearest(got.opening), db.nearest(base.opening));
+    }
+}
+
+/// The photo with its jaw opened by `k` px of the photo: everything below
+/// the cut line `cut_y` moves down; the gap is cavity inside the mouth
+/// (`x0..x1`) and stretched skin outside it.
+fn open_jaw_image(img: &RgbImage, cut_y: f32, x0: f32, x1: f32, k: u32) -> RgbImage {
+    let cut = cut_y.round() as u32;
+    RgbImage::from_fn(img.width(), img.height(), |x, y| {
+        if y < cut {
+            *img.get_pixel(x, y)
+        } else if y >= cut + k {
+            *img.get_pixel(x, y - k)
+        } else if (x as f32) > x0 && (x as f32) < x1 {
+            image::Rgb([22, 12, 12])
+        } else {
+            *img.get_pixel(x, cut)
+        }
+    })
+}
+
+#[test]
+fn synthetic_jaw_openings_are_predicted_within_bounds() {
+    let Some(photo) = common::shared("data/teeth/biden_official_portrait.jpg") else {
+        return;
+    };
+    let Ok(mut f) = DlibLandmarks::new(None) else {
+        eprintln!("SKIPPED: no landmark model");
+        return;
+    };
+    let full = read_rgb(&photo).unwrap();
+    let img = image::imageops::resize(&full, 600, 600, image::imageops::FilterType::Triangle);
+    let lm = f.faces(&img)[0].landmarks;
+    let g = MouthGeometry::default();
+    let (crop, seg) = segment_frame(&img, &lm, g);
+    let edge = seg.upper_edge.expect("upper teeth in the photo");
+    let per_crop = 1.0 / crop.to_crop.scale();
+    let cut_y = crop.to_frame().apply(Point::new(edge.x, edge.y + 0.5)).y;
+    let xs: Vec<f32> = lm.outer_lip().iter().map(|p| p.x).collect();
+    let (x0, x1) = (
+        xs.iter().copied().fold(f32::MAX, f32::min),
+        xs.iter().copied().fold(f32::MIN, f32::max),
+    );
+    let frame_at = |k_crop: f32, f: &mut DlibLandmarks, tilt: &Similarity| {
+        let k = (k_crop * per_crop).round() as u32;
+        let opened = open_jaw_image(&img, cut_y, x0, x1, k);
+        let mut out = RgbImage::new(opened.width(), opened.height());
+        warp_into(&opened, &mut out, &tilt.inverse());
+        let lm = f.faces(&out)[0].landmarks;
+        (out, lm, k as f32 / per_crop)
+    };
+    let level = Similarity::IDENTITY;
+    // The reference: the jaw a little open, so that the lower tooth showing
+    // under the incisors separates; its edges are measured.
+    let (ref_img, ref_lm, ref_k) = frame_at(0.0, &mut f, &level);
+    let (_, ref_seg) = segment_frame(&ref_img, &ref_lm, g);
+    let u = ref_seg.upper_edge.expect("reference upper edge");
+    // Where the lower teeth are not separated, their edge is taken at the
+    // upper one (the lip-boundary assumption of a closed bite).
+    let l = ref_seg.lower_edge.unwrap_or(u);
+    let anchors = SkullAnchors::from_edges(&ref_lm, g, u, l);
+    let tilt = Similarity::about(
+        Point::new(300.0, 300.0),
+        0.12,
+        0.9,
+        Point::new(290.0, 310.0),
+    );
+    let (mut worst_upper, mut worst_opening) = (0f32, 0f32);
+    for (k_crop, t) in [
+        (10.0, &level),
+        (16.0, &level),
+        (22.0, &level),
+        (14.0, &tilt),
+        (20.0, &tilt),
+    ] {
+        let (frame, lm, k) = frame_at(k_crop, &mut f, t);
+        let c = measure_frame(0, &frame, &lm, &anchors, g);
+        let predicted_opening = c.predicted_lower - c.predicted_upper;
+        let known = (l.y - u.y) + (k - ref_k);
+        eprintln!(
+            "jaw +{k:.1} px: opening predicted {predicted_opening:.2}, known {known:.2}; \
+             upper error {:?}, lower error {:?}",
+            c.upper_error(),
+            c.lower_error()
+        );
+        let up = c.upper_error().expect("upper teeth measured");
+        worst_upper = worst_upper.max(up);
+        worst_opening = worst_opening.max((predicted_opening - known).abs());
+        if let Some(lo) = c.lower_error() {
+            worst_upper = worst_upper.max(lo);
+        }
+    }
+    // The upper teeth follow the nose to within 2 px of where the
+    // segmentation sees them. The opening comes from the detected chin,
+    // which dlib places 2-5 px too low on these stretched synthetic faces
+    // (measured: 2.0-4.9 px over the known opening); the bound holds that.
+    assert!(worst_upper < 2.0, "upper edge error {worst_upper:.2} px");
+    assert!(worst_opening < 5.5, "opening error {worst_opening:.2} px");
+}
