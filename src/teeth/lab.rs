@@ -16,7 +16,7 @@ fn srgb_to_linear(c: u8) -> f32 {
     }
 }
 
-/// A lookup table of [`srgb_to_linear`] for the 256 codes.
+/// sRGB -> CIELAB through a lookup table of the 256 linear-light values.
 #[derive(Debug, Clone)]
 pub struct LabConverter {
     linear: [f32; 256],

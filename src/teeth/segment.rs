@@ -50,6 +50,9 @@
 //! columns within [`EDGE_HALF_WIDTH`] of the teeth centre (the midpoint of
 //! the mouth corners).
 
+// Parallel per-pixel arrays are indexed together on purpose.
+#![allow(clippy::needless_range_loop)]
+
 use crate::raster::{mask, GrayImage, Point, RgbImage};
 
 use super::lab::LabConverter;
@@ -674,11 +677,7 @@ pub fn segment_mouth(
                         dark_above += 1;
                     }
                 }
-                MouthClass::Tongue => {
-                    if side.is_some() {
-                        gap += 1;
-                    }
-                }
+                MouthClass::Tongue if side.is_some() => gap += 1,
                 _ => {}
             }
         }

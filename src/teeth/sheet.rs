@@ -77,9 +77,8 @@ pub fn contact_sheet(db: &TeethDb, every: usize, zoom: u32) -> RgbImage {
     for (p, c) in seg.pixels_mut().zip(db.classes.pixels()) {
         let class = MouthClass::from_code(c.0[0]);
         if class != MouthClass::Outside {
-            let col = class.colour();
-            for k in 0..3 {
-                p.0[k] = ((p.0[k] as u32 + col[k] as u32) / 2) as u8;
+            for (v, c) in p.0.iter_mut().zip(class.colour()) {
+                *v = ((*v as u32 + c as u32) / 2) as u8;
             }
         }
     }
