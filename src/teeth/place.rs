@@ -77,6 +77,35 @@ impl SkullAnchors {
         Self::from_edges_in_crop(&l, m, m, geometry)
     }
 
+    /// The component-wise median of the closed-mouth anchors of several
+    /// frames: one reference frame's landmark noise and head pitch then no
+    /// longer set the teeth for the whole clip. `None` for no frames.
+    #[must_use]
+    pub fn from_closed_frames(frames: &[Landmarks], geometry: MouthGeometry) -> Option<Self> {
+        if frames.is_empty() {
+            return None;
+        }
+        let all: Vec<SkullAnchors> = frames
+            .iter()
+            .map(|l| Self::from_closed_mouth(l, geometry))
+            .collect();
+        let med = |f: &dyn Fn(&SkullAnchors) -> f32| {
+            let mut v: Vec<f32> = all.iter().map(f).collect();
+            v.sort_by(|a, b| a.total_cmp(b));
+            let n = v.len();
+            if n % 2 == 1 {
+                v[n / 2]
+            } else {
+                0.5 * (v[n / 2 - 1] + v[n / 2])
+            }
+        };
+        Some(SkullAnchors {
+            nose_to_upper: Point::new(med(&|a| a.nose_to_upper.x), med(&|a| a.nose_to_upper.y)),
+            chin_to_lower: Point::new(med(&|a| a.chin_to_lower.x), med(&|a| a.chin_to_lower.y)),
+            inter_eye: geometry.inter_eye,
+        })
+    }
+
     /// The anchors of a reference frame whose teeth edges were measured
     /// (`upper`, `lower` in that frame's crop coordinates, e.g. by
     /// [`super::segment::segment_mouth`]).
@@ -142,6 +171,20 @@ pub fn find_closed_frame(openings: &[Option<f32>], window: usize) -> Option<usiz
         }
     }
     best.map(|(f, _)| f)
+}
+
+/// The frames counted as closed: those whose [`normalized_opening`] is at
+/// most `tolerance` px above the smallest one.
+#[must_use]
+pub fn closed_frames(openings: &[Option<f32>], tolerance: f32) -> Vec<usize> {
+    let Some(min) = openings.iter().flatten().copied().reduce(f32::min) else {
+        return Vec::new();
+    };
+    openings
+        .iter()
+        .enumerate()
+        .filter_map(|(f, o)| o.filter(|&o| o <= min + tolerance).map(|_| f))
+        .collect()
 }
 
 /// One frame's placement.
@@ -343,5 +386,7 @@ mod tests {
         assert_eq!(find_closed_frame(&o, 3), Some(5));
         assert_eq!(find_closed_frame(&o, 1), Some(1));
         assert_eq!(find_closed_frame(&[None, None], 5), None);
+        assert_eq!(closed_frames(&o, 1.6), vec![1, 4, 5, 6]);
+        assert!(closed_frames(&[None], 1.0).is_empty());
     }
 }

@@ -10,7 +10,7 @@ use innermouth::pipeline::Progress;
 use innermouth::raster::{write_png, RgbImage, RgbaImage};
 use innermouth::teeth::accuracy::{measure_frame, summarize, EdgeCheck};
 use innermouth::teeth::place::{
-    composite_into_frame, find_closed_frame, normalized_opening, REFERENCE_WINDOW,
+    closed_frames, composite_into_frame, find_closed_frame, normalized_opening, REFERENCE_WINDOW,
 };
 use innermouth::teeth::{build_from_photo, sheet, SkullAnchors, TeethDb, TeethPlacer};
 use innermouth::video::{self, FrameRate};
@@ -77,6 +77,15 @@ pub struct PlaceArgs {
     /// Frames averaged when looking for the closed-mouth frame.
     #[arg(long, value_name = "N", default_value_t = REFERENCE_WINDOW)]
     pub window: usize,
+    /// The anchors are the median over every frame whose inner-lip opening
+    /// is within PX (working scale) of the smallest, rather than one
+    /// frame's (less sensitive to one frame's landmarks and head pitch).
+    #[arg(long, value_name = "PX", default_value_t = 1.0)]
+    pub closed_within: f32,
+    /// Use the one closed-mouth frame only (the paper's reference), not the
+    /// median over the closed frames.
+    #[arg(long)]
+    pub single_reference: bool,
     /// Write per-frame placements and edge checks as JSON here.
     #[arg(long, value_name = "FILE.json")]
     pub json: Option<PathBuf>,
@@ -242,7 +251,19 @@ fn place(a: PlaceArgs) -> anyhow::Result<()> {
             .with_context(|| format!("{}: no face in any frame", a.video.display()))?,
     };
     let ref_lm = lms[reference].expect("checked above");
-    let anchors = SkullAnchors::from_closed_mouth(&ref_lm, db.geometry());
+    let mut anchors = SkullAnchors::from_closed_mouth(&ref_lm, db.geometry());
+    if !a.single_reference && a.reference_frame.is_none() {
+        let frames: Vec<Landmarks> = closed_frames(&openings, a.closed_within.max(0.0))
+            .into_iter()
+            .filter_map(|f| lms[f])
+            .collect();
+        if let Some(m) = SkullAnchors::from_closed_frames(&frames, db.geometry()) {
+            anchors = m;
+        }
+        if !a.quiet {
+            eprintln!("anchors: median of {} closed-mouth frames", frames.len());
+        }
+    }
     if !a.quiet {
         eprintln!(
             "reference (closed mouth) frame {reference}{}: inner-lip opening {:.1} px at the working scale",
