@@ -303,3 +303,59 @@ fn bad_photos_are_clear_errors() {
         "{w}"
     );
 }
+
+#[test]
+fn painted_lower_teeth_become_a_lower_layer_that_moves_with_the_opening() {
+    let Some(mut f) = faces() else { return };
+    let Some(photo) = common::shared("data/teeth/fgnet_franck_04117.jpg") else {
+        return;
+    };
+    let img = read_rgb(&photo).unwrap();
+    let face = f.faces(&img)[0];
+    let lm = face.landmarks;
+    // Paint lower incisors into the bottom of the dark opening: a band
+    // 6 px high above the inner lower lip, cut into teeth by dark gaps.
+    let inner = mask::polygon(img.width(), img.height(), &lm.inner_lip());
+    let lip_y = lm.get(66).y;
+    let mut painted = img.clone();
+    for (x, y, p) in painted.enumerate_pixels_mut() {
+        if inner.get_pixel(x, y).0[0] >= 128 && (y as f32) > lip_y - 7.0 {
+            *p = if x % 11 == 0 {
+                image::Rgb([60, 40, 40])
+            } else {
+                image::Rgb([222, 205, 170])
+            };
+        }
+    }
+    let (db, report) = TeethDb::build(&painted, &lm, &TeethDbConfig::default(), "painted").unwrap();
+    assert!(db.meta.has_lower, "{report:?}");
+    if let Some(dir) = std::env::var_os("INNERMOUTH_TEETH_SHEETS") {
+        let sheet = innermouth::teeth::sheet::contact_sheet(&db, 5, 2);
+        innermouth::raster::write_png(Path::new(&dir).join("painted_lower.png"), &sheet).unwrap();
+    }
+    let le = db.meta.lower_edge.unwrap();
+    let gap = le.y - db.meta.upper_edge.y;
+    assert!(gap > 5.0, "photo opening {gap}");
+    // Image i: the lower layer's top sits i px below the upper edge.
+    for i in [0usize, 10, 30, 50] {
+        let im = &db.images[i];
+        let lower = alpha_mask(&im.lower);
+        let cx = le.x.round() as u32;
+        let top = (0..db.meta.height)
+            .find(|&y| lower.get_pixel(cx, y).0[0] >= 128 || lower.get_pixel(cx + 1, y).0[0] >= 128)
+            .expect("lower teeth at the centre") as f32
+            - 0.5;
+        assert!(
+            (top - (db.meta.upper_edge.y + i as f32)).abs() <= 1.5,
+            "image {i}: lower top {top}, expected {}",
+            db.meta.upper_edge.y + i as f32
+        );
+    }
+    // The upper layer holds no lower teeth.
+    let up = alpha_mask(&db.images[0].upper);
+    let below = (0..db.meta.width)
+        .flat_map(|x| (0..db.meta.height).map(move |y| (x, y)))
+        .filter(|&(x, y)| up.get_pixel(x, y).0[0] >= 128 && y as f32 > le.y + 0.5)
+        .count();
+    assert_eq!(below, 0);
+}

@@ -785,5 +785,18 @@ mod tests {
         let e = seg.upper_edge.expect("upper edge");
         assert!((e.y - 19.5).abs() < 0.6, "{e:?}");
         assert!(seg.lower_edge.is_none());
+
+        // Lower teeth below the cavity: a second edge, and the two layers apart.
+        for y in 26..31 {
+            for x in 10..51 {
+                img.put_pixel(x, y, image::Rgb([230, 225, 210]));
+            }
+        }
+        let seg = segment_mouth(&img, &inner, &outer, 30.0, &SegmentParams::default());
+        let l = seg.lower_edge.expect("lower edge");
+        assert!((l.y - 25.5).abs() < 0.6, "{l:?}");
+        assert_eq!(seg.upper.get_pixel(30, 27).0[0], 0);
+        assert_eq!(seg.lower.get_pixel(30, 27).0[0], 255);
+        assert_eq!(seg.lower.get_pixel(30, 15).0[0], 0);
     }
 }
