@@ -10,6 +10,11 @@
 //! frame's nose tip and chin; their distance is the opening `d_I,f`, and
 //! eq. (1) picks the database image ([`TeethDb::nearest`]).
 //!
+//! One reference frame carries that frame's landmark noise and head pitch
+//! into the whole clip; [`SkullAnchors::from_closed_frames`] takes the
+//! median anchors over every closed frame instead ([`closed_frames`]), which
+//! the `teeth place` command does by default.
+//!
 //! All vectors live in the face-aligned frame of [`MouthCrop`] (eye-line
 //! roll removed, inter-eye distance normalised): a head that tilts in the
 //! image plane, or comes closer to the camera, changes neither vector nor
