@@ -30,6 +30,8 @@ pub enum Command {
     Plan(crate::cmd_plan::PlanArgs),
     /// Inspect, view and build image databases (.imdb).
     Db(crate::cmd_db::DbArgs),
+    /// The teeth database from one photo, teeth placement, contact sheets.
+    Teeth(crate::cmd_teeth::TeethArgs),
 }
 
 /// `innermouth landmarks`.

@@ -10,6 +10,7 @@ mod cmd_apply;
 mod cmd_db;
 mod cmd_landmarks;
 mod cmd_plan;
+mod cmd_teeth;
 mod progress;
 
 fn main() -> ExitCode {
@@ -40,5 +41,6 @@ fn run(cli: args::Cli) -> anyhow::Result<()> {
         args::Command::Landmarks(a) => cmd_landmarks::run(a),
         args::Command::Plan(a) => cmd_plan::run(a),
         args::Command::Db(a) => cmd_db::run(a),
+        args::Command::Teeth(a) => cmd_teeth::run(a),
     }
 }
