@@ -200,28 +200,36 @@ pub fn load_with(path: impl AsRef<Path>, format: Format, opts: &LoadOptions) -> 
     check_fps("fps", opts.fps)?;
     let bytes = std::fs::read(path).map_err(|e| Error::io("reading", path, e))?;
     let text = decode_text(&bytes, path)?;
+    parse_text(&text, path, format, opts)
+}
+
+/// Parses timing `text` as if read from `path` (used in messages, and to
+/// find a phoneme-id table beside it). [`load_with`] is this after
+/// reading and decoding the file.
+pub fn parse_text(text: &str, path: &Path, format: Format, opts: &LoadOptions) -> Result<Timeline> {
+    check_fps("fps", opts.fps)?;
     let format = match format {
-        Format::Auto => detect(path, &text)?,
+        Format::Auto => detect(path, text)?,
         f => f,
     };
     match format {
         Format::Auto => unreachable_auto(path),
-        Format::Sentence => sentence::parse(&text, path, opts.fps),
-        Format::TextGrid => textgrid::parse(&text, path, opts.fps),
-        Format::RhubarbTsv => rhubarb::parse_tsv(&text, path, opts.fps),
-        Format::RhubarbJson => rhubarb::parse_json(&text, path, opts.fps),
+        Format::Sentence => sentence::parse(text, path, opts.fps),
+        Format::TextGrid => textgrid::parse(text, path, opts.fps),
+        Format::RhubarbTsv => rhubarb::parse_tsv(text, path, opts.fps),
+        Format::RhubarbJson => rhubarb::parse_json(text, path, opts.fps),
         Format::MohoDat => {
             let dat_fps = opts.dat_fps.unwrap_or(opts.fps);
             check_fps("dat fps", dat_fps)?;
-            rhubarb::parse_dat(&text, path, opts.fps, dat_fps)
+            rhubarb::parse_dat(text, path, opts.fps, dat_fps)
         }
-        Format::Papagayo => papagayo::parse(&text, path, opts.fps),
+        Format::Papagayo => papagayo::parse(text, path, opts.fps),
         Format::PhonemeIds => {
             let table = phoneme_ids::IdTable::find(path, opts.id_table.as_deref())?;
-            phoneme_ids::parse(&text, path, opts.fps, &table)
+            phoneme_ids::parse(text, path, opts.fps, &table)
         }
-        Format::GridAlign => words::parse_grid_align(&text, path, opts.fps),
-        Format::Words => words::parse_timed_words(&text, path, opts.fps),
+        Format::GridAlign => words::parse_grid_align(text, path, opts.fps),
+        Format::Words => words::parse_timed_words(text, path, opts.fps),
         Format::Transcript => {
             let frames = opts.frames.ok_or_else(|| Error::Timing {
                 path: path.to_path_buf(),
@@ -229,7 +237,7 @@ pub fn load_with(path: impl AsRef<Path>, format: Format, opts: &LoadOptions) -> 
                        to spread it over the clip"
                     .into(),
             })?;
-            words::parse_transcript(&text, path, opts.fps, frames)
+            words::parse_transcript(text, path, opts.fps, frames)
         }
     }
 }
