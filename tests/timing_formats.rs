@@ -188,3 +188,32 @@ fn bad_inputs_are_errors_naming_file_and_line() {
         assert!(msg.contains("expected"), "{name}: {msg}");
     }
 }
+
+#[test]
+fn phoneme_id_table_is_found_beside_the_list_or_built_in() {
+    let dir = tempfile::tempdir().unwrap();
+    let list = dir.path().join("clip_seq.json");
+    // A table that numbers differently from StyleTalk's: 0 = SIL, 1 = T, 2 = EH.
+    std::fs::write(&list, "[0, 1, 1, 2, 2, 2, 0]").unwrap();
+    let t = timing::load(&list, Format::Auto, 30.0).unwrap();
+    assert!(
+        t.warnings.iter().any(|w| w.contains("built-in")),
+        "{:?}",
+        t.warnings
+    );
+    // Read with StyleTalk's ids (0 = AA, 1 = AE, 2 = AH): four vowels.
+    let labels: Vec<_> = t.syllables.iter().map(|s| s.label.as_str()).collect();
+    assert_eq!(labels, ["AA", "AE", "AH", "AA"]);
+    std::fs::write(
+        dir.path().join("my_phindex.json"),
+        r#"{"SIL": 0, "T": 1, "EH": 2}"#,
+    )
+    .unwrap();
+    let t = timing::load(&list, Format::Auto, 30.0).unwrap();
+    assert!(t.warnings.is_empty(), "{:?}", t.warnings);
+    assert_eq!(t.syllables[0].label, "T EH");
+    assert_eq!(
+        (t.syllables[0].start_frame, t.syllables[0].end_frame),
+        (1, 6)
+    );
+}

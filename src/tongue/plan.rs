@@ -18,6 +18,20 @@
 //! 5. maps the span's I_N frames onto the group's D_N images with eq. 2,
 //!    `N_n = ceil(n * D_N / I_N)`, n = 1..I_N ([`eq2_image`]).
 //!
+//! ```
+//! use innermouth::phonetics::{Catalogue, NOMINAL_GROUP_IMAGES};
+//! use innermouth::timing::{self, Format};
+//! use innermouth::tongue::TonguePlan;
+//!
+//! let timeline = timing::load("examples/timing/i_take_a_yellow_book_and.txt", Format::Auto, 30.0)?;
+//! let plan = TonguePlan::new(&timeline, 75, &Catalogue::full(NOMINAL_GROUP_IMAGES))?;
+//! let entries: Vec<&str> = plan.groups.iter().map(|g| g.entry.as_str()).collect();
+//! assert_eq!(entries, ["D,A(te),D", "D,A(je),B(ta)", "D,A(e),D"]);
+//! // Frame 10 lies in the first group's span 4..24.
+//! assert_eq!(plan.at_frame(10).map(|t| t.group), Some(0));
+//! # Ok::<(), innermouth::Error>(())
+//! ```
+//!
 //! Frames outside every group show no tongue (it is hidden there), which
 //! is also what the paper's groups start and end with.
 //!
