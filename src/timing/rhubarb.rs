@@ -24,7 +24,9 @@
 //! `--datUsePrestonBlair`): MBP = A, etc = B, E = C, AI = D, O = E, U = F,
 //! FV = G, L = H, rest = X; both spellings are read.
 //!
-//! Each cue lasts until the next one. TSV and JSON times are seconds;
+//! Each cue lasts until the next one (a JSON cue until its `end`); a last
+//! TSV or `.dat` cue, which Rhubarb always makes X, lasts 0.1 s if it is
+//! not X. TSV and JSON times are seconds;
 //! `.dat` frames are 1-based at the `.dat` frame rate (Rhubarb's
 //! `--datFrameRate`, default: the video's fps), converted to video frames.
 
