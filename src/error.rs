@@ -54,9 +54,11 @@ pub enum Error {
         message: String,
     },
     /// The landmark model file is missing or damaged.
-    #[error("landmark model {path}: {what}; install it with `apt-get install libdlib-data` \
+    #[error(
+        "landmark model {path}: {what}; install it with `apt-get install libdlib-data` \
              (it provides /usr/share/dlib/shape_predictor_68_face_landmarks.dat), or pass --model \
-             / set INNERMOUTH_LANDMARK_MODEL")]
+             / set INNERMOUTH_LANDMARK_MODEL"
+    )]
     LandmarkModel {
         /// The model path tried.
         path: PathBuf,
