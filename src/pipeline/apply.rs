@@ -4,9 +4,12 @@
 //! 1. clip level: the timing file becomes a [`Timeline`](crate::timing::Timeline)
 //!    and then a [`TonguePlan`] over the video's frames (which tongue group
 //!    plays when, eq. 2);
-//! 2. per frame, streaming: decode -> landmarks (tracked) -> layers (tongue
-//!    from the plan) -> [`FrameRenderer`] (composite, re-synthesise, Poisson)
-//!    -> encode with the input's audio.
+//!    The teeth database is built from the photo (or opened), and the
+//!    skull anchors are measured on the closed-mouth frames;
+//! 2. per frame, streaming: decode -> landmarks (tracked) -> layers (teeth
+//!    placed by the skull's constant distances, tongue from the plan) ->
+//!    [`FrameRenderer`] (composite, re-synthesise, Poisson) -> encode with
+//!    the input's audio.
 //!
 //! Frames without a face pass through untouched and are counted.
 
@@ -18,13 +21,14 @@ use super::tongue_source::TongueSource;
 use super::Progress;
 use crate::db::{Database, LayerKind};
 use crate::error::{Error, Result};
-use crate::face::{DlibLandmarks, FaceTracker, TrackerConfig};
+use crate::face::{DlibLandmarks, FaceTracker, Landmarks, TrackerConfig};
 use crate::output::ensure_not_input;
 use crate::raster::{RgbImage, RgbaImage};
 use crate::synthesis::LipCrops;
+use crate::teeth::{self, place, SkullAnchors, TeethDb, TeethPlacer};
 use crate::timing::{self, Format};
 use crate::tongue::TonguePlan;
-use crate::video::{self, FrameRate};
+use crate::video::{self, frame_dir, FrameRate};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -35,6 +39,15 @@ pub struct ApplyJob {
     pub timing: Option<PathBuf>,
     /// Its format.
     pub format: Format,
+    /// The teeth: a frontal photo showing them (PNG/JPEG) or a teeth
+    /// database built from one (None: no teeth inserted).
+    pub teeth: Option<PathBuf>,
+    /// The closed-mouth reference frame for the teeth (None: found
+    /// automatically over the first [`REFERENCE_WINDOW`] frames).
+    pub reference_frame: Option<usize>,
+    /// Upper teeth shown below the closed lip line, px at the working scale
+    /// (see [`teeth::place::REST_INCISAL_DISPLAY`]; 0 is the paper's setting).
+    pub rest_incisal_display: f32,
     /// The lip database (None: no re-synthesis).
     pub lips: Option<PathBuf>,
     /// Use only lip entries of other people than this one.
@@ -55,6 +68,9 @@ pub struct ApplyJob {
     pub tongue_style: crate::tongue::procedural::TongueStyle,
 }
 
+/// Frames searched for the closed-mouth reference (10 s at 25 fps).
+pub const REFERENCE_WINDOW: usize = 250;
+
 /// What a run did.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ApplyReport {
@@ -66,6 +82,54 @@ pub struct ApplyReport {
     pub tongue_frames: u64,
     /// Plan warnings and substitutions, for the user.
     pub notes: Vec<String>,
+    /// Frames that showed teeth.
+    pub teeth_frames: u64,
+}
+
+/// Skull anchors from the closed-mouth frames among the first
+/// [`REFERENCE_WINDOW`] frames (the median over every frame within 1 px of
+/// the smallest opening), or from the given frame.
+fn teeth_anchors(
+    job: &ApplyJob,
+    db: &TeethDb,
+    tracker: &mut FaceTracker<DlibLandmarks>,
+    notes: &mut Vec<String>,
+) -> Result<SkullAnchors> {
+    let mut src = video::open(&job.video, FrameRate::new(25, 1))?;
+    let mut frame = RgbImage::new(1, 1);
+    let mut lms: Vec<Option<Landmarks>> = Vec::new();
+    let limit = job.reference_frame.map_or(REFERENCE_WINDOW, |f| f + 1);
+    while lms.len() < limit && src.read_frame(&mut frame)? {
+        lms.push(tracker.next_frame(&frame).map(|t| t.face.landmarks));
+    }
+    tracker.reset();
+    let no_face = || Error::NoFace {
+        path: job.video.clone(),
+    };
+    if let Some(f) = job.reference_frame {
+        let lm = lms.get(f).copied().flatten().ok_or_else(no_face)?;
+        notes.push(format!("teeth reference: frame {f} (given)"));
+        return Ok(SkullAnchors::from_closed_mouth(&lm, db.geometry()));
+    }
+    let openings: Vec<Option<f32>> = lms
+        .iter()
+        .map(|l| l.as_ref().map(place::normalized_opening))
+        .collect();
+    let closed: Vec<Landmarks> = place::closed_frames(&openings, 1.0)
+        .into_iter()
+        .filter_map(|f| lms[f])
+        .collect();
+    if let Some(a) = SkullAnchors::from_closed_frames(&closed, db.geometry()) {
+        notes.push(format!(
+            "teeth reference: median of {} closed-mouth frames",
+            closed.len()
+        ));
+        return Ok(a);
+    }
+    let f = place::find_closed_frame(&openings, 5).ok_or_else(no_face)?;
+    let lm = lms[f].ok_or_else(no_face)?;
+    notes.push(format!("teeth reference: frame {f}"));
+    Ok(SkullAnchors::from_closed_mouth(&lm, db.geometry()))
 }
 
 /// The RGB crops of a lip database as a contiguous [`LipCrops`] view,
@@ -106,6 +170,7 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     let mut inputs = vec![job.video.clone()];
     inputs.extend(job.timing.iter().cloned());
     inputs.extend(job.lips.iter().cloned());
+    inputs.extend(job.teeth.iter().cloned());
     inputs.extend(job.tongue.iter().cloned());
     ensure_not_input(&job.out, &inputs)?;
     let mut source = video::open(&job.video, FrameRate::new(25, 1))?;
@@ -155,6 +220,26 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     let mut cfg = job.tracker.clone();
     cfg.fps = info.rate.fps();
     let mut tracker = FaceTracker::new(dlib, cfg);
+    let teeth_db = match &job.teeth {
+        Some(p) if frame_dir::is_still_image(p) => {
+            // Built at the working scale: the render works in the
+            // face-aligned crop, which normalises the animation's scale.
+            let (db, r) = teeth::build_from_photo(p, tracker.detector_mut(), None)?;
+            report.notes.extend(r.warnings);
+            Some(db)
+        }
+        Some(p) => Some(TeethDb::open(p)?),
+        None => None,
+    };
+    let mut placer = match &teeth_db {
+        Some(db) => {
+            let anchors = teeth_anchors(job, db, &mut tracker, &mut report.notes)?
+                .with_rest_display(job.rest_incisal_display);
+            Some(TeethPlacer::with_anchors(db, anchors))
+        }
+        None => None,
+    };
+    let (mut upper, mut lower) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
     let out_w = if job.side_by_side {
         info.width * 2
     } else {
@@ -192,6 +277,13 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
                         layers.tongue = Some(tongue_layer.clone());
                         report.tongue_frames += 1;
                     }
+                }
+                if let Some(p) = &mut placer {
+                    let crop = renderer.crop_of(&t.face.landmarks);
+                    p.place_into(&t.face.landmarks, &crop, &mut upper, &mut lower)?;
+                    layers.upper_teeth = Some(upper.clone());
+                    layers.lower_teeth = Some(lower.clone());
+                    report.teeth_frames += 1;
                 }
                 renderer.render(&mut frame, &t.face.landmarks, &layers)?;
             }

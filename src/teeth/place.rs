@@ -38,6 +38,17 @@ use super::db::{translate_into, TeethDb};
 /// reference (a closed stretch, not a one-frame landmark glitch).
 pub const REFERENCE_WINDOW: usize = 5;
 
+/// How far the upper incisors' edge shows below the upper lip of a relaxed,
+/// closed mouth, px at the working scale: 2.5 mm, the mean incisal display
+/// at rest of adults (Vig and Brundo, J. Prosthet. Dent. 1978: 1-3.5 mm),
+/// at 115 px for a 63 mm inter-pupillary distance (1.83 px/mm).
+///
+/// The paper takes the lip boundary of the closed frame as the teeth
+/// boundary (display 0); then the upper teeth hide behind the upper lip
+/// whenever the lip does not rise as the jaw opens, which is exactly what a
+/// poor animation's lip does.
+pub const REST_INCISAL_DISPLAY: f32 = 4.6;
+
 /// The two skull-constant vectors, in the face-aligned crop frame.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SkullAnchors {
@@ -132,6 +143,15 @@ impl SkullAnchors {
             chin_to_lower: sub(lower, l.get(idx::CHIN)),
             inter_eye: g.inter_eye,
         }
+    }
+
+    /// The anchors with the upper teeth's edge `px` lower than measured
+    /// (see [`REST_INCISAL_DISPLAY`]), scaled from the working scale to the
+    /// anchors' geometry.
+    #[must_use]
+    pub fn with_rest_display(mut self, px: f32) -> Self {
+        self.nose_to_upper.y += px * self.inter_eye / crate::face::mouth::WORKING_INTER_EYE;
+        self
     }
 
     /// The edges of the face with landmarks `lm`, in the coordinates of

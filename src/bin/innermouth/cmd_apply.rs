@@ -25,6 +25,13 @@ pub struct ApplyArgs {
     /// Timing format.
     #[arg(long, default_value = "auto")]
     pub format: String,
+    /// The teeth: a frontal photo showing them, or a teeth database
+    /// (`innermouth teeth build`).
+    #[arg(long)]
+    pub teeth: Option<PathBuf>,
+    /// The closed-mouth frame the teeth are anchored at (default: found).
+    #[arg(long)]
+    pub reference_frame: Option<usize>,
     /// The lip database (.imdb, `innermouth db lip build`); without it the
     /// mouth is not re-synthesised.
     #[arg(long)]
@@ -61,6 +68,9 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         video: a.video.clone(),
         timing: a.timing,
         format: Format::from_name(&a.format)?,
+        teeth: a.teeth,
+        reference_frame: a.reference_frame,
+        rest_incisal_display: innermouth::teeth::place::REST_INCISAL_DISPLAY,
         lips: a.lips,
         exclude_person: a.exclude_person,
         tongue: a.tongue,
@@ -89,9 +99,10 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
     if !a.quiet {
         let secs = started.elapsed().as_secs_f64();
         eprintln!(
-            "wrote {} ({} frames, {} with a tongue) in {secs:.1} s ({:.1} frames/s)",
+            "wrote {} ({} frames, {} with teeth, {} with a tongue) in {secs:.1} s ({:.1} frames/s)",
             a.out.display(),
             r.frames,
+            r.teeth_frames,
             r.tongue_frames,
             r.frames as f64 / secs.max(1e-9)
         );
