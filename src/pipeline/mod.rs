@@ -4,6 +4,8 @@
 //!   the filter is shown on;
 //! * [`apply`]: the filter (tongue plan, then per frame [`render`]: layers,
 //!   re-synthesis, Poisson), with [`tongue_source`] for the tongue layers;
+//! * [`empty`]: a real video with its inner mouth emptied (the protocol's
+//!   and the demo's poor input);
 //! * [`landmarks`]: decode -> track the face -> landmarks JSON and an
 //!   overlay video (the `innermouth landmarks` command).
 //!
@@ -13,6 +15,7 @@
 
 pub mod animate;
 pub mod apply;
+pub mod empty;
 pub mod landmarks;
 pub mod render;
 pub mod tongue_source;

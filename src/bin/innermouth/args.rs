@@ -23,6 +23,9 @@ pub enum Command {
     /// The filter: give a speech animation real teeth, a moving tongue and a
     /// re-synthesised mouth.
     Apply(crate::cmd_apply::ApplyArgs),
+    /// Empty the inner mouth of a real talking video (dark flat colour), as a
+    /// poor animation shows it.
+    Empty(crate::cmd_empty::EmptyArgs),
     /// Make a (poor) speech animation from one photo and a timing file, with
     /// a dark, empty inner mouth: the kind of input the filter fixes.
     Animate(crate::cmd_animate::AnimateArgs),

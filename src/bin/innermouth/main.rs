@@ -8,6 +8,7 @@ mod args;
 mod cmd_animate;
 mod cmd_apply;
 mod cmd_db;
+mod cmd_empty;
 mod cmd_landmarks;
 mod cmd_plan;
 mod cmd_teeth;
@@ -38,6 +39,7 @@ fn run(cli: args::Cli) -> anyhow::Result<()> {
     match cli.command {
         args::Command::Animate(a) => cmd_animate::run(a),
         args::Command::Apply(a) => cmd_apply::run(a),
+        args::Command::Empty(a) => cmd_empty::run(a),
         args::Command::Landmarks(a) => cmd_landmarks::run(a),
         args::Command::Plan(a) => cmd_plan::run(a),
         args::Command::Db(a) => cmd_db::run(a),
