@@ -3,7 +3,7 @@
 //! animation shows it. The evaluation protocol and the demo start from it,
 //! so the filter's output can be compared with the real frames.
 
-use std::path::PathBuf;
+use std::path::Path;
 
 use super::Progress;
 use crate::error::Result;
@@ -16,9 +16,9 @@ use crate::video::{self, FrameRate};
 /// Empties the inner mouth of every frame of `input` into `out`; returns
 /// (frames, frames without a face).
 pub fn run(
-    input: &PathBuf,
-    out: &PathBuf,
-    model: Option<&std::path::Path>,
+    input: &Path,
+    out: &Path,
+    model: Option<&Path>,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<(u64, u64)> {
     ensure_not_input(out, &[input])?;
