@@ -196,7 +196,7 @@ fn save_and_open_round_trip_and_damage_is_reported() {
     let q = dir.path().join("bad.imdb");
     std::fs::write(&q, &bytes[..bytes.len() - 7]).unwrap();
     let e = TeethDb::open(&q).unwrap_err().to_string();
-    assert!(e.contains("bad.imdb") && e.contains("expected"), "{e}");
+    assert!(e.contains("bad.imdb") && e.contains("truncated"), "{e}");
     let mut wrong = bytes.clone();
     wrong[0] = b'X';
     std::fs::write(&q, &wrong).unwrap();

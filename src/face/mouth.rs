@@ -21,10 +21,11 @@ pub const CROP_HEIGHT: u32 = 201;
 /// Inter-eye distance (between eye centres) at the working scale, px.
 ///
 /// The paper works on 512x512 frames of a face filling the frame; on the
-/// HDTF 512x512 clips of `shared/data/talking` that is 108-120 px (dlib
-/// landmarks, eye centres; median 115 over all their frames). A mouth is
-/// then about 90-105 px wide inside the 241 px crop.
-pub const WORKING_INTER_EYE: f32 = 115.0;
+/// HDTF 512x512 clips of `shared/data/talking` that is 104-120 px (dlib
+/// landmarks, eye centres), so 110 px. A mouth is then about 90-100 px wide
+/// inside the 241 px crop. (The hand-drawn teeth fixtures of the tests are
+/// in crop coordinates at this scale.)
+pub const WORKING_INTER_EYE: f32 = 110.0;
 
 /// The crop size and scale (parameters: they scale with face size).
 #[derive(Debug, Clone, Copy, PartialEq)]

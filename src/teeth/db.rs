@@ -41,7 +41,7 @@ pub const SCALE_WARNING_FACTOR: f32 = 3.0;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TeethDbConfig {
     /// The crop: size and inter-eye distance (the animation's scale).
-    /// Default: [`MouthGeometry::default`] (241x201 px, 110 px between eyes).
+    /// Default: [`MouthGeometry::default`] (241x201 px, the working inter-eye distance).
     pub geometry: MouthGeometry,
     /// Number of images. Default: [`TEETH_DB_LEN`].
     pub images: usize,
@@ -467,7 +467,8 @@ mod tests {
 
     #[test]
     fn config_scales_with_face_size() {
-        let c = TeethDbConfig::for_inter_eye(55.0);
+        // Half the working scale: half the crop and half the openings.
+        let c = TeethDbConfig::for_inter_eye(crate::face::mouth::WORKING_INTER_EYE / 2.0);
         assert_eq!(c.geometry.width, 121);
         assert_eq!(c.geometry.height, 101);
         assert!((c.opening(50) - 25.0).abs() < 1e-4);

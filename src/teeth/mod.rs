@@ -100,7 +100,7 @@ pub fn choose_face(path: &Path, faces: &[Face], warnings: &mut Vec<String>) -> R
 
 /// Builds the teeth database of the photo at `path`, at the scale of an
 /// animation whose inter-eye distance is `reference_inter_eye` px
-/// (`None`: the working scale, 110 px).
+/// (`None`: the working scale, [`crate::face::mouth::WORKING_INTER_EYE`]).
 ///
 /// # Errors
 /// Reading the photo; no face, ambiguous faces, closed lips, no visible

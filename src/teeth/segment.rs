@@ -86,7 +86,7 @@ pub struct SegmentParams {
     pub max_iterations: u32,
     /// Smallest region, px. Default: [`MIN_REGION`].
     pub min_region: usize,
-    /// Image scale relative to the working scale (inter-eye / 110 px):
+    /// Image scale relative to the working scale (inter-eye / the working inter-eye distance):
     /// spatial sizes are multiplied by it. Default: 1.
     pub scale: f32,
 }

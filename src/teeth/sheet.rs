@@ -63,7 +63,7 @@ pub fn contact_sheet(db: &TeethDb, every: usize, zoom: u32) -> RgbImage {
     let zoom = zoom.clamp(1, 8);
     let (cx, cy) = (
         db.meta.upper_edge.x,
-        db.meta.upper_edge.y + 4.0 * db.meta.inter_eye / 110.0,
+        db.meta.upper_edge.y + 4.0 * db.meta.inter_eye / crate::face::mouth::WORKING_INTER_EYE,
     );
     let z = |t: &RgbImage| zoomed(t, zoom, cx, cy);
     let (w, h) = (db.meta.width / zoom * zoom, db.meta.height / zoom * zoom);

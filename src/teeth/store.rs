@@ -1,39 +1,36 @@
-//! Saving and opening a [`TeethDb`]: an interim single-file format.
+//! Saving and opening a [`TeethDb`] in the crate's shared database format
+//! (`.imdb`, [`crate::db`]).
 //!
-//! All storage goes through [`TeethDb::save`] and [`TeethDb::open`], so the
-//! crate's shared database format can replace this one in this file alone.
+//! # Layout
 //!
-//! # Layout (version 1, little-endian)
+//! * the database description is `teeth database: ` followed by the
+//!   [`TeethDbMeta`] as JSON (crop size, openings, edges, source photo);
+//! * entry 0: the photo's mouth crop (RGB, group `teeth-source-crop`);
+//! * entry 1: its segmentation, the [`super::segment::MouthClass`] code in
+//!   every channel (RGB, group `teeth-classes`);
+//! * then per image `i` of the 51: its upper layer (`TeethUpperRgba`) and
+//!   its lower layer (`TeethLowerRgba`), both with `group_index = i`,
+//!   `opening_px` = the image's opening and the landmarks `[upper edge,
+//!   lower edge]`.
 //!
-//! | bytes | content |
-//! |---|---|
-//! | 8 | magic `IMTEETH1` |
-//! | 4 | format version, `u32` = 1 |
-//! | 8 | JSON length `n`, `u64` |
-//! | n | [`TeethDbMeta`] as UTF-8 JSON |
-//! | w*h*3 | the source mouth crop, RGB |
-//! | w*h | the class map ([`super::segment::MouthClass`] codes) |
-//! | per image, w*h*4 twice | upper then lower layer, straight-alpha RGBA |
-//!
-//! The per-image edge points are derived from the metadata (the upper edge
-//! is fixed, the lower edge sits `openings[i]` below it), so they are not
-//! stored twice. The file is written atomically ([`AtomicOutput`]).
+//! The shared format brings the versioned header, checksums of header,
+//! metadata and every image, and atomic writing; this file only maps the
+//! teeth database onto entries.
 
-use std::io::{Read, Write};
 use std::path::Path;
 
+use crate::db::{Database, DbWriter, Entry, LayerKind};
 use crate::error::{Error, Result};
-use crate::output::AtomicOutput;
 use crate::raster::{GrayImage, Point, RgbImage, RgbaImage};
 
 use super::db::{TeethDb, TeethDbMeta, TeethImage};
 
-/// The file's first 8 bytes.
-pub const MAGIC: &[u8; 8] = b"IMTEETH1";
-/// The format version this code writes and reads.
-pub const VERSION: u32 = 1;
-/// Largest crop side accepted when reading (px), against damaged headers.
-const MAX_SIDE: u32 = 8192;
+/// The start of a teeth database's description.
+pub const DESCRIPTION_PREFIX: &str = "teeth database: ";
+/// Group name of the source crop entry.
+pub const SOURCE_GROUP: &str = "teeth-source-crop";
+/// Group name of the class-map entry.
+pub const CLASSES_GROUP: &str = "teeth-classes";
 
 fn bad(path: &Path, what: impl Into<String>) -> Error {
     Error::TeethDb {
@@ -43,131 +40,132 @@ fn bad(path: &Path, what: impl Into<String>) -> Error {
 }
 
 impl TeethDb {
-    /// Writes the database to `path` (atomically).
+    /// Writes the database to `path` (atomically, `.imdb` format).
     ///
     /// # Errors
     /// I/O errors, naming `path`.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        let out = AtomicOutput::new(path)?;
-        let file = out.create_file()?;
-        let mut w = std::io::BufWriter::new(file);
-        let json = serde_json::to_vec(&self.meta).map_err(|source| Error::Json {
+        let json = serde_json::to_string(&self.meta).map_err(|source| Error::Json {
             path: path.to_path_buf(),
             source,
         })?;
-        let io = |e| Error::io("writing", path, e);
-        w.write_all(MAGIC).map_err(io)?;
-        w.write_all(&VERSION.to_le_bytes()).map_err(io)?;
-        w.write_all(&(json.len() as u64).to_le_bytes())
-            .map_err(io)?;
-        w.write_all(&json).map_err(io)?;
-        w.write_all(self.source_crop.as_raw()).map_err(io)?;
-        w.write_all(self.classes.as_raw()).map_err(io)?;
-        for im in &self.images {
-            w.write_all(im.upper.as_raw()).map_err(io)?;
-            w.write_all(im.lower.as_raw()).map_err(io)?;
+        let mut w = DbWriter::create(path, &format!("{DESCRIPTION_PREFIX}{json}"))?;
+        let (wd, ht) = (self.meta.width, self.meta.height);
+        let entry = |kind: LayerKind| {
+            let mut e = Entry::new(kind, self.meta.source.clone());
+            e.width = wd;
+            e.height = ht;
+            e
+        };
+        let mut src = entry(LayerKind::LipRgb);
+        src.group = Some(SOURCE_GROUP.into());
+        w.push_rgb(src, &self.source_crop)?;
+        let classes = RgbImage::from_fn(wd, ht, |x, y| {
+            let c = self.classes.get_pixel(x, y).0[0];
+            image::Rgb([c, c, c])
+        });
+        let mut cls = entry(LayerKind::LipRgb);
+        cls.group = Some(CLASSES_GROUP.into());
+        w.push_rgb(cls, &classes)?;
+        for (i, im) in self.images.iter().enumerate() {
+            for (kind, layer) in [
+                (LayerKind::TeethUpperRgba, &im.upper),
+                (LayerKind::TeethLowerRgba, &im.lower),
+            ] {
+                let mut e = entry(kind);
+                e.group_index = Some(i as u32);
+                e.opening_px = Some(im.opening);
+                e.landmarks = vec![im.upper_edge, im.lower_edge];
+                w.push_rgba(e, layer)?;
+            }
         }
-        let f = w
-            .into_inner()
-            .map_err(|e| Error::io("writing", path, e.into_error()))?;
-        f.sync_all().map_err(io)?;
-        drop(f);
-        out.commit()
+        w.finish()?;
+        Ok(())
     }
 
     /// Reads a database written by [`TeethDb::save`].
     ///
     /// # Errors
-    /// [`Error::TeethDb`] for a file of another format, another version, or
-    /// damaged or truncated content; I/O errors naming `path`.
+    /// The shared format's errors for a foreign, truncated or damaged file;
+    /// [`Error::TeethDb`] for an `.imdb` file that is not a teeth database.
     pub fn open(path: impl AsRef<Path>) -> Result<TeethDb> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| Error::io("reading", path, e))?;
-        Self::from_bytes(path, &bytes)
-    }
-
-    fn from_bytes(path: &Path, bytes: &[u8]) -> Result<TeethDb> {
-        let mut r = bytes;
-        let mut magic = [0u8; 8];
-        r.read_exact(&mut magic).map_err(|_| {
-            bad(
-                path,
-                format!("{} bytes: too short for a header", bytes.len()),
-            )
-        })?;
-        if &magic != MAGIC {
-            return Err(bad(
-                path,
-                format!(
-                    "starts with {magic:02x?}, expected the magic {:?}",
-                    "IMTEETH1"
-                ),
-            ));
-        }
-        let mut v = [0u8; 4];
-        r.read_exact(&mut v)
-            .map_err(|_| bad(path, "truncated header (version)"))?;
-        let version = u32::from_le_bytes(v);
-        if version != VERSION {
-            return Err(bad(
-                path,
-                format!("format version {version}, expected {VERSION}"),
-            ));
-        }
-        let mut n = [0u8; 8];
-        r.read_exact(&mut n)
-            .map_err(|_| bad(path, "truncated header (metadata length)"))?;
-        let n = u64::from_le_bytes(n);
-        if n > r.len() as u64 {
-            return Err(bad(
-                path,
-                format!("metadata length {n} exceeds the {} bytes left", r.len()),
-            ));
-        }
-        let (json, rest) = r.split_at(n as usize);
-        let meta: TeethDbMeta = serde_json::from_slice(json).map_err(|source| Error::Json {
+        let db = Database::open(path)?;
+        let json = db
+            .description()
+            .strip_prefix(DESCRIPTION_PREFIX)
+            .ok_or_else(|| {
+                bad(
+                    path,
+                    format!(
+                        "an image database but not a teeth database (description {:?}, \
+                     expected one starting with {DESCRIPTION_PREFIX:?})",
+                        db.description().chars().take(60).collect::<String>()
+                    ),
+                )
+            })?;
+        let meta: TeethDbMeta = serde_json::from_str(json).map_err(|source| Error::Json {
             path: path.to_path_buf(),
             source,
         })?;
-        let (w, h) = (meta.width, meta.height);
-        if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE {
-            return Err(bad(
-                path,
-                format!("crop size {w}x{h}, expected 1..={MAX_SIDE} px per side"),
-            ));
-        }
-        let px = w as usize * h as usize;
-        let need = px * 4 + px * 8 * meta.openings.len();
-        if rest.len() != need {
+        let n = meta.openings.len();
+        if db.len() != 2 + 2 * n {
             return Err(bad(
                 path,
                 format!(
-                    "{} bytes of pixels, expected {need} for {} images of {w}x{h}",
-                    rest.len(),
-                    meta.openings.len()
+                    "{} entries, expected {} for {n} images",
+                    db.len(),
+                    2 + 2 * n
                 ),
             ));
         }
-        let (crop, rest) = rest.split_at(px * 3);
-        let (classes, mut rest) = rest.split_at(px);
-        let source_crop =
-            RgbImage::from_raw(w, h, crop.to_vec()).ok_or_else(|| bad(path, "source crop size"))?;
-        let classes = GrayImage::from_raw(w, h, classes.to_vec())
-            .ok_or_else(|| bad(path, "class map size"))?;
-        let mut images = Vec::with_capacity(meta.openings.len());
-        for &d in &meta.openings {
-            let (u, r2) = rest.split_at(px * 4);
-            let (l, r3) = r2.split_at(px * 4);
-            rest = r3;
+        let (w, h) = (meta.width, meta.height);
+        let check = |i: usize, kind: LayerKind| -> Result<()> {
+            let e = db.entry(i)?;
+            if e.kind != kind || (e.width, e.height) != (w, h) {
+                return Err(bad(
+                    path,
+                    format!(
+                        "entry {i} is {} {}x{}, expected {} {w}x{h}",
+                        e.kind.name(),
+                        e.width,
+                        e.height,
+                        kind.name()
+                    ),
+                ));
+            }
+            Ok(())
+        };
+        check(0, LayerKind::LipRgb)?;
+        check(1, LayerKind::LipRgb)?;
+        let rgb = |i: usize| {
+            RgbImage::from_raw(w, h, db.pixels(i)?.to_vec()).ok_or_else(|| bad(path, "crop size"))
+        };
+        let rgba = |i: usize| {
+            RgbaImage::from_raw(w, h, db.pixels(i)?.to_vec()).ok_or_else(|| bad(path, "layer size"))
+        };
+        let source_crop = rgb(0)?;
+        let classes_rgb = rgb(1)?;
+        let classes =
+            GrayImage::from_fn(w, h, |x, y| image::Luma([classes_rgb.get_pixel(x, y).0[0]]));
+        let mut images = Vec::with_capacity(n);
+        for (k, &d) in meta.openings.iter().enumerate() {
+            let (iu, il) = (2 + 2 * k, 3 + 2 * k);
+            check(iu, LayerKind::TeethUpperRgba)?;
+            check(il, LayerKind::TeethLowerRgba)?;
+            let e = db.entry(iu)?;
+            let edge = |j: usize, fallback: Point| e.landmarks.get(j).copied().unwrap_or(fallback);
+            let upper_edge = edge(0, meta.upper_edge);
+            let lower_edge = edge(1, Point::new(meta.upper_edge.x, meta.upper_edge.y + d));
+            let upper = rgba(iu)?;
+            let lower = rgba(il)?;
             images.push(TeethImage {
                 opening: d,
-                upper_edge: meta.upper_edge,
-                lower_edge: Point::new(meta.upper_edge.x, meta.upper_edge.y + d),
-                upper: RgbaImage::from_raw(w, h, u.to_vec())
-                    .ok_or_else(|| bad(path, "upper layer size"))?,
-                lower: RgbaImage::from_raw(w, h, l.to_vec())
-                    .ok_or_else(|| bad(path, "lower layer size"))?,
+                upper_edge,
+                lower_edge,
+                upper,
+                lower,
             });
         }
         Ok(TeethDb {
