@@ -9,15 +9,25 @@
 //! Modules import only downwards:
 //!
 //! 1. foundations: [`error`], [`output`] (atomic files), [`raster`] (image
-//!    buffers), [`video`] (ffmpeg in and out), [`timing`] (every timing
-//!    format normalised into one `Timeline`), [`phonetics`] (phonemes,
-//!    tongue-visibility states, syllable classes and groups);
-//! 2. models: [`face`] (detection, the 68 dlib landmarks, tracking), [`db`]
-//!    (the on-disk image databases);
-//! 3. stages: [`teeth`], [`tongue`], [`synthesis`] (extended
-//!    Visio-lization), [`poisson`] (blending back into the frame);
-//! 4. [`pipeline`]: a clip-level plan and a per-frame render;
-//! 5. the `innermouth` binary (feature `cli`), which uses only this public API.
+//!    buffers, masks, warps), [`video`] (ffmpeg in and out), [`timing`]
+//!    (every timing format normalised into one [`timing::Timeline`] by
+//!    [`timing::load`]), [`phonetics`] (phonemes, tongue-visibility states,
+//!    syllable classes A/B/C/D, the 149 syllable groups);
+//! 2. models: [`face`] (detection, the 68 dlib landmarks, tracking, the
+//!    face-aligned [`face::MouthCrop`] every stage works in), [`db`] (the
+//!    memory-mapped `.imdb` image databases, lip database building);
+//! 3. stages: [`teeth`] (teeth database from one photo, skull-constant
+//!    placement), [`tongue`] (the tongue plan of eq. 2, the procedural
+//!    tongue, segmentation), [`synthesis`] (extended Visio-lization),
+//!    [`poisson`] (blending back into the frame), [`animate`] (a poor speech
+//!    animation to demonstrate on);
+//! 4. [`pipeline`]: whole jobs. The filter ([`pipeline::apply`]) has a
+//!    clip-level phase (timing -> [`tongue::TonguePlan`], teeth database and
+//!    skull anchors) and a streaming per-frame phase
+//!    ([`pipeline::render`]: landmarks -> teeth and tongue layers ->
+//!    re-synthesis -> Poisson -> encode);
+//! 5. [`eval`]: measures against real footage;
+//! 6. the `innermouth` binary (feature `cli`), which uses only this public API.
 
 pub mod animate;
 pub mod db;
