@@ -7,7 +7,7 @@
 //! and then rarely. (Detecting in a cropped, down-scaled region around the
 //! last face was tried: dlib's box depends on where the face falls in its
 //! 5/6 pyramid, and re-scaled regions gave boxes of IoU 0.73-0.86 with the
-//! full-frame box, not dlib's box; a full-frame detection every two seconds
+//! full-frame box, not dlib's box; a full-frame detection every four seconds
 //! costs about as much per frame and stays exact.)
 
 use dlib_rs_image::array2d::{Array2D, GenericImage};

@@ -21,7 +21,8 @@ use crate::raster::{Point, RgbImage};
 /// Tracking options.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackerConfig {
-    /// Re-detect every this many frames (0 = only when lost). Default: 50.
+    /// Re-detect every this many frames (0 = only when lost). Default: 100
+    /// (4 s at 25 fps: a HOG detection costs ~100 fits).
     pub redetect_every: u32,
     /// One-Euro smoothing of the landmarks. Default: `None` (off).
     pub smoothing: Option<OneEuroParams>,
@@ -32,7 +33,7 @@ pub struct TrackerConfig {
 impl Default for TrackerConfig {
     fn default() -> Self {
         TrackerConfig {
-            redetect_every: 50,
+            redetect_every: 100,
             smoothing: None,
             fps: 25.0,
         }

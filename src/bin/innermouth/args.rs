@@ -58,7 +58,7 @@ pub struct LandmarksArgs {
     #[arg(long)]
     pub smooth: bool,
     /// Re-detect the face every N frames (0: only when tracking is lost).
-    #[arg(long, value_name = "N", default_value_t = 50)]
+    #[arg(long, value_name = "N", default_value_t = 100)]
     pub redetect_every: u32,
     /// Frame rate of image and folder inputs.
     #[arg(long, value_name = "FPS", default_value = "25")]
