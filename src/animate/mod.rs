@@ -22,6 +22,7 @@ pub mod tps;
 
 use crate::face::mouth::EMPTY_COLOUR;
 use crate::face::Landmarks;
+use crate::raster::warp::sample_bilinear;
 use crate::raster::{mask, Point, RgbImage};
 
 /// Mouth shape parameters of one phoneme, each 0..1.
@@ -340,7 +341,7 @@ impl Animator {
                     continue;
                 }
                 let s = tps.apply(q);
-                out.put_pixel(x, y, bilinear(&self.photo, s));
+                out.put_pixel(x, y, sample_bilinear(&self.photo, s));
             }
         }
         // The inner mouth of a poor animation: dark and empty.
@@ -356,22 +357,6 @@ impl Animator {
         }
         target
     }
-}
-
-fn bilinear(img: &RgbImage, p: Point) -> image::Rgb<u8> {
-    let (w, h) = (img.width() as i64, img.height() as i64);
-    let (x0, y0) = (p.x.floor(), p.y.floor());
-    let (fx, fy) = (p.x - x0, p.y - y0);
-    let g = |x: i64, y: i64| img.get_pixel(x.clamp(0, w - 1) as u32, y.clamp(0, h - 1) as u32);
-    let (xi, yi) = (x0 as i64, y0 as i64);
-    let (a, b, c, d) = (g(xi, yi), g(xi + 1, yi), g(xi, yi + 1), g(xi + 1, yi + 1));
-    let mut out = [0u8; 3];
-    for k in 0..3 {
-        let top = a[k] as f32 + (b[k] as f32 - a[k] as f32) * fx;
-        let bot = c[k] as f32 + (d[k] as f32 - c[k] as f32) * fx;
-        out[k] = (top + (bot - top) * fy).round().clamp(0.0, 255.0) as u8;
-    }
-    image::Rgb(out)
 }
 
 #[cfg(test)]

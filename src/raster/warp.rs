@@ -132,6 +132,25 @@ pub fn warp_into<P>(
     }
 }
 
+/// The RGB value of `img` at the real position `p` (bilinear, border
+/// clamped), for warps that are not similarities.
+#[must_use]
+pub fn sample_bilinear(img: &super::RgbImage, p: Point) -> image::Rgb<u8> {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let (x0, y0) = (p.x.floor(), p.y.floor());
+    let (fx, fy) = (p.x - x0, p.y - y0);
+    let g = |x: i64, y: i64| img.get_pixel(x.clamp(0, w - 1) as u32, y.clamp(0, h - 1) as u32);
+    let (xi, yi) = (x0 as i64, y0 as i64);
+    let (a, b, c, d) = (g(xi, yi), g(xi + 1, yi), g(xi, yi + 1), g(xi + 1, yi + 1));
+    let mut out = [0u8; 3];
+    for k in 0..3 {
+        let top = a[k] as f32 + (b[k] as f32 - a[k] as f32) * fx;
+        let bot = c[k] as f32 + (d[k] as f32 - c[k] as f32) * fx;
+        out[k] = (top + (bot - top) * fy).round().clamp(0.0, 255.0) as u8;
+    }
+    image::Rgb(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
