@@ -19,6 +19,9 @@ use crate::synthesis::{LipCrops, Resynthesizer, SynthesisParams};
 /// The colour of the back of the mouth behind tongue and teeth.
 pub const CAVITY_COLOUR: Rgb<u8> = Rgb([52, 22, 26]);
 
+/// The re-synthesised ellipse's half-axes relative to the blend ellipse's.
+pub const SYNTHESIS_OF_BLEND: f32 = 0.8;
+
 /// Settings of the per-frame render.
 #[derive(Debug, Clone)]
 pub struct RenderConfig {
@@ -172,7 +175,11 @@ impl FrameRenderer {
         // 2. Re-synthesis of the mouth (lips and inside) from the lip database.
         let (ec, erx, ery) = ellipse_in_crop(&lmc, self.config.ellipse_scale);
         if let Some(r) = &mut self.resynth {
-            let inside = mask::ellipse(cw, ch, ec, erx, ery);
+            // Re-synthesise a smaller ellipse than the blend's, so that the
+            // Poisson boundary and the gradients near it are the frame's own:
+            // the blend then has no seam where the synthesised texture ends.
+            let s = SYNTHESIS_OF_BLEND;
+            let inside = mask::ellipse(cw, ch, ec, erx * s, ery * s);
             let keep = GrayImage::from_fn(cw, ch, |x, y| {
                 image::Luma([255 - inside.get_pixel(x, y).0[0]])
             });
