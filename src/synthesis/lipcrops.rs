@@ -34,6 +34,7 @@ pub struct LipCrops {
     coarse: Vec<u8>,
     coarse_w: usize,
     coarse_h: usize,
+    similar: std::sync::OnceLock<super::propagation::CropGraph>,
 }
 
 impl std::fmt::Debug for LipCrops {
@@ -150,6 +151,7 @@ impl LipCrops {
             coarse,
             coarse_w,
             coarse_h,
+            similar: std::sync::OnceLock::new(),
         })
     }
 
@@ -209,6 +211,13 @@ impl LipCrops {
         }
         LipCrops::from_bytes(self.width, self.height, indices.len(), data)
             .expect("a subset of a valid database is valid")
+    }
+
+    /// For every crop, the crops most similar to it overall (built on first
+    /// use, in parallel, and kept: about a second for 2213 crops).
+    pub fn similar_crops(&self) -> &super::propagation::CropGraph {
+        self.similar
+            .get_or_init(|| super::propagation::CropGraph::build(self))
     }
 
     /// Width and height of the coarse (3x3-cell mean) images.

@@ -35,12 +35,14 @@
 pub mod compose;
 pub mod kernel;
 pub mod lipcrops;
+pub mod propagation;
 pub mod search;
 
 use std::sync::Arc;
 
 pub use compose::Seam;
 pub use lipcrops::LipCrops;
+pub use propagation::PropagationParams;
 pub use search::{brute_force, PatchGrid, PatchMatch, SearchMode};
 
 use crate::error::{Error, Result};
@@ -174,6 +176,10 @@ impl Resynthesizer {
                 });
             }
         }
+        if let SearchMode::Propagation(_) = params.search {
+            // Built once per database, not inside the first frame.
+            let _ = db.similar_crops();
+        }
         let grid = PatchGrid::new(db.width(), db.height());
         Ok(Resynthesizer {
             db,
@@ -274,6 +280,18 @@ impl Resynthesizer {
                     &self.skip,
                     Some(k),
                     self.previous.as_deref(),
+                    &mut self.matches,
+                );
+            }
+            SearchMode::Propagation(pp) => {
+                propagation::propagation_search(
+                    &self.db,
+                    raw,
+                    &self.grid,
+                    r,
+                    &self.skip,
+                    self.previous.as_deref(),
+                    pp,
                     &mut self.matches,
                 );
             }

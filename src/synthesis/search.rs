@@ -43,6 +43,10 @@ pub enum SearchMode {
         /// Crops searched per tile.
         k: usize,
     },
+    /// Generalised PatchMatch over the whole database (see
+    /// [`super::propagation`]); approximate, with a cost independent of the
+    /// database size beyond its initial shortlist.
+    Propagation(super::propagation::PropagationParams),
 }
 
 /// The winning source of one patch: database crop `image`, displaced by
@@ -220,10 +224,10 @@ pub(crate) const TILE_PATCHES: usize = 8;
 /// A rectangle of patches: columns `k0..k1`, rows `m0..m1` of the grid.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Tile {
-    k0: usize,
-    k1: usize,
-    m0: usize,
-    m1: usize,
+    pub(crate) k0: usize,
+    pub(crate) k1: usize,
+    pub(crate) m0: usize,
+    pub(crate) m1: usize,
 }
 
 pub(crate) fn tiles(grid: &PatchGrid) -> Vec<Tile> {
@@ -373,7 +377,7 @@ fn search_tile(
 /// input's coarse image over the tile's cells, at zero offset; returns the
 /// `k` best (ascending index order).
 #[inline(always)]
-fn shortlist_tile(
+pub(crate) fn shortlist_tile(
     db: &LipCrops,
     input_coarse: &[u8],
     grid: &PatchGrid,

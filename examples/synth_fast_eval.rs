@@ -1,0 +1,153 @@
+//! Time per frame and mean-SSD gap to exact brute force of an approximate
+//! search on held-out real frames, against exact matches cached by
+//! `synth_exact_cache`.
+//!
+//! ```text
+//! cargo run --release --example synth_fast_eval -- DB_DIR TEST_DIR EXACT.txt [key=value ...]
+//!   mode=pm          pm (propagation) or shortlist
+//!   iters=4 shortlist=4 step=4 jumps=4   propagation parameters
+//!   k=4              shortlist length (mode=shortlist)
+//!   reps=3           timed repetitions per frame (median reported)
+//!   sheet=/tmp/x.png before/after sheet of the masked, warm results
+//! ```
+//!
+//! Every cached frame is run cold (no previous frame) and warm (after the
+//! frame before it), over the full crop and with the default mouth keep mask
+//! (everything outside an ellipse of 65 x 45 px around the crop centre is
+//! kept). The gap is the mean SSD of the searched patches over the exact mean
+//! SSD of the same patches, minus one.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::Instant;
+
+use innermouth::raster::{read_rgb, write_png, GrayImage, RgbImage};
+use innermouth::synthesis::{
+    LipCrops, PropagationParams, Resynthesizer, Seam, SearchMode, SynthesisParams,
+};
+
+/// Keep mask of the default mouth region: 0 inside an ellipse of semi-axes
+/// 65 x 45 px at the crop centre (lips and inner mouth), 255 outside.
+fn mouth_keep_mask(w: u32, h: u32) -> GrayImage {
+    let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+    GrayImage::from_fn(w, h, |x, y| {
+        let (u, v) = ((x as f64 - cx) / 65.0, (y as f64 - cy) / 45.0);
+        image::Luma([if u * u + v * v <= 1.0 { 0 } else { 255 }])
+    })
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn main() -> innermouth::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let kv: HashMap<&str, &str> = args[3..].iter().filter_map(|a| a.split_once('=')).collect();
+    let get = |k: &str, d: usize| kv.get(k).map_or(d, |v| v.parse().unwrap());
+    let search = if kv.get("mode").copied().unwrap_or("pm") == "pm" {
+        SearchMode::Propagation(PropagationParams {
+            iterations: get("iters", 4),
+            shortlist: get("shortlist", 4),
+            init_step: get("step", 4),
+            jumps: get("jumps", 4),
+        })
+    } else {
+        SearchMode::Shortlist { k: get("k", 4) }
+    };
+    let reps = get("reps", 3);
+    let db = Arc::new(LipCrops::from_dir(&args[0])?);
+    let mut paths: Vec<_> = std::fs::read_dir(&args[1])
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    paths.sort();
+    let mut exact: HashMap<usize, Vec<u32>> = HashMap::new();
+    for line in std::fs::read_to_string(&args[2])
+        .expect("exact cache")
+        .lines()
+    {
+        let f: Vec<&str> = line.split(' ').collect();
+        exact
+            .entry(f[0].parse().unwrap())
+            .or_default()
+            .push(f[5].parse().unwrap());
+    }
+    let mut frames: Vec<usize> = exact.keys().copied().collect();
+    frames.sort();
+    let t = Instant::now();
+    let mut rs = Resynthesizer::new(
+        db.clone(),
+        SynthesisParams {
+            radius: 8,
+            search,
+            seam: Seam::Average,
+            temporal: None,
+        },
+    )?;
+    println!("{search:?}: set up in {:.2} s", t.elapsed().as_secs_f64());
+    let (w, h) = (db.width() as u32, db.height() as u32);
+    let mask = mouth_keep_mask(w, h);
+    let mut sheet = RgbImage::new(w * 2, h * frames.len() as u32);
+    for (name, m) in [("full crop", None), ("mouth mask", Some(&mask))] {
+        for warm in [false, true] {
+            let (mut times, mut gaps) = (Vec::new(), Vec::new());
+            for (fi_n, &fi) in frames.iter().enumerate() {
+                let input = read_rgb(&paths[fi])?;
+                let before = if fi > 0 {
+                    Some(read_rgb(&paths[fi - 1])?)
+                } else {
+                    None
+                };
+                let mut out = RgbImage::new(1, 1);
+                let mut ft = Vec::new();
+                for _ in 0..reps {
+                    rs.reset();
+                    if warm {
+                        if let Some(b) = &before {
+                            rs.resynthesize_into(b, m, &mut out)?;
+                        }
+                    }
+                    let t = Instant::now();
+                    rs.resynthesize_into(&input, m, &mut out)?;
+                    ft.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                times.push(median(ft));
+                let ex = &exact[&fi];
+                let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
+                for (p, pm) in rs.matches().iter().enumerate() {
+                    if pm.is_none() {
+                        continue;
+                    }
+                    a += f64::from(pm.ssd);
+                    b += f64::from(ex[p]);
+                    n += 1;
+                }
+                gaps.push((a / b - 1.0) * 100.0);
+                if warm && m.is_some() {
+                    image::imageops::replace(&mut sheet, &input, 0, (fi_n as u32 * h) as i64);
+                    image::imageops::replace(&mut sheet, &out, w as i64, (fi_n as u32 * h) as i64);
+                }
+                let _ = n;
+            }
+            println!(
+                "{name}, {}: median {:.1} ms/frame (per frame {:?}); gap {:.2} % (per frame {:?})",
+                if warm { "warm" } else { "cold" },
+                median(times.clone()),
+                times
+                    .iter()
+                    .map(|t| (t * 10.0).round() / 10.0)
+                    .collect::<Vec<_>>(),
+                gaps.iter().sum::<f64>() / gaps.len() as f64,
+                gaps.iter()
+                    .map(|g| (g * 100.0).round() / 100.0)
+                    .collect::<Vec<_>>()
+            );
+        }
+    }
+    if let Some(p) = kv.get("sheet") {
+        write_png(p, &sheet)?;
+        println!("sheet: {p} (input | re-synthesised, mouth mask, warm)");
+    }
+    Ok(())
+}
