@@ -14,10 +14,10 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use innermouth::raster::{read_rgb, RgbImage};
+use innermouth::raster::{read_rgb, GrayImage, RgbImage};
 use innermouth::synthesis::{
-    brute_force, kernel, LipCrops, PatchGrid, Resynthesizer, Seam, SearchMode, SynthesisParams,
-    CROP_HEIGHT, CROP_WIDTH,
+    brute_force, kernel, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam, SearchMode,
+    SynthesisParams, CROP_HEIGHT, CROP_WIDTH,
 };
 
 const PAPER_DB_LEN: usize = 2213;
@@ -32,7 +32,8 @@ fn random_crop(seed: u64) -> RgbImage {
     })
 }
 
-fn load() -> (Arc<LipCrops>, RgbImage) {
+/// The database, the input frame and the frame after it (for warm runs).
+fn load() -> (Arc<LipCrops>, RgbImage, RgbImage) {
     let db_dir = std::env::var_os("INNERMOUTH_LIP_CROPS")
         .map_or(PathBuf::from("/tmp/im_crops/db"), PathBuf::from);
     let test_dir = std::env::var_os("INNERMOUTH_TEST_CROPS")
@@ -42,13 +43,17 @@ fn load() -> (Arc<LipCrops>, RgbImage) {
             .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
             .unwrap_or_default();
         tests.sort();
-        if let Some(p) = tests.get(tests.len() / 2) {
+        if let (Some(p), Some(q)) = (tests.get(tests.len() / 2), tests.get(tests.len() / 2 + 1)) {
             eprintln!(
                 "real lip database: {} crops from {}",
                 db.len(),
                 db_dir.display()
             );
-            return (Arc::new(db), read_rgb(p).expect("test crop"));
+            return (
+                Arc::new(db),
+                read_rgb(p).expect("test crop"),
+                read_rgb(q).expect("test crop"),
+            );
         }
     }
     eprintln!(
@@ -57,7 +62,17 @@ fn load() -> (Arc<LipCrops>, RgbImage) {
     );
     let db =
         LipCrops::from_images((0..PAPER_DB_LEN as u64).map(random_crop).collect()).expect("db");
-    (Arc::new(db), random_crop(999_999))
+    (Arc::new(db), random_crop(999_999), random_crop(999_998))
+}
+
+/// Keep mask of the default mouth region: everything outside an ellipse of
+/// 65 x 45 px around the crop centre (lips and inner mouth) is kept.
+fn mouth_keep_mask(w: u32, h: u32) -> GrayImage {
+    let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+    GrayImage::from_fn(w, h, |x, y| {
+        let (u, v) = ((x as f64 - cx) / 65.0, (y as f64 - cy) / 45.0);
+        image::Luma([if u * u + v * v <= 1.0 { 0 } else { 255 }])
+    })
 }
 
 fn params(search: SearchMode) -> SynthesisParams {
@@ -70,7 +85,7 @@ fn params(search: SearchMode) -> SynthesisParams {
 }
 
 fn bench(c: &mut Criterion) {
-    let (db, input) = load();
+    let (db, input, next) = load();
     let grid = PatchGrid::new(db.width(), db.height());
     let skip = vec![false; grid.len()];
     let mut g = c.benchmark_group("synthesis");
@@ -105,6 +120,32 @@ fn bench(c: &mut Criterion) {
                     fast.resynthesize_into(&input, None, &mut out)
                         .expect("frame"),
                 )
+            })
+        });
+    }
+    // The propagation search: cold (no previous frame), and warm (each call
+    // seeded by the previous call on the neighbouring frame), over the full
+    // crop and under the default mouth keep mask.
+    let mask = mouth_keep_mask(db.width() as u32, db.height() as u32);
+    let mut pm = Resynthesizer::new(
+        db.clone(),
+        params(SearchMode::Propagation(PropagationParams::default())),
+    )
+    .expect("params");
+    for (name, m) in [("full", None), ("mouth", Some(&mask))] {
+        g.bench_function(format!("propagation_{name}_{}_crops_cold", db.len()), |b| {
+            b.iter(|| {
+                pm.reset();
+                black_box(pm.resynthesize_into(&input, m, &mut out).expect("frame"))
+            })
+        });
+        let mut flip = false;
+        pm.reset();
+        g.bench_function(format!("propagation_{name}_{}_crops_warm", db.len()), |b| {
+            b.iter(|| {
+                flip = !flip;
+                let f = if flip { &next } else { &input };
+                black_box(pm.resynthesize_into(f, m, &mut out).expect("frame"))
             })
         });
     }

@@ -5,8 +5,10 @@
 //! ```text
 //! cargo run --release --example synth_fast_eval -- DB_DIR TEST_DIR EXACT.txt [key=value ...]
 //!   mode=pm          pm (propagation) or shortlist
-//!   iters=4 shortlist=4 step=4 jumps=4   propagation parameters
+//!   iters=4 shortlist=0 step=4 jumps=16   propagation parameters
 //!   k=4              shortlist length (mode=shortlist)
+//!   random=64        random initial candidates per patch
+//!   warmup=1         frames run before the timed one in the warm runs
 //!   reps=3           timed repetitions per frame (median reported)
 //!   sheet=/tmp/x.png before/after sheet of the masked, warm results
 //! ```
@@ -48,9 +50,10 @@ fn main() -> innermouth::Result<()> {
     let search = if kv.get("mode").copied().unwrap_or("pm") == "pm" {
         SearchMode::Propagation(PropagationParams {
             iterations: get("iters", 4),
-            shortlist: get("shortlist", 4),
+            shortlist: get("shortlist", 0),
             init_step: get("step", 4),
-            jumps: get("jumps", 4),
+            jumps: get("jumps", 16),
+            random: get("random", 64),
         })
     } else {
         SearchMode::Shortlist { k: get("k", 4) }
@@ -94,17 +97,15 @@ fn main() -> innermouth::Result<()> {
             let (mut times, mut gaps) = (Vec::new(), Vec::new());
             for (fi_n, &fi) in frames.iter().enumerate() {
                 let input = read_rgb(&paths[fi])?;
-                let before = if fi > 0 {
-                    Some(read_rgb(&paths[fi - 1])?)
-                } else {
-                    None
-                };
+                let before: Vec<RgbImage> = (fi.saturating_sub(get("warmup", 1))..fi)
+                    .map(|i| read_rgb(&paths[i]))
+                    .collect::<Result<_, _>>()?;
                 let mut out = RgbImage::new(1, 1);
                 let mut ft = Vec::new();
                 for _ in 0..reps {
                     rs.reset();
                     if warm {
-                        if let Some(b) = &before {
+                        for b in &before {
                             rs.resynthesize_into(b, m, &mut out)?;
                         }
                     }

@@ -6,7 +6,8 @@ use std::sync::Arc;
 
 use innermouth::raster::{GrayImage, RgbImage};
 use innermouth::synthesis::{
-    brute_force, LipCrops, PatchGrid, Resynthesizer, Seam, SearchMode, SynthesisParams,
+    brute_force, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam, SearchMode,
+    SynthesisParams,
 };
 use proptest::prelude::*;
 
@@ -88,6 +89,56 @@ proptest! {
         }
         if k >= db.len() {
             prop_assert_eq!(s.matches(), &oracle[..]);
+        }
+    }
+
+    /// The propagation search: each match names a source inside the crop and
+    /// the window at its true SSD, never better than the brute force's, and
+    /// patches under the keep mask are not searched; over a single crop at
+    /// radius 0 (one candidate per patch) it is exact; a second frame seeded
+    /// by the first is never worse than the seed.
+    #[test]
+    fn propagation_bounds((w, h, crops, input, r, _l) in db_strategy(), iterations in 0usize..4, random in 0usize..6, seed in any::<u64>()) {
+        let db = Arc::new(LipCrops::from_images(crops.iter().map(|c| image_from(w, h, c)).collect()).unwrap());
+        let input = image_from(w, h, &input);
+        let grid = PatchGrid::new(w as usize, h as usize);
+        let mut x = seed;
+        let mask = GrayImage::from_fn(w, h, |_, _| {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            image::Luma([if (x >> 60) < 4 { 255 } else { 0 }])
+        });
+        let skip: Vec<bool> = (0..grid.len()).map(|p| {
+            let (x0, y0) = grid.corner(p);
+            (y0..y0 + 6).all(|y| (x0..x0 + 6).all(|x| mask.get_pixel(x as u32, y as u32).0[0] == 255))
+        }).collect();
+        let oracle = brute_force(&db, input.as_raw(), &grid, r, &skip);
+        let pp = PropagationParams { iterations, random, ..PropagationParams::default() };
+        let mut s = Resynthesizer::new(db.clone(), params(SearchMode::Propagation(pp), r)).unwrap();
+        s.resynthesize(&input, Some(&mask)).unwrap();
+        let first = s.matches().to_vec();
+        for (p, (a, b)) in first.iter().zip(&oracle).enumerate() {
+            if skip[p] { prop_assert!(a.is_none()); continue; }
+            prop_assert!(a.ssd >= b.ssd);
+            prop_assert!(a.dx.unsigned_abs() as usize <= r && a.dy.unsigned_abs() as usize <= r);
+            let (x, y) = grid.corner(p);
+            let (sx, sy) = (x as isize + a.dx as isize, y as isize + a.dy as isize);
+            prop_assert!(sx >= 0 && sy >= 0 && sx as usize + 6 <= w as usize && sy as usize + 6 <= h as usize);
+            let crop = db.crop(a.image as usize);
+            let mut ssd = 0u32;
+            for v in 0..6 { for u in 0..6 { for c in 0..3 {
+                let i = ((y + v) * w as usize + x + u) * 3 + c;
+                let j = ((sy as usize + v) * w as usize + sx as usize + u) * 3 + c;
+                let d = input.as_raw()[i] as i32 - crop[j] as i32;
+                ssd += (d * d) as u32;
+            }}}
+            prop_assert_eq!(ssd, a.ssd);
+        }
+        if db.len() == 1 && r == 0 {
+            prop_assert_eq!(&first[..], &oracle[..]);
+        }
+        s.resynthesize(&input, Some(&mask)).unwrap();
+        for (a, b) in s.matches().iter().zip(&first) {
+            prop_assert!(a.ssd <= b.ssd);
         }
     }
 

@@ -8,8 +8,8 @@ use std::sync::Arc;
 
 use innermouth::raster::{read_rgb, RgbImage};
 use innermouth::synthesis::{
-    brute_force, kernel, LipCrops, PatchGrid, Resynthesizer, Seam, SearchMode, SynthesisParams,
-    TemporalCoherence, CROP_HEIGHT, CROP_WIDTH,
+    brute_force, kernel, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam, SearchMode,
+    SynthesisParams, TemporalCoherence, CROP_HEIGHT, CROP_WIDTH,
 };
 use proptest::prelude::*;
 
@@ -217,4 +217,109 @@ fn portable_path_equals_fast_path() {
     kernel::force_portable(false);
     r.expect("frame");
     assert_eq!(fast.matches(), slow.matches());
+}
+
+/// The propagation search on real crops at the paper's radius: every match
+/// names a valid source at its true SSD, never better than exact, and the
+/// frame's mean SSD stays within the bound measured for this database (one
+/// crop held out as the input, the others the database).
+#[test]
+fn propagation_gap_on_real_crops() {
+    let Some(mut crops) = real_crops() else {
+        return;
+    };
+    let input = crops.remove(0);
+    let db = Arc::new(LipCrops::from_images(crops).expect("db"));
+    let grid = PatchGrid::new(db.width(), db.height());
+    let p = SynthesisParams {
+        radius: 8,
+        search: SearchMode::Exact,
+        seam: Seam::Average,
+        temporal: None,
+    };
+    let mut exact = Resynthesizer::new(db.clone(), p).expect("params");
+    let exact_stats = exact
+        .resynthesize_into(&input, None, &mut RgbImage::new(1, 1))
+        .expect("frame");
+    let mut fast = Resynthesizer::new(
+        db.clone(),
+        SynthesisParams {
+            search: SearchMode::Propagation(PropagationParams::default()),
+            ..p
+        },
+    )
+    .expect("params");
+    let stats = fast
+        .resynthesize_into(&input, None, &mut RgbImage::new(1, 1))
+        .expect("frame");
+    for (i, (a, b)) in fast.matches().iter().zip(exact.matches()).enumerate() {
+        assert!(a.ssd >= b.ssd, "patch {i}: {a:?} better than exact {b:?}");
+        let (x, y) = grid.corner(i);
+        let ssd = patch_ssd_slow(
+            input.as_raw(),
+            db.crop(a.image as usize),
+            db.width(),
+            x,
+            y,
+            a.dx,
+            a.dy,
+        );
+        assert_eq!(ssd, a.ssd, "patch {i}");
+        assert!(a.dx.abs() <= 8 && a.dy.abs() <= 8);
+    }
+    let gap = stats.mean_ssd / exact_stats.mean_ssd - 1.0;
+    eprintln!(
+        "{} crops: exact mean SSD {:.1}, propagation {:.1}, gap {:.1} %",
+        db.len(),
+        exact_stats.mean_ssd,
+        stats.mean_ssd,
+        gap * 100.0
+    );
+    assert!(gap <= PROPAGATION_GAP_BOUND, "gap {gap}");
+}
+
+/// Measured gap of the default propagation search on the oracle crops: 1.3 %
+/// (see `propagation_gap_on_real_crops`), with margin.
+const PROPAGATION_GAP_BOUND: f64 = 0.04;
+
+fn patch_ssd_slow(a: &[u8], b: &[u8], w: usize, x: usize, y: usize, dx: i8, dy: i8) -> u32 {
+    let mut s = 0;
+    for v in 0..6 {
+        for u in 0..6 {
+            for c in 0..3 {
+                let i = ((y + v) * w + x + u) * 3 + c;
+                let j = (((y + v) as isize + dy as isize) as usize * w
+                    + ((x + u) as isize + dx as isize) as usize)
+                    * 3
+                    + c;
+                let d = a[i] as i32 - b[j] as i32;
+                s += (d * d) as u32;
+            }
+        }
+    }
+    s
+}
+
+proptest! {
+    /// The 108-value patch kernel: the dispatched path (AVX2 when present)
+    /// returns the portable path's value, which is the exact SSD whenever it
+    /// is at most the bound.
+    #[test]
+    fn patch_kernel_dispatch_equals_portable(
+        q in proptest::collection::vec(any::<u8>(), 108),
+        crop in proptest::collection::vec(any::<u8>(), 30 * 10 * 3),
+        x in 0usize..24, y in 0usize..4, bound in prop_oneof![Just(u32::MAX), 0u32..200_000],
+    ) {
+        let q: [u8; 108] = q.try_into().unwrap();
+        let start = (y * 30 + x) * 3;
+        let a = kernel::patch_ssd_bounded_portable(&q, &crop, start, 90, bound);
+        let b = kernel::patch_ssd_bounded_dispatched(&q, &crop, start, 90, bound);
+        prop_assert_eq!(a, b);
+        let mut exact = 0u32;
+        for r in 0..6 { for j in 0..18 {
+            let d = q[r * 18 + j] as i32 - crop[start + r * 90 + j] as i32;
+            exact += (d * d) as u32;
+        }}
+        if a <= bound { prop_assert_eq!(a, exact); } else { prop_assert!(exact > bound); }
+    }
 }

@@ -101,3 +101,119 @@ pub(crate) fn run_fast<R>(f: impl FnOnce() -> R) -> R {
     }
     f()
 }
+
+/// Bytes in one 6-px RGB patch row.
+const PATCH_ROW: usize = 18;
+
+/// SSD of a 6x6 RGB query patch `q` (108 contiguous bytes) against the patch
+/// of `crop` starting at byte `start` with rows `stride` bytes apart; may stop
+/// after three rows and return a partial sum once it exceeds `bound` (so a
+/// result `> bound` means "worse than bound", an exact value otherwise).
+///
+/// # Panics
+/// If the patch does not lie inside `crop`.
+#[inline(always)]
+pub(crate) fn patch_ssd_bounded(
+    q: &[u8; 108],
+    crop: &[u8],
+    start: usize,
+    stride: usize,
+    bound: u32,
+) -> u32 {
+    assert!(
+        start + 5 * stride + PATCH_ROW <= crop.len(),
+        "patch inside crop"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() && !FORCE_PORTABLE.load(Ordering::Relaxed) {
+        // SAFETY: the CPU supports AVX2 (checked just above) and the patch
+        // lies inside `crop` (asserted above).
+        return unsafe { patch_ssd_avx2(q, crop, start, stride, bound) };
+    }
+    patch_ssd_portable(q, crop, start, stride, bound)
+}
+
+#[inline(always)]
+fn patch_ssd_portable(q: &[u8; 108], crop: &[u8], start: usize, stride: usize, bound: u32) -> u32 {
+    let mut s = 0u32;
+    for r in 0..6 {
+        let o = start + r * stride;
+        s += sq_diff_sum(
+            &q[r * PATCH_ROW..(r + 1) * PATCH_ROW],
+            &crop[o..o + PATCH_ROW],
+        );
+        if r == 2 && s > bound {
+            return s;
+        }
+    }
+    s
+}
+
+/// u8 -> i16 widening, subtract, `madd` (pairs of squares summed into i32
+/// lanes): 16 bytes of each row per instruction chain, the last 2 bytes of
+/// each row scalar.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn patch_ssd_avx2(
+    q: &[u8; 108],
+    crop: &[u8],
+    start: usize,
+    stride: usize,
+    bound: u32,
+) -> u32 {
+    use std::arch::x86_64::*;
+    #[inline(always)]
+    unsafe fn hsum(v: __m256i) -> u32 {
+        let s = _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+        let s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0b01_00_11_10));
+        let s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0b10_11_00_01));
+        _mm_cvtsi128_si32(s) as u32
+    }
+    let qp = q.as_ptr();
+    let cp = crop.as_ptr().add(start);
+    let mut acc = _mm256_setzero_si256();
+    let mut tail = 0u32;
+    for half in 0..2 {
+        for r in half * 3..half * 3 + 3 {
+            let a = _mm256_cvtepu8_epi16(_mm_loadu_si128(qp.add(r * PATCH_ROW) as *const __m128i));
+            let b = _mm256_cvtepu8_epi16(_mm_loadu_si128(cp.add(r * stride) as *const __m128i));
+            let d = _mm256_sub_epi16(a, b);
+            acc = _mm256_add_epi32(acc, _mm256_madd_epi16(d, d));
+            for j in 16..PATCH_ROW {
+                let d = i32::from(*qp.add(r * PATCH_ROW + j)) - i32::from(*cp.add(r * stride + j));
+                tail += (d * d) as u32;
+            }
+        }
+        if half == 0 {
+            let s = hsum(acc) + tail;
+            if s > bound {
+                return s;
+            }
+        }
+    }
+    hsum(acc) + tail
+}
+
+/// [`patch_ssd_bounded`] through the portable path, for tests.
+#[doc(hidden)]
+pub fn patch_ssd_bounded_portable(
+    q: &[u8; 108],
+    crop: &[u8],
+    start: usize,
+    stride: usize,
+    bound: u32,
+) -> u32 {
+    patch_ssd_portable(q, crop, start, stride, bound)
+}
+
+/// [`patch_ssd_bounded`] through the dispatched path, for tests.
+#[doc(hidden)]
+pub fn patch_ssd_bounded_dispatched(
+    q: &[u8; 108],
+    crop: &[u8],
+    start: usize,
+    stride: usize,
+    bound: u32,
+) -> u32 {
+    patch_ssd_bounded(q, crop, start, stride, bound)
+}

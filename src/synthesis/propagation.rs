@@ -46,15 +46,19 @@ pub struct PropagationParams {
     pub init_step: usize,
     /// Similar crops tried per patch and iteration (crop jumps).
     pub jumps: usize,
+    /// Uniformly random (crop, offset) candidates tried per patch at
+    /// initialisation.
+    pub random: usize,
 }
 
 impl Default for PropagationParams {
     fn default() -> Self {
         PropagationParams {
             iterations: 4,
-            shortlist: 4,
+            shortlist: 0,
             init_step: 4,
-            jumps: 4,
+            jumps: 16,
+            random: 64,
         }
     }
 }
@@ -68,29 +72,6 @@ fn gather(input: &[u8], w: usize, x: usize, y: usize, q: &mut [u8; 108]) {
     }
 }
 
-/// SSD of `q` against the patch of `crop` whose first byte is `start`, rows
-/// `stride` bytes apart; stops early (returning a value > `bound`) once the
-/// partial sum exceeds `bound`.
-#[inline(always)]
-fn ssd_bounded(q: &[u8; 108], crop: &[u8], start: usize, stride: usize, bound: u32) -> u32 {
-    let mut s = 0u32;
-    for r in 0..PATCH_SIZE {
-        let a: &[u8; ROW] = q[r * ROW..(r + 1) * ROW].try_into().expect("18 bytes");
-        let o = start + r * stride;
-        let b: &[u8; ROW] = crop[o..o + ROW].try_into().expect("18 bytes");
-        let mut t = 0u32;
-        for j in 0..ROW {
-            let d = i16::from(a[j]) - i16::from(b[j]);
-            t += u32::from(d.wrapping_mul(d) as u16);
-        }
-        s += t;
-        if r % 2 == 1 && s > bound {
-            return s;
-        }
-    }
-    s
-}
-
 /// Per-patch search context.
 struct Ctx<'a> {
     db: &'a LipCrops,
@@ -102,6 +83,7 @@ struct Ctx<'a> {
 impl Ctx<'_> {
     /// Tries source (img, dx, dy) for the patch at (x, y) with query `q`,
     /// replacing `best` if better under the tie rule.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn try_candidate(
         &self,
@@ -129,7 +111,7 @@ impl Ctx<'_> {
         }
         let crop = self.db.crop(img as usize);
         let start = (sy as usize * self.w + sx as usize) * 3;
-        let s = ssd_bounded(q, crop, start, self.w * 3, best.ssd);
+        let s = super::kernel::patch_ssd_bounded(q, crop, start, self.w * 3, best.ssd);
         let cand = PatchMatch {
             image: img,
             dx: dx as i8,
@@ -248,6 +230,12 @@ pub(crate) fn propagation_search(
                             dy += step;
                         }
                     }
+                }
+                let mut rng = Rng::new(p as u64 ^ 0x5EED);
+                for _ in 0..params.random {
+                    let img = (rng.next() % db.len() as u64) as u32;
+                    let (dx, dy) = (rng.offset(r), rng.offset(r));
+                    ctx.try_candidate(&q, x, y, img, dx, dy, best);
                 }
                 if best.is_none() {
                     ctx.try_candidate(&q, x, y, 0, 0, 0, best);
