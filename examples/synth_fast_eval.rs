@@ -8,6 +8,7 @@
 //!   iters=4 shortlist=0 step=4 jumps=16   propagation parameters
 //!   k=4              shortlist length (mode=shortlist)
 //!   random=64        random initial candidates per patch
+//!   sweep=0          crops swept per band of patch rows at initialisation
 //!   warmup=1         frames run before the timed one in the warm runs
 //!   reps=3           timed repetitions per frame (median reported)
 //!   sheet=/tmp/x.png before/after sheet of the masked, warm results
@@ -54,6 +55,7 @@ fn main() -> innermouth::Result<()> {
             init_step: get("step", 4),
             jumps: get("jumps", 16),
             random: get("random", 64),
+            sweep: get("sweep", 0),
         })
     } else {
         SearchMode::Shortlist { k: get("k", 4) }

@@ -98,7 +98,7 @@ proptest! {
     /// radius 0 (one candidate per patch) it is exact; a second frame seeded
     /// by the first is never worse than the seed.
     #[test]
-    fn propagation_bounds((w, h, crops, input, r, _l) in db_strategy(), iterations in 0usize..4, random in 0usize..6, seed in any::<u64>()) {
+    fn propagation_bounds((w, h, crops, input, r, _l) in db_strategy(), iterations in 0usize..4, random in 0usize..6, sweep in 0usize..3, step in 1usize..4, seed in any::<u64>()) {
         let db = Arc::new(LipCrops::from_images(crops.iter().map(|c| image_from(w, h, c)).collect()).unwrap());
         let input = image_from(w, h, &input);
         let grid = PatchGrid::new(w as usize, h as usize);
@@ -112,7 +112,7 @@ proptest! {
             (y0..y0 + 6).all(|y| (x0..x0 + 6).all(|x| mask.get_pixel(x as u32, y as u32).0[0] == 255))
         }).collect();
         let oracle = brute_force(&db, input.as_raw(), &grid, r, &skip);
-        let pp = PropagationParams { iterations, random, ..PropagationParams::default() };
+        let pp = PropagationParams { iterations, random, sweep, init_step: step, ..PropagationParams::default() };
         let mut s = Resynthesizer::new(db.clone(), params(SearchMode::Propagation(pp), r)).unwrap();
         s.resynthesize(&input, Some(&mask)).unwrap();
         let first = s.matches().to_vec();

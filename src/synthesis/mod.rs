@@ -19,8 +19,13 @@
 //!   `examples/synth_eval.rs` reports its mean patch SSD against the exact
 //!   search on held-out real frames, and `benches/synthesis.rs` the times.
 //!   At that scale it is still far from exact (the shortlist misses most of
-//!   the crops that hold a patch's best match); a content index over the
-//!   database's patches is the known way to close that gap.
+//!   the crops that hold a patch's best match). The default search is
+//!   [`SearchMode::Propagation`] ([`propagation`]), a generalised PatchMatch
+//!   over the whole database: about 18 ms per frame under the mouth keep
+//!   mask and 100 ms over the full crop, with a mean SSD 58-62 % (mouth)
+//!   and 34-40 % (full crop) above exact, against 75-113 % and 78-96 % for
+//!   the shortlist at comparable or greater cost (measured numbers and why
+//!   neither reaches a few percent: [`propagation`]'s docs).
 //! * [`Resynthesizer`] keeps the previous frame's matches. They seed the next
 //!   frame's shortlists (a patch's crop rarely changes between frames) and feed
 //!   the optional temporal term ([`TemporalCoherence`]): a patch keeps the
@@ -104,7 +109,8 @@ pub struct SynthesisParams {
     /// Search window half-size R in px (offsets -R..=R both ways).
     /// Default: [`DEFAULT_RADIUS`].
     pub radius: usize,
-    /// How the search is done. Default: shortlist of [`DEFAULT_SHORTLIST`].
+    /// How the search is done. Default:
+    /// [`SearchMode::Propagation`] with [`PropagationParams::default`].
     pub search: SearchMode,
     /// How overlapping patches are joined. Default: [`Seam::MinErrorCut`].
     pub seam: Seam,
@@ -117,9 +123,7 @@ impl Default for SynthesisParams {
     fn default() -> Self {
         SynthesisParams {
             radius: DEFAULT_RADIUS,
-            search: SearchMode::Shortlist {
-                k: DEFAULT_SHORTLIST,
-            },
+            search: SearchMode::Propagation(PropagationParams::default()),
             seam: Seam::MinErrorCut,
             temporal: Some(TemporalCoherence::default()),
         }

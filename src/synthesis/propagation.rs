@@ -7,8 +7,11 @@
 //! starts from
 //! * the previous frame's field (a patch's source rarely changes between
 //!   frames),
-//! * the crops closest to the input over the patch's tile at the coarse
-//!   (3x3-mean) level, each tried at a sparse lattice of offsets,
+//! * `random` uniformly random (crop, offset) candidates per patch (the
+//!   default, see below),
+//! * optionally a band sweep (`sweep` random crops per band of 8 patch rows,
+//!   every patch of the band at an offset lattice in each, cache friendly)
+//!   and the per-tile coarse shortlist of [`SearchMode::Shortlist`](super::SearchMode::Shortlist),
 //!
 //! and then runs a few iterations; each visits the patches row by row
 //! (rows in parallel, rayon), alternating left-to-right and right-to-left,
@@ -21,6 +24,37 @@
 //!   database, [`LipCrops::similar_crops`](super::LipCrops::similar_crops)),
 //!   each refined over its 3x3 offset neighbourhood.
 //!
+//! Candidates are scored by the AVX2 108-value kernel
+//! ([`super::kernel`]: u8 -> i16, `madd`, early exit after three rows).
+//!
+//! ## Measured standing (paper scale: 2213 crops of 241x201, R = 8)
+//! Held-out frames 0, 66 and 132 of another person (`/tmp/im_crops/test`),
+//! mean patch SSD against exact brute force (cached by
+//! `examples/synth_exact_cache.rs`; 16.3k, 10.3k and 9.6k), medians of 3 runs
+//! on the shared 2-core machine (`examples/synth_fast_eval.rs`), "warm" after
+//! the 5 frames before, "mouth" with the keep mask outside a 65 x 45 px
+//! ellipse around the crop centre (about a quarter of the patches searched):
+//!
+//! | search                                  | full: ms | gap    | mouth: ms | gap   |
+//! |-----------------------------------------|---------:|-------:|----------:|------:|
+//! | shortlist k = 4 (cold / warm)           | 109 / 143 | 96 / 78 % | 48 / 54 | 113 / 75 % |
+//! | propagation default (cold / warm)       | 112 / 101 | 40 / 34 % | 18 / 19 | 62 / 58 % |
+//! | propagation, `sweep` 256 at step 8, no `random` | 136 / 169 | 28 / 26 % | 48 / 51 | 50 / 49 % |
+//!
+//! The default (random 64, 4 iterations, 16 jumps) is the setting that meets
+//! the 30 ms budget under the mouth mask; it does **not** reach the 2 % gap
+//! target, and more candidates buy little (random 256 with 4 iterations:
+//! 29 % full, 48 % mouth, at 7x the time). The reason is in the exact field
+//! itself: on these frames only 3 % of horizontally neighbouring patches
+//! share their exact source, the winners come from about 1100 different
+//! crops per frame (the 50 most used cover a quarter of the patches), and
+//! nearly half lie on the border of the +-8 window. The exact minimum of
+//! 640k candidates per patch is an extreme value with no spatial or
+//! crop-level structure that propagation or shortlists could follow;
+//! closing the gap needs a content index over the database's patches (kNN
+//! on projected patches, bucketed by position) or exact lower-bound pruning
+//! of every candidate.
+//!
 //! Every candidate's SSD is exact (early-terminated row by row once it
 //! exceeds the current best, which cannot change the winner), so the result
 //! is never better than exact and each patch's SSD is the true SSD of its
@@ -28,27 +62,39 @@
 
 use rayon::prelude::*;
 
-use super::lipcrops::{LipCrops, COARSE_CELL};
+use super::lipcrops::LipCrops;
 use super::search::{PatchGrid, PatchMatch};
 use super::PATCH_SIZE;
 
 /// Bytes in one patch row (6 px x RGB).
 const ROW: usize = PATCH_SIZE * 3;
 
+/// Patch rows per band of the initial sweep (8 rows: a 43-px-high band of a
+/// crop, about 31 KB, stays in L2 while the band's patches use it).
+const BAND_ROWS: usize = 8;
+
 /// Tuning of the propagation search.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PropagationParams {
-    /// Propagation / random-search iterations per frame.
+    /// Propagation / random-search iterations per frame. Default: 4.
     pub iterations: usize,
-    /// Crops per tile taken from the coarse shortlist at initialisation.
+    /// Crops per tile taken from the coarse shortlist at initialisation
+    /// (each tried at the offset lattice). Default: 0 (measured: the
+    /// ranking costs more than random candidates of the same benefit).
     pub shortlist: usize,
-    /// Step of the offset lattice tried for each shortlisted crop.
+    /// Step of the offset lattice (shortlisted and swept crops). Default: 4.
     pub init_step: usize,
-    /// Similar crops tried per patch and iteration (crop jumps).
+    /// Similar crops tried per patch and iteration (crop jumps, at most
+    /// [`CROP_GRAPH_DEGREE`]). Default: 16.
     pub jumps: usize,
     /// Uniformly random (crop, offset) candidates tried per patch at
-    /// initialisation.
+    /// initialisation. Default: 64.
     pub random: usize,
+    /// Crops swept per band of patch rows at initialisation: each band draws
+    /// its own random crops and tries every patch of the band at the offset
+    /// lattice of step `init_step` in each (the crop's band stays in cache
+    /// while all the band's patches use it). Default: 0.
+    pub sweep: usize,
 }
 
 impl Default for PropagationParams {
@@ -59,6 +105,7 @@ impl Default for PropagationParams {
             init_step: 4,
             jumps: 16,
             random: 64,
+            sweep: 0,
         }
     }
 }
@@ -243,6 +290,49 @@ pub(crate) fn propagation_search(
             }
         })
     });
+    // Band sweep: random crops per band of patch rows, every patch of the
+    // band at a lattice of offsets in each.
+    if params.sweep > 0 {
+        let band_rows = BAND_ROWS;
+        let lo = -(r / step) * step;
+        out.par_chunks_mut(nx * band_rows)
+            .enumerate()
+            .for_each(|(b, band)| {
+                super::kernel::run_fast(|| {
+                    let m0 = b * band_rows;
+                    let mut qs: Vec<(usize, usize, usize, [u8; 108])> = Vec::new();
+                    for j in 0..band.len() {
+                        let p = m0 * nx + j;
+                        if skip[p] {
+                            continue;
+                        }
+                        let (x, y) = (grid.xs[j % nx], grid.ys[m0 + j / nx]);
+                        let mut q = [0u8; 108];
+                        gather(input, w, x, y, &mut q);
+                        qs.push((j, x, y, q));
+                    }
+                    if qs.is_empty() {
+                        return;
+                    }
+                    let mut rng = Rng::new((b as u64) << 8 | 0xB5);
+                    for _ in 0..params.sweep {
+                        let img = (rng.next() % db.len() as u64) as u32;
+                        for (j, x, y, q) in &qs {
+                            let best = &mut band[*j];
+                            let mut dy = lo;
+                            while dy <= r {
+                                let mut dx = lo;
+                                while dx <= r {
+                                    ctx.try_candidate(q, *x, *y, img, dx, dy, best);
+                                    dx += step;
+                                }
+                                dy += step;
+                            }
+                        }
+                    }
+                })
+            });
+    }
     // Iterations: rows in parallel; within a row, sequential in the scan
     // direction so that a patch sees its predecessor's fresh result.
     let mut cur = out.clone();
@@ -318,7 +408,6 @@ pub(crate) fn propagation_search(
         });
         cur.copy_from_slice(out);
     }
-    let _ = COARSE_CELL;
 }
 
 /// For every crop, the crops most similar to it overall: nearest by SSD of
