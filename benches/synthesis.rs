@@ -6,7 +6,9 @@
 //! `$INNERMOUTH_TEST_CROPS` (default `/tmp/im_crops/test`); without them a
 //! random database of the same size is used. The brute force and the exact
 //! search run on a subset and are printed extrapolated to the whole database
-//! (both are linear in the number of crops).
+//! (both are linear in the number of crops). The propagation search (the
+//! default) runs on the whole database, cold and warm, over the full crop and
+//! under the default mouth keep mask (outside a 65 x 45 px ellipse kept).
 
 use std::hint::black_box;
 use std::path::PathBuf;

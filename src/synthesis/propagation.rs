@@ -55,6 +55,16 @@
 //! on projected patches, bucketed by position) or exact lower-bound pruning
 //! of every candidate.
 //!
+//! Even a sweep of 2213 random crops per band (about 63 % of the database)
+//! at the 3x3 offset lattice {-8, 0, 8}^2 plus the iterations stays 16 %
+//! (full) and 29 % (mouth) above exact, at 1.1 s and 0.29 s per frame.
+//!
+//! Criterion (`benches/synthesis.rs`, one run, machine busier than for the
+//! table): brute force on 4 crops 183 ms (x 553 = 101 s per frame), exact
+//! tile search on 16 crops 177 ms (x 138 = 24 s), shortlist k = 4 194 ms,
+//! propagation 221 ms cold / 226 ms warm over the full crop and 36 / 34 ms
+//! under the mouth mask: 460x (full crop) faster than brute force.
+//!
 //! Every candidate's SSD is exact (early-terminated row by row once it
 //! exceeds the current best, which cannot change the winner), so the result
 //! is never better than exact and each patch's SSD is the true SSD of its
