@@ -204,6 +204,30 @@ fn bench(c: &mut Criterion) {
             black_box(&acc);
         })
     });
+    // The 108-value patch distance of the propagation search: 256 candidates
+    // of one crop (time / 256 = ns per distance), no early exit.
+    let q: [u8; 108] = std::array::from_fn(|i| (i * 53 % 256) as u8);
+    let crop = db.crop(0);
+    let stride = db.width() * 3;
+    let starts: Vec<usize> = (0..256)
+        .map(|i| ((40 + i / 16) * db.width() + 40 + i % 16) * 3)
+        .collect();
+    g.bench_function("patch108_x256_portable", |b| {
+        b.iter(|| {
+            starts
+                .iter()
+                .map(|&s| kernel::patch_ssd_bounded_portable(&q, crop, s, stride, u32::MAX))
+                .sum::<u32>()
+        })
+    });
+    g.bench_function("patch108_x256_dispatched", |b| {
+        b.iter(|| {
+            starts
+                .iter()
+                .map(|&s| kernel::patch_ssd_bounded_dispatched(&q, crop, s, stride, u32::MAX))
+                .sum::<u32>()
+        })
+    });
     g.finish();
     eprintln!(
         "extrapolate: brute force x {:.0} and exact x {:.0} for {} crops",
