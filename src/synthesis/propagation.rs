@@ -25,7 +25,12 @@
 //!   each refined over its 3x3 offset neighbourhood.
 //!
 //! Candidates are scored by the AVX2 108-value kernel
-//! ([`super::kernel`]: u8 -> i16, `madd`, early exit after three rows).
+//! ([`super::kernel`]: u8 -> i16, `madd`, early exit after three rows):
+//! 9.5 ns per distance against 15.7 ns portable (criterion
+//! `kernel/patch108_x256_*`, one candidate per call). A variant with
+//! 32-byte masked row loads and no scalar tail measured the same and was
+//! dropped; reaching about 2 ns needs several candidates per call sharing
+//! the query's loads and the horizontal sums.
 //!
 //! ## Measured standing (paper scale: 2213 crops of 241x201, R = 8)
 //! Held-out frames 0, 66 and 132 of another person (`/tmp/im_crops/test`),
