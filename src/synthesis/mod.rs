@@ -19,8 +19,13 @@
 //!   `examples/synth_eval.rs` reports its mean patch SSD against the exact
 //!   search on held-out real frames, and `benches/synthesis.rs` the times.
 //!   At that scale it is still far from exact (the shortlist misses most of
-//!   the crops that hold a patch's best match); a content index over the
-//!   database's patches is the known way to close that gap.
+//!   the crops that hold a patch's best match). The default search is
+//!   [`SearchMode::Propagation`] ([`propagation`]), a generalised PatchMatch
+//!   over the whole database: about 18 ms per frame under the mouth keep
+//!   mask and 100 ms over the full crop, with a mean SSD 58-62 % (mouth)
+//!   and 34-40 % (full crop) above exact, against 75-113 % and 78-96 % for
+//!   the shortlist at comparable or greater cost (measured numbers and why
+//!   neither reaches a few percent: [`propagation`]'s docs).
 //! * [`Resynthesizer`] keeps the previous frame's matches. They seed the next
 //!   frame's shortlists (a patch's crop rarely changes between frames) and feed
 //!   the optional temporal term ([`TemporalCoherence`]): a patch keeps the
@@ -35,12 +40,14 @@
 pub mod compose;
 pub mod kernel;
 pub mod lipcrops;
+pub mod propagation;
 pub mod search;
 
 use std::sync::Arc;
 
 pub use compose::Seam;
 pub use lipcrops::LipCrops;
+pub use propagation::PropagationParams;
 pub use search::{brute_force, PatchGrid, PatchMatch, SearchMode};
 
 use crate::error::{Error, Result};
@@ -102,7 +109,8 @@ pub struct SynthesisParams {
     /// Search window half-size R in px (offsets -R..=R both ways).
     /// Default: [`DEFAULT_RADIUS`].
     pub radius: usize,
-    /// How the search is done. Default: shortlist of [`DEFAULT_SHORTLIST`].
+    /// How the search is done. Default:
+    /// [`SearchMode::Propagation`] with [`PropagationParams::default`].
     pub search: SearchMode,
     /// How overlapping patches are joined. Default: [`Seam::MinErrorCut`].
     pub seam: Seam,
@@ -115,9 +123,7 @@ impl Default for SynthesisParams {
     fn default() -> Self {
         SynthesisParams {
             radius: DEFAULT_RADIUS,
-            search: SearchMode::Shortlist {
-                k: DEFAULT_SHORTLIST,
-            },
+            search: SearchMode::Propagation(PropagationParams::default()),
             seam: Seam::MinErrorCut,
             temporal: Some(TemporalCoherence::default()),
         }
@@ -173,6 +179,10 @@ impl Resynthesizer {
                     expected: "a finite value >= 0".into(),
                 });
             }
+        }
+        if let SearchMode::Propagation(_) = params.search {
+            // Built once per database, not inside the first frame.
+            let _ = db.similar_crops();
         }
         let grid = PatchGrid::new(db.width(), db.height());
         Ok(Resynthesizer {
@@ -274,6 +284,18 @@ impl Resynthesizer {
                     &self.skip,
                     Some(k),
                     self.previous.as_deref(),
+                    &mut self.matches,
+                );
+            }
+            SearchMode::Propagation(pp) => {
+                propagation::propagation_search(
+                    &self.db,
+                    raw,
+                    &self.grid,
+                    r,
+                    &self.skip,
+                    self.previous.as_deref(),
+                    pp,
                     &mut self.matches,
                 );
             }
