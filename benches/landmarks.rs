@@ -6,7 +6,6 @@
 //! `cargo bench --bench landmarks`. Needs ../shared/data (skips without it)
 //! and the dlib model.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -14,17 +13,9 @@ use innermouth::face::{DlibLandmarks, LandmarkDetector, ShapeModel};
 use innermouth::pipeline::landmarks::{self, LandmarksJob};
 use innermouth::raster::read_rgb;
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared")
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("SKIPPED: {} is absent", p.display());
-        None
-    }
-}
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::shared;
 
 fn fit(c: &mut Criterion) {
     let Some(frame) = shared("oracle/landmarks/hdtf_rd_radio2_f050.png") else {

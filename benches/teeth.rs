@@ -4,25 +4,15 @@
 //! `cargo bench --bench teeth`. Needs ../shared/data (skips without it)
 //! and the dlib model.
 
-use std::path::PathBuf;
-
 use criterion::{criterion_group, criterion_main, Criterion};
 use innermouth::face::{DlibLandmarks, MouthCrop, MouthGeometry};
 use innermouth::raster::{read_rgb, RgbaImage};
 use innermouth::teeth::segment::{segment_mouth, SegmentParams};
 use innermouth::teeth::{build_from_photo, TeethPlacer};
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared")
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("SKIPPED: {} is absent", p.display());
-        None
-    }
-}
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::shared;
 
 fn teeth(c: &mut Criterion) {
     let Some(photo) = shared("data/teeth/biden_official_portrait.jpg") else {
