@@ -131,6 +131,15 @@ pub fn inner_mouth_mask(width: u32, height: u32, lm: &Landmarks, dilation: i32) 
 /// half-axes the outer lip's half-extent plus 25 % (at least 4 px).
 #[must_use]
 pub fn mouth_ellipse_mask(width: u32, height: u32, lm: &Landmarks) -> GrayImage {
+    let (c, rx, ry) = mouth_ellipse(lm, 1.25, 4.0);
+    mask::ellipse(width, height, c, rx, ry)
+}
+
+/// An axis-aligned ellipse around the outer lip (landmarks 48-59): centre
+/// of its bounding box, half-axes its half-extent times `scale`, each at
+/// least `min_radius` px.
+#[must_use]
+pub fn mouth_ellipse(lm: &Landmarks, scale: f32, min_radius: f32) -> (Point, f32, f32) {
     let lip = lm.outer_lip();
     let (mut x0, mut x1, mut y0, mut y1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
     for p in &lip {
@@ -140,9 +149,9 @@ pub fn mouth_ellipse_mask(width: u32, height: u32, lm: &Landmarks) -> GrayImage 
         y1 = y1.max(p.y);
     }
     let c = Point::new((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-    let rx = ((x1 - x0) / 2.0 * 1.25).max(4.0);
-    let ry = ((y1 - y0) / 2.0 * 1.25).max(4.0);
-    mask::ellipse(width, height, c, rx, ry)
+    let rx = ((x1 - x0) / 2.0 * scale).max(min_radius);
+    let ry = ((y1 - y0) / 2.0 * scale).max(min_radius);
+    (c, rx, ry)
 }
 
 /// Fills the inner mouth (inner-lip polygon dilated by [`EMPTY_DILATION`])

@@ -11,6 +11,7 @@
 use std::sync::Arc;
 
 use crate::error::Result;
+use crate::face::mouth::mouth_ellipse;
 use crate::face::{Landmarks, MouthCrop, MouthGeometry};
 use crate::poisson::{BoundarySmoothing, PoissonBlender, PoissonOptions};
 use crate::raster::{mask, GrayImage, Point, Rgb, RgbImage, RgbaImage};
@@ -85,24 +86,6 @@ fn over(dst: &mut RgbImage, layer: &RgbaImage, clip: &GrayImage) {
     }
 }
 
-/// Bounding box of an ellipse of the crop (centre, half-axes) mapped to the frame.
-fn ellipse_in_crop(lmc: &Landmarks, scale: f32) -> (Point, f32, f32) {
-    let lip = lmc.outer_lip();
-    let (mut x0, mut x1, mut y0, mut y1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
-    for p in &lip {
-        x0 = x0.min(p.x);
-        x1 = x1.max(p.x);
-        y0 = y0.min(p.y);
-        y1 = y1.max(p.y);
-    }
-    let c = Point::new((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-    (
-        c,
-        ((x1 - x0) / 2.0 * scale).max(6.0),
-        ((y1 - y0) / 2.0 * scale).max(6.0),
-    )
-}
-
 impl FrameRenderer {
     /// A renderer; `lips` is the lip database (None: no re-synthesis, the
     /// composited crop is blended as it is).
@@ -173,7 +156,7 @@ impl FrameRenderer {
         }
         let composited = self.crop.clone();
         // 2. Re-synthesis of the mouth (lips and inside) from the lip database.
-        let (ec, erx, ery) = ellipse_in_crop(&lmc, self.config.ellipse_scale);
+        let (ec, erx, ery) = mouth_ellipse(&lmc, self.config.ellipse_scale, 6.0);
         if let Some(r) = &mut self.resynth {
             // Re-synthesise a smaller ellipse than the blend's, so that the
             // Poisson boundary and the gradients near it are the frame's own:
