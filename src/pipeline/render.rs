@@ -20,8 +20,84 @@ use crate::synthesis::{LipCrops, Resynthesizer, SynthesisParams};
 /// The colour of the back of the mouth behind tongue and teeth.
 pub const CAVITY_COLOUR: Rgb<u8> = Rgb([52, 22, 26]);
 
-/// The re-synthesised ellipse's half-axes relative to the blend ellipse's.
+/// The re-synthesised ellipse's half-axes relative to the blend ellipse's
+/// (the default; the paper re-synthesises the whole blend region).
 pub const SYNTHESIS_OF_BLEND: f32 = 0.8;
+
+/// The blend ellipse's half-axes relative to the outer lip's half-extent.
+pub const ELLIPSE_SCALE: f32 = 1.35;
+
+/// A named set of render settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Preset {
+    /// The paper's settings (METHOD 4.4, 4.5): patches averaged in their
+    /// overlaps, every frame alone (no temporal term, no boundary
+    /// smoothing), the whole blend ellipse re-synthesised, the upper teeth
+    /// hidden behind the closed lips.
+    Paper,
+    /// The improved default: minimum-error seams, the temporal term,
+    /// boundary smoothing, a re-synthesised ellipse inside the blend one
+    /// (so the Poisson boundary lies in the frame's own pixels) and the
+    /// upper incisors' rest display.
+    #[default]
+    Improved,
+}
+
+impl Preset {
+    /// Every preset with its name.
+    pub const ALL: [(&'static str, Preset); 2] =
+        [("paper", Preset::Paper), ("default", Preset::Improved)];
+
+    /// The preset called `name` (`paper` or `default`).
+    pub fn from_name(name: &str) -> Result<Preset> {
+        Preset::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, p)| *p)
+            .ok_or_else(|| crate::error::Error::Invalid {
+                what: "preset",
+                value: name.to_string(),
+                expected: "paper or default".into(),
+            })
+    }
+
+    /// Its name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Paper => "paper",
+            Preset::Improved => "default",
+        }
+    }
+
+    /// Its render settings.
+    #[must_use]
+    pub fn render_config(self) -> RenderConfig {
+        match self {
+            Preset::Improved => RenderConfig::default(),
+            Preset::Paper => RenderConfig {
+                synthesis: SynthesisParams {
+                    seam: crate::synthesis::Seam::Average,
+                    temporal: None,
+                    ..SynthesisParams::default()
+                },
+                boundary_smoothing: None,
+                synthesis_of_blend: 1.0,
+                ..RenderConfig::default()
+            },
+        }
+    }
+
+    /// Its rest display of the upper incisors below the closed lip line, px
+    /// at the working scale.
+    #[must_use]
+    pub fn rest_incisal_display(self) -> f32 {
+        match self {
+            Preset::Paper => 0.0,
+            Preset::Improved => crate::teeth::place::REST_INCISAL_DISPLAY,
+        }
+    }
+}
 
 /// Settings of the per-frame render.
 #[derive(Debug, Clone)]
@@ -35,8 +111,11 @@ pub struct RenderConfig {
     /// Temporal smoothing of the Poisson boundary. Default: on.
     pub boundary_smoothing: Option<BoundarySmoothing>,
     /// The blend ellipse's half-axes relative to the outer lip's
-    /// half-extent. Default: 1.35.
+    /// half-extent. Default: [`ELLIPSE_SCALE`].
     pub ellipse_scale: f32,
+    /// The re-synthesised ellipse's half-axes relative to the blend
+    /// ellipse's, in (0, 1]. Default: [`SYNTHESIS_OF_BLEND`].
+    pub synthesis_of_blend: f32,
 }
 
 impl Default for RenderConfig {
@@ -46,7 +125,8 @@ impl Default for RenderConfig {
             synthesis: SynthesisParams::default(),
             poisson: PoissonOptions::default(),
             boundary_smoothing: Some(BoundarySmoothing::default()),
-            ellipse_scale: 1.35,
+            ellipse_scale: ELLIPSE_SCALE,
+            synthesis_of_blend: SYNTHESIS_OF_BLEND,
         }
     }
 }
@@ -161,7 +241,7 @@ impl FrameRenderer {
             // Re-synthesise a smaller ellipse than the blend's, so that the
             // Poisson boundary and the gradients near it are the frame's own:
             // the blend then has no seam where the synthesised texture ends.
-            let s = SYNTHESIS_OF_BLEND;
+            let s = self.config.synthesis_of_blend;
             let inside = mask::ellipse(cw, ch, ec, erx * s, ery * s);
             let keep = GrayImage::from_fn(cw, ch, |x, y| {
                 image::Luma([255 - inside.get_pixel(x, y).0[0]])

@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::Args;
 use innermouth::face::TrackerConfig;
 use innermouth::pipeline::apply::{self, ApplyJob};
-use innermouth::pipeline::render::RenderConfig;
+use innermouth::pipeline::render::Preset;
 use innermouth::timing::Format;
 use innermouth::tongue::procedural::TongueStyle;
 
@@ -51,6 +51,10 @@ pub struct ApplyArgs {
     /// Write input | output side by side.
     #[arg(long)]
     pub side_by_side: bool,
+    /// `paper` (the paper's exact settings) or `default` (the improved
+    /// filter: minimum-error seams, temporal coherence, boundary smoothing).
+    #[arg(long, default_value = "default")]
+    pub preset: String,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -60,6 +64,7 @@ pub struct ApplyArgs {
 }
 
 pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
+    let preset = Preset::from_name(&a.preset)?;
     let style = TongueStyle {
         brightness: a.tongue_brightness,
         ..TongueStyle::default()
@@ -70,14 +75,14 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         format: Format::from_name(&a.format)?,
         teeth: a.teeth,
         reference_frame: a.reference_frame,
-        rest_incisal_display: innermouth::teeth::place::REST_INCISAL_DISPLAY,
+        rest_incisal_display: preset.rest_incisal_display(),
         lips: a.lips,
         exclude_person: a.exclude_person,
         tongue: a.tongue,
         out: a.out.clone(),
         side_by_side: a.side_by_side,
         model: a.model,
-        render: RenderConfig::default(),
+        render: preset.render_config(),
         tracker: TrackerConfig::default(),
         tongue_style: style,
     };
