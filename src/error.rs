@@ -178,6 +178,11 @@ pub enum Error {
         /// What is wrong, with the expected value.
         what: String,
     },
+    // --- pipeline ---
+    /// The job was stopped by its caller (e.g. Ctrl-C); nothing was left
+    /// under the output's name.
+    #[error("cancelled; no output was written")]
+    Cancelled,
 }
 
 impl Error {

@@ -16,14 +16,15 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use super::render::{FrameRenderer, MouthLayers, RenderConfig};
+use super::filter::MouthFilter;
+use super::render::{FrameRenderer, RenderConfig};
 use super::tongue_source::TongueSource;
-use super::Progress;
+use super::{check_cancel, debug, CancelFlag, Progress};
 use crate::db::{Database, LayerKind};
 use crate::error::{Error, Result};
 use crate::face::{DlibLandmarks, FaceTracker, Landmarks, TrackerConfig};
 use crate::output::ensure_not_input;
-use crate::raster::{RgbImage, RgbaImage};
+use crate::raster::RgbImage;
 use crate::synthesis::LipCrops;
 use crate::teeth::{self, place, SkullAnchors, TeethDb, TeethPlacer};
 use crate::timing::{self, Format};
@@ -66,6 +67,10 @@ pub struct ApplyJob {
     pub tracker: TrackerConfig,
     /// Look of the built-in tongue.
     pub tongue_style: crate::tongue::procedural::TongueStyle,
+    /// Write each frame's layers and landmarks as PNG into this folder.
+    pub debug: Option<PathBuf>,
+    /// Stops the job between frames when set (see [`CancelFlag`]).
+    pub cancel: Option<CancelFlag>,
 }
 
 /// Frames searched for the closed-mouth reference (10 s at 25 fps).
@@ -178,7 +183,7 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     let mut report = ApplyReport::default();
     let frames_hint = info.frames.unwrap_or(0) as u32;
     // Clip level: the tongue plan.
-    let mut tongue = match &job.tongue {
+    let tongue = match &job.tongue {
         Some(p) => TongueSource::database(Database::open(p)?)?,
         None => TongueSource::builtin(job.tongue_style.clone())?,
     };
@@ -215,7 +220,7 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         )?)),
         None => None,
     };
-    let mut renderer = FrameRenderer::new(job.render.clone(), lips)?;
+    let renderer = FrameRenderer::new(job.render.clone(), lips)?;
     let dlib = DlibLandmarks::new(job.model.as_deref())?;
     let mut cfg = job.tracker.clone();
     cfg.fps = info.rate.fps();
@@ -231,7 +236,7 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         Some(p) => Some(TeethDb::open(p)?),
         None => None,
     };
-    let mut placer = match &teeth_db {
+    let placer = match &teeth_db {
         Some(db) => {
             let anchors = teeth_anchors(job, db, &mut tracker, &mut report.notes)?
                 .with_rest_display(job.rest_incisal_display);
@@ -239,53 +244,38 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         }
         None => None,
     };
-    let (mut upper, mut lower) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
     let out_w = if job.side_by_side {
         info.width * 2
     } else {
         info.width
     };
+    if let Some(d) = &job.debug {
+        std::fs::create_dir_all(d).map_err(|e| Error::io("creating", d, e))?;
+    }
+    let mut filter = MouthFilter::new(renderer, placer, plan, tongue);
     let mut sink = video::create_sink(&job.out, out_w, info.height, info.rate, Some(&info))?;
     let mut frame = RgbImage::new(info.width, info.height);
     let mut original = RgbImage::new(info.width, info.height);
     let mut side = RgbImage::new(out_w, info.height);
-    let g = job.render.geometry;
-    let mut tongue_layer = RgbaImage::new(g.width, g.height);
     let mut index: u64 = 0;
     while source.read_frame(&mut frame)? {
-        if job.side_by_side {
+        check_cancel(job.cancel.as_ref())?;
+        if job.side_by_side || job.debug.is_some() {
             original.clone_from(&frame);
         }
         match tracker.next_frame(&frame) {
             None => {
                 report.frames_without_face.push(index);
-                renderer.reset();
+                filter.reset();
             }
             Some(t) => {
-                let mut layers = MouthLayers {
-                    tongue: None,
-                    upper_teeth: None,
-                    lower_teeth: None,
-                    tongue_over_lower_teeth: false,
-                };
-                if let Some(ft) = plan.as_ref().and_then(|p| {
-                    let ft = p.at_frame(index as u32)?;
-                    Some((p.groups[ft.group].entry.clone(), ft.image))
-                }) {
-                    if tongue.layer_into(&ft.0, ft.1, &mut tongue_layer)? {
-                        layers.tongue_over_lower_teeth = ft.0.contains("(th");
-                        layers.tongue = Some(tongue_layer.clone());
-                        report.tongue_frames += 1;
-                    }
+                let lm = t.face.landmarks;
+                let outcome = filter.frame(&mut frame, index, &lm)?;
+                report.teeth_frames += u64::from(outcome.teeth);
+                report.tongue_frames += u64::from(outcome.tongue.is_some());
+                if let Some(d) = &job.debug {
+                    debug::write_frame(d, index, &original, &frame, &lm, &filter)?;
                 }
-                if let Some(p) = &mut placer {
-                    let crop = renderer.crop_of(&t.face.landmarks);
-                    p.place_into(&t.face.landmarks, &crop, &mut upper, &mut lower)?;
-                    layers.upper_teeth = Some(upper.clone());
-                    layers.lower_teeth = Some(lower.clone());
-                    report.teeth_frames += 1;
-                }
-                renderer.render(&mut frame, &t.face.landmarks, &layers)?;
             }
         }
         if job.side_by_side {
@@ -302,6 +292,9 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
             total: info.frames,
         });
     }
+    // A decoder that stopped early because of the cancel must not make a
+    // finished-looking output.
+    check_cancel(job.cancel.as_ref())?;
     sink.finish()?;
     Ok(report)
 }

@@ -4,6 +4,8 @@
 //!   the filter is shown on;
 //! * [`apply`]: the filter (tongue plan, then per frame [`render`]: layers,
 //!   re-synthesis, Poisson), with [`tongue_source`] for the tongue layers;
+//! * [`debug`]: per-frame PNGs of the layers and landmarks (`apply --debug`);
+//! * [`filter`]: the per-frame step shared by `apply` and the evaluation;
 //! * [`empty`]: a real video with its inner mouth emptied (the protocol's
 //!   and the demo's poor input);
 //! * [`landmarks`]: decode -> track the face -> landmarks JSON and an
@@ -15,7 +17,9 @@
 
 pub mod animate;
 pub mod apply;
+pub mod debug;
 pub mod empty;
+pub mod filter;
 pub mod landmarks;
 pub mod render;
 pub mod tongue_source;
@@ -27,4 +31,19 @@ pub struct Progress {
     pub done: u64,
     /// Frames expected, when the input says.
     pub total: Option<u64>,
+}
+
+/// A flag a caller sets (e.g. from a Ctrl-C handler) to stop a job between
+/// frames; the job then returns [`Error::Cancelled`](crate::error::Error::Cancelled)
+/// and its outputs are removed, never left half-written under their names.
+pub type CancelFlag = std::sync::Arc<std::sync::atomic::AtomicBool>;
+
+/// [`Error::Cancelled`](crate::error::Error::Cancelled) when `flag` is set.
+pub fn check_cancel(flag: Option<&CancelFlag>) -> crate::error::Result<()> {
+    match flag {
+        Some(f) if f.load(std::sync::atomic::Ordering::Relaxed) => {
+            Err(crate::error::Error::Cancelled)
+        }
+        _ => Ok(()),
+    }
 }

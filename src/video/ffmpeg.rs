@@ -20,8 +20,16 @@ use crate::raster::RgbImage;
 /// How many bytes of ffmpeg's stderr are kept for error messages.
 const STDERR_KEEP: usize = 2000;
 
+/// Starts an ffmpeg/ffprobe child.
+///
+/// The child gets its own process group, so a Ctrl-C at the terminal reaches
+/// only this process: it decides whether to stop, and removes its partial
+/// outputs. A decoder killed by the terminal's signal would otherwise look
+/// like the end of the video, and a half-encoded output like a finished one.
 fn spawn(program: &'static str, cmd: &mut Command) -> Result<Child> {
-    cmd.spawn()
+    use std::os::unix::process::CommandExt;
+    cmd.process_group(0)
+        .spawn()
         .map_err(|source| Error::FfmpegMissing { program, source })
 }
 

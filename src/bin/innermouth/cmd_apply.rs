@@ -55,6 +55,9 @@ pub struct ApplyArgs {
     /// filter: minimum-error seams, temporal coherence, boundary smoothing).
     #[arg(long, default_value = "default")]
     pub preset: String,
+    /// Write each frame's layers and landmarks as PNG into this folder.
+    #[arg(long)]
+    pub debug: Option<PathBuf>,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -85,6 +88,8 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         render: preset.render_config(),
         tracker: TrackerConfig::default(),
         tongue_style: style,
+        debug: a.debug,
+        cancel: Some(crate::cancel::flag()),
     };
     let bar = FrameBar::new("apply", a.quiet);
     let started = std::time::Instant::now();

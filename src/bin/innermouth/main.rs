@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 mod args;
+mod cancel;
 mod cmd_animate;
 mod cmd_apply;
 mod cmd_db;
@@ -21,6 +22,13 @@ fn main() -> ExitCode {
         Err(err) => {
             if is_broken_pipe(&err) {
                 return ExitCode::SUCCESS;
+            }
+            if err
+                .chain()
+                .any(|e| matches!(e.downcast_ref(), Some(innermouth::Error::Cancelled)))
+            {
+                eprintln!("innermouth: cancelled; no output was written");
+                return ExitCode::from(130);
             }
             eprintln!("innermouth: error: {err:#}");
             ExitCode::FAILURE

@@ -1,0 +1,141 @@
+//! The filter's per-frame step, apart from video I/O and tracking: given a
+//! frame and its landmarks, build the inner-mouth layers (teeth placed by the
+//! skull anchors, the tongue image the plan gives this frame) and render them
+//! ([`FrameRenderer`]: composite, re-synthesise, Poisson).
+//!
+//! `innermouth apply` drives it from a decoded video; the evaluation drives
+//! it from emptied real frames. Keeping the step in one place means both
+//! measure and ship the same code.
+
+use super::render::{FrameRenderer, MouthLayers};
+use super::tongue_source::TongueSource;
+use crate::error::Result;
+use crate::face::Landmarks;
+use crate::raster::{RgbImage, RgbaImage};
+use crate::teeth::TeethPlacer;
+use crate::tongue::TonguePlan;
+
+/// What one frame got.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct FrameOutcome {
+    /// Teeth were inserted.
+    pub teeth: bool,
+    /// A tongue image was inserted (its group name and image index).
+    pub tongue: Option<(String, u32)>,
+}
+
+/// The per-frame filter with its temporal state.
+#[derive(Debug)]
+pub struct MouthFilter<'a> {
+    renderer: FrameRenderer,
+    placer: Option<TeethPlacer<'a>>,
+    plan: Option<TonguePlan>,
+    tongue: TongueSource,
+    layers: MouthLayers,
+    /// The crop before re-synthesis and after it, of the last frame
+    /// rendered (for debugging output).
+    stages: Option<(RgbImage, RgbImage)>,
+}
+
+impl<'a> MouthFilter<'a> {
+    /// A filter rendering with `renderer`, placing teeth with `placer` (None:
+    /// no teeth) and showing the tongue images of `plan` from `tongue`
+    /// (None: no tongue).
+    #[must_use]
+    pub fn new(
+        renderer: FrameRenderer,
+        placer: Option<TeethPlacer<'a>>,
+        plan: Option<TonguePlan>,
+        tongue: TongueSource,
+    ) -> Self {
+        MouthFilter {
+            renderer,
+            placer,
+            plan,
+            tongue,
+            layers: MouthLayers {
+                tongue: None,
+                upper_teeth: None,
+                lower_teeth: None,
+                tongue_over_lower_teeth: false,
+            },
+            stages: None,
+        }
+    }
+
+    /// Forgets temporal state (after a frame without a face or a cut).
+    pub fn reset(&mut self) {
+        self.renderer.reset();
+    }
+
+    /// The renderer (its crop geometry, settings).
+    #[must_use]
+    pub fn renderer(&self) -> &FrameRenderer {
+        &self.renderer
+    }
+
+    /// The layers of the last frame rendered.
+    #[must_use]
+    pub fn last_layers(&self) -> &MouthLayers {
+        &self.layers
+    }
+
+    /// The crop of the last frame before and after re-synthesis.
+    #[must_use]
+    pub fn last_stages(&self) -> Option<&(RgbImage, RgbImage)> {
+        self.stages.as_ref()
+    }
+
+    /// Renders frame `index` (its landmarks `lm`) in place.
+    pub fn frame(
+        &mut self,
+        frame: &mut RgbImage,
+        index: u64,
+        lm: &Landmarks,
+    ) -> Result<FrameOutcome> {
+        let mut outcome = FrameOutcome::default();
+        let g = self.renderer.crop_of(lm).geometry;
+        let tongue_image = self.plan.as_ref().and_then(|p| {
+            let ft = p.at_frame(u32::try_from(index).ok()?)?;
+            Some((p.groups[ft.group].entry.clone(), ft.image))
+        });
+        self.layers.tongue_over_lower_teeth = false;
+        let mut shown = false;
+        if let Some((group, image)) = &tongue_image {
+            let layer = self
+                .layers
+                .tongue
+                .get_or_insert_with(|| RgbaImage::new(g.width, g.height));
+            if self.tongue.layer_into(group, *image, layer)? {
+                // The tongue tip goes in front of the lower teeth for /th/.
+                self.layers.tongue_over_lower_teeth = group.contains("(th");
+                outcome.tongue = Some((group.clone(), *image));
+                shown = true;
+            }
+        }
+        if !shown {
+            self.layers.tongue = None;
+        }
+        match &mut self.placer {
+            Some(p) => {
+                let crop = self.renderer.crop_of(lm);
+                let upper = self
+                    .layers
+                    .upper_teeth
+                    .get_or_insert_with(|| RgbaImage::new(g.width, g.height));
+                let lower = self
+                    .layers
+                    .lower_teeth
+                    .get_or_insert_with(|| RgbaImage::new(g.width, g.height));
+                p.place_into(lm, &crop, upper, lower)?;
+                outcome.teeth = true;
+            }
+            None => {
+                self.layers.upper_teeth = None;
+                self.layers.lower_teeth = None;
+            }
+        }
+        self.stages = Some(self.renderer.render(frame, lm, &self.layers)?);
+        Ok(outcome)
+    }
+}
