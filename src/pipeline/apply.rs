@@ -15,6 +15,7 @@
 
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::time::Instant;
 
 use super::filter::MouthFilter;
 use super::render::{FrameRenderer, RenderConfig};
@@ -89,6 +90,49 @@ pub struct ApplyReport {
     pub notes: Vec<String>,
     /// Frames that showed teeth.
     pub teeth_frames: u64,
+    /// Where the time went.
+    pub times: StageTimes,
+}
+
+/// Seconds spent per stage over the whole run.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Clip-level preparation: the plan, databases, teeth, skull anchors.
+    pub setup: f64,
+    /// Reading decoded frames from ffmpeg.
+    pub decode: f64,
+    /// Face tracking and landmarks.
+    pub landmarks: f64,
+    /// Teeth placement and the tongue layer.
+    pub layers: f64,
+    /// The crop and the layer composite.
+    pub composite: f64,
+    /// Re-synthesis from the lip database.
+    pub synthesis: f64,
+    /// Sampling back and the Poisson blend.
+    pub blend: f64,
+    /// Side-by-side assembly, handing frames to the encoder, and its finish.
+    pub encode: f64,
+    /// Writing the `--debug` PNGs.
+    pub debug: f64,
+}
+
+impl StageTimes {
+    /// `(name, seconds)` of every stage, in pipeline order.
+    #[must_use]
+    pub fn stages(&self) -> [(&'static str, f64); 9] {
+        [
+            ("setup", self.setup),
+            ("decode", self.decode),
+            ("landmarks", self.landmarks),
+            ("layers", self.layers),
+            ("composite", self.composite),
+            ("synthesis", self.synthesis),
+            ("blend", self.blend),
+            ("encode", self.encode),
+            ("debug", self.debug),
+        ]
+    }
 }
 
 /// Skull anchors from the closed-mouth frames among the first
@@ -178,6 +222,7 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     inputs.extend(job.teeth.iter().cloned());
     inputs.extend(job.tongue.iter().cloned());
     ensure_not_input(&job.out, &inputs)?;
+    let started = Instant::now();
     let mut source = video::open(&job.video, FrameRate::new(25, 1))?;
     let info = source.info().clone();
     let mut report = ApplyReport::default();
@@ -258,12 +303,26 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     let mut original = RgbImage::new(info.width, info.height);
     let mut side = RgbImage::new(out_w, info.height);
     let mut index: u64 = 0;
+    let mut spent = StageTimes {
+        setup: started.elapsed().as_secs_f64(),
+        ..StageTimes::default()
+    };
+    let mut filter_time = 0.0;
+    let mut clock = Instant::now();
+    let mut lap = |acc: &mut f64| {
+        let now = Instant::now();
+        *acc += (now - clock).as_secs_f64();
+        clock = now;
+    };
     while source.read_frame(&mut frame)? {
+        lap(&mut spent.decode);
         check_cancel(job.cancel.as_ref())?;
         if job.side_by_side || job.debug.is_some() {
             original.clone_from(&frame);
         }
-        match tracker.next_frame(&frame) {
+        let tracked = tracker.next_frame(&frame);
+        lap(&mut spent.landmarks);
+        match tracked {
             None => {
                 report.frames_without_face.push(index);
                 filter.reset();
@@ -271,10 +330,12 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
             Some(t) => {
                 let lm = t.face.landmarks;
                 let outcome = filter.frame(&mut frame, index, &lm)?;
+                lap(&mut filter_time);
                 report.teeth_frames += u64::from(outcome.teeth);
                 report.tongue_frames += u64::from(outcome.tongue.is_some());
                 if let Some(d) = &job.debug {
                     debug::write_frame(d, index, &original, &frame, &lm, &filter)?;
+                    lap(&mut spent.debug);
                 }
             }
         }
@@ -285,16 +346,25 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         } else {
             sink.write_frame(&frame)?;
         }
+        lap(&mut spent.encode);
         index += 1;
         report.frames = index;
         progress(Progress {
             done: index,
             total: info.frames,
         });
+        lap(&mut spent.encode);
     }
     // A decoder that stopped early because of the cancel must not make a
     // finished-looking output.
     check_cancel(job.cancel.as_ref())?;
     sink.finish()?;
+    lap(&mut spent.encode);
+    let r = filter.renderer().times();
+    spent.composite = r.composite.as_secs_f64();
+    spent.synthesis = r.synthesis.as_secs_f64();
+    spent.blend = r.blend.as_secs_f64();
+    spent.layers = (filter_time - spent.composite - spent.synthesis - spent.blend).max(0.0);
+    report.times = spent;
     Ok(report)
 }

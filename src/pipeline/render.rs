@@ -144,9 +144,21 @@ pub struct MouthLayers {
     pub tongue_over_lower_teeth: bool,
 }
 
+/// Time spent in each step of the render, summed over the frames rendered.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RenderTimes {
+    /// Crop extraction and the layer composite.
+    pub composite: std::time::Duration,
+    /// Re-synthesis from the lip database.
+    pub synthesis: std::time::Duration,
+    /// Sampling back to the frame and the Poisson blend.
+    pub blend: std::time::Duration,
+}
+
 /// Per-frame render state (buffers and temporal state reused frame to frame).
 #[derive(Debug)]
 pub struct FrameRenderer {
+    times: RenderTimes,
     config: RenderConfig,
     resynth: Option<Resynthesizer>,
     blender: PoissonBlender,
@@ -166,6 +178,19 @@ fn over(dst: &mut RgbImage, layer: &RgbaImage, clip: &GrayImage) {
     }
 }
 
+/// Blends the flat colour `c` over `dst` with `clip` as its alpha.
+fn fill_under(dst: &mut RgbImage, c: Rgb<u8>, clip: &GrayImage) {
+    for (d, m) in dst.pixels_mut().zip(clip.pixels()) {
+        let a = m.0[0] as u32;
+        if a == 0 {
+            continue;
+        }
+        for k in 0..3 {
+            d.0[k] = ((d.0[k] as u32 * (255 - a) + c.0[k] as u32 * a + 127) / 255) as u8;
+        }
+    }
+}
+
 impl FrameRenderer {
     /// A renderer; `lips` is the lip database (None: no re-synthesis, the
     /// composited crop is blended as it is).
@@ -176,12 +201,19 @@ impl FrameRenderer {
         };
         let blender = PoissonBlender::new(config.poisson, config.boundary_smoothing)?;
         Ok(FrameRenderer {
+            times: RenderTimes::default(),
             config,
             resynth,
             blender,
             crop: RgbImage::new(1, 1),
             synth: RgbImage::new(1, 1),
         })
+    }
+
+    /// Time spent so far in each step.
+    #[must_use]
+    pub fn times(&self) -> RenderTimes {
+        self.times
     }
 
     /// Forgets temporal state (after a cut or a frame without a face).
@@ -206,18 +238,14 @@ impl FrameRenderer {
         lm: &Landmarks,
         layers: &MouthLayers,
     ) -> Result<(RgbImage, RgbImage)> {
+        let t0 = std::time::Instant::now();
         let crop = self.crop_of(lm);
         crop.extract_into(frame, &mut self.crop);
         let lmc = crop.landmarks_in_crop(lm);
         let (cw, ch) = self.crop.dimensions();
         // 1. The inner mouth in depth order, clipped by the inner-lip polygon.
         let inner = mask::polygon(cw, ch, &lmc.inner_lip());
-        let cavity = RgbaImage::from_pixel(
-            cw,
-            ch,
-            image::Rgba([CAVITY_COLOUR[0], CAVITY_COLOUR[1], CAVITY_COLOUR[2], 255]),
-        );
-        over(&mut self.crop, &cavity, &inner);
+        fill_under(&mut self.crop, CAVITY_COLOUR, &inner);
         let draw = |img: &mut RgbImage, l: &Option<RgbaImage>| {
             if let Some(l) = l {
                 if l.dimensions() == (cw, ch) {
@@ -235,6 +263,8 @@ impl FrameRenderer {
             draw(&mut self.crop, &layers.lower_teeth);
         }
         let composited = self.crop.clone();
+        let t1 = std::time::Instant::now();
+        self.times.composite += t1 - t0;
         // 2. Re-synthesis of the mouth (lips and inside) from the lip database.
         let (ec, erx, ery) = mouth_ellipse(&lmc, self.config.ellipse_scale, 6.0);
         if let Some(r) = &mut self.resynth {
@@ -250,6 +280,8 @@ impl FrameRenderer {
         } else {
             self.synth.clone_from(&self.crop);
         }
+        let t2 = std::time::Instant::now();
+        self.times.synthesis += t2 - t1;
         // 3. Back into the frame: sample the crop over the ellipse's
         //    bounding box in frame coordinates, then Poisson-blend it.
         let to_frame = crop.to_frame();
@@ -281,6 +313,7 @@ impl FrameRenderer {
         }
         self.blender
             .blend_into(frame, &source, (bx0, by0), &region)?;
+        self.times.blend += t2.elapsed();
         Ok((composited, self.synth.clone()))
     }
 }

@@ -101,33 +101,65 @@ pub fn warp_into<P>(
 ) where
     P: Pixel<Subpixel = u8>,
 {
+    let (w, h) = dst.dimensions();
+    warp_rect_into(src, dst, dst_to_src, (0, 0, w, h));
+}
+
+/// [`warp_into`] over the destination rectangle `(x0, y0, x1, y1)` (right
+/// and bottom exclusive, clipped to `dst`) only; other pixels are untouched.
+///
+/// Rows are walked left to right with the same per-pixel arithmetic as a
+/// direct evaluation, so the result does not depend on the rectangle; the
+/// border clamps are skipped where a whole run of samples lies inside.
+pub fn warp_rect_into<P>(
+    src: &ImageBuffer<P, Vec<u8>>,
+    dst: &mut ImageBuffer<P, Vec<u8>>,
+    dst_to_src: &Similarity,
+    rect: (u32, u32, u32, u32),
+) where
+    P: Pixel<Subpixel = u8>,
+{
     let c = P::CHANNEL_COUNT as usize;
     let (sw, sh) = (src.width() as i64, src.height() as i64);
     if sw == 0 || sh == 0 {
         return;
     }
+    let (dw, dh) = dst.dimensions();
+    let (x0r, y0r) = (rect.0.min(dw), rect.1.min(dh));
+    let (x1r, y1r) = (rect.2.min(dw), rect.3.min(dh));
     let s = src.as_raw();
-    let dw = dst.width() as usize;
+    let w = sw as usize;
     let t = *dst_to_src;
-    for (i, px) in dst.as_mut().chunks_exact_mut(c).enumerate() {
-        let (x, y) = ((i % dw) as f32, (i / dw) as f32);
-        let sx = t.a * x - t.b * y + t.tx;
-        let sy = t.b * x + t.a * y + t.ty;
-        let (x0, y0) = (sx.floor(), sy.floor());
-        let (fx, fy) = (sx - x0, sy - y0);
-        let cx = |v: i64| v.clamp(0, sw - 1) as usize;
-        let cy = |v: i64| v.clamp(0, sh - 1) as usize;
-        let (xa, xb) = (cx(x0 as i64), cx(x0 as i64 + 1));
-        let (ya, yb) = (cy(y0 as i64), cy(y0 as i64 + 1));
-        let w = sw as usize;
-        for (k, out) in px.iter_mut().enumerate() {
-            let p00 = s[(ya * w + xa) * c + k] as f32;
-            let p10 = s[(ya * w + xb) * c + k] as f32;
-            let p01 = s[(yb * w + xa) * c + k] as f32;
-            let p11 = s[(yb * w + xb) * c + k] as f32;
-            let top = p00 + (p10 - p00) * fx;
-            let bot = p01 + (p11 - p01) * fx;
-            *out = (top + (bot - top) * fy).round().clamp(0.0, 255.0) as u8;
+    let d = dst.as_mut();
+    for y in y0r..y1r {
+        let yf = y as f32;
+        let row = &mut d[(y as usize * dw as usize + x0r as usize) * c
+            ..(y as usize * dw as usize + x1r as usize) * c];
+        for (px, x) in row.chunks_exact_mut(c).zip(x0r..x1r) {
+            let xf = x as f32;
+            let sx = t.a * xf - t.b * yf + t.tx;
+            let sy = t.b * xf + t.a * yf + t.ty;
+            let (fx0, fy0) = (sx.floor(), sy.floor());
+            let (fx, fy) = (sx - fx0, sy - fy0);
+            let (xi, yi) = (fx0 as i64, fy0 as i64);
+            let (xa, xb, ya, yb) = if xi >= 0 && yi >= 0 && xi + 1 < sw && yi + 1 < sh {
+                (xi as usize, xi as usize + 1, yi as usize, yi as usize + 1)
+            } else {
+                let cx = |v: i64| v.clamp(0, sw - 1) as usize;
+                let cy = |v: i64| v.clamp(0, sh - 1) as usize;
+                (cx(xi), cx(xi + 1), cy(yi), cy(yi + 1))
+            };
+            let (r0, r1) = (ya * w, yb * w);
+            let (i00, i10, i01, i11) = ((r0 + xa) * c, (r0 + xb) * c, (r1 + xa) * c, (r1 + xb) * c);
+            for (k, out) in px.iter_mut().enumerate() {
+                let p00 = s[i00 + k] as f32;
+                let p10 = s[i10 + k] as f32;
+                let p01 = s[i01 + k] as f32;
+                let p11 = s[i11 + k] as f32;
+                let top = p00 + (p10 - p00) * fx;
+                let bot = p01 + (p11 - p01) * fx;
+                *out = (top + (bot - top) * fy).round().clamp(0.0, 255.0) as u8;
+            }
         }
     }
 }

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::face::mouth::WORKING_INTER_EYE;
 use crate::face::{idx, Landmarks, MouthCrop, MouthGeometry};
-use crate::raster::warp::{warp_into, Similarity};
+use crate::raster::warp::{warp_rect_into, Similarity};
 use crate::raster::{mask, GrayImage, Point, RgbImage, RgbaImage};
 
 use super::segment::{segment_mouth, MouthSegmentation, SegmentParams};
@@ -223,7 +223,55 @@ pub fn translate_into(layer: &RgbaImage, out: &mut RgbaImage, dx: f32, dy: f32) 
         ty: -dy,
         ..Similarity::IDENTITY
     };
-    warp_into(layer, out, &t);
+    // Only the translated box of the layer's visible pixels (and a pixel
+    // around it, the bilinear footprint) can get alpha; the rest is clear.
+    out.fill(0);
+    let Some((x0, y0, x1, y1)) = alpha_bounds(layer) else {
+        return;
+    };
+    // Samples beyond the layer's edge repeat the edge (as in `warp_into`):
+    // a box touching an edge extends to the output's edge.
+    let (w, h) = layer.dimensions();
+    let lo = |v: u32, d: f32| {
+        if v == 0 {
+            0
+        } else {
+            (v as f32 + d - 1.0).floor().max(0.0) as u32
+        }
+    };
+    let hi = |v: u32, d: f32, n: u32| {
+        if v + 1 >= n {
+            u32::MAX
+        } else {
+            (v as f32 + d + 2.0).ceil().max(0.0) as u32
+        }
+    };
+    let rect = (lo(x0, dx), lo(y0, dy), hi(x1, dx, w), hi(y1, dy, h));
+    warp_rect_into(layer, out, &t, rect);
+}
+
+/// The bounding box `(x0, y0, x1, y1)` (inclusive) of the pixels with
+/// non-zero alpha, or None when there are none.
+fn alpha_bounds(layer: &RgbaImage) -> Option<(u32, u32, u32, u32)> {
+    let mut b: Option<(u32, u32, u32, u32)> = None;
+    for (y, row) in layer.rows().enumerate() {
+        let y = y as u32;
+        let mut first = None;
+        let mut last = 0;
+        for (x, p) in row.enumerate() {
+            if p.0[3] != 0 {
+                first.get_or_insert(x as u32);
+                last = x as u32;
+            }
+        }
+        if let Some(f) = first {
+            b = Some(match b {
+                None => (f, y, last, y),
+                Some((x0, y0, x1, _)) => (x0.min(f), y0, x1.max(last), y),
+            });
+        }
+    }
+    b
 }
 
 /// Downsamples `img` by the integer factor `k` (area average) and maps the
@@ -453,6 +501,36 @@ pub fn teeth_centre(lm_in_crop: &Landmarks) -> Point {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::raster::warp::warp_into;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The box-restricted translation sees exactly what a full warp
+        /// sees: the same alpha everywhere and the same colour where it is
+        /// visible, wherever the visible pixels lie (edges included).
+        #[test]
+        fn translate_into_matches_the_full_warp(
+            w in 4u32..24, h in 4u32..20,
+            bx in 0u32..24, by in 0u32..20, bw in 1u32..10, bh in 1u32..10,
+            dx in -12.0f32..12.0, dy in -12.0f32..12.0, seed in 0u32..1000,
+        ) {
+            let layer = RgbaImage::from_fn(w, h, |x, y| {
+                let v = (x * 31 + y * 17 + seed) % 251;
+                let inside = x >= bx.min(w - 1) && x < bx + bw && y >= by.min(h - 1) && y < by + bh;
+                Rgba([v as u8, (v * 3 % 256) as u8, (v * 7 % 256) as u8, if inside { 40 + (v % 200) as u8 } else { 0 }])
+            });
+            let mut fast = RgbaImage::new(w, h);
+            translate_into(&layer, &mut fast, dx, dy);
+            let mut full = RgbaImage::new(w, h);
+            warp_into(&layer, &mut full, &Similarity { tx: -dx, ty: -dy, ..Similarity::IDENTITY });
+            for (a, b) in fast.pixels().zip(full.pixels()) {
+                prop_assert_eq!(a.0[3], b.0[3]);
+                if b.0[3] > 0 {
+                    prop_assert_eq!(a.0, b.0);
+                }
+            }
+        }
+    }
 
     #[test]
     fn eq1_picks_the_nearest_opening() {

@@ -116,6 +116,19 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
             r.tongue_frames,
             r.frames as f64 / secs.max(1e-9)
         );
+        let per_frame: Vec<String> = r
+            .times
+            .stages()
+            .iter()
+            .skip(1)
+            .filter(|(_, s)| *s > 0.0)
+            .map(|(n, s)| format!("{n} {:.1}", s * 1e3 / r.frames.max(1) as f64))
+            .collect();
+        eprintln!(
+            "set-up {:.1} s; per frame (ms): {}",
+            r.times.setup,
+            per_frame.join(", ")
+        );
     }
     Ok(())
 }
