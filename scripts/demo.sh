@@ -42,16 +42,14 @@ ffmpeg -v error -y -ss 120 -i "$franck" -t 10 -c:v libx264 -crf 16 -preset veryf
   --out "$out/real_output.mp4"
 ffmpeg -v error -y -i "$out/real_emptied.mp4" -i "$out/real_output.mp4" -i "$out/real_original.mp4" \
   -filter_complex hstack=inputs=3 -c:v libx264 -crf 18 -preset veryfast "$out/real_side_by_side.mp4"
-ffmpeg -v error -y -i "$out/real_side_by_side.mp4" \
-  -vf "select='not(mod(n\,40))',crop=iw:ih/2:0:ih/4,tile=1x6" -frames:v 1 "$out/real_sheet.png"
+"$bin" sheet "$out/real_side_by_side.mp4" --panels 3 --every 25 --rows 10 --out "$out/real_sheet.png"
 
 echo "== b. the paper's setting: a poor animation of \"I take a yellow book and\""
 "$bin" animate --photo "$photo" --timing examples/timing/i_take_a_yellow_book_and.txt \
   --out "$out/paper_input.mp4"
 "$bin" apply --video "$out/paper_input.mp4" --teeth "$photo" --lips "$out/lips.imdb" \
   --timing examples/timing/i_take_a_yellow_book_and.txt --side-by-side --out "$out/paper_side_by_side.mp4"
-ffmpeg -v error -y -i "$out/paper_side_by_side.mp4" \
-  -vf "select='not(mod(n\,8))',crop=iw:ih/3:0:ih*0.4,tile=2x5" -frames:v 1 "$out/paper_sheet.png"
+"$bin" sheet "$out/paper_side_by_side.mp4" --panels 2 --every 8 --rows 10 --out "$out/paper_sheet.png"
 
 echo "wrote $out/real_side_by_side.mp4, $out/real_sheet.png,"
 echo "      $out/paper_side_by_side.mp4, $out/paper_sheet.png"

@@ -11,6 +11,8 @@
 //! * [`landmarks`]: decode -> track the face -> landmarks JSON and an
 //!   overlay video (the `innermouth landmarks` command).
 //!
+//! * [`sheet`]: mouth contact sheets of a video, to look at results.
+//!
 //! Jobs stream: one frame is decoded, processed and encoded at a time, so
 //! memory does not grow with the video's length. They report progress
 //! through a callback, so the library stays free of terminal code.
@@ -22,6 +24,7 @@ pub mod empty;
 pub mod filter;
 pub mod landmarks;
 pub mod render;
+pub mod sheet;
 pub mod tongue_source;
 
 /// How far a job has got.

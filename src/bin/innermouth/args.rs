@@ -26,6 +26,9 @@ pub enum Command {
     /// Empty the inner mouth of a real talking video (dark flat colour), as a
     /// poor animation shows it.
     Empty(crate::cmd_empty::EmptyArgs),
+    /// A mouth contact sheet of a video: every n-th frame zoomed on the
+    /// mouth, side-by-side panels cut alike.
+    Sheet(crate::cmd_sheet::SheetArgs),
     /// Make a (poor) speech animation from one photo and a timing file, with
     /// a dark, empty inner mouth: the kind of input the filter fixes.
     Animate(crate::cmd_animate::AnimateArgs),

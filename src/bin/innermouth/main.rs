@@ -12,6 +12,7 @@ mod cmd_db;
 mod cmd_empty;
 mod cmd_landmarks;
 mod cmd_plan;
+mod cmd_sheet;
 mod cmd_teeth;
 mod progress;
 
@@ -50,6 +51,7 @@ fn run(cli: args::Cli) -> anyhow::Result<()> {
         args::Command::Empty(a) => cmd_empty::run(a),
         args::Command::Landmarks(a) => cmd_landmarks::run(a),
         args::Command::Plan(a) => cmd_plan::run(a),
+        args::Command::Sheet(a) => cmd_sheet::run(a),
         args::Command::Db(a) => cmd_db::run(a),
         args::Command::Teeth(a) => cmd_teeth::run(a),
     }
