@@ -23,8 +23,8 @@ pub struct SheetOptions {
     pub every: u64,
     /// Panels side by side in each frame.
     pub panels: u32,
-    /// Size of the box cut around the mouth, in multiples of the mouth's
-    /// width (corner to corner).
+    /// Width of the box cut around the mouth, in multiples of a mouth's
+    /// width at rest (0.9 x the distance between the eyes).
     pub box_scale: f32,
     /// Height of each row in px (the cuts are scaled to it).
     pub row_height: u32,
@@ -73,6 +73,8 @@ pub fn run(
     let mut frame = RgbImage::new(info.width, info.height);
     let mut rows: Vec<RgbImage> = Vec::new();
     let mut index = 0u64;
+    // Every row is as wide as the first, so the panels line up down the sheet.
+    let mut row_width: Option<u32> = None;
     while rows.len() < opts.max_rows && src.read_frame(&mut frame)? {
         let first = image::imageops::crop_imm(&frame, 0, 0, pw, info.height).to_image();
         let tracked = tracker.next_frame(&first);
@@ -80,7 +82,9 @@ pub fn run(
             if let Some(t) = tracked {
                 let lm = t.face.landmarks;
                 let c = lm.get(48).midpoint(lm.get(54));
-                let half = (lm.get(48).distance(lm.get(54)) * opts.box_scale / 2.0).max(8.0);
+                // Sized by the eyes, which do not move with speech, so the
+                // zoom stays the same from row to row.
+                let half = (lm.inter_eye_distance() * 0.9 * opts.box_scale / 2.0).max(8.0);
                 let (bw, bh) = ((2.0 * half) as u32, (1.4 * half) as u32);
                 let x0 = (c.x - half)
                     .round()
@@ -90,7 +94,8 @@ pub fn run(
                     .clamp(0.0, (info.height.saturating_sub(bh)) as f32)
                     as u32;
                 let (bw, bh) = (bw.min(pw), bh.min(info.height));
-                let rw = (bw as f32 * opts.row_height as f32 / bh as f32).round() as u32;
+                let rw = *row_width
+                    .get_or_insert((bw as f32 * opts.row_height as f32 / bh as f32).round() as u32);
                 let mut row = RgbImage::from_pixel(
                     rw * opts.panels + 4 * (opts.panels - 1),
                     opts.row_height,
