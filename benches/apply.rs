@@ -76,6 +76,7 @@ fn job(video: PathBuf, teeth: PathBuf, lips: PathBuf, out: PathBuf, preset: Pres
         render: preset.render_config(),
         tracker: TrackerConfig::default(),
         tongue_style: TongueStyle::default(),
+        tongue_hue: 0.0,
         debug: None,
         cancel: None,
     }

@@ -66,8 +66,11 @@ pub struct ApplyJob {
     pub render: RenderConfig,
     /// Tracking settings.
     pub tracker: TrackerConfig,
-    /// Look of the built-in tongue.
+    /// Look of the built-in tongue; its brightness also scales a tongue
+    /// database's images.
     pub tongue_style: crate::tongue::procedural::TongueStyle,
+    /// Hue turn of the tongue in degrees (METHOD 5), built-in or database.
+    pub tongue_hue: f32,
     /// Write each frame's layers and landmarks as PNG into this folder.
     pub debug: Option<PathBuf>,
     /// Stops the job between frames when set (see [`CancelFlag`]).
@@ -229,8 +232,9 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     let frames_hint = info.frames.unwrap_or(0) as u32;
     // Clip level: the tongue plan.
     let tongue = match &job.tongue {
-        Some(p) => TongueSource::database(Database::open(p)?)?,
-        None => TongueSource::builtin(job.tongue_style.clone())?,
+        Some(p) => TongueSource::database(Database::open(p)?)?
+            .with_look(job.tongue_style.brightness, job.tongue_hue),
+        None => TongueSource::builtin(job.tongue_style.clone())?.with_look(1.0, job.tongue_hue),
     };
     let plan = match &job.timing {
         Some(t) => {

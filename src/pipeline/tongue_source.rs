@@ -31,6 +31,8 @@ pub enum TongueSource {
         db: Database,
         /// Group name -> entry indices in sequence order.
         groups: HashMap<String, Vec<usize>>,
+        /// Brightness factor and hue turn (degrees) applied to its images.
+        look: (f32, f32),
     },
 }
 
@@ -70,7 +72,26 @@ impl TongueSource {
                 (k, v.into_iter().map(|(_, i)| i).collect())
             })
             .collect();
-        Ok(TongueSource::Database { db, groups })
+        Ok(TongueSource::Database {
+            db,
+            groups,
+            look: (1.0, 0.0),
+        })
+    }
+
+    /// This source with its images' brightness scaled by `brightness` and
+    /// hue turned by `hue_degrees` (METHOD 5). The built-in tongue takes
+    /// them into its style; a database's images are adjusted as read.
+    #[must_use]
+    pub fn with_look(mut self, brightness: f32, hue_degrees: f32) -> Self {
+        match &mut self {
+            TongueSource::Builtin { style, .. } => {
+                style.brightness *= brightness;
+                *style = style.clone().with_hue_shift(hue_degrees);
+            }
+            TongueSource::Database { look, .. } => *look = (brightness, hue_degrees),
+        }
+        self
     }
 
     /// The groups this source holds, with their image counts, as a
@@ -105,7 +126,7 @@ impl TongueSource {
                 procedural::render_into(pose, style, out);
                 Ok(true)
             }
-            TongueSource::Database { db, groups } => {
+            TongueSource::Database { db, groups, look } => {
                 let Some(seq) = groups.get(group) else {
                     return Ok(false);
                 };
@@ -113,6 +134,7 @@ impl TongueSource {
                     return Ok(false);
                 };
                 *out = db.to_rgba(i)?;
+                procedural::adjust_layer(out, look.0, look.1);
                 Ok(true)
             }
         }

@@ -480,6 +480,65 @@ impl TongueStyle {
     }
 }
 
+impl TongueStyle {
+    /// This style with its colours' hue turned by `degrees` (METHOD 5: the
+    /// tongue's hue changes the mouth's impression); brightness, saturation
+    /// and texture are kept.
+    #[must_use]
+    pub fn with_hue_shift(mut self, degrees: f32) -> Self {
+        for c in [&mut self.dorsum, &mut self.margin, &mut self.underside] {
+            *c = shift_hue(*c, degrees);
+        }
+        self
+    }
+}
+
+/// `rgb` with its HSV hue turned by `degrees` (value and saturation kept).
+#[must_use]
+pub fn shift_hue(rgb: [u8; 3], degrees: f32) -> [u8; 3] {
+    let [r, g, b] = rgb.map(|v| f32::from(v) / 255.0);
+    let max = r.max(g).max(b);
+    let min = r.min(g).min(b);
+    let delta = max - min;
+    if delta <= 0.0 || !degrees.is_finite() {
+        return rgb;
+    }
+    let h = if max == r {
+        60.0 * ((g - b) / delta).rem_euclid(6.0)
+    } else if max == g {
+        60.0 * ((b - r) / delta + 2.0)
+    } else {
+        60.0 * ((r - g) / delta + 4.0)
+    };
+    let h = (h + degrees).rem_euclid(360.0);
+    let x = delta * (1.0 - ((h / 60.0).rem_euclid(2.0) - 1.0).abs());
+    let (r1, g1, b1) = match (h / 60.0) as u32 {
+        0 => (delta, x, 0.0),
+        1 => (x, delta, 0.0),
+        2 => (0.0, delta, x),
+        3 => (0.0, x, delta),
+        4 => (x, 0.0, delta),
+        _ => (delta, 0.0, x),
+    };
+    [r1, g1, b1].map(|v| ((v + min) * 255.0).round().clamp(0.0, 255.0) as u8)
+}
+
+/// Applies a brightness factor and a hue turn to a tongue layer's colours
+/// (for tongue databases; the built-in tongue takes them in its style).
+pub fn adjust_layer(layer: &mut crate::raster::RgbaImage, brightness: f32, hue_degrees: f32) {
+    if brightness == 1.0 && hue_degrees == 0.0 {
+        return;
+    }
+    for p in layer.pixels_mut() {
+        if p.0[3] == 0 {
+            continue;
+        }
+        let c = shift_hue([p.0[0], p.0[1], p.0[2]], hue_degrees)
+            .map(|v| (f32::from(v) * brightness).round().clamp(0.0, 255.0) as u8);
+        p.0[..3].copy_from_slice(&c);
+    }
+}
+
 fn hash(x: i32, y: i32, seed: u32) -> f32 {
     let mut h = (x as u32)
         .wrapping_mul(0x8da6_b343)
@@ -827,6 +886,29 @@ pub fn write_database(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hue_shift_turns_the_colour_wheel_and_keeps_value() {
+        assert_eq!(shift_hue([255, 0, 0], 120.0), [0, 255, 0]);
+        assert_eq!(shift_hue([255, 0, 0], -120.0), [0, 0, 255]);
+        assert_eq!(shift_hue([90, 90, 90], 45.0), [90, 90, 90]);
+        let pink = [196, 118, 124];
+        assert_eq!(shift_hue(pink, 0.0), pink);
+        assert_eq!(shift_hue(shift_hue(pink, 30.0), -30.0), pink);
+        let turned = shift_hue(pink, 30.0);
+        assert_eq!(turned.iter().max(), pink.iter().max(), "value kept");
+        assert_ne!(turned, pink);
+        let mut layer =
+            crate::raster::RgbaImage::from_pixel(2, 1, image::Rgba([196, 118, 124, 255]));
+        layer.get_pixel_mut(1, 0).0[3] = 0;
+        adjust_layer(&mut layer, 0.5, 0.0);
+        assert_eq!(layer.get_pixel(0, 0).0, [98, 59, 62, 255]);
+        assert_eq!(
+            layer.get_pixel(1, 0).0,
+            [196, 118, 124, 0],
+            "transparent untouched"
+        );
+    }
 
     #[test]
     fn there_are_149_distinct_valid_groups() {

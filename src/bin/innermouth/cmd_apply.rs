@@ -42,9 +42,13 @@ pub struct ApplyArgs {
     /// A tongue database (.imdb); default: the built-in procedural tongue.
     #[arg(long)]
     pub tongue: Option<PathBuf>,
-    /// Brightness of the built-in tongue (1 = default).
+    /// Brightness of the tongue (1 = as built or captured).
     #[arg(long, default_value_t = 1.0)]
     pub tongue_brightness: f32,
+    /// Hue turn of the tongue in degrees (negative: redder/purpler,
+    /// positive: towards orange), built-in or database.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub tongue_hue: f32,
     /// The output video.
     #[arg(long)]
     pub out: PathBuf,
@@ -88,6 +92,7 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         render: preset.render_config(),
         tracker: TrackerConfig::default(),
         tongue_style: style,
+        tongue_hue: a.tongue_hue,
         debug: a.debug,
         cancel: Some(crate::cancel::flag()),
     };
