@@ -14,7 +14,7 @@
 //! Frames without a face pass through untouched and are counted.
 
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{mpsc, Arc};
 use std::time::Instant;
 
 use super::filter::MouthFilter;
@@ -30,7 +30,7 @@ use crate::synthesis::LipCrops;
 use crate::teeth::{self, place, SkullAnchors, TeethDb, TeethPlacer};
 use crate::timing::{self, Format};
 use crate::tongue::TonguePlan;
-use crate::video::{self, frame_dir, FrameRate};
+use crate::video::{self, frame_dir, FrameRate, FrameSink};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -97,7 +97,24 @@ pub struct ApplyReport {
     pub times: StageTimes,
 }
 
-/// Seconds spent per stage over the whole run.
+/// Frames in flight between the decoding, rendering and encoding threads.
+const PIPELINE_DEPTH: usize = 2;
+
+/// A decoded frame and its landmarks (None: no face).
+struct Decoded {
+    frame: RgbImage,
+    lm: Option<Landmarks>,
+}
+
+/// A rendered frame, with the input beside it for `--side-by-side`.
+struct Rendered {
+    frame: RgbImage,
+    original: Option<RgbImage>,
+}
+
+/// Seconds spent per stage over the whole run (busy time of each stage;
+/// decoding, rendering and encoding run on their own threads, so the
+/// stages overlap and their sum exceeds the run's wall time).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimes {
     /// Clip-level preparation: the plan, databases, teeth, skull anchors.
@@ -303,72 +320,112 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     }
     let mut filter = MouthFilter::new(renderer, placer, plan, tongue);
     let mut sink = video::create_sink(&job.out, out_w, info.height, info.rate, Some(&info))?;
-    let mut frame = RgbImage::new(info.width, info.height);
-    let mut original = RgbImage::new(info.width, info.height);
-    let mut side = RgbImage::new(out_w, info.height);
-    let mut index: u64 = 0;
     let mut spent = StageTimes {
         setup: started.elapsed().as_secs_f64(),
         ..StageTimes::default()
     };
-    let mut filter_time = 0.0;
-    let mut clock = Instant::now();
-    let mut lap = |acc: &mut f64| {
-        let now = Instant::now();
-        *acc += (now - clock).as_secs_f64();
-        clock = now;
-    };
-    while source.read_frame(&mut frame)? {
-        lap(&mut spent.decode);
-        check_cancel(job.cancel.as_ref())?;
-        if job.side_by_side || job.debug.is_some() {
-            original.clone_from(&frame);
-        }
-        let tracked = tracker.next_frame(&frame);
-        lap(&mut spent.landmarks);
-        match tracked {
-            None => {
-                report.frames_without_face.push(index);
-                filter.reset();
-            }
-            Some(t) => {
-                let lm = t.face.landmarks;
-                let outcome = filter.frame(&mut frame, index, &lm)?;
-                lap(&mut filter_time);
-                report.teeth_frames += u64::from(outcome.teeth);
-                report.tongue_frames += u64::from(outcome.tongue.is_some());
-                if let Some(d) = &job.debug {
-                    debug::write_frame(d, index, &original, &frame, &lm, &filter)?;
-                    lap(&mut spent.debug);
+    let keep_original = job.side_by_side || job.debug.is_some();
+    // Three threads joined by short queues, so decoding and tracking the
+    // next frame and encoding the previous one overlap the render.
+    let (decoded_tx, decoded_rx) = mpsc::sync_channel::<Decoded>(PIPELINE_DEPTH);
+    let (render_tx, render_rx) = mpsc::sync_channel::<Rendered>(PIPELINE_DEPTH);
+    let (w, h) = (info.width, info.height);
+    let cancel = job.cancel.clone();
+    std::thread::scope(|scope| -> Result<()> {
+        let reader = scope.spawn(move || -> Result<(f64, f64)> {
+            let (mut decode, mut landmarks) = (0.0, 0.0);
+            loop {
+                let t0 = Instant::now();
+                let mut frame = RgbImage::new(w, h);
+                if !source.read_frame(&mut frame)? || check_cancel(cancel.as_ref()).is_err() {
+                    break;
+                }
+                let t1 = Instant::now();
+                let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
+                landmarks += t1.elapsed().as_secs_f64();
+                decode += (t1 - t0).as_secs_f64();
+                if decoded_tx.send(Decoded { frame, lm }).is_err() {
+                    break;
                 }
             }
-        }
-        if job.side_by_side {
-            image::imageops::replace(&mut side, &original, 0, 0);
-            image::imageops::replace(&mut side, &frame, info.width as i64, 0);
-            sink.write_frame(&side)?;
-        } else {
-            sink.write_frame(&frame)?;
-        }
-        lap(&mut spent.encode);
-        index += 1;
-        report.frames = index;
-        progress(Progress {
-            done: index,
-            total: info.frames,
+            Ok((decode, landmarks))
         });
-        lap(&mut spent.encode);
-    }
-    // A decoder that stopped early because of the cancel must not make a
-    // finished-looking output.
-    check_cancel(job.cancel.as_ref())?;
-    sink.finish()?;
-    lap(&mut spent.encode);
-    let r = filter.renderer().times();
-    spent.composite = r.composite.as_secs_f64();
-    spent.synthesis = r.synthesis.as_secs_f64();
-    spent.blend = r.blend.as_secs_f64();
-    spent.layers = (filter_time - spent.composite - spent.synthesis - spent.blend).max(0.0);
+        let writer = scope.spawn(move || -> Result<(Box<dyn FrameSink>, f64)> {
+            let mut encode = 0.0;
+            let mut side = RgbImage::new(out_w, h);
+            for r in render_rx {
+                let t0 = Instant::now();
+                match r.original {
+                    Some(original) if out_w != w => {
+                        image::imageops::replace(&mut side, &original, 0, 0);
+                        image::imageops::replace(&mut side, &r.frame, i64::from(w), 0);
+                        sink.write_frame(&side)?;
+                    }
+                    _ => sink.write_frame(&r.frame)?,
+                }
+                encode += t0.elapsed().as_secs_f64();
+            }
+            Ok((sink, encode))
+        });
+        let mut index: u64 = 0;
+        let mut filter_time = 0.0;
+        let rendered: Result<()> = (|| {
+            for Decoded { mut frame, lm } in decoded_rx {
+                check_cancel(job.cancel.as_ref())?;
+                let original = keep_original.then(|| frame.clone());
+                match lm {
+                    None => {
+                        report.frames_without_face.push(index);
+                        filter.reset();
+                    }
+                    Some(lm) => {
+                        let t0 = Instant::now();
+                        let outcome = filter.frame(&mut frame, index, &lm)?;
+                        filter_time += t0.elapsed().as_secs_f64();
+                        report.teeth_frames += u64::from(outcome.teeth);
+                        report.tongue_frames += u64::from(outcome.tongue.is_some());
+                        if let (Some(d), Some(o)) = (&job.debug, &original) {
+                            let t1 = Instant::now();
+                            debug::write_frame(d, index, o, &frame, &lm, &filter)?;
+                            spent.debug += t1.elapsed().as_secs_f64();
+                        }
+                    }
+                }
+                let original = if job.side_by_side { original } else { None };
+                if render_tx.send(Rendered { frame, original }).is_err() {
+                    // The writer stopped: its error is reported below.
+                    break;
+                }
+                index += 1;
+                report.frames = index;
+                progress(Progress {
+                    done: index,
+                    total: info.frames,
+                });
+            }
+            Ok(())
+        })();
+        drop(render_tx);
+        let read = reader.join().expect("the decoding thread does not panic");
+        let written = writer.join().expect("the encoding thread does not panic");
+        rendered?;
+        let (decode, landmarks) = read?;
+        let (finished_sink, encode) = written?;
+        // A decoder that stopped early because of the cancel must not make a
+        // finished-looking output.
+        check_cancel(job.cancel.as_ref())?;
+        let t0 = Instant::now();
+        finished_sink.finish()?;
+        spent.decode = decode;
+        spent.landmarks = landmarks;
+        spent.encode = encode + t0.elapsed().as_secs_f64();
+        let r = filter.renderer().times();
+        spent.composite = r.composite.as_secs_f64();
+        spent.synthesis = r.synthesis.as_secs_f64();
+        spent.blend = r.blend.as_secs_f64();
+        spent.layers = (filter_time - spent.composite - spent.synthesis - spent.blend).max(0.0);
+        Ok(())
+    })?;
     report.times = spent;
     Ok(report)
 }

@@ -104,7 +104,7 @@ pub struct VideoInfo {
 }
 
 /// A stream of RGB frames.
-pub trait FrameSource: std::fmt::Debug {
+pub trait FrameSource: std::fmt::Debug + Send {
     /// Size, rate and length of the stream.
     fn info(&self) -> &VideoInfo;
     /// Decodes the next frame into `frame` (resized to the stream's size if
@@ -113,7 +113,7 @@ pub trait FrameSource: std::fmt::Debug {
 }
 
 /// A consumer of RGB frames that becomes a file (or folder) when finished.
-pub trait FrameSink: std::fmt::Debug {
+pub trait FrameSink: std::fmt::Debug + Send {
     /// Appends one frame. Every frame must have the size the sink was made for.
     fn write_frame(&mut self, frame: &RgbImage) -> Result<()>;
     /// Completes the output and renames it into place. Dropping a sink
