@@ -1,9 +1,15 @@
 //! Poisson blending speed: a 241x201 crop into a 512x512 frame over the
-//! inscribed ellipse.
+//! inscribed ellipse (the target: at most 3 ms).
 //!
 //! Uses a real frame and crop when `$INNERMOUTH_TEST_FRAME` and
 //! `$INNERMOUTH_TEST_SOURCE` (defaults from `scripts/make_crops.sh` in
 //! `/tmp/im_crops`) exist, otherwise smooth synthetic images.
+//!
+//! - `cold`: the one-frame `blend_into` (no state).
+//! - `warm_moving`: a `PoissonBlender` (with boundary smoothing) fed the
+//!   same frame with the region moving by a pixel or two each frame, as in
+//!   the filter, where the mouth ellipse follows the tracked mouth.
+//! - `warm_fixed`: the same blender, region fixed.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -37,32 +43,45 @@ fn bench(c: &mut Criterion) {
     let origin = (176, 274);
     let opts = PoissonOptions::default();
     let mut g = c.benchmark_group("poisson");
-    g.sample_size(20).measurement_time(Duration::from_secs(5));
+    g.sample_size(30).measurement_time(Duration::from_secs(5));
     let mut out = frame.clone();
-    g.bench_function("blend_into_241x201_ellipse_512", |b| {
+    g.bench_function("cold_241x201_ellipse_512", |b| {
         b.iter(|| {
             out.clone_from(&frame);
             black_box(blend_into(&mut out, &source, origin, &mask, &opts).expect("blend"))
         })
     });
-    let mut cached = PoissonBlender::new(opts, None).expect("opts");
-    g.bench_function("blender_cached_region_cold_start", |b| {
+    let mut moving = PoissonBlender::new(opts, Some(BoundarySmoothing::default())).expect("opts");
+    let path = [
+        (0, 0),
+        (1, 0),
+        (2, 1),
+        (1, 2),
+        (0, 1),
+        (-1, 0),
+        (-2, -1),
+        (-1, -1),
+    ];
+    let mut k = 0usize;
+    g.bench_function("warm_moving_241x201_ellipse_512", |b| {
         b.iter(|| {
+            k = (k + 1) % path.len();
+            let o = (origin.0 + path[k].0, origin.1 + path[k].1);
             out.clone_from(&frame);
-            cached.reset();
             black_box(
-                cached
-                    .blend_into(&mut out, &source, origin, &mask)
+                moving
+                    .blend_into(&mut out, &source, o, &mask)
                     .expect("blend"),
             )
         })
     });
-    let mut warm = PoissonBlender::new(opts, Some(BoundarySmoothing::default())).expect("opts");
-    g.bench_function("blender_warm_smoothed", |b| {
+    let mut fixed = PoissonBlender::new(opts, Some(BoundarySmoothing::default())).expect("opts");
+    g.bench_function("warm_fixed_241x201_ellipse_512", |b| {
         b.iter(|| {
             out.clone_from(&frame);
             black_box(
-                warm.blend_into(&mut out, &source, origin, &mask)
+                fixed
+                    .blend_into(&mut out, &source, origin, &mask)
                     .expect("blend"),
             )
         })

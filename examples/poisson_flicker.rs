@@ -1,14 +1,18 @@
 //! Flicker of per-frame Poisson blending with and without temporal smoothing
-//! of the boundary offset, on real footage.
+//! of the boundary offset, on real footage, with the region fixed or moving.
 //!
 //! ```text
-//! cargo run --release --example poisson_flicker -- FRAMES_DIR SOURCES_DIR X Y [n]
+//! cargo run --release --example poisson_flicker -- FRAMES_DIR SOURCES_DIR X Y [n] [motion]
 //! ```
-//! Blends the i-th source crop (sorted by name) into the i-th frame at (X, Y)
-//! over the inscribed ellipse. Prints, over the region: the mean absolute
-//! frame-to-frame change of the output and of the correction (output minus
-//! source: the part the boundary decides), and the mean seam error (output
-//! minus frame on the region's inner ring).
+//! Blends the i-th source crop (sorted by name) into the i-th frame over the
+//! inscribed ellipse, its top-left corner at (X, Y) plus, when `motion` (in
+//! pixels, default 0) is given, a deterministic wander of that amplitude
+//! (two slow sines and a one-pixel jitter, like a tracked mouth). Prints,
+//! over the pixels inside both the current and the previous region: the
+//! mean absolute frame-to-frame change of the output and of the correction
+//! (output minus source: the part the boundary decides); the mean seam error
+//! (output minus frame on the region's inner ring); and the median time per
+//! frame, warm (the blender's state kept) and cold (reset every frame).
 
 use std::time::Instant;
 
@@ -28,99 +32,120 @@ fn sorted(dir: &str, n: usize) -> Vec<RgbImage> {
         .collect()
 }
 
+/// The region's top-left corner in frame i.
+fn origin(i: usize, base: (i32, i32), amp: f64) -> (i32, i32) {
+    let t = i as f64;
+    // A small deterministic jitter in {-1, 0, 1}.
+    let jitter = |k: u64| ((k.wrapping_mul(0x9e3779b97f4a7c15) >> 40) % 3) as f64 - 1.0;
+    let dx = amp * (0.31 * t).sin() + if amp > 0.0 { jitter(2 * i as u64) } else { 0.0 };
+    let dy = 0.6 * amp * (0.23 * t + 1.0).sin()
+        + if amp > 0.0 {
+            jitter(2 * i as u64 + 1)
+        } else {
+            0.0
+        };
+    (base.0 + dx.round() as i32, base.1 + dy.round() as i32)
+}
+
 fn main() -> innermouth::Result<()> {
     let a: Vec<String> = std::env::args().skip(1).collect();
+    if a.len() < 4 {
+        eprintln!("usage: poisson_flicker FRAMES_DIR SOURCES_DIR X Y [n] [motion]");
+        std::process::exit(2);
+    }
     let n: usize = a.get(4).map_or(60, |v| v.parse().expect("n"));
+    let amp: f64 = a.get(5).map_or(0.0, |v| v.parse().expect("motion"));
     let frames = sorted(&a[0], n);
     let sources = sorted(&a[1], n);
-    let (ox, oy): (i32, i32) = (a[2].parse().expect("X"), a[3].parse().expect("Y"));
+    let base: (i32, i32) = (a[2].parse().expect("X"), a[3].parse().expect("Y"));
     let (sw, sh) = sources[0].dimensions();
     let mask = ellipse_mask(sw, sh);
-    let region: Vec<(u32, u32)> = (0..sh)
-        .flat_map(|y| (0..sw).map(move |x| (x, y)))
-        .filter(|&(x, y)| mask.get_pixel(x, y).0[0] >= 128)
-        .collect();
-    let ring: Vec<(u32, u32)> = region
-        .iter()
-        .copied()
-        .filter(|&(x, y)| {
-            [(-1i32, 0i32), (1, 0), (0, -1), (0, 1)]
-                .iter()
-                .any(|&(dx, dy)| {
-                    let (qx, qy) = (x as i32 + dx, y as i32 + dy);
-                    qx < 0
-                        || qy < 0
-                        || qx >= sw as i32
-                        || qy >= sh as i32
-                        || mask.get_pixel(qx as u32, qy as u32).0[0] < 128
-                })
-        })
-        .collect();
+    let inside = |x: i32, y: i32, o: (i32, i32)| {
+        let (mx, my) = (x - o.0, y - o.1);
+        mx >= 0
+            && my >= 0
+            && mx < sw as i32
+            && my < sh as i32
+            && mask.get_pixel(mx as u32, my as u32).0[0] >= 128
+    };
     let count = frames.len().min(sources.len());
-    let mut src_change = 0.0;
-    for i in 1..count {
-        for &(x, y) in &region {
-            for c in 0..3 {
-                src_change += (sources[i].get_pixel(x, y).0[c] as f64
-                    - sources[i - 1].get_pixel(x, y).0[c] as f64)
-                    .abs();
-            }
-        }
-    }
-    src_change /= ((count - 1) * region.len() * 3) as f64;
-    println!("{count} frames; source change in region {src_change:.3}");
+    let (fw, fh) = frames[0].dimensions();
+    println!("{count} frames, region {sw}x{sh} ellipse, motion amplitude {amp} px");
     for (name, smoothing) in [
         ("per-frame", None),
         ("smoothed boundary", Some(BoundarySmoothing::default())),
     ] {
         let mut blender = PoissonBlender::new(PoissonOptions::default(), smoothing)?;
-        let mut prev: Option<(RgbImage, Vec<[f32; 3]>)> = None;
-        let (mut out_change, mut corr_change, mut seam) = (0.0, 0.0, 0.0);
+        let mut prev: Option<(RgbImage, (i32, i32))> = None;
+        let (mut out_change, mut corr_change, mut pairs) = (0.0, 0.0, 0usize);
+        let (mut seam, mut ring_n) = (0.0, 0usize);
         let mut times = Vec::new();
+        let mut iterations = 0usize;
         for i in 0..count {
+            let o = origin(i, base, amp);
             let mut out = frames[i].clone();
             let t = Instant::now();
-            blender.blend_into(&mut out, &sources[i], (ox, oy), &mask)?;
+            let s = blender.blend_into(&mut out, &sources[i], o, &mask)?;
             times.push(t.elapsed().as_secs_f64() * 1e3);
-            let corr: Vec<[f32; 3]> = region
-                .iter()
-                .map(|&(x, y)| {
-                    let o = out
-                        .get_pixel((x as i32 + ox) as u32, (y as i32 + oy) as u32)
-                        .0;
-                    let s = sources[i].get_pixel(x, y).0;
-                    [0, 1, 2].map(|c| o[c] as f32 - s[c] as f32)
-                })
-                .collect();
-            for &(x, y) in &ring {
-                let (fx, fy) = ((x as i32 + ox) as u32, (y as i32 + oy) as u32);
-                for c in 0..3 {
-                    seam += (out.get_pixel(fx, fy).0[c] as f64
-                        - frames[i].get_pixel(fx, fy).0[c] as f64)
-                        .abs();
-                }
-            }
-            if let Some((po, pc)) = &prev {
-                for (k, &(x, y)) in region.iter().enumerate() {
-                    let (fx, fy) = ((x as i32 + ox) as u32, (y as i32 + oy) as u32);
-                    for c in 0..3 {
-                        out_change += (out.get_pixel(fx, fy).0[c] as f64
-                            - po.get_pixel(fx, fy).0[c] as f64)
-                            .abs();
-                        corr_change += (corr[k][c] - pc[k][c]).abs() as f64;
+            iterations += s.iterations.iter().sum::<usize>();
+            for y in 0..fh as i32 {
+                for x in 0..fw as i32 {
+                    if !inside(x, y, o) {
+                        continue;
                     }
+                    let p = out.get_pixel(x as u32, y as u32).0;
+                    let on_ring = [(-1, 0), (1, 0), (0, -1), (0, 1)].iter().any(|&(dx, dy)| {
+                        let (qx, qy) = (x + dx, y + dy);
+                        qx >= 0 && qy >= 0 && qx < fw as i32 && qy < fh as i32 && !inside(qx, qy, o)
+                    });
+                    if on_ring {
+                        let f = frames[i].get_pixel(x as u32, y as u32).0;
+                        for c in 0..3 {
+                            seam += (p[c] as f64 - f[c] as f64).abs();
+                        }
+                        ring_n += 3;
+                    }
+                    let Some((po, pori)) = &prev else { continue };
+                    if !inside(x, y, *pori) {
+                        continue;
+                    }
+                    let q = po.get_pixel(x as u32, y as u32).0;
+                    let s_now = sources[i].get_pixel((x - o.0) as u32, (y - o.1) as u32).0;
+                    let s_prev = sources[i - 1]
+                        .get_pixel((x - pori.0) as u32, (y - pori.1) as u32)
+                        .0;
+                    for c in 0..3 {
+                        out_change += (p[c] as f64 - q[c] as f64).abs();
+                        corr_change += ((p[c] as f64 - s_now[c] as f64)
+                            - (q[c] as f64 - s_prev[c] as f64))
+                            .abs();
+                    }
+                    pairs += 3;
                 }
             }
-            prev = Some((out, corr));
+            prev = Some((out, o));
         }
-        let m = ((count - 1) * region.len() * 3) as f64;
-        times.sort_by(|p, q| p.partial_cmp(q).expect("finite"));
+        // Cold: the same frames with the state reset before each.
+        let mut cold = Vec::new();
+        for i in 0..count {
+            let mut out = frames[i].clone();
+            blender.reset();
+            let t = Instant::now();
+            blender.blend_into(&mut out, &sources[i], origin(i, base, amp), &mask)?;
+            cold.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        for v in [&mut times, &mut cold] {
+            v.sort_by(|p, q| p.partial_cmp(q).expect("finite"));
+        }
         println!(
-            "{name}: output change {:.3}, correction change {:.3}, seam error on ring {:.3}, median {:.2} ms/frame (warm)",
-            out_change / m,
-            corr_change / m,
-            seam / (count * ring.len() * 3) as f64,
-            times[times.len() / 2]
+            "{name}: output change {:.3}, correction change {:.3}, seam error on ring {:.3}; \
+             median {:.2} ms/frame warm ({:.1} iterations/channel), {:.2} ms cold",
+            out_change / pairs as f64,
+            corr_change / pairs as f64,
+            seam / ring_n as f64,
+            times[times.len() / 2],
+            iterations as f64 / (3 * count) as f64,
+            cold[cold.len() / 2]
         );
     }
     Ok(())

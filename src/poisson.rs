@@ -976,26 +976,33 @@ impl PoissonBlender {
         let mut s = [vec![0f32; n], vec![0f32; n], vec![0f32; n]];
         let mut in_src = vec![false; n];
         let (fraw, sraw) = (frame.as_raw(), source.as_raw());
+        // Box columns that lie inside the source: i in ilo..ihi.
+        let ilo = (ox - bx).clamp(0, nx as i64) as usize;
+        let ihi = (ox + sw - bx).clamp(0, nx as i64) as usize;
         for j in 0..ny {
             let y = by + j as i64;
             let my = y - oy;
-            for i in 0..nx {
-                let x = bx + i as i64;
-                let a = fine.at(i, j);
-                let fp = ((y * fw + x) * 3) as usize;
+            let a0 = fine.at(0, j);
+            let frow = &fraw[((y * fw + bx) * 3) as usize..((y * fw + bx) as usize + nx) * 3];
+            for (i, px) in frow.chunks_exact(3).enumerate() {
                 for c in 0..3 {
-                    t[c][a] = f32::from(fraw[fp + c]);
+                    t[c][a0 + i] = f32::from(px[c]);
                 }
-                let mx = x - ox;
-                if mx >= 0 && my >= 0 && mx < sw && my < sh {
-                    let sp = ((my * sw + mx) * 3) as usize;
-                    for c in 0..3 {
-                        s[c][a] = f32::from(sraw[sp + c]);
-                    }
-                    in_src[a] = true;
-                    if mraw[(my * sw + mx) as usize] >= MASK_INSIDE {
-                        fine.activate(i, j, natural);
-                    }
+            }
+            if my < 0 || my >= sh || ilo >= ihi {
+                continue;
+            }
+            let mx0 = (bx + ilo as i64 - ox) as usize;
+            let srow = &sraw[(my as usize * sw as usize + mx0) * 3..][..(ihi - ilo) * 3];
+            let mrow = &mraw[my as usize * sw as usize + mx0..][..ihi - ilo];
+            for (k, (px, &m)) in srow.chunks_exact(3).zip(mrow).enumerate() {
+                let a = a0 + ilo + k;
+                for c in 0..3 {
+                    s[c][a] = f32::from(px[c]);
+                }
+                in_src[a] = true;
+                if m >= MASK_INSIDE {
+                    fine.activate(ilo + k, j, natural);
                 }
             }
         }
@@ -1150,8 +1157,9 @@ impl PoissonBlender {
                 }
                 let fp = ((y * fw + bx + i as i64) * 3) as usize;
                 for c in 0..3 {
+                    // Round half up; the cast saturates at 0 and 255.
                     let f = s[c][a] + self.work[c].h[a];
-                    fraw[fp + c] = f.round().clamp(0.0, 255.0) as u8;
+                    fraw[fp + c] = (f + 0.5) as u8;
                 }
             }
         }

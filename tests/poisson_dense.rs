@@ -173,3 +173,49 @@ fn blender_state_and_errors() {
     )
     .is_err());
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// Boundary smoothing on a region that moves and a frame whose brightness
+    /// flickers: by the maximum principle the smoothed blend differs from the
+    /// per-frame blend by at most `max_deviation` (plus rounding) everywhere,
+    /// and neither changes more pixels than the region has.
+    #[test]
+    fn smoothing_is_bounded_on_a_moving_region(
+        fw in 12u32..28, fh in 12u32..28, sw in 4u32..14, sh in 4u32..14,
+        ox in -4i32..16, oy in -4i32..16, seed in any::<u64>(), mixed in any::<bool>(),
+        steps in proptest::collection::vec((-2i32..3, -2i32..3, 0u8..12), 2..5),
+        max_dev in 0.0f32..6.0,
+    ) {
+        let base = noise(fw, fh, seed);
+        let source = noise(sw, sh, seed.rotate_left(29));
+        let mask = ellipse_mask(sw, sh);
+        let opts = PoissonOptions { mixed_gradients: mixed, ..PoissonOptions::default() };
+        let smoothing = poisson::BoundarySmoothing { max_deviation: max_dev, ..Default::default() };
+        let mut smooth = PoissonBlender::new(opts, Some(smoothing)).unwrap();
+        let mut origin = (ox, oy);
+        for (dx, dy, light) in steps {
+            origin = (origin.0 + dx, origin.1 + dy);
+            let mut frame = base.clone();
+            frame.pixels_mut().for_each(|p| p.0.iter_mut().for_each(|v| *v = v.saturating_add(light)));
+            let mut plain = frame.clone();
+            let mut smoothed = frame.clone();
+            let a = poisson::blend_into(&mut plain, &source, origin, &mask, &opts);
+            let b = smooth.blend_into(&mut smoothed, &source, origin, &mask);
+            prop_assert_eq!(a.is_ok(), b.is_ok());
+            let Ok(stats) = a else { continue };
+            let mut changed = 0usize;
+            for ((p, s), f) in plain.pixels().zip(smoothed.pixels()).zip(frame.pixels()) {
+                for c in 0..3 {
+                    let d = (p.0[c] as f32 - s.0[c] as f32).abs();
+                    prop_assert!(d <= max_dev + 1.0, "differs by {d} > {max_dev} + 1");
+                    if p.0[c] != f.0[c] || s.0[c] != f.0[c] {
+                        changed += 1;
+                    }
+                }
+            }
+            prop_assert!(changed <= 3 * stats.pixels);
+        }
+    }
+}

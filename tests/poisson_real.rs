@@ -81,8 +81,8 @@ fn real_blend_converges_everywhere() {
 }
 
 /// Boundary smoothing: on a flickering frame (brightness alternating by 6
-/// levels) the region's frame-to-frame change shrinks, and never exceeds the
-/// per-frame change by more than the allowed deviation.
+/// levels) the region's frame-to-frame change beyond what the motion causes
+/// shrinks, with the region fixed and with it moving every frame.
 #[test]
 fn smoothing_reduces_flicker() {
     let Some(a) = common::shared("oracle/landmarks/hdtf_rd_radio2_f050.png") else {
@@ -91,35 +91,52 @@ fn smoothing_reduces_flicker() {
     let frame = read_rgb(a).expect("frame");
     let source = image::imageops::crop_imm(&frame, 97, 265, 241, 201).to_image();
     let mask = ellipse_mask(241, 201);
-    let flicker = |smooth: Option<BoundarySmoothing>| {
-        let mut blender = PoissonBlender::new(PoissonOptions::default(), smooth).expect("opts");
-        let mut prev: Option<image::RgbImage> = None;
-        let mut total = 0.0;
-        for f in 0..8 {
-            let mut fr = frame.clone();
-            let delta = if f % 2 == 0 { 0u8 } else { 6 };
-            fr.pixels_mut()
-                .for_each(|p| p.0.iter_mut().for_each(|v| *v = v.saturating_add(delta)));
-            blender
-                .blend_into(&mut fr, &source, (97, 265), &mask)
-                .expect("blend");
-            let region = image::imageops::crop_imm(&fr, 157, 315, 121, 101).to_image();
-            if let Some(p) = &prev {
-                total += p
-                    .as_raw()
-                    .iter()
-                    .zip(region.as_raw())
-                    .map(|(&a, &b)| (a as f64 - b as f64).abs())
-                    .sum::<f64>()
-                    / region.as_raw().len() as f64;
+    for moving in [false, true] {
+        let flicker = |smooth: Option<BoundarySmoothing>, light: u8| {
+            let mut blender = PoissonBlender::new(PoissonOptions::default(), smooth).expect("opts");
+            let mut prev: Option<image::RgbImage> = None;
+            let mut total = 0.0;
+            for f in 0..8 {
+                let mut fr = frame.clone();
+                let delta = if f % 2 == 0 { 0u8 } else { light };
+                fr.pixels_mut()
+                    .for_each(|p| p.0.iter_mut().for_each(|v| *v = v.saturating_add(delta)));
+                // Moving: the region wanders by up to two pixels, as the mouth
+                // ellipse does in the filter (the smoothing state must survive).
+                let origin = if moving {
+                    (
+                        97 + [0, 1, 2, 1, 0, -1, -2, -1][f],
+                        265 + [0, 0, 1, 2, 1, 0, -1, -1][f],
+                    )
+                } else {
+                    (97, 265)
+                };
+                blender
+                    .blend_into(&mut fr, &source, origin, &mask)
+                    .expect("blend");
+                let region = image::imageops::crop_imm(&fr, 157, 315, 121, 101).to_image();
+                if let Some(p) = &prev {
+                    total += p
+                        .as_raw()
+                        .iter()
+                        .zip(region.as_raw())
+                        .map(|(&a, &b)| (a as f64 - b as f64).abs())
+                        .sum::<f64>()
+                        / region.as_raw().len() as f64;
+                }
+                prev = Some(region);
             }
-            prev = Some(region);
-        }
-        total / 7.0
-    };
-    let plain = flicker(None);
-    let smooth = flicker(Some(BoundarySmoothing::default()));
-    eprintln!("flicker per frame {plain:.3}, smoothed {smooth:.3}");
-    assert!(plain > 4.0, "{plain}");
-    assert!(smooth < plain * 0.6, "{smooth} vs {plain}");
+            total / 7.0
+        };
+        // The change a moving region causes by itself (no flicker) is not
+        // flicker: it is subtracted.
+        let motion = flicker(None, 0);
+        let plain = flicker(None, 6) - motion;
+        let smooth = flicker(Some(BoundarySmoothing::default()), 6) - motion;
+        eprintln!(
+            "moving={moving}: change from motion {motion:.3}; flicker per frame {plain:.3}, smoothed {smooth:.3}"
+        );
+        assert!(plain > 2.0, "moving={moving}: {plain}");
+        assert!(smooth < plain * 0.6, "moving={moving}: {smooth} vs {plain}");
+    }
 }
