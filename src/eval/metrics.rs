@@ -195,6 +195,12 @@ impl TemporalError {
         self.prev = Some((o.clone(), g.clone()));
     }
 
+    /// Ends the current sequence: the next frame is not compared with the
+    /// last one (after a skipped frame or a cut).
+    pub fn break_sequence(&mut self) {
+        self.prev = None;
+    }
+
     /// (temporal error, mean |O_t - O_t-1|, mean |G_t - G_t-1|), `NaN`s
     /// before two frames.
     #[must_use]

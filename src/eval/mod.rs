@@ -4,9 +4,12 @@
 //! its inner mouth as a poor animation shows it ([`empty_inner_mouth`]),
 //! re-generates it, and compares the result with the real frames in the
 //! inner-mouth polygon and in the mouth ellipse, with the measures of
-//! [`metrics`].
+//! [`metrics`]. [`protocol`] runs it; [`inpaint`] has the classical fills
+//! it compares the filter with.
 
+pub mod inpaint;
 pub mod metrics;
+pub mod protocol;
 
 pub use crate::face::mouth::{
     empty_inner_mouth, inner_mouth_mask, mouth_ellipse_mask, EMPTY_COLOUR, EMPTY_DILATION,

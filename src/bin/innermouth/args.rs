@@ -35,6 +35,9 @@ pub enum Command {
     Db(crate::cmd_db::DbArgs),
     /// The teeth database from one photo, teeth placement, contact sheets.
     Teeth(crate::cmd_teeth::TeethArgs),
+    /// The evaluation protocol: empty the inner mouth of real talking
+    /// videos, re-generate it with each method, compare with the real frames.
+    Eval(crate::cmd_eval::EvalArgs),
 }
 
 /// `innermouth landmarks`.

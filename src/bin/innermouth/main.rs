@@ -10,6 +10,7 @@ mod cmd_animate;
 mod cmd_apply;
 mod cmd_db;
 mod cmd_empty;
+mod cmd_eval;
 mod cmd_landmarks;
 mod cmd_plan;
 mod cmd_teeth;
@@ -52,5 +53,6 @@ fn run(cli: args::Cli) -> anyhow::Result<()> {
         args::Command::Plan(a) => cmd_plan::run(a),
         args::Command::Db(a) => cmd_db::run(a),
         args::Command::Teeth(a) => cmd_teeth::run(a),
+        args::Command::Eval(a) => cmd_eval::run(a),
     }
 }

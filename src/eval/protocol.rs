@@ -1,0 +1,1116 @@
+//! The evaluation protocol on real footage (`innermouth eval`): any talking
+//! video is its own ground truth.
+//!
+//! Per clip:
+//! 1. **Scan** (first pass, up to `max_frames`): landmarks of every real
+//!    frame G (tracked), the closed-mouth frames for the skull anchors
+//!    (as `apply` measures them), the frames with the widest inner-mouth
+//!    opening (the stand-in for the user's teeth photo when none is given)
+//!    and one box around the mouth for the whole clip (every measure is
+//!    restricted to a mouth region, so the metrics run on that box: same
+//!    numbers, a fraction of the work).
+//! 2. **Measure** (second pass, streaming): G's inner mouth is emptied (the
+//!    inner-lip polygon, landmarks 60-67, dilated by [`EMPTY_DILATION`] px,
+//!    filled with [`EMPTY_COLOUR`]) into E, every method re-generates it
+//!    side by side into an output O, and O is compared with G:
+//!    * PSNR and SSIM in the dilated inner-mouth polygon and in the mouth
+//!      ellipse (around the outer lip, landmarks 48-59);
+//!    * sharpness: variance of the Laplacian inside the polygon eroded by
+//!      [`SHARPNESS_EROSION`] px, summed over the clip, as a ratio to the
+//!      real frames' (1 is right, a blur is far below 1);
+//!    * temporal error: mean over consecutive frames of
+//!      `|(O_t - O_t-1) - (G_t - G_t-1)|` in the dilated polygon, with the
+//!      raw mean motion `|O_t - O_t-1|` and `|G_t - G_t-1|` beside it;
+//!    * teeth-edge error: where the real frame shows teeth (the teeth
+//!      module's mean-shift segmentation of G's mouth crop), column by
+//!      column the vertical distance between O's and G's upper teeth edge
+//!      (the incisal edge, the lowest upper-teeth pixel) and lower teeth
+//!      edge, in frame px; a column where O shows no teeth counts from the
+//!      lip line (the polygon's top, resp. bottom), so a method showing no
+//!      teeth is penalised rather than skipped. `None` (JSON `null`) when
+//!      the real frames never show teeth.
+//!
+//! The masks come from the landmarks of the real frame. The filter methods
+//! get the landmarks of the emptied frame E (tracked on E, as the filter
+//! would see an animation; [`LandmarkSource::Real`] gives them G's instead).
+//! The fills (`harmonic`, `telea`) get the exact emptied region as their
+//! hole, which favours them. No timing file exists for real footage, so the
+//! filter methods insert teeth and re-synthesise, without a tongue layer.
+//! The lip database is used leave-one-person-out: entries of the clip's
+//! person are excluded. Without a teeth photo the clip's own frame with the
+//! widest opening stands in for the user's photo of the character.
+//!
+//! Frames where the real frame has no face are skipped (counted) and break
+//! the temporal measures; frames where E has no face pass E through for the
+//! filter methods (as `apply` does) and are counted.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde::ser::{SerializeMap, SerializeStruct};
+use serde::{Serialize, Serializer};
+
+use super::inpaint::{harmonic_fill, telea, TELEA_RADIUS};
+use super::metrics::{laplacian_variance, psnr, ssim, TemporalError};
+use crate::db::Database;
+use crate::error::{Error, Result};
+use crate::face::mouth::{
+    inner_mouth_mask, mouth_ellipse, mouth_ellipse_mask, EMPTY_COLOUR, EMPTY_DILATION,
+};
+use crate::face::{DlibLandmarks, FaceTracker, Landmarks, MouthCrop, MouthGeometry, TrackerConfig};
+use crate::output::write_atomic;
+use crate::pipeline::apply::{lip_crops, REFERENCE_WINDOW};
+use crate::pipeline::filter::MouthFilter;
+use crate::pipeline::render::{FrameRenderer, Preset};
+use crate::pipeline::tongue_source::TongueSource;
+use crate::pipeline::{check_cancel, CancelFlag, Progress};
+use crate::raster::{write_png, GrayImage, Point, RgbImage};
+use crate::teeth::accuracy::segment_frame;
+use crate::teeth::{self, place, MouthClass, MouthSegmentation, SkullAnchors, TeethDb};
+use crate::teeth::{TeethDbConfig, TeethPlacer};
+use crate::video::{self, FrameRate};
+
+/// Erosion of the inner-lip polygon for the sharpness measure, px (keeps
+/// the lip edge, which every method copies from the frame, out of it).
+pub const SHARPNESS_EROSION: i32 = 3;
+
+/// Frames with the widest openings tried, in order, as the teeth photo.
+pub const TEETH_PHOTO_CANDIDATES: usize = 3;
+
+/// A way of re-generating the emptied inner mouth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The emptied input itself (the poor animation).
+    Emptied,
+    /// Harmonic fill (Poisson with zero guidance gradient) of the hole.
+    Harmonic,
+    /// Telea's fast-marching inpainting of the hole.
+    Telea,
+    /// The filter with the paper's settings (`--preset paper`).
+    Paper,
+    /// The filter with the default settings.
+    Default,
+}
+
+impl Method {
+    /// Every method with its name, in report order.
+    pub const ALL: [(&'static str, Method); 5] = [
+        ("emptied", Method::Emptied),
+        ("harmonic", Method::Harmonic),
+        ("telea", Method::Telea),
+        ("paper", Method::Paper),
+        ("default", Method::Default),
+    ];
+
+    /// The method called `name`.
+    pub fn from_name(name: &str) -> Result<Method> {
+        Method::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, m)| *m)
+            .ok_or_else(|| Error::Invalid {
+                what: "evaluation method",
+                value: name.to_string(),
+                expected: "one of emptied, harmonic, telea, paper, default".into(),
+            })
+    }
+
+    /// A comma-separated list of methods (`emptied,harmonic,default`),
+    /// duplicates removed, order kept.
+    pub fn parse_list(list: &str) -> Result<Vec<Method>> {
+        let mut out = Vec::new();
+        for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let m = Method::from_name(name)?;
+            if !out.contains(&m) {
+                out.push(m);
+            }
+        }
+        if out.is_empty() {
+            return Err(Error::Invalid {
+                what: "evaluation methods",
+                value: list.to_string(),
+                expected: "a comma-separated list such as emptied,harmonic,default".into(),
+            });
+        }
+        Ok(out)
+    }
+
+    /// Its name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        Method::ALL
+            .iter()
+            .find(|(_, m)| *m == self)
+            .map_or("?", |(n, _)| n)
+    }
+
+    /// The filter preset it runs (None: not the filter).
+    #[must_use]
+    pub fn preset(self) -> Option<Preset> {
+        match self {
+            Method::Paper => Some(Preset::Paper),
+            Method::Default => Some(Preset::Improved),
+            _ => None,
+        }
+    }
+}
+
+/// Which landmarks the filter methods get.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LandmarkSource {
+    /// Tracked on the emptied frame (what the filter sees on an animation).
+    #[default]
+    Emptied,
+    /// The real frame's (an upper bound: perfect landmarks).
+    Real,
+}
+
+/// One clip to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalClip {
+    /// The real talking video.
+    pub video: PathBuf,
+    /// Its person (their lip entries are left out).
+    pub person: String,
+    /// A teeth photo of the person (None: the clip's own frame with the
+    /// widest inner-mouth opening).
+    pub teeth: Option<PathBuf>,
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct EvalJob {
+    /// The clips.
+    pub clips: Vec<EvalClip>,
+    /// The lip database (.imdb) holding the clips' persons among others.
+    pub lips: PathBuf,
+    /// The methods, in report order.
+    pub methods: Vec<Method>,
+    /// Frames used per clip, from the start (None: all).
+    pub max_frames: Option<u64>,
+    /// Landmarks of the filter methods.
+    pub landmarks: LandmarkSource,
+    /// Measure the teeth edges every this many frames (1: every frame; the
+    /// mean-shift segmentation is the slowest measure).
+    pub teeth_every: u32,
+    /// Sampled frames per clip in the contact sheet.
+    pub sheet_rows: usize,
+    /// The landmark model.
+    pub model: Option<PathBuf>,
+    /// Stops the job between frames when set.
+    pub cancel: Option<CancelFlag>,
+}
+
+/// The measures of one method on one clip (`NaN`: not measurable, written
+/// as JSON `null`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MethodScores {
+    /// Mean PSNR in the dilated inner-mouth polygon, dB.
+    pub psnr: f64,
+    /// Mean SSIM in the dilated inner-mouth polygon.
+    pub ssim: f64,
+    /// Mean PSNR in the mouth ellipse, dB.
+    pub psnr_ellipse: f64,
+    /// Mean SSIM in the mouth ellipse.
+    pub ssim_ellipse: f64,
+    /// Laplacian variance in the eroded polygon, relative to the real frames'.
+    pub sharpness_ratio: f64,
+    /// Mean `|(O_t - O_t-1) - (G_t - G_t-1)|` in the polygon, 8-bit levels.
+    pub temporal_error: f64,
+    /// Mean `|O_t - O_t-1|` in the polygon.
+    pub motion: f64,
+    /// Mean `|G_t - G_t-1|` in the polygon (the same for every method).
+    pub real_motion: f64,
+    /// Mean teeth-edge error, frame px (`None`: no teeth in the real frames).
+    pub teeth_edge_px: Option<f64>,
+}
+
+/// The result of one clip.
+#[derive(Debug, Clone)]
+pub struct ClipReport {
+    /// The clip's file name.
+    pub clip: String,
+    /// Its person.
+    pub person: String,
+    /// Frames measured.
+    pub frames: u64,
+    /// Frames skipped: no face in the real frame.
+    pub frames_without_face: u64,
+    /// Frames the filter passed through: no face found in the emptied frame.
+    pub frames_without_emptied_face: u64,
+    /// Frames whose teeth edges were measured (real teeth visible).
+    pub teeth_frames: u64,
+    /// Lip crops used (after leaving the person out).
+    pub lip_crops: usize,
+    /// Where the teeth came from, anchors, warnings.
+    pub notes: Vec<String>,
+    /// Scores per method, in the job's order.
+    pub methods: Vec<(Method, MethodScores)>,
+}
+
+struct MethodMap<'a>(&'a [(Method, MethodScores)]);
+
+impl Serialize for MethodMap<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in self.0 {
+            m.serialize_entry(k.name(), v)?;
+        }
+        m.end()
+    }
+}
+
+impl Serialize for ClipReport {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        let mut st = s.serialize_struct("ClipReport", 9)?;
+        st.serialize_field("clip", &self.clip)?;
+        st.serialize_field("person", &self.person)?;
+        st.serialize_field("frames", &self.frames)?;
+        st.serialize_field("frames_without_face", &self.frames_without_face)?;
+        st.serialize_field(
+            "frames_without_emptied_face",
+            &self.frames_without_emptied_face,
+        )?;
+        st.serialize_field("teeth_frames", &self.teeth_frames)?;
+        st.serialize_field("lip_crops", &self.lip_crops)?;
+        st.serialize_field("notes", &self.notes)?;
+        st.serialize_field("methods", &MethodMap(&self.methods))?;
+        st.end()
+    }
+}
+
+/// The whole run.
+#[derive(Debug, Clone)]
+pub struct EvalReport {
+    /// Per clip.
+    pub clips: Vec<ClipReport>,
+    /// The methods, in order (the sheet's columns after the real frame).
+    pub methods: Vec<Method>,
+    /// The contact sheet: per clip, sampled frames as rows of mouth crops,
+    /// real | each method.
+    pub sheet: RgbImage,
+    /// The job's settings, for the record.
+    pub settings: String,
+}
+
+#[derive(Serialize)]
+struct JsonReport<'a> {
+    clips: &'a [ClipReport],
+    methods: Vec<&'static str>,
+    settings: &'a str,
+}
+
+impl EvalReport {
+    /// `eval.json`: `{"clips": [{"clip", "frames", "methods": {NAME:
+    /// {"psnr", "ssim", "psnr_ellipse", "sharpness_ratio",
+    /// "temporal_error", "teeth_edge_px", ...}}, ...}], ...}`.
+    #[must_use]
+    pub fn to_json(&self) -> String {
+        let r = JsonReport {
+            clips: &self.clips,
+            methods: self.methods.iter().map(|m| m.name()).collect(),
+            settings: &self.settings,
+        };
+        // Serialising plain structs and floats cannot fail (non-finite
+        // floats become null).
+        serde_json::to_string_pretty(&r).unwrap_or_default()
+    }
+
+    /// The markdown table: clip x method x measures.
+    #[must_use]
+    pub fn markdown(&self) -> String {
+        let f = |v: f64, d: usize| {
+            if v.is_finite() {
+                format!("{v:.d$}")
+            } else {
+                "-".into()
+            }
+        };
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "| clip | frames | method | PSNR in (dB) | SSIM in | PSNR ellipse (dB) | SSIM ellipse \
+             | sharpness ratio | temporal error | motion out / real | teeth edge (px) |"
+        );
+        let _ = writeln!(s, "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        for c in &self.clips {
+            for (m, v) in &c.methods {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} |",
+                    c.clip,
+                    c.frames,
+                    m.name(),
+                    f(v.psnr, 2),
+                    f(v.ssim, 3),
+                    f(v.psnr_ellipse, 2),
+                    f(v.ssim_ellipse, 3),
+                    f(v.sharpness_ratio, 2),
+                    f(v.temporal_error, 2),
+                    f(v.motion, 2),
+                    f(v.real_motion, 2),
+                    v.teeth_edge_px.map_or("-".into(), |t| f(t, 1)),
+                );
+            }
+        }
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "Contact sheet columns: real | {}. Settings: {}.",
+            self.methods
+                .iter()
+                .map(|m| m.name())
+                .collect::<Vec<_>>()
+                .join(" | "),
+            self.settings
+        );
+        for c in &self.clips {
+            let _ = writeln!(
+                s,
+                "\n{} (person {}): {} frames, {} skipped without a face, {} passed through \
+                 (no face in the emptied frame), {} with real teeth measured, {} lip crops.",
+                c.clip,
+                c.person,
+                c.frames,
+                c.frames_without_face,
+                c.frames_without_emptied_face,
+                c.teeth_frames,
+                c.lip_crops
+            );
+            for n in &c.notes {
+                let _ = writeln!(s, "- {n}");
+            }
+        }
+        s
+    }
+
+    /// Writes `eval.json`, `eval.md` and `sheet.png` into `dir` (created).
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io("creating", dir, e))?;
+        write_atomic(dir.join("eval.json"), self.to_json().as_bytes())?;
+        write_atomic(dir.join("eval.md"), self.markdown().as_bytes())?;
+        write_png(dir.join("sheet.png"), &self.sheet)
+    }
+}
+
+/// Column-wise teeth-edge error of `out` against `real` (segmentations of
+/// the same crop): (sum of |dy| in crop px, columns counted), `None` when
+/// the real crop shows no teeth. See the module docs for the definition.
+#[must_use]
+pub fn teeth_edge_error(real: &MouthSegmentation, out: &MouthSegmentation) -> Option<(f64, usize)> {
+    let (w, h) = (real.width as usize, real.height as usize);
+    if (out.width as usize, out.height as usize) != (w, h) {
+        return None;
+    }
+    let on = |m: &GrayImage, x: usize, y: usize| m.as_raw()[y * w + x] >= 128;
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for x in 0..w {
+        let opening: Vec<usize> = (0..h)
+            .filter(|&y| real.class[y * w + x] != MouthClass::Outside)
+            .collect();
+        let (Some(&top), Some(&bottom)) = (opening.first(), opening.last()) else {
+            continue;
+        };
+        if real.upper_edge.is_some() {
+            if let Some(g) = (0..h).rev().find(|&y| on(&real.upper, x, y)) {
+                let o = (0..h).rev().find(|&y| on(&out.upper, x, y)).unwrap_or(top);
+                sum += (o as f64 - g as f64).abs();
+                n += 1;
+            }
+        }
+        if real.lower_edge.is_some() {
+            if let Some(g) = (0..h).find(|&y| on(&real.lower, x, y)) {
+                let o = (0..h).find(|&y| on(&out.lower, x, y)).unwrap_or(bottom);
+                sum += (o as f64 - g as f64).abs();
+                n += 1;
+            }
+        }
+    }
+    (n > 0).then_some((sum, n))
+}
+
+#[derive(Default)]
+struct Mean {
+    sum: f64,
+    n: u64,
+}
+
+impl Mean {
+    fn push(&mut self, v: f64) {
+        if v.is_finite() {
+            self.sum += v;
+            self.n += 1;
+        }
+    }
+    fn get(&self) -> f64 {
+        if self.n == 0 {
+            f64::NAN
+        } else {
+            self.sum / self.n as f64
+        }
+    }
+}
+
+struct Accumulator {
+    psnr: Mean,
+    ssim: Mean,
+    psnr_e: Mean,
+    ssim_e: Mean,
+    sharp_out: f64,
+    sharp_real: f64,
+    temporal: TemporalError,
+    teeth_sum: f64,
+    teeth_n: usize,
+}
+
+impl Accumulator {
+    fn new() -> Self {
+        Accumulator {
+            psnr: Mean::default(),
+            ssim: Mean::default(),
+            psnr_e: Mean::default(),
+            ssim_e: Mean::default(),
+            sharp_out: 0.0,
+            sharp_real: 0.0,
+            temporal: TemporalError::new(),
+            teeth_sum: 0.0,
+            teeth_n: 0,
+        }
+    }
+
+    fn scores(&self) -> MethodScores {
+        let (te, mo, mg) = self.temporal.result();
+        MethodScores {
+            psnr: self.psnr.get(),
+            ssim: self.ssim.get(),
+            psnr_ellipse: self.psnr_e.get(),
+            ssim_ellipse: self.ssim_e.get(),
+            sharpness_ratio: if self.sharp_real > 0.0 {
+                self.sharp_out / self.sharp_real
+            } else {
+                f64::NAN
+            },
+            temporal_error: te,
+            motion: mo,
+            real_motion: mg,
+            teeth_edge_px: (self.teeth_n > 0).then(|| self.teeth_sum / self.teeth_n as f64),
+        }
+    }
+}
+
+/// The rectangle the clip's measures run in (frame px).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct MouthBox {
+    x: u32,
+    y: u32,
+    w: u32,
+    h: u32,
+}
+
+impl MouthBox {
+    fn of_clip(lms: &[Option<Landmarks>], fw: u32, fh: u32) -> MouthBox {
+        let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+        let mut eyes: Vec<f32> = Vec::new();
+        for lm in lms.iter().flatten() {
+            let (c, rx, ry) = mouth_ellipse(lm, 1.25, 4.0);
+            x0 = x0.min(c.x - rx);
+            x1 = x1.max(c.x + rx);
+            y0 = y0.min(c.y - ry);
+            y1 = y1.max(c.y + ry);
+            eyes.push(lm.inter_eye_distance());
+        }
+        eyes.sort_by(f32::total_cmp);
+        let eye = eyes.get(eyes.len() / 2).copied().unwrap_or(0.0);
+        // Room for the SSIM window (radius 5) and the contact sheet's crops.
+        let margin = (0.35 * eye).max(8.0);
+        let bx0 = (x0 - margin).floor().max(0.0) as u32;
+        let by0 = (y0 - margin).floor().max(0.0) as u32;
+        let bx1 = ((x1 + margin).ceil().max(0.0) as u32).min(fw);
+        let by1 = ((y1 + margin).ceil().max(0.0) as u32).min(fh);
+        MouthBox {
+            x: bx0.min(fw.saturating_sub(1)),
+            y: by0.min(fh.saturating_sub(1)),
+            w: bx1.saturating_sub(bx0).max(1),
+            h: by1.saturating_sub(by0).max(1),
+        }
+    }
+
+    fn crop(&self, img: &RgbImage) -> RgbImage {
+        image::imageops::crop_imm(img, self.x, self.y, self.w, self.h).to_image()
+    }
+
+    fn landmarks(&self, lm: &Landmarks) -> Landmarks {
+        let mut out = *lm;
+        for p in out.0.iter_mut() {
+            *p = Point::new(p.x - self.x as f32, p.y - self.y as f32);
+        }
+        out
+    }
+}
+
+/// What the first pass learns about a clip.
+struct Scan {
+    lms: Vec<Option<Landmarks>>,
+    width: u32,
+    height: u32,
+    /// The widest-opening frames (index, image, landmarks), widest first.
+    widest: Vec<(usize, RgbImage, Landmarks)>,
+}
+
+fn scan(
+    clip: &EvalClip,
+    max_frames: Option<u64>,
+    tracker: &mut FaceTracker<DlibLandmarks>,
+    cancel: Option<&CancelFlag>,
+) -> Result<Scan> {
+    let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
+    let info = src.info().clone();
+    let mut frame = RgbImage::new(info.width, info.height);
+    let mut lms = Vec::new();
+    let mut widest: Vec<(usize, f32, RgbImage, Landmarks)> = Vec::new();
+    while max_frames.map_or(true, |m| (lms.len() as u64) < m) && src.read_frame(&mut frame)? {
+        check_cancel(cancel)?;
+        let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
+        if let Some(l) = &lm {
+            let o = place::normalized_opening(l);
+            if widest.len() < TEETH_PHOTO_CANDIDATES || o > widest[widest.len() - 1].1 {
+                widest.push((lms.len(), o, frame.clone(), *l));
+                widest.sort_by(|a, b| b.1.total_cmp(&a.1));
+                widest.truncate(TEETH_PHOTO_CANDIDATES);
+            }
+        }
+        lms.push(lm);
+    }
+    tracker.reset();
+    if lms.iter().all(Option::is_none) {
+        return Err(Error::NoFace {
+            path: clip.video.clone(),
+        });
+    }
+    Ok(Scan {
+        lms,
+        width: info.width,
+        height: info.height,
+        widest: widest.into_iter().map(|(f, _, i, l)| (f, i, l)).collect(),
+    })
+}
+
+/// The skull anchors as `apply` measures them: the median over the
+/// closed-mouth frames among the first [`REFERENCE_WINDOW`] frames.
+fn anchors(
+    lms: &[Option<Landmarks>],
+    db: &TeethDb,
+    notes: &mut Vec<String>,
+) -> Option<SkullAnchors> {
+    let lms = &lms[..lms.len().min(REFERENCE_WINDOW)];
+    let openings: Vec<Option<f32>> = lms
+        .iter()
+        .map(|l| l.as_ref().map(place::normalized_opening))
+        .collect();
+    let closed: Vec<Landmarks> = place::closed_frames(&openings, 1.0)
+        .into_iter()
+        .filter_map(|f| lms[f])
+        .collect();
+    if let Some(a) = SkullAnchors::from_closed_frames(&closed, db.geometry()) {
+        notes.push(format!(
+            "teeth anchored at the median of {} closed-mouth frames",
+            closed.len()
+        ));
+        return Some(a);
+    }
+    let f = place::find_closed_frame(&openings, 5)?;
+    notes.push(format!("teeth anchored at frame {f}"));
+    Some(SkullAnchors::from_closed_mouth(&lms[f]?, db.geometry()))
+}
+
+fn teeth_db(
+    clip: &EvalClip,
+    scan: &Scan,
+    tracker: &mut FaceTracker<DlibLandmarks>,
+    notes: &mut Vec<String>,
+) -> Result<Option<TeethDb>> {
+    if let Some(p) = &clip.teeth {
+        let (db, r) = teeth::build_from_photo(p, tracker.detector_mut(), None)?;
+        notes.push(format!("teeth from {}", p.display()));
+        notes.extend(r.warnings);
+        return Ok(Some(db));
+    }
+    let mut failures = Vec::new();
+    for (f, img, lm) in &scan.widest {
+        let name = format!("{} frame {f}", clip.video.display());
+        match TeethDb::build(img, lm, &TeethDbConfig::default(), &name) {
+            Ok((db, r)) => {
+                notes.push(format!(
+                    "teeth from the clip's own frame {f} (the widest opening; stands in for \
+                     the user's photo)"
+                ));
+                notes.extend(r.warnings);
+                return Ok(Some(db));
+            }
+            Err(e) => failures.push(format!("frame {f}: {e}")),
+        }
+    }
+    notes.push(format!(
+        "no teeth inserted: no usable teeth photo ({})",
+        failures.join("; ")
+    ));
+    Ok(None)
+}
+
+/// Tile geometry of the contact sheet: the mouth at the working scale.
+const TILE: MouthGeometry = MouthGeometry {
+    width: 161,
+    height: 111,
+    inter_eye: crate::face::mouth::WORKING_INTER_EYE,
+};
+
+/// The frames shown in the sheet: at evenly spaced quantiles of the
+/// opening among the open-mouth half of the frames, never the teeth photo.
+fn sheet_frames(lms: &[Option<Landmarks>], rows: usize, exclude: Option<usize>) -> Vec<usize> {
+    let mut open: Vec<(usize, f32)> = lms
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| Some(*i) != exclude)
+        .filter_map(|(i, l)| l.as_ref().map(|l| (i, place::normalized_opening(l))))
+        .collect();
+    open.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let half = open.len().div_ceil(2);
+    let mut out: Vec<usize> = (0..rows.min(half))
+        .map(|k| open[(k * half) / rows.max(1)].0)
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+struct FilterMethod<'a> {
+    filter: MouthFilter<'a>,
+}
+
+/// Runs the protocol. `progress` gets the clip's index and its frames.
+pub fn run(job: &EvalJob, progress: &mut dyn FnMut(usize, Progress)) -> Result<EvalReport> {
+    if job.clips.is_empty() {
+        return Err(Error::Invalid {
+            what: "evaluation clips",
+            value: "none".into(),
+            expected: "at least one video".into(),
+        });
+    }
+    if job.methods.is_empty() {
+        return Err(Error::Invalid {
+            what: "evaluation methods",
+            value: "none".into(),
+            expected: "at least one method".into(),
+        });
+    }
+    let needs_filter = job.methods.iter().any(|m| m.preset().is_some());
+    let lip_db = if needs_filter {
+        Some(Database::open(&job.lips)?)
+    } else {
+        None
+    };
+    let mut tracker = FaceTracker::new(
+        DlibLandmarks::new(job.model.as_deref())?,
+        TrackerConfig::default(),
+    );
+    let mut clips = Vec::new();
+    let mut tiles: Vec<Vec<RgbImage>> = Vec::new();
+    for (ci, clip) in job.clips.iter().enumerate() {
+        let (report, rows) = run_clip(job, ci, clip, lip_db.as_ref(), &mut tracker, progress)?;
+        clips.push(report);
+        tiles.extend(rows);
+    }
+    let settings = format!(
+        "{} frames per clip, filter landmarks {}, teeth edges every {} frame(s), lip database {} \
+         leave-one-person-out, Telea radius {TELEA_RADIUS} px",
+        job.max_frames
+            .map_or("all".to_string(), |m| format!("at most {m}")),
+        match job.landmarks {
+            LandmarkSource::Emptied => "tracked on the emptied frames",
+            LandmarkSource::Real => "of the real frames",
+        },
+        job.teeth_every.max(1),
+        job.lips.display()
+    );
+    Ok(EvalReport {
+        clips,
+        methods: job.methods.clone(),
+        sheet: contact_sheet(&tiles, job.methods.len() + 1),
+        settings,
+    })
+}
+
+fn contact_sheet(rows: &[Vec<RgbImage>], cols: usize) -> RgbImage {
+    const GAP: u32 = 3;
+    let (tw, th) = (TILE.width, TILE.height);
+    let w = cols as u32 * (tw + GAP) + GAP;
+    let h = (rows.len().max(1) as u32) * (th + GAP) + GAP;
+    let mut sheet = RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255]));
+    for (r, row) in rows.iter().enumerate() {
+        for (c, t) in row.iter().enumerate() {
+            let x = GAP + c as u32 * (tw + GAP);
+            let y = GAP + r as u32 * (th + GAP);
+            image::imageops::replace(&mut sheet, t, i64::from(x), i64::from(y));
+        }
+    }
+    sheet
+}
+
+#[allow(clippy::too_many_lines)]
+fn run_clip(
+    job: &EvalJob,
+    ci: usize,
+    clip: &EvalClip,
+    lip_db: Option<&Database>,
+    tracker: &mut FaceTracker<DlibLandmarks>,
+    progress: &mut dyn FnMut(usize, Progress),
+) -> Result<(ClipReport, Vec<Vec<RgbImage>>)> {
+    let cancel = job.cancel.as_ref();
+    let sc = scan(clip, job.max_frames, tracker, cancel)?;
+    let mut notes = Vec::new();
+    let bx = MouthBox::of_clip(&sc.lms, sc.width, sc.height);
+    let needs_filter = job.methods.iter().any(|m| m.preset().is_some());
+    // Clip level: teeth, anchors, lip crops without this person.
+    let (teeth, lips, lip_count) = if needs_filter {
+        let db = lip_db.ok_or_else(|| Error::Invalid {
+            what: "lip database",
+            value: "none".into(),
+            expected: "a lip database for the filter methods".into(),
+        })?;
+        if !db.entries().iter().any(|e| e.person == clip.person) {
+            notes.push(format!(
+                "person {:?} has no entries in {}: nothing left out (check --person)",
+                clip.person,
+                job.lips.display()
+            ));
+        }
+        let crops = Arc::new(lip_crops(db, Some(&clip.person))?);
+        let n = crops.len();
+        (teeth_db(clip, &sc, tracker, &mut notes)?, Some(crops), n)
+    } else {
+        (None, None, 0)
+    };
+    let anchors = teeth
+        .as_ref()
+        .and_then(|db| anchors(&sc.lms, db, &mut notes));
+    let mut filters: Vec<Option<FilterMethod<'_>>> = Vec::new();
+    for m in &job.methods {
+        filters.push(match m.preset() {
+            Some(p) => {
+                let placer = match (&teeth, anchors) {
+                    (Some(db), Some(a)) => Some(TeethPlacer::with_anchors(
+                        db,
+                        a.with_rest_display(p.rest_incisal_display()),
+                    )),
+                    _ => None,
+                };
+                let renderer = FrameRenderer::new(p.render_config(), lips.clone())?;
+                let tongue =
+                    TongueSource::builtin(crate::tongue::procedural::TongueStyle::default())?;
+                Some(FilterMethod {
+                    filter: MouthFilter::new(renderer, placer, None, tongue),
+                })
+            }
+            None => None,
+        });
+    }
+    let teeth_photo = if clip.teeth.is_none() {
+        sc.widest.first().map(|w| w.0)
+    } else {
+        None
+    };
+    let samples = sheet_frames(&sc.lms, job.sheet_rows, teeth_photo);
+    let mut rows: Vec<Vec<RgbImage>> = Vec::new();
+    let mut acc: Vec<Accumulator> = job.methods.iter().map(|_| Accumulator::new()).collect();
+    let (mut frames, mut skipped, mut passed, mut teeth_frames) = (0u64, 0u64, 0u64, 0u64);
+    let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
+    let mut g = RgbImage::new(sc.width, sc.height);
+    let mut e = RgbImage::new(sc.width, sc.height);
+    let mut work = RgbImage::new(sc.width, sc.height);
+    let total = sc.lms.len() as u64;
+    let mut t = 0usize;
+    while t < sc.lms.len() && src.read_frame(&mut g)? {
+        check_cancel(cancel)?;
+        let index = t;
+        t += 1;
+        progress(
+            ci,
+            Progress {
+                done: t as u64,
+                total: Some(total),
+            },
+        );
+        let Some(lm) = sc.lms[index] else {
+            skipped += 1;
+            for (f, a) in filters.iter_mut().zip(acc.iter_mut()) {
+                if let Some(f) = f {
+                    f.filter.reset();
+                }
+                a.temporal.break_sequence();
+            }
+            tracker.reset();
+            continue;
+        };
+        frames += 1;
+        let lb = bx.landmarks(&lm);
+        let inner = inner_mouth_mask(bx.w, bx.h, &lb, EMPTY_DILATION);
+        let ellipse = mouth_ellipse_mask(bx.w, bx.h, &lb);
+        let eroded = inner_mouth_mask(bx.w, bx.h, &lb, -SHARPNESS_EROSION);
+        // E: the inner mouth emptied (the mask lies inside the box).
+        e.clone_from(&g);
+        for (x, y, v) in inner.enumerate_pixels() {
+            if v.0[0] >= 128 {
+                e.put_pixel(x + bx.x, y + bx.y, EMPTY_COLOUR);
+            }
+        }
+        let g_box = bx.crop(&g);
+        let e_box = bx.crop(&e);
+        let lm_filter = if needs_filter {
+            match job.landmarks {
+                LandmarkSource::Real => Some(lm),
+                LandmarkSource::Emptied => tracker.next_frame(&e).map(|f| f.face.landmarks),
+            }
+        } else {
+            None
+        };
+        if needs_filter && lm_filter.is_none() {
+            passed += 1;
+        }
+        let real_sharp = laplacian_variance(&g_box, &eroded);
+        let teeth_now = job.teeth_every <= 1 || index % job.teeth_every as usize == 0;
+        let real_seg = if teeth_now {
+            let (_, s) = segment_frame(&g, &lm, MouthGeometry::default());
+            (s.upper_edge.is_some() || s.lower_edge.is_some()).then_some(s)
+        } else {
+            None
+        };
+        teeth_frames += u64::from(real_seg.is_some());
+        let frame_per_crop = 1.0
+            / MouthCrop::new(&lm, MouthGeometry::default())
+                .to_crop
+                .scale();
+        let sample = samples.contains(&index);
+        let mut row = Vec::new();
+        if sample {
+            row.push(MouthCrop::new(&lb, TILE).extract(&g_box));
+        }
+        for ((m, f), a) in job
+            .methods
+            .iter()
+            .zip(filters.iter_mut())
+            .zip(acc.iter_mut())
+        {
+            let o_box = match m {
+                Method::Emptied => e_box.clone(),
+                Method::Harmonic => {
+                    let mut o = e_box.clone();
+                    harmonic_fill(&mut o, &inner)?;
+                    o
+                }
+                Method::Telea => {
+                    let mut o = e_box.clone();
+                    telea(&mut o, &inner, TELEA_RADIUS)?;
+                    o
+                }
+                Method::Paper | Method::Default => {
+                    work.clone_from(&e);
+                    if let Some(f) = f {
+                        match &lm_filter {
+                            Some(l) => {
+                                f.filter.frame(&mut work, index as u64, l)?;
+                            }
+                            None => f.filter.reset(),
+                        }
+                    }
+                    bx.crop(&work)
+                }
+            };
+            a.psnr.push(psnr(&o_box, &g_box, &inner));
+            a.ssim.push(ssim(&o_box, &g_box, &inner));
+            a.psnr_e.push(psnr(&o_box, &g_box, &ellipse));
+            a.ssim_e.push(ssim(&o_box, &g_box, &ellipse));
+            let s = laplacian_variance(&o_box, &eroded);
+            if s.is_finite() && real_sharp.is_finite() {
+                a.sharp_out += s;
+                a.sharp_real += real_sharp;
+            }
+            a.temporal.push(&o_box, &g_box, &inner);
+            if let Some(rs) = &real_seg {
+                // O in full-frame coordinates for the segmentation's crop.
+                work.clone_from(&g);
+                image::imageops::replace(&mut work, &o_box, i64::from(bx.x), i64::from(bx.y));
+                let (_, os) = segment_frame(&work, &lm, MouthGeometry::default());
+                if let Some((sum, n)) = teeth_edge_error(rs, &os) {
+                    a.teeth_sum += sum * f64::from(frame_per_crop);
+                    a.teeth_n += n;
+                }
+            }
+            if sample {
+                row.push(MouthCrop::new(&lb, TILE).extract(&o_box));
+            }
+        }
+        if sample {
+            rows.push(row);
+        }
+    }
+    check_cancel(cancel)?;
+    tracker.reset();
+    let clip_name = clip.video.file_name().map_or_else(
+        || clip.video.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let report = ClipReport {
+        clip: clip_name,
+        person: clip.person.clone(),
+        frames,
+        frames_without_face: skipped,
+        frames_without_emptied_face: passed,
+        teeth_frames,
+        lip_crops: lip_count,
+        notes,
+        methods: job
+            .methods
+            .iter()
+            .zip(&acc)
+            .map(|(m, a)| (*m, a.scores()))
+            .collect(),
+    };
+    Ok((report, rows))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn method_names_round_trip_and_lists_parse() {
+        for (n, m) in Method::ALL {
+            assert_eq!(Method::from_name(n).unwrap(), m);
+            assert_eq!(m.name(), n);
+        }
+        assert_eq!(
+            Method::parse_list("default, emptied,default,telea").unwrap(),
+            vec![Method::Default, Method::Emptied, Method::Telea]
+        );
+        let e = Method::parse_list("emptied,opencv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("opencv"), "{e}");
+        assert!(Method::parse_list(" , ").is_err());
+        assert_eq!(Method::Paper.preset(), Some(Preset::Paper));
+        assert_eq!(Method::Default.preset(), Some(Preset::Improved));
+        assert_eq!(Method::Telea.preset(), None);
+    }
+
+    /// A segmentation of a `w x h` crop: opening rows `top..=bottom` in
+    /// columns `x0..x1`, upper teeth down to `upper` (inclusive) and lower
+    /// teeth from `lower`.
+    fn seg(top: u32, bottom: u32, upper: Option<u32>, lower: Option<u32>) -> MouthSegmentation {
+        let (w, h, x0, x1) = (30u32, 40u32, 5u32, 25u32);
+        let mut class = vec![MouthClass::Outside; (w * h) as usize];
+        let mut um = GrayImage::new(w, h);
+        let mut lmk = GrayImage::new(w, h);
+        for y in top..=bottom {
+            for x in x0..x1 {
+                let i = (y * w + x) as usize;
+                class[i] = MouthClass::Cavity;
+                if upper.is_some_and(|u| y <= u) {
+                    class[i] = MouthClass::Teeth;
+                    um.put_pixel(x, y, image::Luma([255]));
+                }
+                if lower.is_some_and(|l| y >= l) {
+                    class[i] = MouthClass::Teeth;
+                    lmk.put_pixel(x, y, image::Luma([255]));
+                }
+            }
+        }
+        MouthSegmentation {
+            width: w,
+            height: h,
+            class,
+            region: vec![u32::MAX; (w * h) as usize],
+            regions: 0,
+            upper: um,
+            lower: lmk,
+            upper_edge: upper.map(|u| Point::new(15.0, u as f32)),
+            lower_edge: lower.map(|l| Point::new(15.0, l as f32)),
+            opening_area: ((bottom - top + 1) * (x1 - x0)) as usize,
+        }
+    }
+
+    #[test]
+    fn teeth_edge_error_measures_the_edge_shift_column_by_column() {
+        let real = seg(10, 30, Some(16), Some(26));
+        // Identical: zero, over 20 columns x 2 edges.
+        assert_eq!(teeth_edge_error(&real, &real), Some((0.0, 40)));
+        // Upper edge 3 px lower, lower edge 1 px higher: mean 2 px.
+        let (s, n) = teeth_edge_error(&real, &seg(10, 30, Some(19), Some(25))).unwrap();
+        assert_eq!(n, 40);
+        assert!((s / n as f64 - 2.0).abs() < 1e-9);
+        // No teeth at all in the output: counted from the lip line
+        // (16 - 10 = 6 px above, 30 - 26 = 4 px below): mean 5 px.
+        let (s, n) = teeth_edge_error(&real, &seg(10, 30, None, None)).unwrap();
+        assert!((s / n as f64 - 5.0).abs() < 1e-9);
+        // No real teeth: nothing to measure.
+        assert_eq!(teeth_edge_error(&seg(10, 30, None, None), &real), None);
+        // Only upper teeth in the real crop: only the upper edge counts.
+        let upper_only = seg(10, 30, Some(16), None);
+        assert_eq!(teeth_edge_error(&upper_only, &real).map(|r| r.1), Some(20));
+    }
+
+    #[test]
+    fn teeth_edge_error_on_a_segmented_synthetic_mouth() {
+        // A drawn mouth: red lips, dark cavity, white upper teeth; the
+        // output's teeth end 4 px lower. The teeth module's segmentation
+        // finds both edges and the measure is about 4 px.
+        let draw = |edge: f32| {
+            RgbImage::from_fn(241, 201, |x, y| {
+                let (fx, fy) = (x as f32 - 120.0, y as f32 - 100.0);
+                let inner = (fx / 40.0).powi(2) + (fy / 20.0).powi(2) <= 1.0;
+                let outer = (fx / 55.0).powi(2) + (fy / 32.0).powi(2) <= 1.0;
+                if inner {
+                    if (y as f32) <= edge {
+                        image::Rgb([235, 232, 220])
+                    } else {
+                        image::Rgb([30, 12, 14])
+                    }
+                } else if outer {
+                    image::Rgb([175, 70, 80])
+                } else {
+                    image::Rgb([215, 170, 150])
+                }
+            })
+        };
+        let ring = |rx: f32, ry: f32, n: usize, phase: f32| -> Vec<Point> {
+            (0..n)
+                .map(|k| {
+                    let a = phase + std::f32::consts::TAU * k as f32 / n as f32;
+                    Point::new(120.0 + rx * a.cos(), 100.0 + ry * a.sin())
+                })
+                .collect()
+        };
+        // dlib order: outer lip from the left corner clockwise (image y
+        // down), inner lip likewise.
+        let outer = ring(55.0, 32.0, 12, std::f32::consts::PI);
+        let inner = ring(40.0, 20.0, 8, std::f32::consts::PI);
+        let segment = |img: &RgbImage| {
+            crate::teeth::segment::segment_mouth(
+                img,
+                &inner,
+                &outer,
+                120.0,
+                &crate::teeth::SegmentParams::default(),
+            )
+        };
+        let real = segment(&draw(95.0));
+        let out = segment(&draw(99.0));
+        assert!(
+            real.upper_edge.is_some(),
+            "no teeth found in the drawn mouth"
+        );
+        let (s, n) = teeth_edge_error(&real, &out).unwrap();
+        let mean = s / n as f64;
+        assert!((mean - 4.0).abs() < 1.0, "mean edge error {mean:.2} px");
+    }
+}
