@@ -1,0 +1,134 @@
+//! `innermouth eval`: the evaluation protocol on a short real clip.
+
+mod common;
+
+use std::process::Command;
+
+use assert_cmd::prelude::*;
+
+const METHODS: [&str; 5] = ["emptied", "harmonic", "telea", "paper", "default"];
+
+#[test]
+fn eval_measures_every_method_on_a_real_clip() {
+    let (Some(clip), Some(other)) = (
+        common::shared("data/talking/hdtf_wda_markey.mp4"),
+        common::shared("data/talking/vr_face5_woman_glasses.mp4"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    // A small lip database of another person.
+    let lips = dir.path().join("lips.imdb");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["db", "lip", "build", "--quiet"])
+        .arg(&other)
+        .args(["--person", "woman", "--out"])
+        .arg(&lips)
+        .assert()
+        .success();
+    let out = dir.path().join("eval");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "--quiet", "--frames", "20", "--lips"])
+        .arg(&lips)
+        .arg(&clip)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap();
+    let clips = json["clips"].as_array().unwrap();
+    assert_eq!(clips.len(), 1);
+    let c = &clips[0];
+    assert_eq!(c["clip"], "hdtf_wda_markey.mp4");
+    assert_eq!(c["frames"], 20);
+    let methods = c["methods"].as_object().unwrap();
+    let names: Vec<&str> = methods.keys().map(String::as_str).collect();
+    for m in METHODS {
+        assert!(names.contains(&m), "method {m} missing from {names:?}");
+        let v = &methods[m];
+        for key in [
+            "psnr",
+            "ssim",
+            "psnr_ellipse",
+            "sharpness_ratio",
+            "temporal_error",
+            "teeth_edge_px",
+        ] {
+            let x = v[key]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{m}.{key} is {}", v[key]));
+            assert!(x.is_finite() && x >= 0.0, "{m}.{key} = {x}");
+        }
+        assert!(v["ssim"].as_f64().unwrap() <= 1.0);
+    }
+    let p = |m: &str| methods[m]["psnr"].as_f64().unwrap();
+    assert!(
+        p("default") > p("emptied") + 0.5,
+        "default {:.2} dB vs emptied {:.2} dB",
+        p("default"),
+        p("emptied")
+    );
+    // The emptied mouth is flat: no sharpness, and the fills restore some
+    // of the real mouth's colour.
+    assert!(methods["emptied"]["sharpness_ratio"].as_f64().unwrap() < 0.01);
+    assert!(p("harmonic") > p("emptied"));
+    assert!(p("telea") > p("emptied"));
+    let md = std::fs::read_to_string(out.join("eval.md")).unwrap();
+    assert!(
+        md.contains("| hdtf_wda_markey.mp4 | 20 | default |"),
+        "{md}"
+    );
+    let sheet = image::open(out.join("sheet.png")).unwrap();
+    // Two sampled frames, real + five methods.
+    assert_eq!(sheet.width(), 6 * (161 + 3) + 3);
+    assert_eq!(sheet.height(), 2 * (111 + 3) + 3);
+
+    // Leaving out the only person in the database leaves nothing to use.
+    let err = Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "--quiet", "--frames", "3", "--person", "woman"])
+        .args(["--methods", "default", "--lips"])
+        .arg(&lips)
+        .arg(&clip)
+        .arg("--out")
+        .arg(dir.path().join("none"))
+        .assert()
+        .failure();
+    let msg = String::from_utf8_lossy(&err.get_output().stderr).into_owned();
+    assert!(msg.contains("no lip crops"), "{msg}");
+}
+
+#[test]
+fn a_clip_without_a_face_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let blank = dir.path().join("blank.png");
+    image::RgbImage::from_pixel(64, 48, image::Rgb([90, 120, 150]))
+        .save(&blank)
+        .unwrap();
+    let err = Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "--quiet", "--methods", "emptied,harmonic,telea"])
+        .args(["--lips", "unused.imdb", "--out"])
+        .arg(dir.path().join("out"))
+        .arg(&blank)
+        .assert()
+        .failure();
+    let msg = String::from_utf8_lossy(&err.get_output().stderr).into_owned();
+    assert!(msg.contains("blank.png"), "{msg}");
+    assert!(!dir.path().join("out").exists());
+}
+
+#[test]
+fn bad_method_names_are_refused() {
+    let err = Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "clip.mp4", "--lips", "l.imdb", "--out", "x"])
+        .args(["--methods", "emptied,inpaint"])
+        .assert()
+        .failure();
+    let msg = String::from_utf8_lossy(&err.get_output().stderr).into_owned();
+    assert!(msg.contains("inpaint"), "{msg}");
+}
