@@ -1003,6 +1003,94 @@ mod tests {
         assert_eq!(Method::Telea.preset(), None);
     }
 
+    /// A face whose mouth is centred at (`cx`, `cy`), opening `open` px.
+    fn face(cx: f32, cy: f32, open: f32) -> Landmarks {
+        let mut pts = [Point::new(cx, cy - 60.0); crate::face::LANDMARK_COUNT];
+        pts[36..42].fill(Point::new(cx - 45.0, cy - 90.0));
+        pts[42..48].fill(Point::new(cx + 45.0, cy - 90.0));
+        let ring = |rx: f32, ry: f32, k: usize, n: usize| {
+            let a = std::f32::consts::PI + std::f32::consts::TAU * k as f32 / n as f32;
+            Point::new(cx + rx * a.cos(), cy + ry * a.sin())
+        };
+        for k in 0..12 {
+            pts[48 + k] = ring(40.0, 10.0 + open / 2.0, k, 12);
+        }
+        for k in 0..8 {
+            pts[60 + k] = ring(30.0, open / 2.0, k, 8);
+        }
+        Landmarks(pts)
+    }
+
+    fn noise(w: u32, h: u32, seed: u32) -> RgbImage {
+        let mut s = seed.wrapping_mul(2654435761).max(1);
+        RgbImage::from_fn(w, h, |_, _| {
+            let mut c = [0u8; 3];
+            for v in &mut c {
+                s ^= s << 13;
+                s ^= s >> 17;
+                s ^= s << 5;
+                *v = (s % 256) as u8;
+            }
+            image::Rgb(c)
+        })
+    }
+
+    #[test]
+    fn measures_in_the_mouth_box_equal_the_whole_frames() {
+        // The protocol measures in one box per clip; the box must hold
+        // every masked pixel and the SSIM windows around them.
+        let (w, h) = (320, 260);
+        let lms: Vec<Option<Landmarks>> = vec![
+            Some(face(150.0, 170.0, 12.0)),
+            None,
+            Some(face(170.0, 160.0, 30.0)),
+        ];
+        let bx = MouthBox::of_clip(&lms, w, h);
+        for (seed, lm) in lms.iter().flatten().enumerate() {
+            let a = noise(w, h, 2 * seed as u32 + 1);
+            let b = image::imageops::blur(&noise(w, h, 2 * seed as u32 + 2), 1.0);
+            let lb = bx.landmarks(lm);
+            for (full, boxed) in [
+                (
+                    inner_mouth_mask(w, h, lm, EMPTY_DILATION),
+                    inner_mouth_mask(bx.w, bx.h, &lb, EMPTY_DILATION),
+                ),
+                (
+                    mouth_ellipse_mask(w, h, lm),
+                    mouth_ellipse_mask(bx.w, bx.h, &lb),
+                ),
+                (
+                    inner_mouth_mask(w, h, lm, -SHARPNESS_EROSION),
+                    inner_mouth_mask(bx.w, bx.h, &lb, -SHARPNESS_EROSION),
+                ),
+            ] {
+                let n = crate::raster::mask::count(&full);
+                assert!(n > 0);
+                assert_eq!(crate::raster::mask::count(&boxed), n, "mask cut by the box");
+                let (ab, bb) = (bx.crop(&a), bx.crop(&b));
+                let close = |x: f64, y: f64| (x - y).abs() <= 1e-6 * x.abs().max(1.0);
+                assert!(close(psnr(&a, &b, &full), psnr(&ab, &bb, &boxed)));
+                assert!(close(ssim(&a, &b, &full), ssim(&ab, &bb, &boxed)));
+                assert!(close(
+                    laplacian_variance(&a, &full),
+                    laplacian_variance(&ab, &boxed)
+                ));
+            }
+        }
+    }
+
+    #[test]
+    fn sheet_frames_are_open_mouths_and_never_the_teeth_photo() {
+        let lms: Vec<Option<Landmarks>> = (0..10)
+            .map(|i| (i != 3).then(|| face(100.0, 100.0, i as f32 * 2.0)))
+            .collect();
+        let f = sheet_frames(&lms, 2, Some(9));
+        assert_eq!(f.len(), 2);
+        assert!(!f.contains(&9) && !f.contains(&3));
+        // The open-mouth half: openings 8..16 px (frames 4..8).
+        assert!(f.iter().all(|&i| (4..9).contains(&i)), "{f:?}");
+    }
+
     /// A segmentation of a `w x h` crop: opening rows `top..=bottom` in
     /// columns `x0..x1`, upper teeth down to `upper` (inclusive) and lower
     /// teeth from `lower`.
