@@ -132,3 +132,43 @@ fn bad_method_names_are_refused() {
     let msg = String::from_utf8_lossy(&err.get_output().stderr).into_owned();
     assert!(msg.contains("inpaint"), "{msg}");
 }
+
+#[test]
+fn frames_without_a_face_are_skipped_and_counted() {
+    let Some(clip) = common::shared("data/talking/hdtf_wda_markey.mp4") else {
+        return;
+    };
+    use innermouth::video::{self, FrameRate};
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("frames");
+    std::fs::create_dir(&frames).unwrap();
+    let mut src = video::open(&clip, FrameRate::new(25, 1)).unwrap();
+    let mut f = image::RgbImage::new(1, 1);
+    for i in 0..6 {
+        assert!(src.read_frame(&mut f).unwrap());
+        if i == 0 {
+            // A frame without a face. (At the start: the tracker follows a
+            // face from the previous frame's box without re-detecting, so a
+            // blank frame in the middle would be fitted, not skipped.)
+            f = image::RgbImage::from_pixel(f.width(), f.height(), image::Rgb([70, 70, 70]));
+        }
+        f.save(frames.join(format!("f{i}.png"))).unwrap();
+    }
+    let out = dir.path().join("eval");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "--quiet", "--methods", "emptied,harmonic"])
+        .args(["--lips", "unused.imdb", "--sheet-rows", "1", "--out"])
+        .arg(&out)
+        .arg(&frames)
+        .assert()
+        .success();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap();
+    let c = &json["clips"][0];
+    assert_eq!(c["frames"], 5, "{c}");
+    assert_eq!(c["frames_without_face"], 1, "{c}");
+    let h = &c["methods"]["harmonic"];
+    assert!(h["temporal_error"].as_f64().unwrap().is_finite(), "{h}");
+    assert!(h["psnr"].as_f64().unwrap() > c["methods"]["emptied"]["psnr"].as_f64().unwrap());
+}
