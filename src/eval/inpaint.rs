@@ -16,10 +16,11 @@
 //!   (`d0 = T0 = 1`). The paper averages first-order estimates
 //!   `I(q) + grad I(q) . (p - q)`; at the strong edges of a mouth (lip
 //!   against teeth) those overshoot by a hundred levels over a 5 px
-//!   radius and clip into coloured streaks, so, as OpenCV's `INPAINT_TELEA`
-//!   does, only a unit step of the first-order term is kept (one level in
-//!   the direction of the weighted first-order correction). That is the
-//!   baseline the protocol's reference numbers were measured with.
+//!   radius and clip into coloured streaks (seen on real mouths), so only a
+//!   unit step of the first-order term is kept (one level in the direction
+//!   of the weighted first-order correction), which is also how OpenCV's
+//!   `INPAINT_TELEA` reduces it; the protocol's reference numbers were
+//!   measured with OpenCV's.
 //!   Implemented here rather than taken from OpenCV to keep the crate free
 //!   of a C++ dependency.
 //!
@@ -35,8 +36,9 @@ use crate::error::{Error, Result};
 use crate::poisson::{PoissonBlender, PoissonOptions};
 use crate::raster::{GrayImage, RgbImage};
 
-/// Radius of Telea's neighbourhood, px (OpenCV's examples use 3-5; the
-/// held-out clips quoted in the evaluation used 5).
+/// Radius of Telea's neighbourhood, px (OpenCV's documentation examples use
+/// 3; 5 reaches across the 3 px dilation of the emptied polygon into the
+/// mouth's own pixels).
 pub const TELEA_RADIUS: f32 = 5.0;
 
 fn check_sizes(img: &RgbImage, mask: &GrayImage) -> Result<()> {
@@ -233,7 +235,7 @@ fn arrival(i: usize, w: usize, h: usize, t: &[f32], state: &[State]) -> f32 {
 }
 
 /// Central (or one-sided) difference of `f` at `i` along x (dx = 1) or y,
-/// using only pixels where `usable` holds.
+/// using only pixels where `f` gives a value.
 fn gradient<F: Fn(usize) -> Option<f32>>(i: usize, w: usize, h: usize, f: F) -> (f32, f32) {
     let (x, y) = (i % w, i / w);
     let d = |prev: Option<usize>, next: Option<usize>| -> f32 {
