@@ -91,16 +91,20 @@ pub enum Method {
     Paper,
     /// The filter with the default settings.
     Default,
+    /// The default filter without re-synthesis (layers composited and
+    /// Poisson-blended as they are): shows what re-synthesis adds.
+    Composite,
 }
 
 impl Method {
     /// Every method with its name, in report order.
-    pub const ALL: [(&'static str, Method); 5] = [
+    pub const ALL: [(&'static str, Method); 6] = [
         ("emptied", Method::Emptied),
         ("harmonic", Method::Harmonic),
         ("telea", Method::Telea),
         ("paper", Method::Paper),
         ("default", Method::Default),
+        ("composite", Method::Composite),
     ];
 
     /// The method called `name`.
@@ -112,7 +116,7 @@ impl Method {
             .ok_or_else(|| Error::Invalid {
                 what: "evaluation method",
                 value: name.to_string(),
-                expected: "one of emptied, harmonic, telea, paper, default".into(),
+                expected: "one of emptied, harmonic, telea, paper, default, composite".into(),
             })
     }
 
@@ -150,7 +154,7 @@ impl Method {
     pub fn preset(self) -> Option<Preset> {
         match self {
             Method::Paper => Some(Preset::Paper),
-            Method::Default => Some(Preset::Improved),
+            Method::Default | Method::Composite => Some(Preset::Improved),
             _ => None,
         }
     }
@@ -805,7 +809,12 @@ fn run_clip(
                     )),
                     _ => None,
                 };
-                let renderer = FrameRenderer::new(p.render_config(), lips.clone())?;
+                let lips = if *m == Method::Composite {
+                    None
+                } else {
+                    lips.clone()
+                };
+                let renderer = FrameRenderer::new(p.render_config(), lips)?;
                 let tongue =
                     TongueSource::builtin(crate::tongue::procedural::TongueStyle::default())?;
                 Some(FilterMethod {
@@ -913,7 +922,7 @@ fn run_clip(
                     telea(&mut o, &inner, TELEA_RADIUS)?;
                     o
                 }
-                Method::Paper | Method::Default => {
+                Method::Paper | Method::Default | Method::Composite => {
                     work.clone_from(&e);
                     if let Some(f) = f {
                         match &lm_filter {

@@ -83,6 +83,7 @@ impl Preset {
                 },
                 boundary_smoothing: None,
                 synthesis_of_blend: 1.0,
+                cavity: Cavity::Flat(CAVITY_COLOUR),
                 ..RenderConfig::default()
             },
         }
@@ -98,6 +99,36 @@ impl Preset {
         }
     }
 }
+
+/// How the back of the mouth, under tongue and teeth, is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cavity {
+    /// A flat colour over the inner-lip polygon: the paper's input
+    /// animation shows its mouth dark and empty.
+    Flat(Rgb<u8>),
+    /// The colours just outside the inner lip carried inward (a harmonic
+    /// fill: the inside of the lips, the gums, the tongue's edge are all
+    /// continuations of the lip colour) and darkened with depth, by up to
+    /// `darkening` (0..1) at [`CAVITY_FULL_DEPTH`] px from the lips and beyond. A real
+    /// mouth's inside is mostly mid-dark red, not black; measured with
+    /// `innermouth eval`, this scores better than a flat dark cavity.
+    Shaded {
+        /// Fraction of the brightness taken away at the deepest point.
+        darkening: f32,
+    },
+}
+
+/// Darkening of the default [`Cavity::Shaded`].
+pub const CAVITY_DARKENING: f32 = 0.2;
+
+/// Depth inside the mouth, px at the working scale, at which the shaded
+/// cavity reaches its full darkening: a slit stays lip-coloured, a wide-open
+/// mouth gets a dark back.
+pub const CAVITY_FULL_DEPTH: f32 = 15.0;
+
+/// Pixels the shaded cavity's fill region reaches beyond the inner-lip
+/// polygon, so its boundary values are lip, not the polygon's edge.
+const CAVITY_REACH: i32 = 4;
 
 /// Settings of the per-frame render.
 #[derive(Debug, Clone)]
@@ -116,6 +147,9 @@ pub struct RenderConfig {
     /// The re-synthesised ellipse's half-axes relative to the blend
     /// ellipse's, in (0, 1]. Default: [`SYNTHESIS_OF_BLEND`].
     pub synthesis_of_blend: f32,
+    /// The back of the mouth. Default: [`Cavity::Shaded`] with
+    /// [`CAVITY_DARKENING`].
+    pub cavity: Cavity,
 }
 
 impl Default for RenderConfig {
@@ -127,6 +161,9 @@ impl Default for RenderConfig {
             boundary_smoothing: Some(BoundarySmoothing::default()),
             ellipse_scale: ELLIPSE_SCALE,
             synthesis_of_blend: SYNTHESIS_OF_BLEND,
+            cavity: Cavity::Shaded {
+                darkening: CAVITY_DARKENING,
+            },
         }
     }
 }
@@ -162,8 +199,12 @@ pub struct FrameRenderer {
     config: RenderConfig,
     resynth: Option<Resynthesizer>,
     blender: PoissonBlender,
+    cavity_blender: PoissonBlender,
     crop: RgbImage,
     synth: RgbImage,
+    cavity: RgbImage,
+    grey: RgbImage,
+    depth: Vec<u32>,
 }
 
 fn over(dst: &mut RgbImage, layer: &RgbaImage, clip: &GrayImage) {
@@ -176,6 +217,52 @@ fn over(dst: &mut RgbImage, layer: &RgbaImage, clip: &GrayImage) {
             d.0[k] = ((d.0[k] as u32 * (255 - a) + s.0[k] as u32 * a + 127) / 255) as u8;
         }
     }
+}
+
+/// Chamfer (3-4) distance of every pixel of `region` (>= 128) to the nearest
+/// pixel outside it, into `depth` (row-major, 0 outside); returns the
+/// largest. Pixels beyond the image's edge count as outside.
+fn chamfer_depth(region: &GrayImage, depth: &mut Vec<u32>) -> u32 {
+    let (w, h) = (region.width() as usize, region.height() as usize);
+    const FAR: u32 = u32::MAX / 4;
+    depth.clear();
+    depth.extend(region.pixels().map(|p| if p.0[0] >= 128 { FAR } else { 0 }));
+    let at = |d: &Vec<u32>, x: isize, y: isize| -> u32 {
+        if x < 0 || y < 0 || x as usize >= w || y as usize >= h {
+            0
+        } else {
+            d[y as usize * w + x as usize]
+        }
+    };
+    for y in 0..h as isize {
+        for x in 0..w as isize {
+            let i = y as usize * w + x as usize;
+            if depth[i] == 0 {
+                continue;
+            }
+            let v = (at(depth, x - 1, y) + 3)
+                .min(at(depth, x, y - 1) + 3)
+                .min(at(depth, x - 1, y - 1) + 4)
+                .min(at(depth, x + 1, y - 1) + 4);
+            depth[i] = depth[i].min(v);
+        }
+    }
+    let mut deepest = 0;
+    for y in (0..h as isize).rev() {
+        for x in (0..w as isize).rev() {
+            let i = y as usize * w + x as usize;
+            if depth[i] == 0 {
+                continue;
+            }
+            let v = (at(depth, x + 1, y) + 3)
+                .min(at(depth, x, y + 1) + 3)
+                .min(at(depth, x + 1, y + 1) + 4)
+                .min(at(depth, x - 1, y + 1) + 4);
+            depth[i] = depth[i].min(v);
+            deepest = deepest.max(depth[i]);
+        }
+    }
+    deepest
 }
 
 /// Blends the flat colour `c` over `dst` with `clip` as its alpha.
@@ -200,13 +287,18 @@ impl FrameRenderer {
             None => None,
         };
         let blender = PoissonBlender::new(config.poisson, config.boundary_smoothing)?;
+        let config_poisson = config.poisson;
         Ok(FrameRenderer {
             times: RenderTimes::default(),
             config,
             resynth,
             blender,
+            cavity_blender: PoissonBlender::new(config_poisson, None)?,
             crop: RgbImage::new(1, 1),
             synth: RgbImage::new(1, 1),
+            cavity: RgbImage::new(1, 1),
+            grey: RgbImage::new(1, 1),
+            depth: Vec::new(),
         })
     }
 
@@ -222,6 +314,54 @@ impl FrameRenderer {
             r.reset();
         }
         self.blender.reset();
+    }
+
+    /// Draws [`Cavity::Shaded`] into the crop under the soft `inner` mask.
+    fn shaded_cavity(&mut self, inner: &GrayImage, darkening: f32) -> Result<()> {
+        let (w, h) = inner.dimensions();
+        let region = mask::morph(inner, CAVITY_REACH);
+        if mask::count(&region) == 0 || mask::count(&region) == (w * h) as usize {
+            return Ok(());
+        }
+        self.cavity.clone_from(&self.crop);
+        if self.grey.dimensions() != (w, h) {
+            self.grey = RgbImage::from_pixel(w, h, Rgb([128, 128, 128]));
+        }
+        // Zero guidance gradient: the harmonic fill of the region.
+        self.cavity_blender.reset();
+        self.cavity_blender
+            .blend_into(&mut self.cavity, &self.grey, (0, 0), &region)?;
+        chamfer_depth(&region, &mut self.depth);
+        // Chamfer units are 3 per px.
+        let full = 3.0 * CAVITY_FULL_DEPTH;
+        // The whole region is replaced, not only the inner-lip polygon: the
+        // landmarks of a poor animation's dark mouth (or of an emptied
+        // real one) often sit inside the dark area's edge, and a dark ring
+        // left between the fill and the lips reads as a thick lip line.
+        for (i, ((d, c), m)) in self
+            .crop
+            .pixels_mut()
+            .zip(self.cavity.pixels())
+            .zip(inner.pixels())
+            .enumerate()
+        {
+            let a = if self.depth[i] > 0 {
+                1.0
+            } else {
+                m.0[0] as f32 / 255.0
+            };
+            if a == 0.0 {
+                continue;
+            }
+            let shade = 1.0 - darkening * (self.depth[i] as f32 / full).min(1.0);
+            for k in 0..3 {
+                let v = c.0[k] as f32 * shade;
+                d.0[k] = (d.0[k] as f32 * (1.0 - a) + v * a)
+                    .round()
+                    .clamp(0.0, 255.0) as u8;
+            }
+        }
+        Ok(())
     }
 
     /// The mouth crop of `lm`.
@@ -245,7 +385,10 @@ impl FrameRenderer {
         let (cw, ch) = self.crop.dimensions();
         // 1. The inner mouth in depth order, clipped by the inner-lip polygon.
         let inner = mask::polygon(cw, ch, &lmc.inner_lip());
-        fill_under(&mut self.crop, CAVITY_COLOUR, &inner);
+        match self.config.cavity {
+            Cavity::Flat(c) => fill_under(&mut self.crop, c, &inner),
+            Cavity::Shaded { darkening } => self.shaded_cavity(&inner, darkening)?,
+        }
         let draw = |img: &mut RgbImage, l: &Option<RgbaImage>| {
             if let Some(l) = l {
                 if l.dimensions() == (cw, ch) {
