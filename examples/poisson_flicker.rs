@@ -127,11 +127,13 @@ fn main() -> innermouth::Result<()> {
         }
         // Cold: the same frames with the state reset before each.
         let mut cold = Vec::new();
+        let mut cold_iterations = 0usize;
         for i in 0..count {
             let mut out = frames[i].clone();
             blender.reset();
             let t = Instant::now();
-            blender.blend_into(&mut out, &sources[i], origin(i, base, amp), &mask)?;
+            let s = blender.blend_into(&mut out, &sources[i], origin(i, base, amp), &mask)?;
+            cold_iterations += s.iterations.iter().sum::<usize>();
             cold.push(t.elapsed().as_secs_f64() * 1e3);
         }
         for v in [&mut times, &mut cold] {
@@ -139,13 +141,14 @@ fn main() -> innermouth::Result<()> {
         }
         println!(
             "{name}: output change {:.3}, correction change {:.3}, seam error on ring {:.3}; \
-             median {:.2} ms/frame warm ({:.1} iterations/channel), {:.2} ms cold",
+             median {:.2} ms/frame warm ({:.1} iterations/channel), {:.2} ms cold ({:.1})",
             out_change / pairs as f64,
             corr_change / pairs as f64,
             seam / ring_n as f64,
             times[times.len() / 2],
             iterations as f64 / (3 * count) as f64,
-            cold[cold.len() / 2]
+            cold[cold.len() / 2],
+            cold_iterations as f64 / (3 * count) as f64
         );
     }
     Ok(())

@@ -31,21 +31,42 @@
 //! edge, two damped-Jacobi sweeps before and after (whole-row loops that the
 //! compiler vectorises) plus two Gauss-Seidel sweeps over the cells within
 //! two steps of the boundary (where the coarse grids fit worst; backwards
-//! after the correction, so the cycle stays symmetric), and a dense Cholesky solve on the coarsest grid
-//! (at most 64 cells). Convergence is the true relative residual
+//! after the correction, so the cycle stays symmetric), and a dense
+//! Cholesky solve on the coarsest grid (at most 64 cells). Convergence is the true relative residual
 //! `||b - A f|| / max(||b||, 1)` of the fine system, recomputed in f64 from
 //! the final iterate, below [`PoissonOptions::tolerance`] (default 1e-5).
 //! The three channels are solved in parallel. Building the hierarchy takes
-//! about as long as one iteration, so nothing is cached between frames and a
-//! region that moves every frame costs the same as a fixed one.
+//! less than one iteration (0.4 ms), so nothing is cached between frames and
+//! a region that moves every frame costs the same as a fixed one; a
+//! [`PoissonBlender`] starts from the previous frame's correction where the
+//! two regions overlap (a small gain, 4.6 to 4.9 iterations per channel on
+//! real footage instead of 5).
 //!
 //! A direct DST solve was not chosen because it is exact only on rectangles:
-//! the mouth region is an ellipse; the Jacobi-smoothed multigrid reaches
-//! 1e-5 in 4 to 6 iterations from a cold start.
+//! the mouth region is an ellipse; the multigrid-preconditioned CG reaches
+//! 1e-5 in 5 iterations from a cold start (the previous aggregation-based
+//! multigrid needed 9, at about twice the cost per iteration).
 //!
-//! Measured (`cargo bench --bench poisson`, 2-core machine, 241x201 ellipse
-//! into a 512x512 frame, 38049 unknowns per channel): see
-//! `PERF_NUMBERS` below in this documentation's last section.
+//! ## Measured speed
+//! 241x201 ellipse (38049 unknowns per channel) into a 512x512 frame, on a
+//! 2-core machine shared with other jobs (load 5 to 7 while measuring, so
+//! every figure is noisy; ratios are from the same run):
+//! - `cargo bench --bench poisson`: cold 11.2 ms, warm with the region
+//!   moving 11.0 ms, warm with nothing changing (no iteration needed, i.e.
+//!   the setup alone) 4.8 ms;
+//! - `examples/poisson_blend` run back to back with the previous solver:
+//!   7.4 to 8.8 ms median against 19.8 to 21.1 ms (about 2.5x faster);
+//!   single-threaded CPU time per blend 12.6 ms against 30.4 ms;
+//! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`)
+//!   took 47 ms under the same load (17 to 25 ms on a quiet machine).
+//!
+//! The 3 ms target is not reached. The solve is bound by memory traffic:
+//! each of the about ten passes over the fine grid per iteration streams
+//! five or six 200 KB arrays per channel, more than the per-core cache holds
+//! for three channels. Next steps, not done: the three channels in one pass
+//! (the operator's arrays read once), two Jacobi sweeps fused into one pass
+//! over a few rows at a time, and splitting rows rather than channels over
+//! the two cores (three channels on two cores leave one idle half the time).
 //!
 //! ## Flicker
 //! Blending frame by frame makes the region's colour follow the noise of its
@@ -795,7 +816,7 @@ fn pcg_body(
         }
         rz_old = Some(rz);
         let dq = g.apply(&w.d, &mut w.q);
-        if !(dq > 0.0) {
+        if dq.is_nan() || dq <= 0.0 {
             return (it, true_residual(g, &w.h, &w.b) / norm_b);
         }
         let alpha = (rz / dq) as f32;
@@ -1136,7 +1157,7 @@ impl PoissonBlender {
         for (c, &(it, rel)) in solved.iter().enumerate() {
             stats.iterations[c] = it;
             stats.residual[c] = rel;
-            if !(rel <= tol) {
+            if rel.is_nan() || rel > tol {
                 return Err(Error::Invalid {
                     what: "Poisson solve",
                     value: format!(
