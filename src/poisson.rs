@@ -833,6 +833,9 @@ fn pcg_body(
     }
 }
 
+/// Most angle sectors [`BoundarySmoothing::angle_bins`] may have.
+pub const MAX_ANGLE_BINS: usize = 4096;
+
 /// Temporal smoothing of the boundary offset (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoundarySmoothing {
@@ -912,13 +915,14 @@ impl PoissonBlender {
             if !(0.0..1.0).contains(&s.previous_weight)
                 || s.max_deviation.is_nan()
                 || s.max_deviation < 0.0
-                || s.angle_bins == 0
+                || !(1..=MAX_ANGLE_BINS).contains(&s.angle_bins)
             {
                 return Err(Error::Invalid {
                     what: "boundary smoothing",
                     value: format!("{s:?}"),
-                    expected: "previous_weight in [0, 1), max_deviation >= 0, angle_bins >= 1"
-                        .into(),
+                    expected: format!(
+                        "previous_weight in [0, 1), max_deviation >= 0, angle_bins in 1..={MAX_ANGLE_BINS}"
+                    ),
                 });
             }
         }

@@ -172,6 +172,13 @@ fn blender_state_and_errors() {
         None
     )
     .is_err());
+    for bins in [0, poisson::MAX_ANGLE_BINS + 1] {
+        let s = poisson::BoundarySmoothing {
+            angle_bins: bins,
+            ..Default::default()
+        };
+        assert!(PoissonBlender::new(PoissonOptions::default(), Some(s)).is_err());
+    }
 }
 
 proptest! {
