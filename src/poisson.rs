@@ -103,8 +103,11 @@ const MASK_INSIDE: u8 = 128;
 /// Damping of the Jacobi smoother (4/5 is the best smoothing factor for the
 /// 5-point Laplacian).
 const JACOBI_OMEGA: f32 = 0.8;
-/// Jacobi sweeps before and after each coarse correction.
+/// Jacobi sweeps before and after each coarse correction (before: both in
+/// one pass, [`Grid::two_sweeps_from_zero`]; the counts must match for the
+/// cycle to be symmetric).
 const SMOOTH_SWEEPS: usize = 2;
+const _: () = assert!(SMOOTH_SWEEPS == 2, "the pre-smoothing pass does two sweeps");
 /// A coarse cell is in the domain when at least this many of its four
 /// children are (3 of 4 converged fastest on the mouth ellipse: 7 iterations
 /// to 1e-5 against 11 with any child).
@@ -352,6 +355,67 @@ impl Grid {
                 o[k] = xc[k] + JACOBI_OMEGA * inv[k] * (f[k] - ax);
             }
             total += row_dot(f, o);
+        }
+        total
+    }
+
+    /// Two damped-Jacobi sweeps from x = 0 in one pass (the first sweep's
+    /// values, `omega D^-1 b`, are formed on the fly); writes the interior
+    /// of `out`.
+    #[inline(always)]
+    fn two_sweeps_from_zero(&self, rhs: &[f32], out: &mut [f32]) {
+        let (s, n) = (self.stride(), self.nx);
+        let (inv, w) = (&self.inv_diag, JACOBI_OMEGA);
+        for j in 0..self.ny {
+            let b = (j + 1) * s + 1;
+            let (fc, fl, fr) = (
+                &rhs[b..b + n],
+                &rhs[b - 1..b - 1 + n],
+                &rhs[b + 1..b + 1 + n],
+            );
+            let (fu, fd) = (&rhs[b - s..b - s + n], &rhs[b + s..b + s + n]);
+            let (ic, il, ir) = (
+                &inv[b..b + n],
+                &inv[b - 1..b - 1 + n],
+                &inv[b + 1..b + 1 + n],
+            );
+            let (iu, id) = (&inv[b - s..b - s + n], &inv[b + s..b + s + n]);
+            let d = &self.diag[b..b + n];
+            let o = &mut out[b..b + n];
+            for k in 0..n {
+                let x1 = w * ic[k] * fc[k];
+                let nb = w * (il[k] * fl[k] + ir[k] * fr[k] + iu[k] * fu[k] + id[k] * fd[k]);
+                o[k] = x1 + w * ic[k] * (fc[k] - (d[k] * x1 - nb));
+            }
+        }
+    }
+
+    /// d = z + beta d, then q = A d; returns `d . q`. One pass: row j + 1
+    /// of d is updated before row j of q is formed.
+    #[inline(always)]
+    fn update_and_apply(&self, z: &[f32], beta: f32, d: &mut [f32], q: &mut [f32]) -> f64 {
+        let (s, n) = (self.stride(), self.nx);
+        let update = |d: &mut [f32], j: usize| {
+            let b = (j + 1) * s + 1;
+            for (dv, &zv) in d[b..b + n].iter_mut().zip(&z[b..b + n]) {
+                *dv = zv + beta * *dv;
+            }
+        };
+        let mut total = 0.0f64;
+        update(d, 0);
+        for j in 0..self.ny {
+            if j + 1 < self.ny {
+                update(d, j + 1);
+            }
+            let b = (j + 1) * s + 1;
+            let (xc, xl, xr) = (&d[b..b + n], &d[b - 1..b - 1 + n], &d[b + 1..b + 1 + n]);
+            let (xu, xd) = (&d[b - s..b - s + n], &d[b + s..b + s + n]);
+            let (dg, a) = (&self.diag[b..b + n], &self.act[b..b + n]);
+            let y = &mut q[b..b + n];
+            for k in 0..n {
+                y[k] = a[k] * (dg[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k]));
+            }
+            total += row_dot(xc, y);
         }
         total
     }
@@ -622,14 +686,8 @@ impl Multigrid {
         for k in 0..last {
             let g = &self.grids[k];
             let rhs: &[f32] = if k == 0 { r } else { &w.b[k] };
-            // The first sweep from zero.
-            for ((x, &b), &inv) in w.x[k].iter_mut().zip(rhs).zip(&g.inv_diag) {
-                *x = JACOBI_OMEGA * inv * b;
-            }
-            for _ in 1..SMOOTH_SWEEPS {
-                g.jacobi(&w.x[k], rhs, &mut w.t[k]);
-                std::mem::swap(&mut w.x[k], &mut w.t[k]);
-            }
+            // The first two sweeps from zero, in one pass.
+            g.two_sweeps_from_zero(rhs, &mut w.x[k]);
             g.band_sweeps(&mut w.x[k], rhs, true);
             g.residual(&w.x[k], rhs, &mut w.t[k]);
             let (lo, hi) = w.b.split_at_mut(k + 1);
@@ -805,17 +863,13 @@ fn pcg_body(
             return (it, true_residual(g, &w.h, &w.b) / norm_b);
         }
         let rz = mg.precondition(&w.r, &mut w.z, &mut w.v);
-        match rz_old {
-            None => w.d.copy_from_slice(&w.z),
-            Some(old) => {
-                let beta = (rz / old) as f32;
-                for (d, &z) in w.d.iter_mut().zip(&w.z) {
-                    *d = z + beta * *d;
-                }
-            }
+        let beta = rz_old.map_or(0.0, |old| (rz / old) as f32);
+        if rz_old.is_none() {
+            // A restart: no previous direction (and none of its values).
+            w.d.iter_mut().for_each(|v| *v = 0.0);
         }
         rz_old = Some(rz);
-        let dq = g.apply(&w.d, &mut w.q);
+        let dq = g.update_and_apply(&w.z, beta, &mut w.d, &mut w.q);
         if dq.is_nan() || dq <= 0.0 {
             return (it, true_residual(g, &w.h, &w.b) / norm_b);
         }
