@@ -49,16 +49,18 @@
 //!
 //! ## Measured speed
 //! 241x201 ellipse (38049 unknowns per channel) into a 512x512 frame, on a
-//! 2-core machine shared with other jobs (load 5 to 7 while measuring, so
-//! every figure is noisy; ratios are from the same run):
-//! - `cargo bench --bench poisson`: cold 11.2 ms, warm with the region
-//!   moving 11.0 ms, warm with nothing changing (no iteration needed, i.e.
-//!   the setup alone) 4.8 ms;
-//! - `examples/poisson_blend` run back to back with the previous solver:
-//!   7.4 to 8.8 ms median against 19.8 to 21.1 ms (about 2.5x faster);
-//!   single-threaded CPU time per blend 12.6 ms against 30.4 ms;
+//! 2-core machine shared with other jobs (load 5 to 6 while measuring, so
+//! every figure is noisy and about 2.5x what a quiet machine gives; ratios
+//! are from the same run):
+//! - `cargo bench --bench poisson`: cold 12.8 ms, warm with the region
+//!   moving 13.1 ms, warm with nothing changing (no iteration needed, so
+//!   the setup alone) 5.2 ms;
+//! - `examples/poisson_blend` back to back with the previous solver (9
+//!   iterations of an aggregation multigrid): 11.0 to 12.4 ms median against
+//!   23.9 to 24.3 ms; single-threaded CPU time per blend 9.3 ms against
+//!   22.5 ms (2.4x);
 //! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`)
-//!   took 47 ms under the same load (17 to 25 ms on a quiet machine).
+//!   in the same minute: 40.5 ms, this blend 10.4 ms (3.9x faster).
 //!
 //! The 3 ms target is not reached. The solve is bound by memory traffic:
 //! each of the about ten passes over the fine grid per iteration streams
