@@ -31,21 +31,44 @@
 //! edge, two damped-Jacobi sweeps before and after (whole-row loops that the
 //! compiler vectorises) plus two Gauss-Seidel sweeps over the cells within
 //! two steps of the boundary (where the coarse grids fit worst; backwards
-//! after the correction, so the cycle stays symmetric), and a dense Cholesky solve on the coarsest grid
-//! (at most 64 cells). Convergence is the true relative residual
+//! after the correction, so the cycle stays symmetric), and a dense
+//! Cholesky solve on the coarsest grid (at most 64 cells). Convergence is the true relative residual
 //! `||b - A f|| / max(||b||, 1)` of the fine system, recomputed in f64 from
 //! the final iterate, below [`PoissonOptions::tolerance`] (default 1e-5).
 //! The three channels are solved in parallel. Building the hierarchy takes
-//! about as long as one iteration, so nothing is cached between frames and a
-//! region that moves every frame costs the same as a fixed one.
+//! less than one iteration (0.4 ms), so nothing is cached between frames and
+//! a region that moves every frame costs the same as a fixed one; a
+//! [`PoissonBlender`] starts from the previous frame's correction where the
+//! two regions overlap (a small gain, 4.6 to 4.9 iterations per channel on
+//! real footage instead of 5).
 //!
 //! A direct DST solve was not chosen because it is exact only on rectangles:
-//! the mouth region is an ellipse; the Jacobi-smoothed multigrid reaches
-//! 1e-5 in 4 to 6 iterations from a cold start.
+//! the mouth region is an ellipse; the multigrid-preconditioned CG reaches
+//! 1e-5 in 5 iterations from a cold start (the previous aggregation-based
+//! multigrid needed 9, at about twice the cost per iteration).
 //!
-//! Measured (`cargo bench --bench poisson`, 2-core machine, 241x201 ellipse
-//! into a 512x512 frame, 38049 unknowns per channel): see
-//! `PERF_NUMBERS` below in this documentation's last section.
+//! ## Measured speed
+//! 241x201 ellipse (38049 unknowns per channel) into a 512x512 frame, on a
+//! 2-core machine shared with other jobs (load 5 to 6 while measuring, so
+//! every figure is noisy and about 2.5x what a quiet machine gives; ratios
+//! are from the same run):
+//! - `cargo bench --bench poisson`: cold 12.8 ms, warm with the region
+//!   moving 13.1 ms, warm with nothing changing (no iteration needed, so
+//!   the setup alone) 5.2 ms;
+//! - `examples/poisson_blend` back to back with the previous solver (9
+//!   iterations of an aggregation multigrid): 11.0 to 12.4 ms median against
+//!   23.9 to 24.3 ms; single-threaded CPU time per blend 9.3 ms against
+//!   22.5 ms (2.4x);
+//! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`)
+//!   in the same minute: 40.5 ms, this blend 10.4 ms (3.9x faster).
+//!
+//! The 3 ms target is not reached. The solve is bound by memory traffic:
+//! each of the about ten passes over the fine grid per iteration streams
+//! five or six 200 KB arrays per channel, more than the per-core cache holds
+//! for three channels. Next steps, not done: the three channels in one pass
+//! (the operator's arrays read once), two Jacobi sweeps fused into one pass
+//! over a few rows at a time, and splitting rows rather than channels over
+//! the two cores (three channels on two cores leave one idle half the time).
 //!
 //! ## Flicker
 //! Blending frame by frame makes the region's colour follow the noise of its
@@ -82,8 +105,11 @@ const MASK_INSIDE: u8 = 128;
 /// Damping of the Jacobi smoother (4/5 is the best smoothing factor for the
 /// 5-point Laplacian).
 const JACOBI_OMEGA: f32 = 0.8;
-/// Jacobi sweeps before and after each coarse correction.
+/// Jacobi sweeps before and after each coarse correction (before: both in
+/// one pass, [`Grid::two_sweeps_from_zero`]; the counts must match for the
+/// cycle to be symmetric).
 const SMOOTH_SWEEPS: usize = 2;
+const _: () = assert!(SMOOTH_SWEEPS == 2, "the pre-smoothing pass does two sweeps");
 /// A coarse cell is in the domain when at least this many of its four
 /// children are (3 of 4 converged fastest on the mouth ellipse: 7 iterations
 /// to 1e-5 against 11 with any child).
@@ -331,6 +357,67 @@ impl Grid {
                 o[k] = xc[k] + JACOBI_OMEGA * inv[k] * (f[k] - ax);
             }
             total += row_dot(f, o);
+        }
+        total
+    }
+
+    /// Two damped-Jacobi sweeps from x = 0 in one pass (the first sweep's
+    /// values, `omega D^-1 b`, are formed on the fly); writes the interior
+    /// of `out`.
+    #[inline(always)]
+    fn two_sweeps_from_zero(&self, rhs: &[f32], out: &mut [f32]) {
+        let (s, n) = (self.stride(), self.nx);
+        let (inv, w) = (&self.inv_diag, JACOBI_OMEGA);
+        for j in 0..self.ny {
+            let b = (j + 1) * s + 1;
+            let (fc, fl, fr) = (
+                &rhs[b..b + n],
+                &rhs[b - 1..b - 1 + n],
+                &rhs[b + 1..b + 1 + n],
+            );
+            let (fu, fd) = (&rhs[b - s..b - s + n], &rhs[b + s..b + s + n]);
+            let (ic, il, ir) = (
+                &inv[b..b + n],
+                &inv[b - 1..b - 1 + n],
+                &inv[b + 1..b + 1 + n],
+            );
+            let (iu, id) = (&inv[b - s..b - s + n], &inv[b + s..b + s + n]);
+            let d = &self.diag[b..b + n];
+            let o = &mut out[b..b + n];
+            for k in 0..n {
+                let x1 = w * ic[k] * fc[k];
+                let nb = w * (il[k] * fl[k] + ir[k] * fr[k] + iu[k] * fu[k] + id[k] * fd[k]);
+                o[k] = x1 + w * ic[k] * (fc[k] - (d[k] * x1 - nb));
+            }
+        }
+    }
+
+    /// d = z + beta d, then q = A d; returns `d . q`. One pass: row j + 1
+    /// of d is updated before row j of q is formed.
+    #[inline(always)]
+    fn update_and_apply(&self, z: &[f32], beta: f32, d: &mut [f32], q: &mut [f32]) -> f64 {
+        let (s, n) = (self.stride(), self.nx);
+        let update = |d: &mut [f32], j: usize| {
+            let b = (j + 1) * s + 1;
+            for (dv, &zv) in d[b..b + n].iter_mut().zip(&z[b..b + n]) {
+                *dv = zv + beta * *dv;
+            }
+        };
+        let mut total = 0.0f64;
+        update(d, 0);
+        for j in 0..self.ny {
+            if j + 1 < self.ny {
+                update(d, j + 1);
+            }
+            let b = (j + 1) * s + 1;
+            let (xc, xl, xr) = (&d[b..b + n], &d[b - 1..b - 1 + n], &d[b + 1..b + 1 + n]);
+            let (xu, xd) = (&d[b - s..b - s + n], &d[b + s..b + s + n]);
+            let (dg, a) = (&self.diag[b..b + n], &self.act[b..b + n]);
+            let y = &mut q[b..b + n];
+            for k in 0..n {
+                y[k] = a[k] * (dg[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k]));
+            }
+            total += row_dot(xc, y);
         }
         total
     }
@@ -601,14 +688,8 @@ impl Multigrid {
         for k in 0..last {
             let g = &self.grids[k];
             let rhs: &[f32] = if k == 0 { r } else { &w.b[k] };
-            // The first sweep from zero.
-            for ((x, &b), &inv) in w.x[k].iter_mut().zip(rhs).zip(&g.inv_diag) {
-                *x = JACOBI_OMEGA * inv * b;
-            }
-            for _ in 1..SMOOTH_SWEEPS {
-                g.jacobi(&w.x[k], rhs, &mut w.t[k]);
-                std::mem::swap(&mut w.x[k], &mut w.t[k]);
-            }
+            // The first two sweeps from zero, in one pass.
+            g.two_sweeps_from_zero(rhs, &mut w.x[k]);
             g.band_sweeps(&mut w.x[k], rhs, true);
             g.residual(&w.x[k], rhs, &mut w.t[k]);
             let (lo, hi) = w.b.split_at_mut(k + 1);
@@ -784,18 +865,14 @@ fn pcg_body(
             return (it, true_residual(g, &w.h, &w.b) / norm_b);
         }
         let rz = mg.precondition(&w.r, &mut w.z, &mut w.v);
-        match rz_old {
-            None => w.d.copy_from_slice(&w.z),
-            Some(old) => {
-                let beta = (rz / old) as f32;
-                for (d, &z) in w.d.iter_mut().zip(&w.z) {
-                    *d = z + beta * *d;
-                }
-            }
+        let beta = rz_old.map_or(0.0, |old| (rz / old) as f32);
+        if rz_old.is_none() {
+            // A restart: no previous direction (and none of its values).
+            w.d.iter_mut().for_each(|v| *v = 0.0);
         }
         rz_old = Some(rz);
-        let dq = g.apply(&w.d, &mut w.q);
-        if !(dq > 0.0) {
+        let dq = g.update_and_apply(&w.z, beta, &mut w.d, &mut w.q);
+        if dq.is_nan() || dq <= 0.0 {
             return (it, true_residual(g, &w.h, &w.b) / norm_b);
         }
         let alpha = (rz / dq) as f32;
@@ -811,6 +888,9 @@ fn pcg_body(
         it += 1;
     }
 }
+
+/// Most angle sectors [`BoundarySmoothing::angle_bins`] may have.
+pub const MAX_ANGLE_BINS: usize = 4096;
 
 /// Temporal smoothing of the boundary offset (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -891,13 +971,14 @@ impl PoissonBlender {
             if !(0.0..1.0).contains(&s.previous_weight)
                 || s.max_deviation.is_nan()
                 || s.max_deviation < 0.0
-                || s.angle_bins == 0
+                || !(1..=MAX_ANGLE_BINS).contains(&s.angle_bins)
             {
                 return Err(Error::Invalid {
                     what: "boundary smoothing",
                     value: format!("{s:?}"),
-                    expected: "previous_weight in [0, 1), max_deviation >= 0, angle_bins >= 1"
-                        .into(),
+                    expected: format!(
+                        "previous_weight in [0, 1), max_deviation >= 0, angle_bins in 1..={MAX_ANGLE_BINS}"
+                    ),
                 });
             }
         }
@@ -1136,7 +1217,7 @@ impl PoissonBlender {
         for (c, &(it, rel)) in solved.iter().enumerate() {
             stats.iterations[c] = it;
             stats.residual[c] = rel;
-            if !(rel <= tol) {
+            if rel.is_nan() || rel > tol {
                 return Err(Error::Invalid {
                     what: "Poisson solve",
                     value: format!(
