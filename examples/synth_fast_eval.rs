@@ -4,7 +4,8 @@
 //!
 //! ```text
 //! cargo run --release --example synth_fast_eval -- DB_DIR TEST_DIR EXACT.txt [key=value ...]
-//!   mode=pm          pm (propagation) or shortlist
+//!   mode=pm          pm (propagation), shortlist or index
+//!   leaves=64        leaves per patch (mode=index; 0: exact)
 //!   iters=4 shortlist=0 step=4 jumps=16   propagation parameters
 //!   k=4              shortlist length (mode=shortlist)
 //!   random=64        random initial candidates per patch
@@ -26,7 +27,7 @@ use std::time::Instant;
 
 use innermouth::raster::{read_rgb, write_png, GrayImage, RgbImage};
 use innermouth::synthesis::{
-    LipCrops, PropagationParams, Resynthesizer, Seam, SearchMode, SynthesisParams,
+    IndexParams, LipCrops, PropagationParams, Resynthesizer, Seam, SearchMode, SynthesisParams,
 };
 
 /// Keep mask of the default mouth region: 0 inside an ellipse of semi-axes
@@ -39,6 +40,23 @@ fn mouth_keep_mask(w: u32, h: u32) -> GrayImage {
     })
 }
 
+/// CPU time of all the process's threads so far, in ms (Linux schedstat).
+fn cpu_ms() -> f64 {
+    let mut ns = 0u64;
+    if let Ok(d) = std::fs::read_dir("/proc/self/task") {
+        for t in d.flatten() {
+            if let Ok(s) = std::fs::read_to_string(t.path().join("schedstat")) {
+                ns += s
+                    .split(' ')
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(0);
+            }
+        }
+    }
+    ns as f64 / 1e6
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
@@ -48,18 +66,37 @@ fn main() -> innermouth::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let kv: HashMap<&str, &str> = args[3..].iter().filter_map(|a| a.split_once('=')).collect();
     let get = |k: &str, d: usize| kv.get(k).map_or(d, |v| v.parse().unwrap());
-    let search = if kv.get("mode").copied().unwrap_or("pm") == "pm" {
-        SearchMode::Propagation(PropagationParams {
+    let mode = kv.get("mode").copied().unwrap_or("pm");
+    let list = |k: &str, d: usize| -> Vec<usize> {
+        kv.get(k).map_or(vec![d], |v| {
+            v.split(',').map(|x| x.parse().unwrap()).collect()
+        })
+    };
+    let mut searches = Vec::new();
+    if mode == "index" {
+        for leaves in list("leaves", 64) {
+            for exact in list("exact", 256) {
+                for iterations in list("iters", 0) {
+                    searches.push(SearchMode::Indexed(IndexParams {
+                        max_leaves: leaves,
+                        max_exact: exact,
+                        iterations,
+                    }));
+                }
+            }
+        }
+    } else if mode == "pm" {
+        searches.push(SearchMode::Propagation(PropagationParams {
             iterations: get("iters", 4),
             shortlist: get("shortlist", 0),
             init_step: get("step", 4),
             jumps: get("jumps", 16),
             random: get("random", 64),
             sweep: get("sweep", 0),
-        })
+        }));
     } else {
-        SearchMode::Shortlist { k: get("k", 4) }
-    };
+        searches.push(SearchMode::Shortlist { k: get("k", 4) });
+    }
     let reps = get("reps", 3);
     let db = Arc::new(LipCrops::from_dir(&args[0])?);
     let mut paths: Vec<_> = std::fs::read_dir(&args[1])
@@ -80,60 +117,93 @@ fn main() -> innermouth::Result<()> {
     }
     let mut frames: Vec<usize> = exact.keys().copied().collect();
     frames.sort();
-    let t = Instant::now();
-    let mut rs = Resynthesizer::new(
-        db.clone(),
-        SynthesisParams {
-            radius: 8,
-            search,
-            seam: Seam::Average,
-            temporal: None,
-        },
-    )?;
-    println!("{search:?}: set up in {:.2} s", t.elapsed().as_secs_f64());
-    let (w, h) = (db.width() as u32, db.height() as u32);
-    let mask = mouth_keep_mask(w, h);
-    let mut sheet = RgbImage::new(w * 2, h * frames.len() as u32);
-    for (name, m) in [("full crop", None), ("mouth mask", Some(&mask))] {
-        for warm in [false, true] {
-            let (mut times, mut gaps) = (Vec::new(), Vec::new());
-            for (fi_n, &fi) in frames.iter().enumerate() {
-                let input = read_rgb(&paths[fi])?;
-                let before: Vec<RgbImage> = (fi.saturating_sub(get("warmup", 1))..fi)
-                    .map(|i| read_rgb(&paths[i]))
-                    .collect::<Result<_, _>>()?;
-                let mut out = RgbImage::new(1, 1);
-                let mut ft = Vec::new();
-                for _ in 0..reps {
-                    rs.reset();
-                    if warm {
-                        for b in &before {
-                            rs.resynthesize_into(b, m, &mut out)?;
-                        }
-                    }
-                    let t = Instant::now();
-                    rs.resynthesize_into(&input, m, &mut out)?;
-                    ft.push(t.elapsed().as_secs_f64() * 1e3);
-                }
-                times.push(median(ft));
-                let ex = &exact[&fi];
-                let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
-                for (p, pm) in rs.matches().iter().enumerate() {
-                    if pm.is_none() {
-                        continue;
-                    }
-                    a += f64::from(pm.ssd);
-                    b += f64::from(ex[p]);
-                    n += 1;
-                }
-                gaps.push((a / b - 1.0) * 100.0);
-                if warm && m.is_some() {
-                    image::imageops::replace(&mut sheet, &input, 0, (fi_n as u32 * h) as i64);
-                    image::imageops::replace(&mut sheet, &out, w as i64, (fi_n as u32 * h) as i64);
-                }
-                let _ = n;
-            }
+    for search in searches {
+        let t = Instant::now();
+        let mut rs = Resynthesizer::new(
+            db.clone(),
+            SynthesisParams {
+                radius: 8,
+                search,
+                seam: Seam::Average,
+                temporal: None,
+            },
+        )?;
+        println!("{search:?}: set up in {:.2} s", t.elapsed().as_secs_f64());
+        if let SearchMode::Indexed(_) = search {
+            let ix = db.patch_index();
             println!(
+                "patch index: {} patches, {:.2} GB",
+                ix.patches(),
+                ix.memory_bytes() as f64 / 1e9
+            );
+        }
+        let (w, h) = (db.width() as u32, db.height() as u32);
+        let mask = mouth_keep_mask(w, h);
+        let mut sheet = RgbImage::new(w * 2, h * frames.len() as u32);
+        for (name, m) in [("full crop", None), ("mouth mask", Some(&mask))] {
+            for warm in [false, true] {
+                let (mut times, mut gaps, mut cpus) = (Vec::new(), Vec::new(), Vec::new());
+                for (fi_n, &fi) in frames.iter().enumerate() {
+                    let input = read_rgb(&paths[fi])?;
+                    let before: Vec<RgbImage> = (fi.saturating_sub(get("warmup", 1))..fi)
+                        .map(|i| read_rgb(&paths[i]))
+                        .collect::<Result<_, _>>()?;
+                    let mut out = RgbImage::new(1, 1);
+                    let mut ft = Vec::new();
+                    let mut fc = Vec::new();
+                    for _ in 0..reps {
+                        rs.reset();
+                        if warm {
+                            for b in &before {
+                                rs.resynthesize_into(b, m, &mut out)?;
+                            }
+                        }
+                        let t = Instant::now();
+                        let c = cpu_ms();
+                        rs.resynthesize_into(&input, m, &mut out)?;
+                        ft.push(t.elapsed().as_secs_f64() * 1e3);
+                        fc.push(cpu_ms() - c);
+                    }
+                    times.push(median(ft));
+                    cpus.push(median(fc));
+                    let ex = &exact[&fi];
+                    let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
+                    for (p, pm) in rs.matches().iter().enumerate() {
+                        if pm.is_none() {
+                            continue;
+                        }
+                        a += f64::from(pm.ssd);
+                        b += f64::from(ex[p]);
+                        n += 1;
+                    }
+                    gaps.push((a / b - 1.0) * 100.0);
+                    if warm && m.is_some() {
+                        image::imageops::replace(&mut sheet, &input, 0, (fi_n as u32 * h) as i64);
+                        image::imageops::replace(
+                            &mut sheet,
+                            &out,
+                            w as i64,
+                            (fi_n as u32 * h) as i64,
+                        );
+                    }
+                    let _ = n;
+                }
+                {
+                    use innermouth::synthesis::index::{STATS_EXACT, STATS_LEAVES, STATS_Q};
+                    use std::sync::atomic::Ordering::Relaxed;
+                    let q = STATS_Q.swap(0, Relaxed).max(1);
+                    println!(
+                        "  per query: {:.1} leaves, {:.1} exact",
+                        STATS_LEAVES.swap(0, Relaxed) as f64 / q as f64,
+                        STATS_EXACT.swap(0, Relaxed) as f64 / q as f64
+                    );
+                }
+                println!(
+                    "  cpu: median {:.1} ms/frame over all threads ({:.1} ms on 2 idle cores)",
+                    median(cpus.clone()),
+                    median(cpus.clone()) / 2.0
+                );
+                println!(
                 "{name}, {}: median {:.1} ms/frame (per frame {:?}); gap {:.2} % (per frame {:?})",
                 if warm { "warm" } else { "cold" },
                 median(times.clone()),
@@ -146,11 +216,12 @@ fn main() -> innermouth::Result<()> {
                     .map(|g| (g * 100.0).round() / 100.0)
                     .collect::<Vec<_>>()
             );
+            }
         }
-    }
-    if let Some(p) = kv.get("sheet") {
-        write_png(p, &sheet)?;
-        println!("sheet: {p} (input | re-synthesised, mouth mask, warm)");
+        if let Some(p) = kv.get("sheet") {
+            write_png(p, &sheet)?;
+            println!("sheet: {p} (input | re-synthesised, mouth mask, warm)");
+        }
     }
     Ok(())
 }

@@ -6,8 +6,8 @@ use std::sync::Arc;
 
 use innermouth::raster::{GrayImage, RgbImage};
 use innermouth::synthesis::{
-    brute_force, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam, SearchMode,
-    SynthesisParams,
+    brute_force, IndexParams, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam,
+    SearchMode, SynthesisParams,
 };
 use proptest::prelude::*;
 
@@ -139,6 +139,69 @@ proptest! {
         s.resynthesize(&input, Some(&mask)).unwrap();
         for (a, b) in s.matches().iter().zip(&first) {
             prop_assert!(a.ssd <= b.ssd);
+        }
+    }
+
+    /// The indexed search with no leaf or re-rank limit is exact: the brute
+    /// force's matches, ties included, cold, and seeded by another frame
+    /// (a database crop) whose matches it must overturn where they are not
+    /// the minimum; under a random keep mask too.
+    #[test]
+    fn indexed_exact_equals_brute_force((w, h, crops, input, r, _l) in db_strategy(), seed in any::<u64>()) {
+        let db = Arc::new(LipCrops::from_images(crops.iter().map(|c| image_from(w, h, c)).collect()).unwrap());
+        let input = image_from(w, h, &input);
+        let grid = PatchGrid::new(w as usize, h as usize);
+        let oracle = brute_force(&db, input.as_raw(), &grid, r, &vec![false; grid.len()]);
+        let ip = IndexParams { max_leaves: 0, max_exact: 0, iterations: 0 };
+        let mut s = Resynthesizer::new(db.clone(), params(SearchMode::Indexed(ip), r)).unwrap();
+        s.resynthesize(&input, None).unwrap();
+        prop_assert_eq!(s.matches(), &oracle[..]);
+        s.reset();
+        s.resynthesize(&db.crop_image(0), None).unwrap();
+        s.resynthesize(&input, None).unwrap();
+        prop_assert_eq!(s.matches(), &oracle[..]);
+        let mut x = seed;
+        let mask = GrayImage::from_fn(w, h, |_, _| {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            image::Luma([if (x >> 60) < 6 { 255 } else { 0 }])
+        });
+        let skip: Vec<bool> = (0..grid.len()).map(|p| {
+            let (x0, y0) = grid.corner(p);
+            (y0..y0 + 6).all(|y| (x0..x0 + 6).all(|x| mask.get_pixel(x as u32, y as u32).0[0] == 255))
+        }).collect();
+        let masked = brute_force(&db, input.as_raw(), &grid, r, &skip);
+        s.reset();
+        s.resynthesize(&input, Some(&mask)).unwrap();
+        prop_assert_eq!(s.matches(), &masked[..]);
+    }
+
+    /// The approximate indexed search (few leaves, few re-ranks, optional
+    /// propagation): every match names a source inside the crop and the
+    /// window at its true SSD, never better than the brute force's.
+    #[test]
+    fn indexed_approximate_bounds((w, h, crops, input, r, _l) in db_strategy(), max_leaves in 1usize..4, max_exact in 0usize..4, iterations in 0usize..2) {
+        let db = Arc::new(LipCrops::from_images(crops.iter().map(|c| image_from(w, h, c)).collect()).unwrap());
+        let input = image_from(w, h, &input);
+        let grid = PatchGrid::new(w as usize, h as usize);
+        let oracle = brute_force(&db, input.as_raw(), &grid, r, &vec![false; grid.len()]);
+        let ip = IndexParams { max_leaves, max_exact, iterations };
+        let mut s = Resynthesizer::new(db.clone(), params(SearchMode::Indexed(ip), r)).unwrap();
+        s.resynthesize(&input, None).unwrap();
+        for (p, (a, b)) in s.matches().iter().zip(&oracle).enumerate() {
+            prop_assert!(a.ssd >= b.ssd);
+            prop_assert!(a.dx.unsigned_abs() as usize <= r && a.dy.unsigned_abs() as usize <= r);
+            let (x, y) = grid.corner(p);
+            let (sx, sy) = (x as isize + a.dx as isize, y as isize + a.dy as isize);
+            prop_assert!(sx >= 0 && sy >= 0 && sx as usize + 6 <= w as usize && sy as usize + 6 <= h as usize);
+            let crop = db.crop(a.image as usize);
+            let mut ssd = 0u32;
+            for v in 0..6 { for u in 0..6 { for c in 0..3 {
+                let i = ((y + v) * w as usize + x + u) * 3 + c;
+                let j = ((sy as usize + v) * w as usize + sx as usize + u) * 3 + c;
+                let d = input.as_raw()[i] as i32 - crop[j] as i32;
+                ssd += (d * d) as u32;
+            }}}
+            prop_assert_eq!(ssd, a.ssd);
         }
     }
 

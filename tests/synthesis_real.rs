@@ -8,8 +8,8 @@ use std::sync::Arc;
 
 use innermouth::raster::{read_rgb, RgbImage};
 use innermouth::synthesis::{
-    brute_force, kernel, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam, SearchMode,
-    SynthesisParams, TemporalCoherence, CROP_HEIGHT, CROP_WIDTH,
+    brute_force, kernel, IndexParams, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam,
+    SearchMode, SynthesisParams, TemporalCoherence, CROP_HEIGHT, CROP_WIDTH,
 };
 use proptest::prelude::*;
 
@@ -277,6 +277,86 @@ fn propagation_gap_on_real_crops() {
     );
     assert!(gap <= PROPAGATION_GAP_BOUND, "gap {gap}");
 }
+
+/// The indexed search on real crops at the paper's radius: without limits
+/// it returns the exact search's matches (the code lower bound holds on real
+/// data); with the default limits every match is valid, never better than
+/// exact, and the mean SSD stays within the bound measured here.
+#[test]
+fn indexed_search_on_real_crops() {
+    let Some(mut crops) = real_crops() else {
+        return;
+    };
+    let input = crops.remove(0);
+    let next = crops.remove(0);
+    let db = Arc::new(LipCrops::from_images(crops).expect("db"));
+    let grid = PatchGrid::new(db.width(), db.height());
+    let p = SynthesisParams {
+        radius: 8,
+        search: SearchMode::Exact,
+        seam: Seam::Average,
+        temporal: None,
+    };
+    let mut exact = Resynthesizer::new(db.clone(), p).expect("params");
+    let exact_stats = exact
+        .resynthesize_into(&input, None, &mut RgbImage::new(1, 1))
+        .expect("frame");
+    let unlimited = IndexParams {
+        max_leaves: 0,
+        max_exact: 0,
+        iterations: 0,
+    };
+    let mut full = Resynthesizer::new(
+        db.clone(),
+        SynthesisParams {
+            search: SearchMode::Indexed(unlimited),
+            ..p
+        },
+    )
+    .expect("params");
+    full.resynthesize(&next, None).expect("frame");
+    full.resynthesize(&input, None).expect("frame");
+    assert_eq!(full.matches(), exact.matches());
+    let mut fast = Resynthesizer::new(
+        db.clone(),
+        SynthesisParams {
+            search: SearchMode::Indexed(IndexParams::default()),
+            ..p
+        },
+    )
+    .expect("params");
+    let stats = fast
+        .resynthesize_into(&input, None, &mut RgbImage::new(1, 1))
+        .expect("frame");
+    for (i, (a, b)) in fast.matches().iter().zip(exact.matches()).enumerate() {
+        assert!(a.ssd >= b.ssd, "patch {i}: {a:?} better than exact {b:?}");
+        let (x, y) = grid.corner(i);
+        let ssd = patch_ssd_slow(
+            input.as_raw(),
+            db.crop(a.image as usize),
+            db.width(),
+            x,
+            y,
+            a.dx,
+            a.dy,
+        );
+        assert_eq!(ssd, a.ssd, "patch {i}");
+        assert!(a.dx.abs() <= 8 && a.dy.abs() <= 8);
+    }
+    let gap = stats.mean_ssd / exact_stats.mean_ssd - 1.0;
+    eprintln!(
+        "{} crops: exact mean SSD {:.1}, indexed {:.1}, gap {:.2} %",
+        db.len(),
+        exact_stats.mean_ssd,
+        stats.mean_ssd,
+        gap * 100.0
+    );
+    assert!(gap <= INDEXED_GAP_BOUND, "gap {gap}");
+}
+
+/// Measured gap of the default indexed search on the oracle crops (see
+/// `indexed_search_on_real_crops`), with margin.
+const INDEXED_GAP_BOUND: f64 = 0.02;
 
 /// Measured gap of the default propagation search on the oracle crops: 1.3 %
 /// (see `propagation_gap_on_real_crops`), with margin.

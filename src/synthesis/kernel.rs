@@ -217,3 +217,23 @@ pub fn patch_ssd_bounded_dispatched(
 ) -> u32 {
     patch_ssd_bounded(q, crop, start, stride, bound)
 }
+
+/// Asks the CPU to bring the cache lines of `bytes` bytes from `p` closer
+/// (a hint: no effect on results, never faults).
+#[inline(always)]
+pub(crate) fn prefetch_bytes(p: *const u8, bytes: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let mut o = 0;
+        while o < bytes {
+            // SAFETY: a prefetch is a hint that never dereferences in the
+            // language's sense nor faults, whatever the address; SSE is part
+            // of the x86-64 baseline.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(o).cast::<i8>()) };
+            o += 64;
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (p, bytes);
+}

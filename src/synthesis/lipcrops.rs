@@ -35,6 +35,7 @@ pub struct LipCrops {
     coarse_w: usize,
     coarse_h: usize,
     similar: std::sync::OnceLock<super::propagation::CropGraph>,
+    index: std::sync::OnceLock<Arc<super::index::PatchIndex>>,
 }
 
 impl std::fmt::Debug for LipCrops {
@@ -152,6 +153,7 @@ impl LipCrops {
             coarse_w,
             coarse_h,
             similar: std::sync::OnceLock::new(),
+            index: std::sync::OnceLock::new(),
         })
     }
 
@@ -218,6 +220,13 @@ impl LipCrops {
     pub fn similar_crops(&self) -> &super::propagation::CropGraph {
         self.similar
             .get_or_init(|| super::propagation::CropGraph::build(self))
+    }
+
+    /// The content index over every patch of the database (built on first
+    /// use, in parallel, and kept; see [`super::index`] for its cost).
+    pub fn patch_index(&self) -> &Arc<super::index::PatchIndex> {
+        self.index
+            .get_or_init(|| Arc::new(super::index::PatchIndex::build(self)))
     }
 
     /// Width and height of the coarse (3x3-cell mean) images.

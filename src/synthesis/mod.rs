@@ -19,13 +19,21 @@
 //!   `examples/synth_eval.rs` reports its mean patch SSD against the exact
 //!   search on held-out real frames, and `benches/synthesis.rs` the times.
 //!   At that scale it is still far from exact (the shortlist misses most of
-//!   the crops that hold a patch's best match). The default search is
-//!   [`SearchMode::Propagation`] ([`propagation`]), a generalised PatchMatch
+//!   the crops that hold a patch's best match). [`SearchMode::Propagation`]
+//!   ([`propagation`]) is a generalised PatchMatch
 //!   over the whole database: about 18 ms per frame under the mouth keep
 //!   mask and 100 ms over the full crop, with a mean SSD 58-62 % (mouth)
 //!   and 34-40 % (full crop) above exact, against 75-113 % and 78-96 % for
 //!   the shortlist at comparable or greater cost (measured numbers and why
 //!   neither reaches a few percent: [`propagation`]'s docs).
+//! * The default search is [`SearchMode::Indexed`] ([`index`]): a content
+//!   index over every patch of the database (PCA codes of 2x2-block means,
+//!   an exact lower bound of the SSD, in k-d trees per position cell),
+//!   searched best-bin-first and re-ranked exactly, then one propagation
+//!   iteration. About 28 ms of 2-core time per frame under the mouth mask
+//!   at a mean SSD 4.7 % above exact (1.8 % at about 60 ms); with no
+//!   limits it is exact (the brute force's matches, ties included) at
+//!   3-14 s per frame.
 //! * [`Resynthesizer`] keeps the previous frame's matches. They seed the next
 //!   frame's shortlists (a patch's crop rarely changes between frames) and feed
 //!   the optional temporal term ([`TemporalCoherence`]): a patch keeps the
@@ -38,6 +46,7 @@
 //!   [`Resynthesizer`].
 
 pub mod compose;
+pub mod index;
 pub mod kernel;
 pub mod lipcrops;
 pub mod propagation;
@@ -46,6 +55,7 @@ pub mod search;
 use std::sync::Arc;
 
 pub use compose::Seam;
+pub use index::{IndexParams, PatchIndex};
 pub use lipcrops::LipCrops;
 pub use propagation::PropagationParams;
 pub use search::{brute_force, PatchGrid, PatchMatch, SearchMode};
@@ -109,8 +119,11 @@ pub struct SynthesisParams {
     /// Search window half-size R in px (offsets -R..=R both ways).
     /// Default: [`DEFAULT_RADIUS`].
     pub radius: usize,
-    /// How the search is done. Default:
-    /// [`SearchMode::Propagation`] with [`PropagationParams::default`].
+    /// How the search is done. Default: [`SearchMode::Indexed`] with
+    /// [`IndexParams::default`] (the database's patch index is built on the
+    /// first [`Resynthesizer::new`]: about a minute and 2.2 GB at 2213
+    /// crops; [`SearchMode::Propagation`] needs neither, at a 10x larger
+    /// SSD gap).
     pub search: SearchMode,
     /// How overlapping patches are joined. Default: [`Seam::MinErrorCut`].
     pub seam: Seam,
@@ -123,7 +136,7 @@ impl Default for SynthesisParams {
     fn default() -> Self {
         SynthesisParams {
             radius: DEFAULT_RADIUS,
-            search: SearchMode::Propagation(PropagationParams::default()),
+            search: SearchMode::Indexed(IndexParams::default()),
             seam: Seam::MinErrorCut,
             temporal: Some(TemporalCoherence::default()),
         }
@@ -183,6 +196,12 @@ impl Resynthesizer {
         if let SearchMode::Propagation(_) = params.search {
             // Built once per database, not inside the first frame.
             let _ = db.similar_crops();
+        }
+        if let SearchMode::Indexed(ip) = params.search {
+            let _ = db.patch_index();
+            if ip.iterations > 0 {
+                let _ = db.similar_crops();
+            }
         }
         let grid = PatchGrid::new(db.width(), db.height());
         Ok(Resynthesizer {
@@ -298,6 +317,36 @@ impl Resynthesizer {
                     pp,
                     &mut self.matches,
                 );
+            }
+            SearchMode::Indexed(ip) => {
+                index::indexed_search(
+                    &self.db,
+                    self.db.patch_index(),
+                    raw,
+                    &self.grid,
+                    r,
+                    &self.skip,
+                    self.previous.as_deref(),
+                    ip,
+                    &mut self.matches,
+                );
+                if ip.iterations > 0 {
+                    let seed = std::mem::take(&mut self.matches);
+                    propagation::propagation_search(
+                        &self.db,
+                        raw,
+                        &self.grid,
+                        r,
+                        &self.skip,
+                        Some(&seed),
+                        PropagationParams {
+                            iterations: ip.iterations,
+                            random: 0,
+                            ..PropagationParams::default()
+                        },
+                        &mut self.matches,
+                    );
+                }
             }
         }
         let mut kept = 0;

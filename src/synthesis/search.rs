@@ -47,6 +47,10 @@ pub enum SearchMode {
     /// [`super::propagation`]); approximate, with a cost independent of the
     /// database size beyond its initial shortlist.
     Propagation(super::propagation::PropagationParams),
+    /// Best-bin-first search of the database's patch index (see
+    /// [`super::index`]): exact with `max_leaves == 0`, otherwise
+    /// approximate with a bounded number of leaves per patch.
+    Indexed(super::index::IndexParams),
 }
 
 /// The winning source of one patch: database crop `image`, displaced by

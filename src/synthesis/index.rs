@@ -1,0 +1,861 @@
+//! A content index over every patch of the lip database
+//! ([`SearchMode::Indexed`](super::SearchMode::Indexed)): the search of
+//! eq. (3) without visiting the 2213 x 289 candidates of every patch.
+//!
+//! ## Design
+//! * **Codes with an exact lower bound.** Each database patch (every pixel
+//!   position of every crop, about 102M at the paper's scale) is reduced to
+//!   its 27 2x2-block sums (3x3 blocks x RGB, halved: the coordinates of the
+//!   patch in the orthonormal basis of block indicators / 2) and rotated onto
+//!   the first [`CODE_DIMS`] principal axes of that block space (PCA on a
+//!   sample of the database, a Jacobi eigen-decomposition). The basis is
+//!   orthonormal, so the squared distance between two codes is at most the
+//!   patches' SSD: a lower bound. Codes are stored as `i16` at
+//!   [`CODE_SCALE`] units per coefficient; the bound allows for the rounding
+//!   (one code unit per dimension) and a small relative margin for the f32
+//!   arithmetic, so it never exceeds the true SSD.
+//! * **Position cells.** The search window of a patch is +-R px around its
+//!   own position, so the index is bucketed by source position: cells of
+//!   [`CELL`] x [`CELL`] positions, each holding the patches of every crop
+//!   at those positions. A query's window overlaps a few cells; members
+//!   outside the window are skipped by position.
+//! * **A k-d tree per cell** over the codes (median splits on the dimension
+//!   of largest spread, leaves of [`LEAF`] members). A query searches all its
+//!   cells' trees together, best-bin-first: one priority queue ordered by the
+//!   box lower bound (Arya-Mount incremental distance), each leaf's members
+//!   bounded by their code distance and, if the bound is at most the current
+//!   best SSD, re-ranked exactly with the 108-value kernel. The search stops
+//!   when the smallest bound left exceeds the best SSD (**exact**: the
+//!   result is the brute-force minimum, ties included) or after
+//!   [`IndexParams::max_leaves`] leaves (approximate).
+//! * The previous frame's match seeds each patch's best, so that pruning
+//!   starts tight; a few propagation iterations ([`super::propagation`])
+//!   can follow. One halves the gap for about 15 % more time: the index
+//!   finds good sources, and a neighbour's source shifted by the step is
+//!   often better than what the leaf budget reached.
+//!
+//! In the approximate mode the leaves are collected first (their members
+//! prefetched, the bound limit being the seed's during that phase), then
+//! scanned; the `max_exact` members of least bound are re-ranked in
+//! increasing bound order while the bound is at most the best SSD so far.
+//! The code ranking is strong: with unlimited leaves, re-ranking only the 64
+//! least-bound candidates leaves 0.05-0.07 % of gap; what costs is finding
+//! them (the exact search visits about 1800 leaves per patch and still
+//! re-ranks only 170-320 candidates). The query is memory-bound (the first
+//! line of each leaf and the node descent miss the cache).
+//!
+//! ## Measured (paper scale: 2213 crops of 241x201, R = 8)
+//! Index: 102.4M patches, 8 dimensions, 2.19 GB (20 bytes per patch plus
+//! nodes); build (PCA, codes, 750 trees) 36-62 s on the shared 2-core
+//! machine (load average 6-9 during all these runs), about 1 s per 100
+//! crops-equivalent of work per core.
+//!
+//! `examples/synth_fast_eval.rs`, frames 0, 66, 132 of the held-out person
+//! against cached exact brute force, mouth = keep mask outside a 65 x 45 px
+//! ellipse. The machine was heavily loaded by other builds, so wall times
+//! were 2-5x the CPU time; "ms" below is the CPU time of all threads / 2,
+//! i.e. the wall time on the 2 cores when idle (median of 3 runs, cold /
+//! warm); "wall" is what was measured.
+//!
+//! | leaves / re-rank / iterations | full: ms | gap | mouth: ms | gap | mouth wall |
+//! |------------------------------|---------:|----:|----------:|----:|-----------:|
+//! | 32 / 24 / 1                  | 139 / 146 | 5.8 / 5.2 % | 31 / 31 | 6.6 / 6.5 % | 122 / 119 |
+//! | 48 / 24 / 1 (default)        | 158 / 158 | 4.6 / 4.0 % | 28 / 27 | 4.8 / 4.7 % | 220 / 184 |
+//! | 64 / 32 / 1                  | 169 / 181 | 3.7 / 3.3 % | 39 / 42 | 3.8 / 3.8 % | 150 / 134 |
+//! | 96 / 24 / 1                  | 218 / 193 | 2.8 / 2.4 % | 50 / 37 | 2.6 / 2.5 % | 102 / 76 |
+//! | 96 / 24 / 2                  | 214 / 195 | 2.2 / 2.0 % | 42 / 48 | 2.2 / 2.2 % | 108 / 120 |
+//! | 128 / 32 / 1                 | 262 / 250 | 2.1 / 1.8 % | 64 / 62 | 1.8 / 1.8 % | 204 / 197 |
+//! | 64 / 32 / 0                  | 191 / 155 | 7.8 / 7.4 % | 40 / 37 | 7.0 / 6.8 % | 79 / 76 |
+//! | unlimited (exact)            | 14 s / 11 s | 0 % | 3.4 s / 3.1 s | 0 % | |
+//!
+//! So the 2 % target under the mouth mask is met at about 60 ms per frame
+//! (128 leaves, one iteration), and at the 30 ms budget the gap is about
+//! 5 %, against 58-62 % for the propagation search at 18 ms. The exact mode
+//! is 7-9x faster than brute force (101 s). 16-dimensional codes (3.8 GB)
+//! gave 6.7 % at 64 leaves and 2.0 % at 256 without propagation, no better
+//! per unit of time; cells of 4 px and leaves of 128 members were worse.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use rayon::prelude::*;
+
+use super::lipcrops::LipCrops;
+use super::search::{PatchGrid, PatchMatch};
+use super::PATCH_SIZE;
+
+/// Dimensions of a patch code (principal axes of the 2x2-block space kept).
+pub const CODE_DIMS: usize = 8;
+
+/// Code units per unit of a block-space coefficient.
+pub const CODE_SCALE: f32 = 2.0;
+
+/// Block-space dimensions: 3x3 blocks of 2x2 px, RGB.
+const BLOCK_DIMS: usize = 27;
+
+/// Side of a position cell in px (at most 16: a member stores its position
+/// in the cell in 4 + 4 bits).
+pub const CELL: usize = 8;
+
+/// Members per k-d tree leaf (at most).
+pub const LEAF: usize = 32;
+
+/// Patches sampled per crop for the PCA.
+const PCA_SAMPLES_PER_CROP: usize = 64;
+
+/// A patch code.
+type Code = [i16; CODE_DIMS];
+
+/// Tuning of the indexed search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct IndexParams {
+    /// Leaves visited per patch at most; 0 means no limit (with
+    /// `max_exact == 0`: the exact search). Default: 48.
+    pub max_leaves: usize,
+    /// Exact distances per patch at most (candidates in increasing order
+    /// of their lower bound); 0 means no limit. Default: 24.
+    pub max_exact: usize,
+    /// Propagation iterations after the index search (neighbours' sources,
+    /// random offsets, crop jumps; [`super::propagation`]). Default: 1.
+    pub iterations: usize,
+}
+
+impl Default for IndexParams {
+    fn default() -> Self {
+        IndexParams {
+            max_leaves: 48,
+            max_exact: 24,
+            iterations: 1,
+        }
+    }
+}
+
+/// One k-d tree node. Inner: children `left`/`right`, members of `left`
+/// have `code[dim] <= split`, those of `right` `>= split`. Leaf
+/// (`dim == LEAF_MARK`): members `left..right` of the cell.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    left: u32,
+    right: u32,
+    split: i16,
+    dim: u8,
+}
+
+const LEAF_MARK: u8 = u8::MAX;
+
+/// One indexed patch: its code and `crop << 8 | ly << 4 | lx` (position
+/// within the cell), together so that a leaf is one contiguous run.
+#[derive(Debug, Clone, Copy)]
+#[repr(C)]
+struct Member {
+    code: Code,
+    id: u32,
+}
+
+/// One position cell: its tree and members (in leaf order).
+#[derive(Debug, Default)]
+struct Cell {
+    nodes: Vec<Node>,
+    members: Vec<Member>,
+}
+
+/// The content index of one [`LipCrops`] (see the module docs).
+#[derive(Debug)]
+pub struct PatchIndex {
+    width: usize,
+    height: usize,
+    count: usize,
+    cells_x: usize,
+    basis: [[f32; BLOCK_DIMS]; CODE_DIMS],
+    cells: Vec<Cell>,
+}
+
+/// The 27 halved 2x2-block sums of the patch at byte offset `start` of an
+/// image with `stride`-byte rows.
+#[inline(always)]
+fn block_features(img: &[u8], start: usize, stride: usize) -> [f32; BLOCK_DIMS] {
+    let mut f = [0f32; BLOCK_DIMS];
+    for by in 0..3 {
+        let r0 = start + 2 * by * stride;
+        let r1 = r0 + stride;
+        for bx in 0..3 {
+            for c in 0..3 {
+                let o = 6 * bx + c;
+                let s = u32::from(img[r0 + o])
+                    + u32::from(img[r0 + o + 3])
+                    + u32::from(img[r1 + o])
+                    + u32::from(img[r1 + o + 3]);
+                f[(by * 3 + bx) * 3 + c] = s as f32 * 0.5;
+            }
+        }
+    }
+    f
+}
+
+#[inline(always)]
+fn project(basis: &[[f32; BLOCK_DIMS]; CODE_DIMS], f: &[f32; BLOCK_DIMS]) -> Code {
+    let mut code = [0i16; CODE_DIMS];
+    for (k, b) in basis.iter().enumerate() {
+        let mut s = 0f32;
+        for j in 0..BLOCK_DIMS {
+            s += b[j] * f[j];
+        }
+        code[k] = (s * CODE_SCALE)
+            .round()
+            .clamp(f32::from(i16::MIN), f32::from(i16::MAX)) as i16;
+    }
+    code
+}
+
+/// Squared code distance with one unit of rounding slack per dimension
+/// (code units squared): a lower bound of `CODE_SCALE^2 x` the SSD.
+#[inline(always)]
+fn code_bound(a: &Code, b: &Code) -> u32 {
+    let mut s = 0u32;
+    for j in 0..CODE_DIMS {
+        let d = (i32::from(a[j]) - i32::from(b[j]))
+            .unsigned_abs()
+            .saturating_sub(1);
+        s += d * d;
+    }
+    s
+}
+
+/// The largest code bound that can still hide a patch of SSD `ssd` (bounds
+/// above it are pruned): `CODE_SCALE^2 x ssd` with a relative margin of
+/// 1/256 and an absolute one of 16 for the f32 rounding of the codes.
+#[inline(always)]
+fn bound_limit(ssd: u32) -> u64 {
+    let s = u64::from(ssd) * (CODE_SCALE * CODE_SCALE) as u64;
+    s + s / 256 + 16
+}
+
+/// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations:
+/// eigenvalues and the matrix whose columns are the eigenvectors.
+fn jacobi_eigen(
+    mut a: [[f64; BLOCK_DIMS]; BLOCK_DIMS],
+) -> ([f64; BLOCK_DIMS], [[f64; BLOCK_DIMS]; BLOCK_DIMS]) {
+    const N: usize = BLOCK_DIMS;
+    let mut v = [[0f64; N]; N];
+    for (i, row) in v.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for _sweep in 0..64 {
+        let off: f64 = (0..N)
+            .flat_map(|i| (0..N).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i][j] * a[i][j])
+            .sum();
+        let diag: f64 = (0..N).map(|i| a[i][i] * a[i][i]).sum();
+        if off <= 1e-24 * diag.max(1e-300) {
+            break;
+        }
+        for p in 0..N {
+            for q in p + 1..N {
+                if a[p][q].abs() <= 1e-300 {
+                    continue;
+                }
+                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for row in a.iter_mut() {
+                    let (akp, akq) = (row[p], row[q]);
+                    row[p] = c * akp - s * akq;
+                    row[q] = s * akp + c * akq;
+                }
+                for k in 0..N {
+                    let (apk, aqk) = (a[p][k], a[q][k]);
+                    a[p][k] = c * apk - s * aqk;
+                    a[q][k] = s * apk + c * aqk;
+                }
+                for row in v.iter_mut() {
+                    let (vkp, vkq) = (row[p], row[q]);
+                    row[p] = c * vkp - s * vkq;
+                    row[q] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    let mut e = [0f64; N];
+    for (i, ei) in e.iter_mut().enumerate() {
+        *ei = a[i][i];
+    }
+    (e, v)
+}
+
+/// A small deterministic generator (splitmix64).
+fn splitmix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The principal axes of the block space over a sample of `db`'s patches,
+/// largest variance first.
+fn pca_basis(db: &LipCrops) -> [[f32; BLOCK_DIMS]; CODE_DIMS] {
+    let (w, h) = (db.width(), db.height());
+    let stride = w * 3;
+    let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
+    let (sum, outer, n) = (0..db.len())
+        .into_par_iter()
+        .map(|i| {
+            let crop = db.crop(i);
+            let mut rng = i as u64 ^ 0x1DE5;
+            let mut sum = [0f64; BLOCK_DIMS];
+            let mut outer = vec![0f64; BLOCK_DIMS * BLOCK_DIMS];
+            for _ in 0..PCA_SAMPLES_PER_CROP {
+                let x = (splitmix(&mut rng) % px as u64) as usize;
+                let y = (splitmix(&mut rng) % py as u64) as usize;
+                let f = block_features(crop, (y * w + x) * 3, stride);
+                for a in 0..BLOCK_DIMS {
+                    sum[a] += f64::from(f[a]);
+                    for b in 0..BLOCK_DIMS {
+                        outer[a * BLOCK_DIMS + b] += f64::from(f[a]) * f64::from(f[b]);
+                    }
+                }
+            }
+            (sum, outer, PCA_SAMPLES_PER_CROP as f64)
+        })
+        .reduce(
+            || ([0f64; BLOCK_DIMS], vec![0f64; BLOCK_DIMS * BLOCK_DIMS], 0.0),
+            |(mut s1, mut o1, n1), (s2, o2, n2)| {
+                for (a, b) in s1.iter_mut().zip(s2) {
+                    *a += b;
+                }
+                for (a, b) in o1.iter_mut().zip(o2) {
+                    *a += b;
+                }
+                (s1, o1, n1 + n2)
+            },
+        );
+    let mut cov = [[0f64; BLOCK_DIMS]; BLOCK_DIMS];
+    for a in 0..BLOCK_DIMS {
+        for b in 0..BLOCK_DIMS {
+            cov[a][b] = outer[a * BLOCK_DIMS + b] / n - sum[a] * sum[b] / (n * n);
+        }
+    }
+    let (e, v) = jacobi_eigen(cov);
+    let mut order: Vec<usize> = (0..BLOCK_DIMS).collect();
+    order.sort_by(|&a, &b| e[b].total_cmp(&e[a]).then(a.cmp(&b)));
+    let mut basis = [[0f32; BLOCK_DIMS]; CODE_DIMS];
+    for (k, &col) in order.iter().take(CODE_DIMS).enumerate() {
+        // Re-normalise in f64 before rounding to f32.
+        let norm = (0..BLOCK_DIMS)
+            .map(|j| v[j][col] * v[j][col])
+            .sum::<f64>()
+            .sqrt();
+        for j in 0..BLOCK_DIMS {
+            basis[k][j] = (v[j][col] / norm) as f32;
+        }
+    }
+    basis
+}
+
+/// Builds the k-d tree over `codes`/`ids`; returns it and the members in
+/// leaf order.
+fn build_tree(codes: &[Code], ids: &[u32]) -> (Vec<Node>, Vec<Member>) {
+    let mut perm: Vec<u32> = (0..codes.len() as u32).collect();
+    let mut nodes = Vec::with_capacity(2 * codes.len() / LEAF + 2);
+    build_node(codes, &mut perm, 0, &mut nodes);
+    let members = perm
+        .iter()
+        .map(|&i| Member {
+            code: codes[i as usize],
+            id: ids[i as usize],
+        })
+        .collect();
+    (nodes, members)
+}
+
+/// Appends the subtree over `perm` (members at `base..` of the cell) and
+/// returns its node index.
+fn build_node(codes: &[Code], perm: &mut [u32], base: usize, nodes: &mut Vec<Node>) -> u32 {
+    let me = nodes.len() as u32;
+    nodes.push(Node {
+        left: base as u32,
+        right: (base + perm.len()) as u32,
+        split: 0,
+        dim: LEAF_MARK,
+    });
+    if perm.len() <= LEAF {
+        return me;
+    }
+    let mut lo = [i16::MAX; CODE_DIMS];
+    let mut hi = [i16::MIN; CODE_DIMS];
+    for &i in perm.iter() {
+        let c = &codes[i as usize];
+        for j in 0..CODE_DIMS {
+            lo[j] = lo[j].min(c[j]);
+            hi[j] = hi[j].max(c[j]);
+        }
+    }
+    let dim = (0..CODE_DIMS)
+        .max_by_key(|&j| (i32::from(hi[j]) - i32::from(lo[j]), Reverse(j)))
+        .expect("dims");
+    if hi[dim] == lo[dim] {
+        return me; // all codes equal: one (large) leaf
+    }
+    let mid = perm.len() / 2;
+    perm.select_nth_unstable_by_key(mid, |&i| codes[i as usize][dim]);
+    let split = codes[perm[mid] as usize][dim];
+    let (l, r) = perm.split_at_mut(mid);
+    let left = build_node(codes, l, base, nodes);
+    let right = build_node(codes, r, base + mid, nodes);
+    nodes[me as usize] = Node {
+        left,
+        right,
+        split,
+        dim: dim as u8,
+    };
+    me
+}
+
+impl PatchIndex {
+    /// Builds the index of `db` (in parallel over cells).
+    #[must_use]
+    pub fn build(db: &LipCrops) -> Self {
+        let (w, h) = (db.width(), db.height());
+        let stride = w * 3;
+        let basis = pca_basis(db);
+        let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
+        let cells_x = px.div_ceil(CELL);
+        let cells_y = py.div_ceil(CELL);
+        let cells: Vec<Cell> = (0..cells_x * cells_y)
+            .into_par_iter()
+            .map(|ci| {
+                let (cx, cy) = (ci % cells_x, ci / cells_x);
+                let xs = cx * CELL..((cx + 1) * CELL).min(px);
+                let ys = cy * CELL..((cy + 1) * CELL).min(py);
+                let per = xs.len() * ys.len();
+                let mut codes = Vec::with_capacity(per * db.len());
+                let mut ids = Vec::with_capacity(per * db.len());
+                super::kernel::run_fast(|| {
+                    for i in 0..db.len() {
+                        let crop = db.crop(i);
+                        for y in ys.clone() {
+                            for x in xs.clone() {
+                                let f = block_features(crop, (y * w + x) * 3, stride);
+                                codes.push(project(&basis, &f));
+                                ids.push(
+                                    (i as u32) << 8
+                                        | ((y - ys.start) as u32) << 4
+                                        | (x - xs.start) as u32,
+                                );
+                            }
+                        }
+                    }
+                });
+                let (nodes, members) = build_tree(&codes, &ids);
+                Cell { nodes, members }
+            })
+            .collect();
+        PatchIndex {
+            width: w,
+            height: h,
+            count: db.len(),
+            cells_x,
+            basis,
+            cells,
+        }
+    }
+
+    /// Bytes held (members and nodes).
+    #[must_use]
+    pub fn memory_bytes(&self) -> usize {
+        self.cells
+            .iter()
+            .map(|c| {
+                c.members.len() * std::mem::size_of::<Member>()
+                    + c.nodes.len() * std::mem::size_of::<Node>()
+            })
+            .sum()
+    }
+
+    /// Number of indexed patches (every position of every crop).
+    #[must_use]
+    pub fn patches(&self) -> usize {
+        self.cells.iter().map(|c| c.members.len()).sum()
+    }
+
+    /// Whether the index was built for a database of this shape.
+    #[must_use]
+    pub fn fits(&self, db: &LipCrops) -> bool {
+        (self.width, self.height, self.count) == (db.width(), db.height(), db.len())
+    }
+
+    /// The code of the patch at (x, y) of `img` (interleaved RGB).
+    fn code_of(&self, img: &[u8], x: usize, y: usize) -> Code {
+        project(
+            &self.basis,
+            &block_features(img, (y * self.width + x) * 3, self.width * 3),
+        )
+    }
+}
+
+/// A pending subtree: its bound, cell, node and per-dimension offsets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Pending {
+    bound: u32,
+    cell: u32,
+    node: u32,
+    offs: u32,
+}
+
+/// `Pending::offs` of a member (not a subtree).
+const MEMBER: u32 = u32::MAX;
+
+#[doc(hidden)]
+pub static STATS_LEAVES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+#[doc(hidden)]
+pub static STATS_EXACT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+#[doc(hidden)]
+pub static STATS_Q: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Per-thread buffers of the query.
+#[derive(Default)]
+struct QueryScratch {
+    heap: BinaryHeap<Reverse<Pending>>,
+    offs: Vec<[u16; CODE_DIMS]>,
+    /// Approximate mode: the candidates of least bound so far (max-heap).
+    top: BinaryHeap<Pending>,
+    /// Approximate mode: the leaves to scan (cell, member range).
+    leaves: Vec<(u32, u32, u32)>,
+}
+
+/// Asks for the cache lines of `members` ahead of their use.
+#[inline(always)]
+fn prefetch(members: &[Member]) {
+    super::kernel::prefetch_bytes(
+        members.as_ptr().cast::<u8>(),
+        std::mem::size_of_val(members),
+    );
+}
+
+/// Bounds the members `lo..hi` of `cell` (origin `o`) inside the window
+/// `(x0, x1, y0, y1)` against code `qc` and hands those at most `limit` to
+/// `keep`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn scan_leaf(
+    cell: &Cell,
+    lo: u32,
+    hi: u32,
+    o: (usize, usize),
+    win: (usize, usize, usize, usize),
+    qc: &Code,
+    limit: u64,
+    ci: u32,
+    mut keep: impl FnMut(Pending),
+) {
+    for (m, mem) in cell.members[lo as usize..hi as usize].iter().enumerate() {
+        let sx = o.0 + (mem.id & 15) as usize;
+        let sy = o.1 + ((mem.id >> 4) & 15) as usize;
+        let inside = sx >= win.0 && sx <= win.1 && sy >= win.2 && sy <= win.3;
+        let b = code_bound(qc, &mem.code);
+        if !inside || u64::from(b) > limit {
+            continue;
+        }
+        keep(Pending {
+            bound: b,
+            cell: ci,
+            node: lo + m as u32,
+            offs: MEMBER,
+        });
+    }
+}
+
+/// Re-ranks member candidate `c` exactly against the patch at (x, y).
+#[inline(always)]
+fn evaluate(
+    db: &LipCrops,
+    index: &PatchIndex,
+    q: &[u8; 108],
+    x: usize,
+    y: usize,
+    c: &Pending,
+    best: &mut PatchMatch,
+) {
+    let w = db.width();
+    let cell = &index.cells[c.cell as usize];
+    let id = cell.members[c.node as usize].id;
+    let (cx, cy) = (
+        c.cell as usize % index.cells_x,
+        c.cell as usize / index.cells_x,
+    );
+    let sx = cx * CELL + (id & 15) as usize;
+    let sy = cy * CELL + ((id >> 4) & 15) as usize;
+    let img = id >> 8;
+    let s = super::kernel::patch_ssd_bounded(
+        q,
+        db.crop(img as usize),
+        (sy * w + sx) * 3,
+        w * 3,
+        best.ssd,
+    );
+    let cand = PatchMatch {
+        image: img,
+        dx: (sx as isize - x as isize) as i8,
+        dy: (sy as isize - y as isize) as i8,
+        ssd: s,
+    };
+    if cand.better_than(best) {
+        *best = cand;
+    }
+}
+
+/// Searches the patch at (x, y) with query bytes `q` and code `qc` over the
+/// index, improving `best`. Returns the leaves visited.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn query(
+    db: &LipCrops,
+    index: &PatchIndex,
+    q: &[u8; 108],
+    qc: &Code,
+    x: usize,
+    y: usize,
+    radius: usize,
+    max_leaves: usize,
+    max_exact: usize,
+    best: &mut PatchMatch,
+    scratch: &mut QueryScratch,
+) -> usize {
+    let (w, h) = (db.width(), db.height());
+    let wx0 = x.saturating_sub(radius);
+    let wx1 = (x + radius).min(w - PATCH_SIZE);
+    let wy0 = y.saturating_sub(radius);
+    let wy1 = (y + radius).min(h - PATCH_SIZE);
+    scratch.heap.clear();
+    scratch.offs.clear();
+    for cy in wy0 / CELL..=wy1 / CELL {
+        for cx in wx0 / CELL..=wx1 / CELL {
+            let ci = cy * index.cells_x + cx;
+            if index.cells[ci].nodes.is_empty() {
+                continue;
+            }
+            scratch.offs.push([0; CODE_DIMS]);
+            scratch.heap.push(Reverse(Pending {
+                bound: 0,
+                cell: ci as u32,
+                node: 0,
+                offs: (scratch.offs.len() - 1) as u32,
+            }));
+        }
+    }
+    let mut leaves = 0usize;
+    let mut exact = 0usize;
+    while let Some(Reverse(top)) = scratch.heap.pop() {
+        if u64::from(top.bound) > bound_limit(best.ssd) {
+            break;
+        }
+        let cell = &index.cells[top.cell as usize];
+        if top.offs == MEMBER {
+            // A member: re-rank exactly.
+            if max_exact > 0 && exact >= max_exact {
+                break;
+            }
+            exact += 1;
+            evaluate(db, index, q, x, y, &top, best);
+            continue;
+        }
+        if max_leaves > 0 && leaves >= max_leaves {
+            break;
+        }
+        let (cx, cy) = (
+            top.cell as usize % index.cells_x,
+            top.cell as usize / index.cells_x,
+        );
+        let (ox, oy) = (cx * CELL, cy * CELL);
+        let mut node = cell.nodes[top.node as usize];
+        let bound = top.bound;
+        let offs = scratch.offs[top.offs as usize];
+        let limit = bound_limit(best.ssd);
+        // Descend to the nearer leaf, queueing the farther children.
+        while node.dim != LEAF_MARK {
+            let d = node.dim as usize;
+            let (near, far, off) = if qc[d] <= node.split {
+                let o = (i32::from(node.split) - i32::from(qc[d]) - 1).max(0) as u32;
+                (node.left, node.right, o)
+            } else {
+                let o = (i32::from(qc[d]) - i32::from(node.split) - 1).max(0) as u32;
+                (node.right, node.left, o)
+            };
+            let old = u32::from(offs[d]);
+            let fb = bound - old * old + off * off;
+            if u64::from(fb) <= limit {
+                let mut o2 = offs;
+                o2[d] = off.min(u32::from(u16::MAX)) as u16;
+                scratch.offs.push(o2);
+                scratch.heap.push(Reverse(Pending {
+                    bound: fb,
+                    cell: top.cell,
+                    node: far,
+                    offs: (scratch.offs.len() - 1) as u32,
+                }));
+            }
+            node = cell.nodes[near as usize];
+        }
+        leaves += 1;
+        if max_leaves > 0 {
+            // Approximate mode: the bound limit stays the seed's during the
+            // leaf phase, so leaves are scanned after the descent, their
+            // members prefetched meanwhile.
+            prefetch(&cell.members[node.left as usize..node.right as usize]);
+            scratch.leaves.push((top.cell, node.left, node.right));
+            continue;
+        }
+        scan_leaf(
+            cell,
+            node.left,
+            node.right,
+            (ox, oy),
+            (wx0, wx1, wy0, wy1),
+            qc,
+            limit,
+            top.cell,
+            |cand| scratch.heap.push(Reverse(cand)),
+        );
+    }
+    if max_leaves > 0 {
+        let limit = bound_limit(best.ssd);
+        let leaves_found = std::mem::take(&mut scratch.leaves);
+        for &(ci, lo, hi) in &leaves_found {
+            let cell = &index.cells[ci as usize];
+            let (cx, cy) = (ci as usize % index.cells_x, ci as usize / index.cells_x);
+            let top_heap = &mut scratch.top;
+            scan_leaf(
+                cell,
+                lo,
+                hi,
+                (cx * CELL, cy * CELL),
+                (wx0, wx1, wy0, wy1),
+                qc,
+                limit,
+                ci,
+                |cand| {
+                    if max_exact == 0 || top_heap.len() < max_exact {
+                        top_heap.push(cand);
+                    } else if cand < *top_heap.peek().expect("full") {
+                        top_heap.pop();
+                        top_heap.push(cand);
+                    }
+                },
+            );
+        }
+        scratch.leaves = leaves_found;
+        scratch.leaves.clear();
+    }
+    // Approximate mode: the kept candidates in increasing bound order.
+    if max_leaves > 0 {
+        let mut kept = std::mem::take(&mut scratch.top).into_vec();
+        kept.sort_unstable();
+        for c in &kept {
+            if u64::from(c.bound) > bound_limit(best.ssd) {
+                break;
+            }
+            exact += 1;
+            evaluate(db, index, q, x, y, c, best);
+        }
+        kept.clear();
+        scratch.top = BinaryHeap::from(kept);
+    }
+    STATS_LEAVES.fetch_add(leaves, std::sync::atomic::Ordering::Relaxed);
+    STATS_EXACT.fetch_add(exact, std::sync::atomic::Ordering::Relaxed);
+    STATS_Q.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    leaves
+}
+
+/// The indexed search; `seed` is the previous frame's field (or none).
+/// Patches with `skip[p]` get [`PatchMatch::NONE`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn indexed_search(
+    db: &LipCrops,
+    index: &PatchIndex,
+    input: &[u8],
+    grid: &PatchGrid,
+    radius: usize,
+    skip: &[bool],
+    seed: Option<&[PatchMatch]>,
+    params: IndexParams,
+    out: &mut Vec<PatchMatch>,
+) {
+    let (w, h) = (db.width(), db.height());
+    let nx = grid.xs.len();
+    let r = radius as isize;
+    out.clear();
+    out.resize(grid.len(), PatchMatch::NONE);
+    out.par_chunks_mut(nx)
+        .enumerate()
+        .for_each_init(QueryScratch::default, |scratch, (m, row)| {
+            super::kernel::run_fast(|| {
+                let mut q = [0u8; 108];
+                for (k, best) in row.iter_mut().enumerate() {
+                    let p = m * nx + k;
+                    if skip[p] {
+                        continue;
+                    }
+                    let (x, y) = (grid.xs[k], grid.ys[m]);
+                    for rr in 0..PATCH_SIZE {
+                        let s = ((y + rr) * w + x) * 3;
+                        q[rr * 18..(rr + 1) * 18].copy_from_slice(&input[s..s + 18]);
+                    }
+                    if let Some(prev) = seed {
+                        let s = prev[p];
+                        let (dx, dy) = (isize::from(s.dx), isize::from(s.dy));
+                        let (sx, sy) = (x as isize + dx, y as isize + dy);
+                        if !s.is_none()
+                            && (s.image as usize) < db.len()
+                            && dx.abs() <= r
+                            && dy.abs() <= r
+                            && sx >= 0
+                            && sy >= 0
+                            && sx as usize + PATCH_SIZE <= w
+                            && sy as usize + PATCH_SIZE <= h
+                        {
+                            let ssd = super::kernel::patch_ssd_bounded(
+                                &q,
+                                db.crop(s.image as usize),
+                                (sy as usize * w + sx as usize) * 3,
+                                w * 3,
+                                u32::MAX,
+                            );
+                            *best = PatchMatch { ssd, ..s };
+                        }
+                    }
+                    let qc = index.code_of(input, x, y);
+                    query(
+                        db,
+                        index,
+                        &q,
+                        &qc,
+                        x,
+                        y,
+                        radius,
+                        params.max_leaves,
+                        params.max_exact,
+                        best,
+                        scratch,
+                    );
+                    if best.is_none() {
+                        // The leaf budget ran out before any member inside
+                        // the window: the patch's own position in crop 0.
+                        let ssd = super::kernel::patch_ssd_bounded(
+                            &q,
+                            db.crop(0),
+                            (y * w + x) * 3,
+                            w * 3,
+                            u32::MAX,
+                        );
+                        *best = PatchMatch {
+                            image: 0,
+                            dx: 0,
+                            dy: 0,
+                            ssd,
+                        };
+                    }
+                }
+            })
+        });
+}
