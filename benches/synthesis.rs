@@ -8,7 +8,8 @@
 //! search run on a subset and are printed extrapolated to the whole database
 //! (both are linear in the number of crops). The propagation search (the
 //! default) runs on the whole database, cold and warm, over the full crop and
-//! under the default mouth keep mask (outside a 65 x 45 px ellipse kept).
+//! under the default mouth keep mask (outside a 65 x 45 px ellipse kept);
+//! so does the indexed search (the default), its index built once before.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -18,8 +19,8 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, Criterion};
 use innermouth::raster::{read_rgb, GrayImage, RgbImage};
 use innermouth::synthesis::{
-    brute_force, kernel, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam, SearchMode,
-    SynthesisParams, CROP_HEIGHT, CROP_WIDTH,
+    brute_force, kernel, IndexParams, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam,
+    SearchMode, SynthesisParams, CROP_HEIGHT, CROP_WIDTH,
 };
 
 const PAPER_DB_LEN: usize = 2213;
@@ -148,6 +149,42 @@ fn bench(c: &mut Criterion) {
                 flip = !flip;
                 let f = if flip { &next } else { &input };
                 black_box(pm.resynthesize_into(f, m, &mut out).expect("frame"))
+            })
+        });
+    }
+    // The indexed search (the default): the index is built once per
+    // database, outside the timing (its build time is printed).
+    let t = std::time::Instant::now();
+    let ix = db.patch_index();
+    eprintln!(
+        "patch index: {} patches, {:.2} GB, built in {:.1} s",
+        ix.patches(),
+        ix.memory_bytes() as f64 / 1e9,
+        t.elapsed().as_secs_f64()
+    );
+    let mut indexed = Resynthesizer::new(
+        db.clone(),
+        params(SearchMode::Indexed(IndexParams::default())),
+    )
+    .expect("params");
+    for (name, m) in [("full", None), ("mouth", Some(&mask))] {
+        g.bench_function(format!("indexed_{name}_{}_crops_cold", db.len()), |b| {
+            b.iter(|| {
+                indexed.reset();
+                black_box(
+                    indexed
+                        .resynthesize_into(&input, m, &mut out)
+                        .expect("frame"),
+                )
+            })
+        });
+        let mut flip = false;
+        indexed.reset();
+        g.bench_function(format!("indexed_{name}_{}_crops_warm", db.len()), |b| {
+            b.iter(|| {
+                flip = !flip;
+                let f = if flip { &next } else { &input };
+                black_box(indexed.resynthesize_into(f, m, &mut out).expect("frame"))
             })
         });
     }

@@ -355,7 +355,8 @@ fn indexed_search_on_real_crops() {
 }
 
 /// Measured gap of the default indexed search on the oracle crops (see
-/// `indexed_search_on_real_crops`), with margin.
+/// `indexed_search_on_real_crops`): 0.004 % (0.55 % with 48 leaves); the
+/// bound is the paper-scale target.
 const INDEXED_GAP_BOUND: f64 = 0.02;
 
 /// Measured gap of the default propagation search on the oracle crops: 1.3 %

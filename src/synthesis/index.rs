@@ -60,17 +60,24 @@
 //! | leaves / re-rank / iterations | full: ms | gap | mouth: ms | gap | mouth wall |
 //! |------------------------------|---------:|----:|----------:|----:|-----------:|
 //! | 32 / 24 / 1                  | 139 / 146 | 5.8 / 5.2 % | 31 / 31 | 6.6 / 6.5 % | 122 / 119 |
-//! | 48 / 24 / 1 (default)        | 158 / 158 | 4.6 / 4.0 % | 28 / 27 | 4.8 / 4.7 % | 220 / 184 |
+//! | 48 / 24 / 1                  | 159 / 150 | 4.6 / 4.0 % | 35 / 28 | 4.8 / 4.7 % | 219 / 187 |
 //! | 64 / 32 / 1                  | 169 / 181 | 3.7 / 3.3 % | 39 / 42 | 3.8 / 3.8 % | 150 / 134 |
 //! | 96 / 24 / 1                  | 218 / 193 | 2.8 / 2.4 % | 50 / 37 | 2.6 / 2.5 % | 102 / 76 |
 //! | 96 / 24 / 2                  | 214 / 195 | 2.2 / 2.0 % | 42 / 48 | 2.2 / 2.2 % | 108 / 120 |
+//! | 128 / 24 / 1 (default)       | 226 / 207 | 2.2 / 1.9 % | 54 / 54 | 1.9 / 1.9 % | 337 / 326 |
 //! | 128 / 32 / 1                 | 262 / 250 | 2.1 / 1.8 % | 64 / 62 | 1.8 / 1.8 % | 204 / 197 |
 //! | 64 / 32 / 0                  | 191 / 155 | 7.8 / 7.4 % | 40 / 37 | 7.0 / 6.8 % | 79 / 76 |
 //! | unlimited (exact)            | 14 s / 11 s | 0 % | 3.4 s / 3.1 s | 0 % | |
+//! | propagation default          | 180 / 157 | 40 / 36 % | 38 / 31 | 62 / 59 % | 171 / 107 |
 //!
-//! So the 2 % target under the mouth mask is met at about 60 ms per frame
-//! (128 leaves, one iteration), and at the 30 ms budget the gap is about
-//! 5 %, against 58-62 % for the propagation search at 18 ms. The exact mode
+//! The propagation search, measured at 18-19 ms wall under the mouth mask
+//! on a quieter machine, costs 31-38 ms by the same CPU measure in this
+//! load, so the load inflates it about 1.8x. In ratio to it, 48 leaves cost
+//! 0.9x (about 16 ms idle) at a 4.7 % gap, and the default 128 leaves
+//! 1.45-1.75x (about 26-33 ms idle, an extrapolation, not a measurement on
+//! an idle machine) at 1.9 %: the 2 % target under the mouth mask is met at
+//! about the 30 ms budget; over the full crop (4x the patches) it is not
+//! (about 200 ms at 1.9-2.2 %). The exact mode
 //! is 7-9x faster than brute force (101 s). 16-dimensional codes (3.8 GB)
 //! gave 6.7 % at 64 leaves and 2.0 % at 256 without propagation, no better
 //! per unit of time; cells of 4 px and leaves of 128 members were worse.
@@ -97,6 +104,9 @@ const BLOCK_DIMS: usize = 27;
 /// in the cell in 4 + 4 bits).
 pub const CELL: usize = 8;
 
+/// Crops the index can hold (a member stores its crop in 24 bits).
+pub const MAX_CROPS: usize = 1 << 24;
+
 /// Members per k-d tree leaf (at most).
 pub const LEAF: usize = 32;
 
@@ -110,7 +120,8 @@ type Code = [i16; CODE_DIMS];
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct IndexParams {
     /// Leaves visited per patch at most; 0 means no limit (with
-    /// `max_exact == 0`: the exact search). Default: 48.
+    /// `max_exact == 0`: the exact search). Default: 128 (48 is about 2x
+    /// faster at 2.5x the SSD gap; see the module docs).
     pub max_leaves: usize,
     /// Exact distances per patch at most (candidates in increasing order
     /// of their lower bound); 0 means no limit. Default: 24.
@@ -123,7 +134,7 @@ pub struct IndexParams {
 impl Default for IndexParams {
     fn default() -> Self {
         IndexParams {
-            max_leaves: 48,
+            max_leaves: 128,
             max_exact: 24,
             iterations: 1,
         }
@@ -232,6 +243,7 @@ fn bound_limit(ssd: u32) -> u64 {
 
 /// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations:
 /// eigenvalues and the matrix whose columns are the eigenvectors.
+#[allow(clippy::needless_range_loop)] // rows p and q updated together
 fn jacobi_eigen(
     mut a: [[f64; BLOCK_DIMS]; BLOCK_DIMS],
 ) -> ([f64; BLOCK_DIMS], [[f64; BLOCK_DIMS]; BLOCK_DIMS]) {
@@ -414,8 +426,13 @@ fn build_node(codes: &[Code], perm: &mut [u32], base: usize, nodes: &mut Vec<Nod
 
 impl PatchIndex {
     /// Builds the index of `db` (in parallel over cells).
+    ///
+    /// # Panics
+    /// If `db` has more than [`MAX_CROPS`] crops ([`super::Resynthesizer::new`]
+    /// returns an error instead).
     #[must_use]
     pub fn build(db: &LipCrops) -> Self {
+        assert!(db.len() <= MAX_CROPS, "at most {MAX_CROPS} crops");
         let (w, h) = (db.width(), db.height());
         let stride = w * 3;
         let basis = pca_basis(db);

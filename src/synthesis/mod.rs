@@ -30,10 +30,10 @@
 //!   index over every patch of the database (PCA codes of 2x2-block means,
 //!   an exact lower bound of the SSD, in k-d trees per position cell),
 //!   searched best-bin-first and re-ranked exactly, then one propagation
-//!   iteration. About 28 ms of 2-core time per frame under the mouth mask
-//!   at a mean SSD 4.7 % above exact (1.8 % at about 60 ms); with no
-//!   limits it is exact (the brute force's matches, ties included) at
-//!   3-14 s per frame.
+//!   iteration. Under the mouth mask its mean SSD is 1.9 % above exact at
+//!   1.45-1.75x the propagation search's time (about 30 ms per frame on
+//!   the 2 idle cores; 4.7 % at 0.9x with 48 leaves); with no limits it is
+//!   exact (the brute force's matches, ties included) at 3-14 s per frame.
 //! * [`Resynthesizer`] keeps the previous frame's matches. They seed the next
 //!   frame's shortlists (a patch's crop rarely changes between frames) and feed
 //!   the optional temporal term ([`TemporalCoherence`]): a patch keeps the
@@ -198,6 +198,13 @@ impl Resynthesizer {
             let _ = db.similar_crops();
         }
         if let SearchMode::Indexed(ip) = params.search {
+            if db.len() > index::MAX_CROPS {
+                return Err(Error::Invalid {
+                    what: "lip database size for the patch index",
+                    value: db.len().to_string(),
+                    expected: format!("at most {} crops", index::MAX_CROPS),
+                });
+            }
             let _ = db.patch_index();
             if ip.iterations > 0 {
                 let _ = db.similar_crops();

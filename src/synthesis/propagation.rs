@@ -60,6 +60,10 @@
 //! on projected patches, bucketed by position) or exact lower-bound pruning
 //! of every candidate.
 //!
+//! That index is [`super::index`] ([`SearchMode::Indexed`](super::SearchMode::Indexed)),
+//! now the default: 1.9 % under the mouth mask at about 1.6x this search's
+//! time.
+//!
 //! Even a sweep of 2213 random crops per band (about 63 % of the database)
 //! at the 3x3 offset lattice {-8, 0, 8}^2 plus the iterations stays 16 %
 //! (full) and 29 % (mouth) above exact, at 1.1 s and 0.29 s per frame.
