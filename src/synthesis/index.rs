@@ -72,12 +72,15 @@
 //!
 //! The propagation search, measured at 18-19 ms wall under the mouth mask
 //! on a quieter machine, costs 31-38 ms by the same CPU measure in this
-//! load, so the load inflates it about 1.8x. In ratio to it, 48 leaves cost
-//! 0.9x (about 16 ms idle) at a 4.7 % gap, and the default 128 leaves
-//! 1.45-1.75x (about 26-33 ms idle, an extrapolation, not a measurement on
-//! an idle machine) at 1.9 %: the 2 % target under the mouth mask is met at
-//! about the 30 ms budget; over the full crop (4x the patches) it is not
-//! (about 200 ms at 1.9-2.2 %). The exact mode
+//! load. In ratio to it, 48 leaves cost 0.9x at a 4.7 % gap and the default
+//! 128 leaves 1.45-1.75x at 1.9 %; criterion (`benches/synthesis.rs`, same
+//! loaded machine, one run: propagation mouth 56 / 55 ms cold / warm,
+//! indexed 150 / 141 ms, full crop 622 / 599 ms) puts the default at 2.6x.
+//! Extrapolated to the quiet machine the default is thus 26-50 ms per frame
+//! under the mouth mask: the 2 % target is met, the 30 ms budget only
+//! perhaps (not measured on an idle machine); 48 leaves stay within it at
+//! a 4.7 % gap. Over the full crop (4x the patches) neither is met (about
+//! 200 ms of 2-core time at 1.9-2.2 %). The exact mode
 //! is 7-9x faster than brute force (101 s). 16-dimensional codes (3.8 GB)
 //! gave 6.7 % at 64 leaves and 2.0 % at 256 without propagation, no better
 //! per unit of time; cells of 4 px and leaves of 128 members were worse.

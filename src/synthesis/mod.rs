@@ -31,9 +31,10 @@
 //!   an exact lower bound of the SSD, in k-d trees per position cell),
 //!   searched best-bin-first and re-ranked exactly, then one propagation
 //!   iteration. Under the mouth mask its mean SSD is 1.9 % above exact at
-//!   1.45-1.75x the propagation search's time (about 30 ms per frame on
-//!   the 2 idle cores; 4.7 % at 0.9x with 48 leaves); with no limits it is
-//!   exact (the brute force's matches, ties included) at 3-14 s per frame.
+//!   1.5-2.6x the propagation search's time (an estimated 26-50 ms per
+//!   frame on the 2 idle cores; 4.7 % at 0.9x with 48 leaves); with no
+//!   limits it is exact (the brute force's matches, ties included) at
+//!   3-14 s per frame.
 //! * [`Resynthesizer`] keeps the previous frame's matches. They seed the next
 //!   frame's shortlists (a patch's crop rarely changes between frames) and feed
 //!   the optional temporal term ([`TemporalCoherence`]): a patch keeps the

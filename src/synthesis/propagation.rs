@@ -61,7 +61,7 @@
 //! of every candidate.
 //!
 //! That index is [`super::index`] ([`SearchMode::Indexed`](super::SearchMode::Indexed)),
-//! now the default: 1.9 % under the mouth mask at about 1.6x this search's
+//! now the default: 1.9 % under the mouth mask at 1.5-2.6x this search's
 //! time.
 //!
 //! Even a sweep of 2213 random crops per band (about 63 % of the database)
