@@ -404,3 +404,48 @@ proptest! {
         if a <= bound { prop_assert_eq!(a, exact); } else { prop_assert!(exact > bound); }
     }
 }
+
+/// The temporal term with the indexed search (seeded by the previous
+/// frame): with unbounded slack the second frame keeps every source of the
+/// first; with the default slack some are kept and the rest re-searched.
+#[test]
+fn temporal_term_with_indexed_search() {
+    let Some(mut crops) = real_crops() else {
+        return;
+    };
+    let a = crops.remove(0);
+    let b = crops.remove(0);
+    let db = Arc::new(LipCrops::from_images(crops).expect("db"));
+    let sticky = SynthesisParams {
+        radius: 8,
+        search: SearchMode::Indexed(IndexParams::default()),
+        seam: Seam::MinErrorCut,
+        temporal: Some(TemporalCoherence {
+            relative: 1e9,
+            absolute: u32::MAX / 2,
+        }),
+    };
+    let mut r = Resynthesizer::new(db.clone(), sticky).expect("params");
+    r.resynthesize(&a, None).expect("frame");
+    let first = r.matches().to_vec();
+    let stats = r
+        .resynthesize_into(&b, None, &mut RgbImage::new(1, 1))
+        .expect("frame");
+    assert!(stats.kept_from_previous > 0);
+    for (m, q) in r.matches().iter().zip(&first) {
+        assert_eq!((m.image, m.dx, m.dy), (q.image, q.dx, q.dy));
+    }
+    let mut d = Resynthesizer::new(
+        db,
+        SynthesisParams {
+            temporal: Some(TemporalCoherence::default()),
+            ..sticky
+        },
+    )
+    .expect("params");
+    d.resynthesize(&a, None).expect("frame");
+    let stats = d
+        .resynthesize_into(&b, None, &mut RgbImage::new(1, 1))
+        .expect("frame");
+    assert!(stats.kept_from_previous > 0 && stats.kept_from_previous < stats.patches);
+}
