@@ -317,13 +317,31 @@ impl FrameRenderer {
     }
 
     /// Draws [`Cavity::Shaded`] into the crop under the soft `inner` mask.
-    fn shaded_cavity(&mut self, inner: &GrayImage, darkening: f32) -> Result<()> {
-        let (w, h) = inner.dimensions();
-        let region = mask::morph(inner, CAVITY_REACH);
-        if mask::count(&region) == 0 || mask::count(&region) == (w * h) as usize {
+    fn shaded_cavity(&mut self, inner_full: &GrayImage, darkening: f32) -> Result<()> {
+        // Work on the inner polygon's bounding box grown by the reach and a
+        // boundary pixel: the harmonic fill depends only on the region and
+        // the pixels around it, and the box is a tenth of the crop.
+        let (fw, fh) = inner_full.dimensions();
+        let mut bbox: Option<(u32, u32, u32, u32)> = None;
+        for (x, y, p) in inner_full.enumerate_pixels() {
+            if p.0[0] > 0 {
+                let b = bbox.get_or_insert((x, y, x, y));
+                *b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
+            }
+        }
+        let Some((x0, y0, x1, y1)) = bbox else {
+            return Ok(());
+        };
+        let m = CAVITY_REACH as u32 + 2;
+        let (x0, y0) = (x0.saturating_sub(m), y0.saturating_sub(m));
+        let (x1, y1) = ((x1 + m).min(fw - 1), (y1 + m).min(fh - 1));
+        let (w, h) = (x1 - x0 + 1, y1 - y0 + 1);
+        let inner = image::imageops::crop_imm(inner_full, x0, y0, w, h).to_image();
+        let region = mask::morph(&inner, CAVITY_REACH);
+        if mask::count(&region) == (w * h) as usize {
             return Ok(());
         }
-        self.cavity.clone_from(&self.crop);
+        self.cavity = image::imageops::crop_imm(&self.crop, x0, y0, w, h).to_image();
         if self.grey.dimensions() != (w, h) {
             self.grey = RgbImage::from_pixel(w, h, Rgb([128, 128, 128]));
         }
@@ -338,21 +356,17 @@ impl FrameRenderer {
         // landmarks of a poor animation's dark mouth (or of an emptied
         // real one) often sit inside the dark area's edge, and a dark ring
         // left between the fill and the lips reads as a thick lip line.
-        for (i, ((d, c), m)) in self
-            .crop
-            .pixels_mut()
-            .zip(self.cavity.pixels())
-            .zip(inner.pixels())
-            .enumerate()
-        {
+        for (i, (c, mk)) in self.cavity.pixels().zip(inner.pixels()).enumerate() {
             let a = if self.depth[i] > 0 {
                 1.0
             } else {
-                m.0[0] as f32 / 255.0
+                mk.0[0] as f32 / 255.0
             };
             if a == 0.0 {
                 continue;
             }
+            let (x, y) = (x0 + (i as u32 % w), y0 + (i as u32 / w));
+            let d = self.crop.get_pixel_mut(x, y);
             let shade = 1.0 - darkening * (self.depth[i] as f32 / full).min(1.0);
             for k in 0..3 {
                 let v = c.0[k] as f32 * shade;

@@ -28,6 +28,9 @@
 //!   when the smallest bound left exceeds the best SSD (**exact**: the
 //!   result is the brute-force minimum, ties included) or after
 //!   [`IndexParams::max_leaves`] leaves (approximate).
+//! * **Cells are built on first use** ([`PatchIndex::lazy`], what
+//!   [`LipCrops::patch_index`] makes): the filter searches only the cells
+//!   around the mouth, so it pays for a fraction of the full index below.
 //! * The previous frame's match seeds each patch's best, so that pruning
 //!   starts tight; a few propagation iterations ([`super::propagation`])
 //!   can follow. One halves the gap for about 15 % more time: the index
@@ -87,6 +90,7 @@
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
+use std::sync::OnceLock;
 
 use rayon::prelude::*;
 
@@ -181,7 +185,10 @@ pub struct PatchIndex {
     count: usize,
     cells_x: usize,
     basis: [[f32; BLOCK_DIMS]; CODE_DIMS],
-    cells: Vec<Cell>,
+    /// Built on first use: the filter only searches the cells around the
+    /// mouth, a fifth to a quarter of the crop, so a lazily built index
+    /// costs that fraction of the time and memory of a full one.
+    cells: Vec<OnceLock<Cell>>,
 }
 
 /// The 27 halved 2x2-block sums of the patch at byte offset `start` of an
@@ -435,57 +442,82 @@ impl PatchIndex {
     /// returns an error instead).
     #[must_use]
     pub fn build(db: &LipCrops) -> Self {
+        let index = Self::lazy(db);
+        (0..index.cells.len()).into_par_iter().for_each(|ci| {
+            let _ = index.cell(db, ci);
+        });
+        index
+    }
+
+    /// The index of `db` with its PCA basis computed and every cell left to
+    /// be built on first use ([`PatchIndex::build`] builds them all).
+    ///
+    /// # Panics
+    /// If `db` has more than [`MAX_CROPS`] crops.
+    #[must_use]
+    pub fn lazy(db: &LipCrops) -> Self {
         assert!(db.len() <= MAX_CROPS, "at most {MAX_CROPS} crops");
         let (w, h) = (db.width(), db.height());
-        let stride = w * 3;
         let basis = pca_basis(db);
         let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
         let cells_x = px.div_ceil(CELL);
         let cells_y = py.div_ceil(CELL);
-        let cells: Vec<Cell> = (0..cells_x * cells_y)
-            .into_par_iter()
-            .map(|ci| {
-                let (cx, cy) = (ci % cells_x, ci / cells_x);
-                let xs = cx * CELL..((cx + 1) * CELL).min(px);
-                let ys = cy * CELL..((cy + 1) * CELL).min(py);
-                let per = xs.len() * ys.len();
-                let mut codes = Vec::with_capacity(per * db.len());
-                let mut ids = Vec::with_capacity(per * db.len());
-                super::kernel::run_fast(|| {
-                    for i in 0..db.len() {
-                        let crop = db.crop(i);
-                        for y in ys.clone() {
-                            for x in xs.clone() {
-                                let f = block_features(crop, (y * w + x) * 3, stride);
-                                codes.push(project(&basis, &f));
-                                ids.push(
-                                    (i as u32) << 8
-                                        | ((y - ys.start) as u32) << 4
-                                        | (x - xs.start) as u32,
-                                );
-                            }
-                        }
-                    }
-                });
-                let (nodes, members) = build_tree(&codes, &ids);
-                Cell { nodes, members }
-            })
-            .collect();
         PatchIndex {
             width: w,
             height: h,
             count: db.len(),
             cells_x,
             basis,
-            cells,
+            cells: (0..cells_x * cells_y).map(|_| OnceLock::new()).collect(),
         }
     }
 
-    /// Bytes held (members and nodes).
+    /// Cell `ci`, built now if it was not yet. `db` must be the database
+    /// the index was made for.
+    fn cell(&self, db: &LipCrops, ci: usize) -> &Cell {
+        self.cells[ci].get_or_init(|| {
+            let (w, h) = (self.width, self.height);
+            let stride = w * 3;
+            let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
+            let (cx, cy) = (ci % self.cells_x, ci / self.cells_x);
+            let xs = cx * CELL..((cx + 1) * CELL).min(px);
+            let ys = cy * CELL..((cy + 1) * CELL).min(py);
+            let per = xs.len() * ys.len();
+            let mut codes = Vec::with_capacity(per * db.len());
+            let mut ids = Vec::with_capacity(per * db.len());
+            super::kernel::run_fast(|| {
+                for i in 0..db.len() {
+                    let crop = db.crop(i);
+                    for y in ys.clone() {
+                        for x in xs.clone() {
+                            let f = block_features(crop, (y * w + x) * 3, stride);
+                            codes.push(project(&self.basis, &f));
+                            ids.push(
+                                (i as u32) << 8
+                                    | ((y - ys.start) as u32) << 4
+                                    | (x - xs.start) as u32,
+                            );
+                        }
+                    }
+                }
+            });
+            let (nodes, members) = build_tree(&codes, &ids);
+            Cell { nodes, members }
+        })
+    }
+
+    /// Cells built so far.
+    #[must_use]
+    pub fn built_cells(&self) -> usize {
+        self.cells.iter().filter(|c| c.get().is_some()).count()
+    }
+
+    /// Bytes held (members and nodes of the cells built so far).
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
         self.cells
             .iter()
+            .filter_map(OnceLock::get)
             .map(|c| {
                 c.members.len() * std::mem::size_of::<Member>()
                     + c.nodes.len() * std::mem::size_of::<Node>()
@@ -493,10 +525,15 @@ impl PatchIndex {
             .sum()
     }
 
-    /// Number of indexed patches (every position of every crop).
+    /// Number of indexed patches (every position of every crop, in the
+    /// cells built so far).
     #[must_use]
     pub fn patches(&self) -> usize {
-        self.cells.iter().map(|c| c.members.len()).sum()
+        self.cells
+            .iter()
+            .filter_map(OnceLock::get)
+            .map(|c| c.members.len())
+            .sum()
     }
 
     /// Whether the index was built for a database of this shape.
@@ -598,7 +635,7 @@ fn evaluate(
     best: &mut PatchMatch,
 ) {
     let w = db.width();
-    let cell = &index.cells[c.cell as usize];
+    let cell = index.cell(db, c.cell as usize);
     let id = cell.members[c.node as usize].id;
     let (cx, cy) = (
         c.cell as usize % index.cells_x,
@@ -652,7 +689,7 @@ fn query(
     for cy in wy0 / CELL..=wy1 / CELL {
         for cx in wx0 / CELL..=wx1 / CELL {
             let ci = cy * index.cells_x + cx;
-            if index.cells[ci].nodes.is_empty() {
+            if index.cell(db, ci).nodes.is_empty() {
                 continue;
             }
             scratch.offs.push([0; CODE_DIMS]);
@@ -670,7 +707,7 @@ fn query(
         if u64::from(top.bound) > bound_limit(best.ssd) {
             break;
         }
-        let cell = &index.cells[top.cell as usize];
+        let cell = index.cell(db, top.cell as usize);
         if top.offs == MEMBER {
             // A member: re-rank exactly.
             if max_exact > 0 && exact >= max_exact {
@@ -742,7 +779,7 @@ fn query(
         let limit = bound_limit(best.ssd);
         let leaves_found = std::mem::take(&mut scratch.leaves);
         for &(ci, lo, hi) in &leaves_found {
-            let cell = &index.cells[ci as usize];
+            let cell = index.cell(db, ci as usize);
             let (cx, cy) = (ci as usize % index.cells_x, ci as usize / index.cells_x);
             let top_heap = &mut scratch.top;
             scan_leaf(

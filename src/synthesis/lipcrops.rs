@@ -222,11 +222,12 @@ impl LipCrops {
             .get_or_init(|| super::propagation::CropGraph::build(self))
     }
 
-    /// The content index over every patch of the database (built on first
-    /// use, in parallel, and kept; see [`super::index`] for its cost).
+    /// The content index over every patch of the database (made on first
+    /// use and kept; each position cell is built when a search first needs
+    /// it; see [`super::index`] for the cost of a full one).
     pub fn patch_index(&self) -> &Arc<super::index::PatchIndex> {
         self.index
-            .get_or_init(|| Arc::new(super::index::PatchIndex::build(self)))
+            .get_or_init(|| Arc::new(super::index::PatchIndex::lazy(self)))
     }
 
     /// Width and height of the coarse (3x3-cell mean) images.

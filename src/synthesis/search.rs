@@ -53,6 +53,41 @@ pub enum SearchMode {
     Indexed(super::index::IndexParams),
 }
 
+impl SearchMode {
+    /// The named searches a user can pick: `indexed` (the default: within
+    /// about 2 % of exact), `quick` (the index with 48 leaves: about 5 %,
+    /// faster), `propagation` (PatchMatch: far from exact, no index to
+    /// build) and `exact` (the exact index search; seconds per frame).
+    pub const NAMES: [&'static str; 4] = ["indexed", "quick", "propagation", "exact"];
+
+    /// The search called `name` (see [`SearchMode::NAMES`]).
+    pub fn from_name(name: &str) -> crate::Result<SearchMode> {
+        use super::index::IndexParams;
+        Ok(match name {
+            "indexed" => SearchMode::Indexed(IndexParams::default()),
+            "quick" => SearchMode::Indexed(IndexParams {
+                max_leaves: 48,
+                ..IndexParams::default()
+            }),
+            "propagation" => {
+                SearchMode::Propagation(super::propagation::PropagationParams::default())
+            }
+            "exact" => SearchMode::Indexed(IndexParams {
+                max_leaves: 0,
+                max_exact: 0,
+                iterations: 0,
+            }),
+            _ => {
+                return Err(crate::Error::Invalid {
+                    what: "patch search",
+                    value: name.to_string(),
+                    expected: SearchMode::NAMES.join(", "),
+                })
+            }
+        })
+    }
+}
+
 /// The winning source of one patch: database crop `image`, displaced by
 /// (`dx`, `dy`) from the patch's own position, at `ssd` (eq. 3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

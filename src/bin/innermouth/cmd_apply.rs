@@ -59,6 +59,11 @@ pub struct ApplyArgs {
     /// filter: minimum-error seams, temporal coherence, boundary smoothing).
     #[arg(long, default_value = "default")]
     pub preset: String,
+    /// The lip-database patch search: indexed (within about 2 % of exact),
+    /// quick (about 5 %, faster), propagation (no index, far from exact),
+    /// exact (seconds per frame).
+    #[arg(long, default_value = "indexed")]
+    pub search: String,
     /// Write each frame's layers and landmarks as PNG into this folder.
     #[arg(long)]
     pub debug: Option<PathBuf>,
@@ -72,6 +77,8 @@ pub struct ApplyArgs {
 
 pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
     let preset = Preset::from_name(&a.preset)?;
+    let mut render = preset.render_config();
+    render.synthesis.search = innermouth::synthesis::SearchMode::from_name(&a.search)?;
     let style = TongueStyle {
         brightness: a.tongue_brightness,
         ..TongueStyle::default()
@@ -89,7 +96,7 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         out: a.out.clone(),
         side_by_side: a.side_by_side,
         model: a.model,
-        render: preset.render_config(),
+        render,
         tracker: TrackerConfig::default(),
         tongue_style: style,
         tongue_hue: a.tongue_hue,
