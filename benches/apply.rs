@@ -4,7 +4,10 @@
 //! of about 2200 crops (2281: four other HDTF clips, three LivePortrait,
 //! three video-retalking and one StyleTalk clip, none of the clip's person),
 //! Poisson blend and H.264 encode. Target: at least 25 frames/s, i.e. at
-//! most 8 s per run of 200 frames.
+//! most 8 s per run of 200 frames. Cases: the default (indexed patch
+//! search), the paper preset, and the default with the propagation search.
+//! Each run includes its set-up (teeth database from the photo, skull
+//! anchors, lip database, patch index cells), as a user's run does.
 //!
 //! The lip database is built once into Cargo's target tmp dir and reused.
 //! Needs `../shared/data` (skips with a message when absent).
@@ -16,6 +19,7 @@ use innermouth::db::lips::{build_lip_db, LipBuildOptions, LipSource};
 use innermouth::face::{DlibLandmarks, TrackerConfig};
 use innermouth::pipeline::apply::{self, ApplyJob};
 use innermouth::pipeline::render::Preset;
+use innermouth::synthesis::SearchMode;
 use innermouth::timing::Format;
 use innermouth::tongue::procedural::TongueStyle;
 
@@ -93,14 +97,20 @@ fn bench_apply(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut g = c.benchmark_group("apply_512x512_200_frames_2281_crops");
     g.sample_size(10);
-    for preset in [Preset::Improved, Preset::Paper] {
-        let j = job(
+    let cases = [
+        ("default", Preset::Improved, "indexed"),
+        ("paper", Preset::Paper, "indexed"),
+        ("default_propagation", Preset::Improved, "propagation"),
+    ];
+    for (name, preset, search) in cases {
+        let mut j = job(
             talking.join("hdtf_rd_radio2.mp4"),
             teeth.clone(),
             lips.clone(),
-            dir.path().join(format!("{}.mp4", preset.name())),
+            dir.path().join(format!("{name}.mp4")),
             preset,
         );
+        j.render.synthesis.search = SearchMode::from_name(search).expect("search");
         let r = apply::run(&j, &mut |_| {}).expect("apply");
         let per_frame: Vec<String> = r
             .times
@@ -108,8 +118,8 @@ fn bench_apply(c: &mut Criterion) {
             .iter()
             .map(|(n, s)| format!("{n} {:.1}", s * 1e3 / r.frames as f64))
             .collect();
-        eprintln!("{}: ms per frame: {}", preset.name(), per_frame.join(", "));
-        g.bench_function(preset.name(), |b| {
+        eprintln!("{name}: ms per frame: {}", per_frame.join(", "));
+        g.bench_function(name, |b| {
             b.iter(|| apply::run(&j, &mut |_| {}).expect("apply").frames)
         });
     }
