@@ -202,6 +202,9 @@ pub struct EvalJob {
     pub sheet_rows: usize,
     /// The landmark model.
     pub model: Option<PathBuf>,
+    /// Tracking of the emptied frames for the filter methods (e.g. with
+    /// One-Euro smoothing); the real frames are always tracked unsmoothed.
+    pub filter_tracker: TrackerConfig,
     /// Stops the job between frames when set.
     pub cancel: Option<CancelFlag>,
 }
@@ -718,10 +721,21 @@ pub fn run(job: &EvalJob, progress: &mut dyn FnMut(usize, Progress)) -> Result<E
         DlibLandmarks::new(job.model.as_deref())?,
         TrackerConfig::default(),
     );
+    let mut filter_tracker = FaceTracker::new(
+        DlibLandmarks::new(job.model.as_deref())?,
+        job.filter_tracker.clone(),
+    );
     let mut clips = Vec::new();
     let mut tiles: Vec<Vec<RgbImage>> = Vec::new();
     for (ci, clip) in job.clips.iter().enumerate() {
-        let (report, rows) = run_clip(job, ci, clip, lip_db.as_ref(), &mut tracker, progress)?;
+        let (report, rows) = run_clip(
+            job,
+            ci,
+            clip,
+            lip_db.as_ref(),
+            (&mut tracker, &mut filter_tracker),
+            progress,
+        )?;
         clips.push(report);
         tiles.extend(rows);
     }
@@ -767,10 +781,14 @@ fn run_clip(
     ci: usize,
     clip: &EvalClip,
     lip_db: Option<&Database>,
-    tracker: &mut FaceTracker<DlibLandmarks>,
+    (tracker, filter_tracker): (
+        &mut FaceTracker<DlibLandmarks>,
+        &mut FaceTracker<DlibLandmarks>,
+    ),
     progress: &mut dyn FnMut(usize, Progress),
 ) -> Result<(ClipReport, Vec<Vec<RgbImage>>)> {
     let cancel = job.cancel.as_ref();
+    filter_tracker.reset();
     let sc = scan(clip, job.max_frames, tracker, cancel)?;
     let mut notes = Vec::new();
     let bx = MouthBox::of_clip(&sc.lms, sc.width, sc.height);
@@ -858,7 +876,7 @@ fn run_clip(
                 }
                 a.temporal.break_sequence();
             }
-            tracker.reset();
+            filter_tracker.reset();
             continue;
         };
         frames += 1;
@@ -878,7 +896,7 @@ fn run_clip(
         let lm_filter = if needs_filter {
             match job.landmarks {
                 LandmarkSource::Real => Some(lm),
-                LandmarkSource::Emptied => tracker.next_frame(&e).map(|f| f.face.landmarks),
+                LandmarkSource::Emptied => filter_tracker.next_frame(&e).map(|f| f.face.landmarks),
             }
         } else {
             None

@@ -67,6 +67,10 @@ pub struct ApplyArgs {
     /// Write each frame's layers and landmarks as PNG into this folder.
     #[arg(long)]
     pub debug: Option<PathBuf>,
+    /// Smooth the landmarks over time (One-Euro filter): less jitter of
+    /// teeth and blend region, a little lag.
+    #[arg(long)]
+    pub smooth: bool,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -97,7 +101,12 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         side_by_side: a.side_by_side,
         model: a.model,
         render,
-        tracker: TrackerConfig::default(),
+        tracker: TrackerConfig {
+            smoothing: a
+                .smooth
+                .then(innermouth::face::smooth::OneEuroParams::default),
+            ..TrackerConfig::default()
+        },
         tongue_style: style,
         tongue_hue: a.tongue_hue,
         debug: a.debug,

@@ -46,6 +46,9 @@ pub struct EvalArgs {
     /// The output folder: eval.json, eval.md, sheet.png.
     #[arg(long)]
     pub out: PathBuf,
+    /// Smooth the filter's landmarks over time (One-Euro), as `apply --smooth`.
+    #[arg(long)]
+    pub smooth: bool,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -98,6 +101,12 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         teeth_every: a.teeth_every.max(1),
         sheet_rows: a.sheet_rows,
         model: a.model,
+        filter_tracker: innermouth::face::TrackerConfig {
+            smoothing: a
+                .smooth
+                .then(innermouth::face::smooth::OneEuroParams::default),
+            ..innermouth::face::TrackerConfig::default()
+        },
         cancel: Some(crate::cancel::flag()),
     };
     let started = std::time::Instant::now();
