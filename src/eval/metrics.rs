@@ -214,10 +214,11 @@ impl TemporalError {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn noise(w: u32, h: u32, seed: u32) -> RgbImage {
+    /// A reproducible noise image (xorshift) for the tests.
+    pub(crate) fn noise(w: u32, h: u32, seed: u32) -> RgbImage {
         let mut s = seed.wrapping_mul(2654435761).max(1);
         RgbImage::from_fn(w, h, |_, _| {
             let mut c = [0u8; 3];

@@ -67,6 +67,7 @@ use crate::pipeline::tongue_source::TongueSource;
 use crate::pipeline::{check_cancel, CancelFlag, Progress};
 use crate::raster::{write_png, GrayImage, Point, RgbImage};
 use crate::teeth::accuracy::segment_frame;
+use crate::teeth::place::AnchorSource;
 use crate::teeth::{self, place, MouthClass, MouthSegmentation, SkullAnchors, TeethDb};
 use crate::teeth::{TeethDbConfig, TeethPlacer};
 use crate::video::{self, FrameRate};
@@ -611,24 +612,14 @@ fn anchors(
     notes: &mut Vec<String>,
 ) -> Option<SkullAnchors> {
     let lms = &lms[..lms.len().min(REFERENCE_WINDOW)];
-    let openings: Vec<Option<f32>> = lms
-        .iter()
-        .map(|l| l.as_ref().map(place::normalized_opening))
-        .collect();
-    let closed: Vec<Landmarks> = place::closed_frames(&openings, 1.0)
-        .into_iter()
-        .filter_map(|f| lms[f])
-        .collect();
-    if let Some(a) = SkullAnchors::from_closed_frames(&closed, db.geometry()) {
-        notes.push(format!(
-            "teeth anchored at the median of {} closed-mouth frames",
-            closed.len()
-        ));
-        return Some(a);
-    }
-    let f = place::find_closed_frame(&openings, 5)?;
-    notes.push(format!("teeth anchored at frame {f}"));
-    Some(SkullAnchors::from_closed_mouth(&lms[f]?, db.geometry()))
+    let (a, source) = SkullAnchors::from_clip(lms, db.geometry())?;
+    notes.push(match source {
+        AnchorSource::Median(n) => {
+            format!("teeth anchored at the median of {n} closed-mouth frames")
+        }
+        AnchorSource::Frame(f) => format!("teeth anchored at frame {f}"),
+    });
+    Some(a)
 }
 
 fn teeth_db(
@@ -1009,6 +1000,7 @@ fn run_clip(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::metrics::tests::noise;
 
     #[test]
     fn method_names_round_trip_and_lists_parse() {
@@ -1046,20 +1038,6 @@ mod tests {
             pts[60 + k] = ring(30.0, open / 2.0, k, 8);
         }
         Landmarks(pts)
-    }
-
-    fn noise(w: u32, h: u32, seed: u32) -> RgbImage {
-        let mut s = seed.wrapping_mul(2654435761).max(1);
-        RgbImage::from_fn(w, h, |_, _| {
-            let mut c = [0u8; 3];
-            for v in &mut c {
-                s ^= s << 13;
-                s ^= s >> 17;
-                s ^= s << 5;
-                *v = (s % 256) as u8;
-            }
-            image::Rgb(c)
-        })
     }
 
     #[test]

@@ -27,7 +27,8 @@ use crate::face::{DlibLandmarks, FaceTracker, Landmarks, TrackerConfig};
 use crate::output::ensure_not_input;
 use crate::raster::RgbImage;
 use crate::synthesis::LipCrops;
-use crate::teeth::{self, place, SkullAnchors, TeethDb, TeethPlacer};
+use crate::teeth::place::AnchorSource;
+use crate::teeth::{self, SkullAnchors, TeethDb, TeethPlacer};
 use crate::timing::{self, Format};
 use crate::tongue::TonguePlan;
 use crate::video::{self, frame_dir, FrameRate, FrameSink};
@@ -180,25 +181,19 @@ fn teeth_anchors(
         notes.push(format!("teeth reference: frame {f} (given)"));
         return Ok(SkullAnchors::from_closed_mouth(&lm, db.geometry()));
     }
-    let openings: Vec<Option<f32>> = lms
-        .iter()
-        .map(|l| l.as_ref().map(place::normalized_opening))
-        .collect();
-    let closed: Vec<Landmarks> = place::closed_frames(&openings, 1.0)
-        .into_iter()
-        .filter_map(|f| lms[f])
-        .collect();
-    if let Some(a) = SkullAnchors::from_closed_frames(&closed, db.geometry()) {
-        notes.push(format!(
-            "teeth reference: median of {} closed-mouth frames",
-            closed.len()
-        ));
-        return Ok(a);
+    match SkullAnchors::from_clip(&lms, db.geometry()) {
+        Some((a, AnchorSource::Median(n))) => {
+            notes.push(format!(
+                "teeth reference: median of {n} closed-mouth frames"
+            ));
+            Ok(a)
+        }
+        Some((a, AnchorSource::Frame(f))) => {
+            notes.push(format!("teeth reference: frame {f}"));
+            Ok(a)
+        }
+        None => Err(no_face()),
     }
-    let f = place::find_closed_frame(&openings, 5).ok_or_else(no_face)?;
-    let lm = lms[f].ok_or_else(no_face)?;
-    notes.push(format!("teeth reference: frame {f}"));
-    Ok(SkullAnchors::from_closed_mouth(&lm, db.geometry()))
 }
 
 /// The RGB crops of a lip database as a contiguous [`LipCrops`] view,

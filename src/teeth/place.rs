@@ -122,6 +122,33 @@ impl SkullAnchors {
         })
     }
 
+    /// The anchors of a clip from its frames' landmarks (None: no face):
+    /// the median over every frame within 1 px of the smallest normalised
+    /// opening, else the most closed frame of a 5-frame window. Returns the
+    /// anchors and where they came from.
+    #[must_use]
+    pub fn from_clip(
+        lms: &[Option<Landmarks>],
+        geometry: MouthGeometry,
+    ) -> Option<(Self, AnchorSource)> {
+        let openings: Vec<Option<f32>> = lms
+            .iter()
+            .map(|l| l.as_ref().map(normalized_opening))
+            .collect();
+        let closed: Vec<Landmarks> = closed_frames(&openings, 1.0)
+            .into_iter()
+            .filter_map(|f| lms[f])
+            .collect();
+        if let Some(a) = Self::from_closed_frames(&closed, geometry) {
+            return Some((a, AnchorSource::Median(closed.len())));
+        }
+        let f = find_closed_frame(&openings, 5)?;
+        Some((
+            Self::from_closed_mouth(&lms[f]?, geometry),
+            AnchorSource::Frame(f),
+        ))
+    }
+
     /// The anchors of a reference frame whose teeth edges were measured
     /// (`upper`, `lower` in that frame's crop coordinates, e.g. by
     /// [`super::segment::segment_mouth`]).
@@ -223,6 +250,15 @@ pub struct PlacedTeeth {
     pub db_opening: f32,
     /// The predicted edges, in the frame's crop coordinates.
     pub edges: TeethEdges,
+}
+
+/// Where [`SkullAnchors::from_clip`] took the anchors from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AnchorSource {
+    /// The median over this many closed-mouth frames.
+    Median(usize),
+    /// This one closed-mouth frame.
+    Frame(usize),
 }
 
 /// Places a database's teeth frame after frame.
