@@ -6,8 +6,8 @@ use std::sync::Arc;
 
 use innermouth::raster::{GrayImage, RgbImage};
 use innermouth::synthesis::{
-    brute_force, IndexParams, LipCrops, PatchGrid, PropagationParams, Resynthesizer, Seam,
-    SearchMode, SynthesisParams,
+    brute_force, IndexParams, LipCrops, PatchGrid, PatchMatch, PropagationParams, Resynthesizer,
+    Seam, SearchMode, SynthesisParams,
 };
 use proptest::prelude::*;
 
@@ -35,6 +35,39 @@ fn db_strategy() -> impl Strategy<Value = (u32, u32, Vec<Vec<u8>>, Vec<u8>, usiz
                 Just(levels),
             )
         })
+}
+
+/// An approximate match `a` of patch `p` is no better than the exact `b`,
+/// lies inside the +-r window and the crop, and carries its true SSD.
+fn check_source(
+    db: &LipCrops,
+    input: &RgbImage,
+    grid: &PatchGrid,
+    r: usize,
+    p: usize,
+    a: &PatchMatch,
+    b: &PatchMatch,
+) -> Result<(), TestCaseError> {
+    let (w, h) = (db.width(), db.height());
+    prop_assert!(a.ssd >= b.ssd);
+    prop_assert!(a.dx.unsigned_abs() as usize <= r && a.dy.unsigned_abs() as usize <= r);
+    let (x, y) = grid.corner(p);
+    let (sx, sy) = (x as isize + a.dx as isize, y as isize + a.dy as isize);
+    prop_assert!(sx >= 0 && sy >= 0 && sx as usize + 6 <= w && sy as usize + 6 <= h);
+    let crop = db.crop(a.image as usize);
+    let mut ssd = 0u32;
+    for v in 0..6 {
+        for u in 0..6 {
+            for c in 0..3 {
+                let i = ((y + v) * w + x + u) * 3 + c;
+                let j = ((sy as usize + v) * w + sx as usize + u) * 3 + c;
+                let d = input.as_raw()[i] as i32 - crop[j] as i32;
+                ssd += (d * d) as u32;
+            }
+        }
+    }
+    prop_assert_eq!(ssd, a.ssd);
+    Ok(())
 }
 
 fn params(search: SearchMode, radius: usize) -> SynthesisParams {
@@ -118,20 +151,7 @@ proptest! {
         let first = s.matches().to_vec();
         for (p, (a, b)) in first.iter().zip(&oracle).enumerate() {
             if skip[p] { prop_assert!(a.is_none()); continue; }
-            prop_assert!(a.ssd >= b.ssd);
-            prop_assert!(a.dx.unsigned_abs() as usize <= r && a.dy.unsigned_abs() as usize <= r);
-            let (x, y) = grid.corner(p);
-            let (sx, sy) = (x as isize + a.dx as isize, y as isize + a.dy as isize);
-            prop_assert!(sx >= 0 && sy >= 0 && sx as usize + 6 <= w as usize && sy as usize + 6 <= h as usize);
-            let crop = db.crop(a.image as usize);
-            let mut ssd = 0u32;
-            for v in 0..6 { for u in 0..6 { for c in 0..3 {
-                let i = ((y + v) * w as usize + x + u) * 3 + c;
-                let j = ((sy as usize + v) * w as usize + sx as usize + u) * 3 + c;
-                let d = input.as_raw()[i] as i32 - crop[j] as i32;
-                ssd += (d * d) as u32;
-            }}}
-            prop_assert_eq!(ssd, a.ssd);
+            check_source(&db, &input, &grid, r, p, a, b)?;
         }
         if db.len() == 1 && r == 0 {
             prop_assert_eq!(&first[..], &oracle[..]);
@@ -188,20 +208,7 @@ proptest! {
         let mut s = Resynthesizer::new(db.clone(), params(SearchMode::Indexed(ip), r)).unwrap();
         s.resynthesize(&input, None).unwrap();
         for (p, (a, b)) in s.matches().iter().zip(&oracle).enumerate() {
-            prop_assert!(a.ssd >= b.ssd);
-            prop_assert!(a.dx.unsigned_abs() as usize <= r && a.dy.unsigned_abs() as usize <= r);
-            let (x, y) = grid.corner(p);
-            let (sx, sy) = (x as isize + a.dx as isize, y as isize + a.dy as isize);
-            prop_assert!(sx >= 0 && sy >= 0 && sx as usize + 6 <= w as usize && sy as usize + 6 <= h as usize);
-            let crop = db.crop(a.image as usize);
-            let mut ssd = 0u32;
-            for v in 0..6 { for u in 0..6 { for c in 0..3 {
-                let i = ((y + v) * w as usize + x + u) * 3 + c;
-                let j = ((sy as usize + v) * w as usize + sx as usize + u) * 3 + c;
-                let d = input.as_raw()[i] as i32 - crop[j] as i32;
-                ssd += (d * d) as u32;
-            }}}
-            prop_assert_eq!(ssd, a.ssd);
+            check_source(&db, &input, &grid, r, p, a, b)?;
         }
     }
 
