@@ -13,6 +13,8 @@
 //!   warmup=1         frames run before the timed one in the warm runs
 //!   reps=3           timed repetitions per frame (median reported)
 //!   sheet=/tmp/x.png before/after sheet of the masked, warm results
+//!   only=mouth       only the mouth-mask runs (or `only=full`)
+//!   build=1          only time building the whole index (`reps` times)
 //! ```
 //!
 //! Every cached frame is run cold (no previous frame) and warm (after the
@@ -27,7 +29,8 @@ use std::time::Instant;
 
 use innermouth::raster::{read_rgb, write_png, GrayImage, RgbImage};
 use innermouth::synthesis::{
-    IndexParams, LipCrops, PropagationParams, Resynthesizer, Seam, SearchMode, SynthesisParams,
+    IndexParams, LipCrops, PatchIndex, PropagationParams, Resynthesizer, Seam, SearchMode,
+    SynthesisParams,
 };
 
 /// Keep mask of the default mouth region: 0 inside an ellipse of semi-axes
@@ -99,6 +102,24 @@ fn main() -> innermouth::Result<()> {
     }
     let reps = get("reps", 3);
     let db = Arc::new(LipCrops::from_dir(&args[0])?);
+    if get("build", 0) == 1 {
+        // Time of building the whole index (every cell), median of `reps`.
+        let times: Vec<f64> = (0..reps)
+            .map(|_| {
+                let (t, c) = (Instant::now(), cpu_ms());
+                let index = PatchIndex::build(&db);
+                let ms = t.elapsed().as_secs_f64() * 1e3;
+                println!(
+                    "index build: {ms:.0} ms wall, {:.0} ms cpu, {} patches",
+                    cpu_ms() - c,
+                    index.patches()
+                );
+                ms
+            })
+            .collect();
+        println!("index build: median {:.0} ms", median(times));
+        return Ok(());
+    }
     let mut paths: Vec<_> = std::fs::read_dir(&args[1])
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -140,7 +161,11 @@ fn main() -> innermouth::Result<()> {
         let (w, h) = (db.width() as u32, db.height() as u32);
         let mask = mouth_keep_mask(w, h);
         let mut sheet = RgbImage::new(w * 2, h * frames.len() as u32);
+        let only = kv.get("only").copied();
         for (name, m) in [("full crop", None), ("mouth mask", Some(&mask))] {
+            if only.is_some_and(|o| !name.starts_with(o)) {
+                continue;
+            }
             for warm in [false, true] {
                 let (mut times, mut gaps, mut cpus) = (Vec::new(), Vec::new(), Vec::new());
                 for (fi_n, &fi) in frames.iter().enumerate() {

@@ -123,6 +123,10 @@ const PCA_SAMPLES_PER_CROP: usize = 64;
 /// A patch code.
 type Code = [i16; CODE_DIMS];
 
+/// The code's principal axes, transposed: per block-space dimension, its
+/// coefficient on each axis.
+type Axes = [[f32; CODE_DIMS]; BLOCK_DIMS];
+
 /// Tuning of the indexed search.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct IndexParams {
@@ -184,7 +188,7 @@ pub struct PatchIndex {
     height: usize,
     count: usize,
     cells_x: usize,
-    basis: [[f32; BLOCK_DIMS]; CODE_DIMS],
+    axes: Axes,
     /// Built on first use: the filter only searches the cells around the
     /// mouth, a fifth to a quarter of the crop, so a lazily built index
     /// costs that fraction of the time and memory of a full one.
@@ -214,15 +218,19 @@ fn block_features(img: &[u8], start: usize, stride: usize) -> [f32; BLOCK_DIMS] 
 }
 
 #[inline(always)]
-fn project(basis: &[[f32; BLOCK_DIMS]; CODE_DIMS], f: &[f32; BLOCK_DIMS]) -> Code {
-    let mut code = [0i16; CODE_DIMS];
-    for (k, b) in basis.iter().enumerate() {
-        let mut s = 0f32;
-        for j in 0..BLOCK_DIMS {
-            s += b[j] * f[j];
+fn project(axes: &Axes, f: &[f32; BLOCK_DIMS]) -> Code {
+    // Accumulated across the code's dimensions (one vector of 8 lanes), so
+    // that the compiler vectorises it without reassociating a sum.
+    let mut acc = [0f32; CODE_DIMS];
+    for (fj, a) in f.iter().zip(axes) {
+        for k in 0..CODE_DIMS {
+            acc[k] += a[k] * fj;
         }
-        code[k] = (s * CODE_SCALE)
-            .round()
+    }
+    let mut code = [0i16; CODE_DIMS];
+    for k in 0..CODE_DIMS {
+        code[k] = (acc[k] * CODE_SCALE)
+            .round_ties_even()
             .clamp(f32::from(i16::MIN), f32::from(i16::MAX)) as i16;
     }
     code
@@ -316,7 +324,7 @@ fn splitmix(state: &mut u64) -> u64 {
 
 /// The principal axes of the block space over a sample of `db`'s patches,
 /// largest variance first.
-fn pca_basis(db: &LipCrops) -> [[f32; BLOCK_DIMS]; CODE_DIMS] {
+fn pca_axes(db: &LipCrops) -> Axes {
     let (w, h) = (db.width(), db.height());
     let stride = w * 3;
     let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
@@ -361,7 +369,7 @@ fn pca_basis(db: &LipCrops) -> [[f32; BLOCK_DIMS]; CODE_DIMS] {
     let (e, v) = jacobi_eigen(cov);
     let mut order: Vec<usize> = (0..BLOCK_DIMS).collect();
     order.sort_by(|&a, &b| e[b].total_cmp(&e[a]).then(a.cmp(&b)));
-    let mut basis = [[0f32; BLOCK_DIMS]; CODE_DIMS];
+    let mut axes = [[0f32; CODE_DIMS]; BLOCK_DIMS];
     for (k, &col) in order.iter().take(CODE_DIMS).enumerate() {
         // Re-normalise in f64 before rounding to f32.
         let norm = (0..BLOCK_DIMS)
@@ -369,48 +377,39 @@ fn pca_basis(db: &LipCrops) -> [[f32; BLOCK_DIMS]; CODE_DIMS] {
             .sum::<f64>()
             .sqrt();
         for j in 0..BLOCK_DIMS {
-            basis[k][j] = (v[j][col] / norm) as f32;
+            axes[j][k] = (v[j][col] / norm) as f32;
         }
     }
-    basis
+    axes
 }
 
-/// Builds the k-d tree over `codes`/`ids`; returns it and the members in
-/// leaf order.
-fn build_tree(codes: &[Code], ids: &[u32]) -> (Vec<Node>, Vec<Member>) {
-    let mut perm: Vec<u32> = (0..codes.len() as u32).collect();
-    let mut nodes = Vec::with_capacity(2 * codes.len() / LEAF + 2);
-    build_node(codes, &mut perm, 0, &mut nodes);
-    let members = perm
-        .iter()
-        .map(|&i| Member {
-            code: codes[i as usize],
-            id: ids[i as usize],
-        })
-        .collect();
-    (nodes, members)
+/// Builds the k-d tree over `members`, reordering them into leaf order.
+fn build_tree(members: &mut [Member]) -> Vec<Node> {
+    let mut nodes = Vec::with_capacity(2 * members.len() / LEAF + 2);
+    build_node(members, 0, &mut nodes);
+    nodes
 }
 
-/// Appends the subtree over `perm` (members at `base..` of the cell) and
-/// returns its node index.
-fn build_node(codes: &[Code], perm: &mut [u32], base: usize, nodes: &mut Vec<Node>) -> u32 {
+/// Appends the subtree over `members` (at `base..` of the cell) and returns
+/// its node index. The members are partitioned in place (contiguous, so
+/// the median selection streams through memory).
+fn build_node(members: &mut [Member], base: usize, nodes: &mut Vec<Node>) -> u32 {
     let me = nodes.len() as u32;
     nodes.push(Node {
         left: base as u32,
-        right: (base + perm.len()) as u32,
+        right: (base + members.len()) as u32,
         split: 0,
         dim: LEAF_MARK,
     });
-    if perm.len() <= LEAF {
+    if members.len() <= LEAF {
         return me;
     }
     let mut lo = [i16::MAX; CODE_DIMS];
     let mut hi = [i16::MIN; CODE_DIMS];
-    for &i in perm.iter() {
-        let c = &codes[i as usize];
+    for m in members.iter() {
         for j in 0..CODE_DIMS {
-            lo[j] = lo[j].min(c[j]);
-            hi[j] = hi[j].max(c[j]);
+            lo[j] = lo[j].min(m.code[j]);
+            hi[j] = hi[j].max(m.code[j]);
         }
     }
     let dim = (0..CODE_DIMS)
@@ -419,12 +418,12 @@ fn build_node(codes: &[Code], perm: &mut [u32], base: usize, nodes: &mut Vec<Nod
     if hi[dim] == lo[dim] {
         return me; // all codes equal: one (large) leaf
     }
-    let mid = perm.len() / 2;
-    perm.select_nth_unstable_by_key(mid, |&i| codes[i as usize][dim]);
-    let split = codes[perm[mid] as usize][dim];
-    let (l, r) = perm.split_at_mut(mid);
-    let left = build_node(codes, l, base, nodes);
-    let right = build_node(codes, r, base + mid, nodes);
+    let mid = members.len() / 2;
+    members.select_nth_unstable_by_key(mid, |m| m.code[dim]);
+    let split = members[mid].code[dim];
+    let (l, r) = members.split_at_mut(mid);
+    let left = build_node(l, base, nodes);
+    let right = build_node(r, base + mid, nodes);
     nodes[me as usize] = Node {
         left,
         right,
@@ -458,7 +457,7 @@ impl PatchIndex {
     pub fn lazy(db: &LipCrops) -> Self {
         assert!(db.len() <= MAX_CROPS, "at most {MAX_CROPS} crops");
         let (w, h) = (db.width(), db.height());
-        let basis = pca_basis(db);
+        let axes = pca_axes(db);
         let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
         let cells_x = px.div_ceil(CELL);
         let cells_y = py.div_ceil(CELL);
@@ -467,7 +466,7 @@ impl PatchIndex {
             height: h,
             count: db.len(),
             cells_x,
-            basis,
+            axes,
             cells: (0..cells_x * cells_y).map(|_| OnceLock::new()).collect(),
         }
     }
@@ -483,25 +482,27 @@ impl PatchIndex {
             let xs = cx * CELL..((cx + 1) * CELL).min(px);
             let ys = cy * CELL..((cy + 1) * CELL).min(py);
             let per = xs.len() * ys.len();
-            let mut codes = Vec::with_capacity(per * db.len());
-            let mut ids = Vec::with_capacity(per * db.len());
-            super::kernel::run_fast(|| {
-                for i in 0..db.len() {
-                    let crop = db.crop(i);
-                    for y in ys.clone() {
-                        for x in xs.clone() {
-                            let f = block_features(crop, (y * w + x) * 3, stride);
-                            codes.push(project(&self.basis, &f));
-                            ids.push(
-                                (i as u32) << 8
-                                    | ((y - ys.start) as u32) << 4
-                                    | (x - xs.start) as u32,
-                            );
+            let mut members = Vec::with_capacity(per * db.len());
+            super::kernel::run_fast(
+                #[inline(always)]
+                || {
+                    for i in 0..db.len() {
+                        let crop = db.crop(i);
+                        for y in ys.clone() {
+                            for x in xs.clone() {
+                                let f = block_features(crop, (y * w + x) * 3, stride);
+                                members.push(Member {
+                                    code: project(&self.axes, &f),
+                                    id: (i as u32) << 8
+                                        | ((y - ys.start) as u32) << 4
+                                        | (x - xs.start) as u32,
+                                });
+                            }
                         }
                     }
-                }
-            });
-            let (nodes, members) = build_tree(&codes, &ids);
+                },
+            );
+            let nodes = build_tree(&mut members);
             Cell { nodes, members }
         })
     }
@@ -545,7 +546,7 @@ impl PatchIndex {
     /// The code of the patch at (x, y) of `img` (interleaved RGB).
     fn code_of(&self, img: &[u8], x: usize, y: usize) -> Code {
         project(
-            &self.basis,
+            &self.axes,
             &block_features(img, (y * self.width + x) * 3, self.width * 3),
         )
     }
@@ -846,73 +847,76 @@ pub(crate) fn indexed_search(
     out.par_chunks_mut(nx)
         .enumerate()
         .for_each_init(QueryScratch::default, |scratch, (m, row)| {
-            super::kernel::run_fast(|| {
-                let mut q = [0u8; 108];
-                for (k, best) in row.iter_mut().enumerate() {
-                    let p = m * nx + k;
-                    if skip[p] {
-                        continue;
-                    }
-                    let (x, y) = (grid.xs[k], grid.ys[m]);
-                    for rr in 0..PATCH_SIZE {
-                        let s = ((y + rr) * w + x) * 3;
-                        q[rr * 18..(rr + 1) * 18].copy_from_slice(&input[s..s + 18]);
-                    }
-                    if let Some(prev) = seed {
-                        let s = prev[p];
-                        let (dx, dy) = (isize::from(s.dx), isize::from(s.dy));
-                        let (sx, sy) = (x as isize + dx, y as isize + dy);
-                        if !s.is_none()
-                            && (s.image as usize) < db.len()
-                            && dx.abs() <= r
-                            && dy.abs() <= r
-                            && sx >= 0
-                            && sy >= 0
-                            && sx as usize + PATCH_SIZE <= w
-                            && sy as usize + PATCH_SIZE <= h
-                        {
+            super::kernel::run_fast(
+                #[inline(always)]
+                || {
+                    let mut q = [0u8; 108];
+                    for (k, best) in row.iter_mut().enumerate() {
+                        let p = m * nx + k;
+                        if skip[p] {
+                            continue;
+                        }
+                        let (x, y) = (grid.xs[k], grid.ys[m]);
+                        for rr in 0..PATCH_SIZE {
+                            let s = ((y + rr) * w + x) * 3;
+                            q[rr * 18..(rr + 1) * 18].copy_from_slice(&input[s..s + 18]);
+                        }
+                        if let Some(prev) = seed {
+                            let s = prev[p];
+                            let (dx, dy) = (isize::from(s.dx), isize::from(s.dy));
+                            let (sx, sy) = (x as isize + dx, y as isize + dy);
+                            if !s.is_none()
+                                && (s.image as usize) < db.len()
+                                && dx.abs() <= r
+                                && dy.abs() <= r
+                                && sx >= 0
+                                && sy >= 0
+                                && sx as usize + PATCH_SIZE <= w
+                                && sy as usize + PATCH_SIZE <= h
+                            {
+                                let ssd = super::kernel::patch_ssd_bounded(
+                                    &q,
+                                    db.crop(s.image as usize),
+                                    (sy as usize * w + sx as usize) * 3,
+                                    w * 3,
+                                    u32::MAX,
+                                );
+                                *best = PatchMatch { ssd, ..s };
+                            }
+                        }
+                        let qc = index.code_of(input, x, y);
+                        query(
+                            db,
+                            index,
+                            &q,
+                            &qc,
+                            x,
+                            y,
+                            radius,
+                            params.max_leaves,
+                            params.max_exact,
+                            best,
+                            scratch,
+                        );
+                        if best.is_none() {
+                            // The leaf budget ran out before any member inside
+                            // the window: the patch's own position in crop 0.
                             let ssd = super::kernel::patch_ssd_bounded(
                                 &q,
-                                db.crop(s.image as usize),
-                                (sy as usize * w + sx as usize) * 3,
+                                db.crop(0),
+                                (y * w + x) * 3,
                                 w * 3,
                                 u32::MAX,
                             );
-                            *best = PatchMatch { ssd, ..s };
+                            *best = PatchMatch {
+                                image: 0,
+                                dx: 0,
+                                dy: 0,
+                                ssd,
+                            };
                         }
                     }
-                    let qc = index.code_of(input, x, y);
-                    query(
-                        db,
-                        index,
-                        &q,
-                        &qc,
-                        x,
-                        y,
-                        radius,
-                        params.max_leaves,
-                        params.max_exact,
-                        best,
-                        scratch,
-                    );
-                    if best.is_none() {
-                        // The leaf budget ran out before any member inside
-                        // the window: the patch's own position in crop 0.
-                        let ssd = super::kernel::patch_ssd_bounded(
-                            &q,
-                            db.crop(0),
-                            (y * w + x) * 3,
-                            w * 3,
-                            u32::MAX,
-                        );
-                        *best = PatchMatch {
-                            image: 0,
-                            dx: 0,
-                            dy: 0,
-                            ssd,
-                        };
-                    }
-                }
-            })
+                },
+            )
         });
 }

@@ -245,9 +245,19 @@ pub(crate) fn propagation_search(
             .par_iter()
             .map(|&tile| {
                 let mut list = Vec::new();
-                super::kernel::run_fast(|| {
-                    super::search::shortlist_tile(db, &c, grid, tile, params.shortlist, &mut list)
-                });
+                super::kernel::run_fast(
+                    #[inline(always)]
+                    || {
+                        super::search::shortlist_tile(
+                            db,
+                            &c,
+                            grid,
+                            tile,
+                            params.shortlist,
+                            &mut list,
+                        )
+                    },
+                );
                 (tile, list)
             })
             .collect()
@@ -267,47 +277,50 @@ pub(crate) fn propagation_search(
     out.clear();
     out.resize(grid.len(), PatchMatch::NONE);
     out.par_chunks_mut(nx).enumerate().for_each(|(m, row)| {
-        super::kernel::run_fast(|| {
-            let mut q = [0u8; 108];
-            for (k, best) in row.iter_mut().enumerate() {
-                let p = m * nx + k;
-                if skip[p] {
-                    continue;
-                }
-                let (x, y) = (grid.xs[k], grid.ys[m]);
-                gather(input, w, x, y, &mut q);
-                if let Some(prev) = seed {
-                    let s = prev[p];
-                    if !s.is_none() && (s.image as usize) < db.len() {
-                        ctx.try_candidate(&q, x, y, s.image, s.dx.into(), s.dy.into(), best);
+        super::kernel::run_fast(
+            #[inline(always)]
+            || {
+                let mut q = [0u8; 108];
+                for (k, best) in row.iter_mut().enumerate() {
+                    let p = m * nx + k;
+                    if skip[p] {
+                        continue;
                     }
-                }
-                if let Some((_, list)) = lists.get(tile_of[p]) {
-                    // Lattice offsets centred on zero.
-                    let lo = -(r / step) * step;
-                    for &img in list {
-                        let mut dy = lo;
-                        while dy <= r {
-                            let mut dx = lo;
-                            while dx <= r {
-                                ctx.try_candidate(&q, x, y, img, dx, dy, best);
-                                dx += step;
-                            }
-                            dy += step;
+                    let (x, y) = (grid.xs[k], grid.ys[m]);
+                    gather(input, w, x, y, &mut q);
+                    if let Some(prev) = seed {
+                        let s = prev[p];
+                        if !s.is_none() && (s.image as usize) < db.len() {
+                            ctx.try_candidate(&q, x, y, s.image, s.dx.into(), s.dy.into(), best);
                         }
                     }
+                    if let Some((_, list)) = lists.get(tile_of[p]) {
+                        // Lattice offsets centred on zero.
+                        let lo = -(r / step) * step;
+                        for &img in list {
+                            let mut dy = lo;
+                            while dy <= r {
+                                let mut dx = lo;
+                                while dx <= r {
+                                    ctx.try_candidate(&q, x, y, img, dx, dy, best);
+                                    dx += step;
+                                }
+                                dy += step;
+                            }
+                        }
+                    }
+                    let mut rng = Rng::new(p as u64 ^ 0x5EED);
+                    for _ in 0..params.random {
+                        let img = (rng.next() % db.len() as u64) as u32;
+                        let (dx, dy) = (rng.offset(r), rng.offset(r));
+                        ctx.try_candidate(&q, x, y, img, dx, dy, best);
+                    }
+                    if best.is_none() {
+                        ctx.try_candidate(&q, x, y, 0, 0, 0, best);
+                    }
                 }
-                let mut rng = Rng::new(p as u64 ^ 0x5EED);
-                for _ in 0..params.random {
-                    let img = (rng.next() % db.len() as u64) as u32;
-                    let (dx, dy) = (rng.offset(r), rng.offset(r));
-                    ctx.try_candidate(&q, x, y, img, dx, dy, best);
-                }
-                if best.is_none() {
-                    ctx.try_candidate(&q, x, y, 0, 0, 0, best);
-                }
-            }
-        })
+            },
+        )
     });
     // Band sweep: random crops per band of patch rows, every patch of the
     // band at a lattice of offsets in each.
@@ -317,39 +330,42 @@ pub(crate) fn propagation_search(
         out.par_chunks_mut(nx * band_rows)
             .enumerate()
             .for_each(|(b, band)| {
-                super::kernel::run_fast(|| {
-                    let m0 = b * band_rows;
-                    let mut qs: Vec<(usize, usize, usize, [u8; 108])> = Vec::new();
-                    for j in 0..band.len() {
-                        let p = m0 * nx + j;
-                        if skip[p] {
-                            continue;
+                super::kernel::run_fast(
+                    #[inline(always)]
+                    || {
+                        let m0 = b * band_rows;
+                        let mut qs: Vec<(usize, usize, usize, [u8; 108])> = Vec::new();
+                        for j in 0..band.len() {
+                            let p = m0 * nx + j;
+                            if skip[p] {
+                                continue;
+                            }
+                            let (x, y) = (grid.xs[j % nx], grid.ys[m0 + j / nx]);
+                            let mut q = [0u8; 108];
+                            gather(input, w, x, y, &mut q);
+                            qs.push((j, x, y, q));
                         }
-                        let (x, y) = (grid.xs[j % nx], grid.ys[m0 + j / nx]);
-                        let mut q = [0u8; 108];
-                        gather(input, w, x, y, &mut q);
-                        qs.push((j, x, y, q));
-                    }
-                    if qs.is_empty() {
-                        return;
-                    }
-                    let mut rng = Rng::new((b as u64) << 8 | 0xB5);
-                    for _ in 0..params.sweep {
-                        let img = (rng.next() % db.len() as u64) as u32;
-                        for (j, x, y, q) in &qs {
-                            let best = &mut band[*j];
-                            let mut dy = lo;
-                            while dy <= r {
-                                let mut dx = lo;
-                                while dx <= r {
-                                    ctx.try_candidate(q, *x, *y, img, dx, dy, best);
-                                    dx += step;
+                        if qs.is_empty() {
+                            return;
+                        }
+                        let mut rng = Rng::new((b as u64) << 8 | 0xB5);
+                        for _ in 0..params.sweep {
+                            let img = (rng.next() % db.len() as u64) as u32;
+                            for (j, x, y, q) in &qs {
+                                let best = &mut band[*j];
+                                let mut dy = lo;
+                                while dy <= r {
+                                    let mut dx = lo;
+                                    while dx <= r {
+                                        ctx.try_candidate(q, *x, *y, img, dx, dy, best);
+                                        dx += step;
+                                    }
+                                    dy += step;
                                 }
-                                dy += step;
                             }
                         }
-                    }
-                })
+                    },
+                )
             });
     }
     // Iterations: rows in parallel; within a row, sequential in the scan
@@ -359,71 +375,74 @@ pub(crate) fn propagation_search(
         let forward = it % 2 == 0;
         let prev: &[PatchMatch] = &cur;
         out.par_chunks_mut(nx).enumerate().for_each(|(m, row)| {
-            super::kernel::run_fast(|| {
-                let mut q = [0u8; 108];
-                let mut rng = Rng::new(((it * ny + m) as u64) << 1 | 1);
-                let order: Box<dyn Iterator<Item = usize>> = if forward {
-                    Box::new(0..nx)
-                } else {
-                    Box::new((0..nx).rev())
-                };
-                for k in order {
-                    let p = m * nx + k;
-                    if skip[p] {
-                        continue;
-                    }
-                    let (x, y) = (grid.xs[k], grid.ys[m]);
-                    gather(input, w, x, y, &mut q);
-                    let mut best = prev[p];
-                    // Propagation from the four neighbours (the row's
-                    // predecessor in this scan from this iteration).
-                    let mut neigh = [PatchMatch::NONE; 4];
-                    if k > 0 {
-                        neigh[0] = if forward { row[k - 1] } else { prev[p - 1] };
-                    }
-                    if k + 1 < nx {
-                        neigh[1] = if forward { prev[p + 1] } else { row[k + 1] };
-                    }
-                    if m > 0 {
-                        neigh[2] = prev[p - nx];
-                    }
-                    if m + 1 < ny {
-                        neigh[3] = prev[p + nx];
-                    }
-                    for n in neigh {
-                        if !n.is_none() {
-                            ctx.try_candidate(
-                                &q,
-                                x,
-                                y,
-                                n.image,
-                                n.dx.into(),
-                                n.dy.into(),
-                                &mut best,
-                            );
+            super::kernel::run_fast(
+                #[inline(always)]
+                || {
+                    let mut q = [0u8; 108];
+                    let mut rng = Rng::new(((it * ny + m) as u64) << 1 | 1);
+                    let order: Box<dyn Iterator<Item = usize>> = if forward {
+                        Box::new(0..nx)
+                    } else {
+                        Box::new((0..nx).rev())
+                    };
+                    for k in order {
+                        let p = m * nx + k;
+                        if skip[p] {
+                            continue;
                         }
-                    }
-                    // Random search over offsets in the current crop.
-                    let mut rad = r;
-                    while rad >= 1 {
-                        let dx = isize::from(best.dx) + rng.offset(rad);
-                        let dy = isize::from(best.dy) + rng.offset(rad);
-                        ctx.try_candidate(&q, x, y, best.image, dx, dy, &mut best);
-                        rad /= 2;
-                    }
-                    // Crop jumps through the similarity graph.
-                    let cur_img = best.image as usize;
-                    let (bdx, bdy) = (isize::from(best.dx), isize::from(best.dy));
-                    for &j in graph.neighbours(cur_img).iter().take(params.jumps) {
-                        for ddy in -1..=1 {
-                            for ddx in -1..=1 {
-                                ctx.try_candidate(&q, x, y, j, bdx + ddx, bdy + ddy, &mut best);
+                        let (x, y) = (grid.xs[k], grid.ys[m]);
+                        gather(input, w, x, y, &mut q);
+                        let mut best = prev[p];
+                        // Propagation from the four neighbours (the row's
+                        // predecessor in this scan from this iteration).
+                        let mut neigh = [PatchMatch::NONE; 4];
+                        if k > 0 {
+                            neigh[0] = if forward { row[k - 1] } else { prev[p - 1] };
+                        }
+                        if k + 1 < nx {
+                            neigh[1] = if forward { prev[p + 1] } else { row[k + 1] };
+                        }
+                        if m > 0 {
+                            neigh[2] = prev[p - nx];
+                        }
+                        if m + 1 < ny {
+                            neigh[3] = prev[p + nx];
+                        }
+                        for n in neigh {
+                            if !n.is_none() {
+                                ctx.try_candidate(
+                                    &q,
+                                    x,
+                                    y,
+                                    n.image,
+                                    n.dx.into(),
+                                    n.dy.into(),
+                                    &mut best,
+                                );
                             }
                         }
+                        // Random search over offsets in the current crop.
+                        let mut rad = r;
+                        while rad >= 1 {
+                            let dx = isize::from(best.dx) + rng.offset(rad);
+                            let dy = isize::from(best.dy) + rng.offset(rad);
+                            ctx.try_candidate(&q, x, y, best.image, dx, dy, &mut best);
+                            rad /= 2;
+                        }
+                        // Crop jumps through the similarity graph.
+                        let cur_img = best.image as usize;
+                        let (bdx, bdy) = (isize::from(best.dx), isize::from(best.dy));
+                        for &j in graph.neighbours(cur_img).iter().take(params.jumps) {
+                            for ddy in -1..=1 {
+                                for ddx in -1..=1 {
+                                    ctx.try_candidate(&q, x, y, j, bdx + ddx, bdy + ddy, &mut best);
+                                }
+                            }
+                        }
+                        row[k] = best;
                     }
-                    row[k] = best;
-                }
-            })
+                },
+            )
         });
         cur.copy_from_slice(out);
     }
@@ -475,17 +494,20 @@ impl CropGraph {
             .into_par_iter()
             .flat_map_iter(|i| {
                 let a = &desc[i * dlen..(i + 1) * dlen];
-                let mut d: Vec<(u32, u32)> = super::kernel::run_fast(|| {
-                    (0..n)
-                        .filter(|&j| j != i)
-                        .map(|j| {
-                            (
-                                super::kernel::sq_diff_sum(a, &desc[j * dlen..(j + 1) * dlen]),
-                                j as u32,
-                            )
-                        })
-                        .collect()
-                });
+                let mut d: Vec<(u32, u32)> = super::kernel::run_fast(
+                    #[inline(always)]
+                    || {
+                        (0..n)
+                            .filter(|&j| j != i)
+                            .map(|j| {
+                                (
+                                    super::kernel::sq_diff_sum(a, &desc[j * dlen..(j + 1) * dlen]),
+                                    j as u32,
+                                )
+                            })
+                            .collect()
+                    },
+                );
                 if degree < d.len() {
                     d.select_nth_unstable(degree);
                     d.truncate(degree);

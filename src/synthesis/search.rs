@@ -478,7 +478,10 @@ pub(crate) fn tile_search(
                 .par_iter()
                 .map(|&tile| {
                     let mut list = Vec::new();
-                    super::kernel::run_fast(|| shortlist_tile(db, &c, grid, tile, k, &mut list));
+                    super::kernel::run_fast(
+                        #[inline(always)]
+                        || shortlist_tile(db, &c, grid, tile, k, &mut list),
+                    );
                     if let Some(seed) = seed {
                         for m in tile.m0..tile.m1 {
                             for kk in tile.k0..tile.k1 {
@@ -581,11 +584,14 @@ fn run_pass(
         .map_init(TileScratch::default, |scratch, (&tile, list)| {
             let mut best = prev.to_vec();
             if !list.is_empty() {
-                super::kernel::run_fast(|| {
-                    search_tile(
-                        db, input, grid, tile, list, radius, skip, &mut best, scratch,
-                    )
-                });
+                super::kernel::run_fast(
+                    #[inline(always)]
+                    || {
+                        search_tile(
+                            db, input, grid, tile, list, radius, skip, &mut best, scratch,
+                        )
+                    },
+                );
             }
             let mut local = Vec::with_capacity((tile.k1 - tile.k0) * (tile.m1 - tile.m0));
             for m in tile.m0..tile.m1 {
