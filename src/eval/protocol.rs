@@ -76,8 +76,14 @@ use crate::video::{self, FrameRate};
 /// the lip edge, which every method copies from the frame, out of it).
 pub const SHARPNESS_EROSION: i32 = 3;
 
-/// Frames with the widest openings tried, in order, as the teeth photo.
-pub const TEETH_PHOTO_CANDIDATES: usize = 3;
+/// Frames with the widest openings tried as the teeth photo; the one whose
+/// segmentation finds the most teeth is used.
+pub const TEETH_PHOTO_CANDIDATES: usize = 6;
+
+/// Frames after the evaluated ones scanned for the teeth photo (so that it
+/// is not one of the frames it is measured on; within the evaluated frames
+/// only when the clip has no more).
+pub const TEETH_PHOTO_SCAN: u64 = 500;
 
 /// A way of re-generating the emptied inner mouth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -562,7 +568,8 @@ struct Scan {
     lms: Vec<Option<Landmarks>>,
     width: u32,
     height: u32,
-    /// The widest-opening frames (index, image, landmarks), widest first.
+    /// The widest-opening frames (index, image, landmarks), widest first:
+    /// after the evaluated frames when the clip has more.
     widest: Vec<(usize, RgbImage, Landmarks)>,
 }
 
@@ -576,20 +583,29 @@ fn scan(
     let info = src.info().clone();
     let mut frame = RgbImage::new(info.width, info.height);
     let mut lms = Vec::new();
-    let mut widest: Vec<(usize, f32, RgbImage, Landmarks)> = Vec::new();
-    while max_frames.map_or(true, |m| (lms.len() as u64) < m) && src.read_frame(&mut frame)? {
+    // Candidates among the evaluated frames and after them.
+    let mut widest: [Vec<(usize, f32, RgbImage, Landmarks)>; 2] = [Vec::new(), Vec::new()];
+    let mut index = 0u64;
+    while max_frames.map_or(true, |m| index < m + TEETH_PHOTO_SCAN) && src.read_frame(&mut frame)? {
         check_cancel(cancel)?;
+        let held_out = max_frames.is_some_and(|m| index >= m);
         let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
         if let Some(l) = &lm {
             let o = place::normalized_opening(l);
-            if widest.len() < TEETH_PHOTO_CANDIDATES || o > widest[widest.len() - 1].1 {
-                widest.push((lms.len(), o, frame.clone(), *l));
-                widest.sort_by(|a, b| b.1.total_cmp(&a.1));
-                widest.truncate(TEETH_PHOTO_CANDIDATES);
+            let group = &mut widest[usize::from(held_out)];
+            if group.len() < TEETH_PHOTO_CANDIDATES || o > group[group.len() - 1].1 {
+                group.push((index as usize, o, frame.clone(), *l));
+                group.sort_by(|a, b| b.1.total_cmp(&a.1));
+                group.truncate(TEETH_PHOTO_CANDIDATES);
             }
         }
-        lms.push(lm);
+        if !held_out {
+            lms.push(lm);
+        }
+        index += 1;
     }
+    let [inside, outside] = widest;
+    let widest = if outside.is_empty() { inside } else { outside };
     tracker.reset();
     if lms.iter().all(Option::is_none) {
         return Err(Error::NoFace {
@@ -622,38 +638,54 @@ fn anchors(
     Some(a)
 }
 
+/// The clip's teeth database and, when it comes from one of the clip's
+/// frames, that frame's index.
 fn teeth_db(
     clip: &EvalClip,
     scan: &Scan,
     tracker: &mut FaceTracker<DlibLandmarks>,
     notes: &mut Vec<String>,
-) -> Result<Option<TeethDb>> {
+) -> Result<(Option<TeethDb>, Option<usize>)> {
     if let Some(p) = &clip.teeth {
         let (db, r) = teeth::build_from_photo(p, tracker.detector_mut(), None)?;
         notes.push(format!("teeth from {}", p.display()));
         notes.extend(r.warnings);
-        return Ok(Some(db));
+        return Ok((Some(db), None));
     }
     let mut failures = Vec::new();
+    let mut best: Option<(usize, usize, TeethDb, Vec<String>)> = None;
     for (f, img, lm) in &scan.widest {
         let name = format!("{} frame {f}", clip.video.display());
         match TeethDb::build(img, lm, &TeethDbConfig::default(), &name) {
             Ok((db, r)) => {
-                notes.push(format!(
-                    "teeth from the clip's own frame {f} (the widest opening; stands in for \
-                     the user's photo)"
-                ));
-                notes.extend(r.warnings);
-                return Ok(Some(db));
+                let area = r.upper_area + r.lower_area;
+                if best.as_ref().map_or(true, |b| area > b.1) {
+                    best = Some((*f, area, db, r.warnings));
+                }
             }
             Err(e) => failures.push(format!("frame {f}: {e}")),
         }
+    }
+    if let Some((f, area, db, warnings)) = best {
+        let held_out = scan.lms.len() <= f;
+        notes.push(format!(
+            "teeth from the clip's own frame {f} ({}; the most teeth, {area} px, among the {} \
+             widest openings; stands in for the user's photo)",
+            if held_out {
+                "after the evaluated frames"
+            } else {
+                "one of the evaluated frames: the clip has no more"
+            },
+            scan.widest.len()
+        ));
+        notes.extend(warnings);
+        return Ok((Some(db), Some(f)));
     }
     notes.push(format!(
         "no teeth inserted: no usable teeth photo ({})",
         failures.join("; ")
     ));
-    Ok(None)
+    Ok((None, None))
 }
 
 /// Tile geometry of the contact sheet: the mouth at the working scale.
@@ -785,7 +817,7 @@ fn run_clip(
     let bx = MouthBox::of_clip(&sc.lms, sc.width, sc.height);
     let needs_filter = job.methods.iter().any(|m| m.preset().is_some());
     // Clip level: teeth, anchors, lip crops without this person.
-    let (teeth, lips, lip_count) = if needs_filter {
+    let ((teeth, teeth_photo), lips, lip_count) = if needs_filter {
         let db = lip_db.ok_or_else(|| Error::Invalid {
             what: "lip database",
             value: "none".into(),
@@ -802,7 +834,7 @@ fn run_clip(
         let n = crops.len();
         (teeth_db(clip, &sc, tracker, &mut notes)?, Some(crops), n)
     } else {
-        (None, None, 0)
+        ((None, None), None, 0)
     };
     let anchors = teeth
         .as_ref()
@@ -833,11 +865,6 @@ fn run_clip(
             None => None,
         });
     }
-    let teeth_photo = if clip.teeth.is_none() {
-        sc.widest.first().map(|w| w.0)
-    } else {
-        None
-    };
     let samples = sheet_frames(&sc.lms, job.sheet_rows, teeth_photo);
     let mut rows: Vec<Vec<RgbImage>> = Vec::new();
     let mut acc: Vec<Accumulator> = job.methods.iter().map(|_| Accumulator::new()).collect();

@@ -45,7 +45,10 @@
 //! until a run of cavity or tongue at least [`BITE_GAP`] px long; teeth
 //! after it are lower teeth. A column whose first teeth sit in the lower
 //! half of the opening below cavity is lower teeth only. Teeth that touch
-//! (no dark line between them) stay one upper run: a bite is not invented. The upper teeth's
+//! (no dark line between them) stay one upper run: a bite is not invented.
+//! A connected run of teeth whose two labelled parts lie side by side
+//! rather than one above the other (a row cut in two by the column rule
+//! where the opening is thin and tilted) takes its majority label. The upper teeth's
 //! lower edge (and the lower teeth's upper edge) is the median over the
 //! columns within [`EDGE_HALF_WIDTH`] of the teeth centre (the midpoint of
 //! the mouth corners).
@@ -475,12 +478,13 @@ fn percentile(v: &mut [f32], p: f32) -> f32 {
 }
 
 /// Removes 8-connected components of `m` smaller than `min` pixels.
-fn drop_small_components(m: &mut GrayImage, min: usize) {
-    let (w, h) = (m.width() as usize, m.height() as usize);
+/// The 8-connected components of the pixels where `on` holds (`w` x `h`,
+/// row-major), each as its pixel indices.
+fn components(on: &[bool], w: usize, h: usize) -> Vec<Vec<usize>> {
     let mut seen = vec![false; w * h];
-    let raw = m.as_mut();
+    let mut out = Vec::new();
     for start in 0..w * h {
-        if seen[start] || raw[start] < 128 {
+        if seen[start] || !on[start] {
             continue;
         }
         let mut stack = vec![start];
@@ -496,17 +500,71 @@ fn drop_small_components(m: &mut GrayImage, min: usize) {
                         continue;
                     }
                     let j = ny as usize * w + nx as usize;
-                    if !seen[j] && raw[j] >= 128 {
+                    if !seen[j] && on[j] {
                         seen[j] = true;
                         stack.push(j);
                     }
                 }
             }
         }
+        out.push(comp);
+    }
+    out
+}
+
+fn drop_small_components(m: &mut GrayImage, min: usize) {
+    let (w, h) = (m.width() as usize, m.height() as usize);
+    let on: Vec<bool> = m.as_raw().iter().map(|&v| v >= 128).collect();
+    let raw = m.as_mut();
+    for comp in components(&on, w, h) {
         if comp.len() < min {
             for i in comp {
                 raw[i] = 0;
             }
+        }
+    }
+}
+
+/// Gives each connected run of teeth whose upper- and lower-labelled parts
+/// lie side by side (their rows overlap by more than half the shorter
+/// part's height) the label of its majority. The column rule decides each
+/// column alone, so a row of teeth seen in a thin, tilted opening can be
+/// cut into an "upper" end and a "lower" rest; a real bite (upper part
+/// above the lower one) keeps its split.
+fn unify_side_by_side_rows(upper: &mut GrayImage, lower: &mut GrayImage) {
+    let (w, h) = (upper.width() as usize, upper.height() as usize);
+    let on: Vec<bool> = upper
+        .as_raw()
+        .iter()
+        .zip(lower.as_raw())
+        .map(|(&u, &l)| u >= 128 || l >= 128)
+        .collect();
+    for comp in components(&on, w, h) {
+        let rows = |m: &GrayImage| {
+            let ys = comp
+                .iter()
+                .filter(|&&i| m.as_raw()[i] >= 128)
+                .map(|&i| i / w);
+            let n = ys.clone().count();
+            (n, ys.clone().min(), ys.max())
+        };
+        let (nu, Some(u0), Some(u1)) = rows(upper) else {
+            continue;
+        };
+        let (nl, Some(l0), Some(l1)) = rows(lower) else {
+            continue;
+        };
+        let overlap = (u1.min(l1) + 1).saturating_sub(u0.max(l0));
+        let shorter = (u1 - u0 + 1).min(l1 - l0 + 1);
+        if 2 * overlap <= shorter {
+            continue; // stacked: a bite
+        }
+        let to_upper = nu > nl;
+        for &i in &comp {
+            let (x, y) = ((i % w) as u32, (i / w) as u32);
+            let (u, l) = if to_upper { (255, 0) } else { (0, 255) };
+            upper.put_pixel(x, y, image::Luma([u]));
+            lower.put_pixel(x, y, image::Luma([l]));
         }
     }
 }
@@ -682,6 +740,7 @@ pub fn segment_mouth(
             }
         }
     }
+    unify_side_by_side_rows(&mut upper, &mut lower);
     let min_comp = 3 * params.min_region;
     drop_small_components(&mut upper, min_comp);
     drop_small_components(&mut lower, min_comp);
@@ -798,5 +857,38 @@ mod tests {
         assert_eq!(seg.upper.get_pixel(30, 27).0[0], 0);
         assert_eq!(seg.lower.get_pixel(30, 27).0[0], 255);
         assert_eq!(seg.lower.get_pixel(30, 15).0[0], 0);
+    }
+
+    fn rect(m: &mut GrayImage, x0: u32, x1: u32, y0: u32, y1: u32) {
+        for y in y0..y1 {
+            for x in x0..x1 {
+                m.put_pixel(x, y, image::Luma([255]));
+            }
+        }
+    }
+
+    #[test]
+    fn a_row_cut_side_by_side_takes_its_majority_label() {
+        let (mut up, mut lo) = (GrayImage::new(40, 20), GrayImage::new(40, 20));
+        // One row of teeth at rows 10..14: its left end labelled upper, the
+        // (larger) rest lower; a separate upper strip above it.
+        rect(&mut up, 5, 12, 10, 14);
+        rect(&mut lo, 12, 35, 10, 14);
+        rect(&mut up, 10, 30, 3, 5);
+        unify_side_by_side_rows(&mut up, &mut lo);
+        assert_eq!(mask::count(&lo), 30 * 4);
+        assert_eq!(mask::count(&up), 20 * 2);
+        assert_eq!(up.get_pixel(6, 11).0[0], 0);
+    }
+
+    #[test]
+    fn a_touching_bite_keeps_its_split() {
+        let (mut up, mut lo) = (GrayImage::new(40, 20), GrayImage::new(40, 20));
+        rect(&mut up, 5, 35, 4, 9);
+        rect(&mut lo, 5, 35, 9, 16);
+        let (u, l) = (up.clone(), lo.clone());
+        unify_side_by_side_rows(&mut up, &mut lo);
+        assert_eq!(up, u);
+        assert_eq!(lo, l);
     }
 }
