@@ -58,6 +58,7 @@ impl<'a> MouthFilter<'a> {
                 upper_teeth: None,
                 lower_teeth: None,
                 tongue_over_lower_teeth: false,
+                teeth_light: 1.0,
             },
             stages: None,
         }
@@ -128,6 +129,12 @@ impl<'a> MouthFilter<'a> {
                     .lower_teeth
                     .get_or_insert_with(|| RgbaImage::new(g.width, g.height));
                 p.place_into(lm, &crop, upper, lower)?;
+                self.layers.teeth_light = self.renderer.config().teeth_shading.map_or(1.0, |s| {
+                    s.light(
+                        crate::teeth::place::normalized_opening(lm),
+                        p.db().meta.photo_opening,
+                    )
+                });
                 outcome.teeth = true;
             }
             None => {

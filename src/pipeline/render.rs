@@ -84,6 +84,7 @@ impl Preset {
                 boundary_smoothing: None,
                 synthesis_of_blend: 1.0,
                 cavity: Cavity::Flat(CAVITY_COLOUR),
+                teeth_shading: None,
                 ..RenderConfig::default()
             },
         }
@@ -150,6 +151,60 @@ pub struct RenderConfig {
     /// The back of the mouth. Default: [`Cavity::Shaded`] with
     /// [`CAVITY_DARKENING`].
     pub cavity: Cavity,
+    /// Teeth darkened as the mouth closes (None: the photo's brightness in
+    /// every frame, as the paper does). Default: [`TeethShading::default`].
+    pub teeth_shading: Option<TeethShading>,
+}
+
+/// Teeth darkened by the light a narrower opening lets in: the teeth photo
+/// is taken with the mouth wide open (that is when teeth show), but in a
+/// frame whose lips are closer together the teeth are in the lips' shadow.
+/// The teeth's colour is scaled by `(opening / photo opening)^exponent`,
+/// between `floor` and 1 (never brightened).
+///
+/// Measured with `innermouth eval` (40 frames of hdtf_rd_radio34,
+/// hdtf_wda_markey, vr_face5_woman_glasses, vr_face1_man_suit and
+/// hdtf_wda_ocasiocortez, the stand-in teeth photo from each clip): mean
+/// inner-mouth PSNR 14.41 dB with the photo's brightness in every frame,
+/// 15.31 dB with exponent 0.5 and floor 0.5 (the default), 15.29 with
+/// 0.35 / 0.55, 15.13 with 1.0 / 0.4; a constant 0.8 gave 15.03. The
+/// temporal error fell on all five clips (e.g. 46.8 to 39.4 on markey).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeethShading {
+    /// How fast the light falls with the opening.
+    pub exponent: f32,
+    /// The least light (a slit).
+    pub floor: f32,
+}
+
+impl Default for TeethShading {
+    fn default() -> Self {
+        TeethShading {
+            exponent: TEETH_SHADING_EXPONENT,
+            floor: TEETH_SHADING_FLOOR,
+        }
+    }
+}
+
+/// Default [`TeethShading::exponent`].
+pub const TEETH_SHADING_EXPONENT: f32 = 0.5;
+/// Default [`TeethShading::floor`].
+pub const TEETH_SHADING_FLOOR: f32 = 0.5;
+
+impl TeethShading {
+    /// The light on the teeth (0..1, 1: as in the photo) in a frame whose
+    /// inner-lip opening is `opening`, for a photo whose opening was
+    /// `photo_opening` (both px at the working scale). An unknown photo
+    /// opening (0) gives 1.
+    #[must_use]
+    pub fn light(&self, opening: f32, photo_opening: f32) -> f32 {
+        if photo_opening <= 0.0 || !opening.is_finite() {
+            return 1.0;
+        }
+        (opening.max(0.0) / photo_opening)
+            .powf(self.exponent)
+            .clamp(self.floor.clamp(0.0, 1.0), 1.0)
+    }
 }
 
 impl Default for RenderConfig {
@@ -164,6 +219,7 @@ impl Default for RenderConfig {
             cavity: Cavity::Shaded {
                 darkening: CAVITY_DARKENING,
             },
+            teeth_shading: Some(TeethShading::default()),
         }
     }
 }
@@ -179,6 +235,9 @@ pub struct MouthLayers {
     pub lower_teeth: Option<RgbaImage>,
     /// Whether the tongue tip goes in front of the lower teeth (/th/).
     pub tongue_over_lower_teeth: bool,
+    /// Light on the teeth layers, 0..1 (1: their own colours; see
+    /// [`TeethShading`]).
+    pub teeth_light: f32,
 }
 
 /// Time spent in each step of the render, summed over the frames rendered.
@@ -207,14 +266,18 @@ pub struct FrameRenderer {
     depth: Vec<u32>,
 }
 
-fn over(dst: &mut RgbImage, layer: &RgbaImage, clip: &GrayImage) {
+/// `layer` over `dst` where `clip` allows, its colours scaled by `light`
+/// (0..1).
+fn over(dst: &mut RgbImage, layer: &RgbaImage, clip: &GrayImage, light: f32) {
+    let l = (light.clamp(0.0, 1.0) * 256.0).round() as u32;
     for ((d, s), c) in dst.pixels_mut().zip(layer.pixels()).zip(clip.pixels()) {
         let a = s.0[3] as u32 * c.0[0] as u32 / 255;
         if a == 0 {
             continue;
         }
         for k in 0..3 {
-            d.0[k] = ((d.0[k] as u32 * (255 - a) + s.0[k] as u32 * a + 127) / 255) as u8;
+            let v = (s.0[k] as u32 * l + 128) >> 8;
+            d.0[k] = ((d.0[k] as u32 * (255 - a) + v * a + 127) / 255) as u8;
         }
     }
 }
@@ -378,6 +441,12 @@ impl FrameRenderer {
         Ok(())
     }
 
+    /// Its settings.
+    #[must_use]
+    pub fn config(&self) -> &RenderConfig {
+        &self.config
+    }
+
     /// The mouth crop of `lm`.
     #[must_use]
     pub fn crop_of(&self, lm: &Landmarks) -> MouthCrop {
@@ -403,21 +472,22 @@ impl FrameRenderer {
             Cavity::Flat(c) => fill_under(&mut self.crop, c, &inner),
             Cavity::Shaded { darkening } => self.shaded_cavity(&inner, darkening)?,
         }
-        let draw = |img: &mut RgbImage, l: &Option<RgbaImage>| {
+        let draw = |img: &mut RgbImage, l: &Option<RgbaImage>, light: f32| {
             if let Some(l) = l {
                 if l.dimensions() == (cw, ch) {
-                    over(img, l, &inner);
+                    over(img, l, &inner, light);
                 }
             }
         };
+        let tl = layers.teeth_light;
         if layers.tongue_over_lower_teeth {
-            draw(&mut self.crop, &layers.upper_teeth);
-            draw(&mut self.crop, &layers.lower_teeth);
-            draw(&mut self.crop, &layers.tongue);
+            draw(&mut self.crop, &layers.upper_teeth, tl);
+            draw(&mut self.crop, &layers.lower_teeth, tl);
+            draw(&mut self.crop, &layers.tongue, 1.0);
         } else {
-            draw(&mut self.crop, &layers.tongue);
-            draw(&mut self.crop, &layers.upper_teeth);
-            draw(&mut self.crop, &layers.lower_teeth);
+            draw(&mut self.crop, &layers.tongue, 1.0);
+            draw(&mut self.crop, &layers.upper_teeth, tl);
+            draw(&mut self.crop, &layers.lower_teeth, tl);
         }
         let composited = self.crop.clone();
         let t1 = std::time::Instant::now();
@@ -472,5 +542,37 @@ impl FrameRenderer {
             .blend_into(frame, &source, (bx0, by0), &region)?;
         self.times.blend += t2.elapsed();
         Ok((composited, self.synth.clone()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn teeth_light_falls_with_the_opening_between_floor_and_one() {
+        let s = TeethShading::default();
+        assert_eq!(s.light(30.0, 30.0), 1.0);
+        assert_eq!(s.light(45.0, 30.0), 1.0, "never brightened");
+        assert_eq!(s.light(0.0, 30.0), s.floor);
+        assert_eq!(s.light(10.0, 0.0), 1.0, "unknown photo opening");
+        let (a, b) = (s.light(12.0, 30.0), s.light(20.0, 30.0));
+        assert!(s.floor < a && a < b && b < 1.0, "{a} {b}");
+        assert!((b - (20.0f32 / 30.0).powf(s.exponent)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_lit_layer_is_scaled_and_a_full_light_one_is_unchanged() {
+        let dst = RgbImage::from_pixel(2, 1, Rgb([10, 20, 30]));
+        let mut layer = RgbaImage::from_pixel(2, 1, image::Rgba([200, 100, 50, 255]));
+        layer.put_pixel(1, 0, image::Rgba([200, 100, 50, 0]));
+        let clip = GrayImage::from_pixel(2, 1, image::Luma([255]));
+        let mut full = dst.clone();
+        over(&mut full, &layer, &clip, 1.0);
+        assert_eq!(*full.get_pixel(0, 0), Rgb([200, 100, 50]));
+        assert_eq!(*full.get_pixel(1, 0), Rgb([10, 20, 30]));
+        let mut half = dst.clone();
+        over(&mut half, &layer, &clip, 0.5);
+        assert_eq!(*half.get_pixel(0, 0), Rgb([100, 50, 25]));
     }
 }

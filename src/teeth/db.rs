@@ -116,6 +116,10 @@ pub struct TeethDbMeta {
     pub photo_inter_eye: f32,
     /// Photo -> crop scale factor.
     pub resample_factor: f32,
+    /// The photo's inner-lip opening, px at the working scale (0: unknown,
+    /// a database written before it was recorded).
+    #[serde(default)]
+    pub photo_opening: f32,
     /// Where the database came from (the photo's file name).
     pub source: String,
 }
@@ -438,6 +442,8 @@ impl TeethDb {
                 lower_edge: seg.lower_edge,
                 photo_inter_eye: photo_eye,
                 resample_factor: factor,
+                photo_opening: lmc.inner_opening() * crate::face::mouth::WORKING_INTER_EYE
+                    / config.geometry.inter_eye,
                 source: source.to_string(),
             },
             images,

@@ -270,6 +270,12 @@ pub struct TeethPlacer<'a> {
 }
 
 impl<'a> TeethPlacer<'a> {
+    /// The teeth database it places.
+    #[must_use]
+    pub fn db(&self) -> &'a TeethDb {
+        self.db
+    }
+
     /// A placer whose anchors come from the closed-mouth `reference` frame.
     #[must_use]
     pub fn new(db: &'a TeethDb, reference: &Landmarks) -> Self {
