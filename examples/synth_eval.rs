@@ -9,6 +9,7 @@
 //!   radius=8        search radius
 //!   exact=1         also run the exact search on the sampled frames (slow)
 //!   flicker=60      consecutive frames for the flicker figures (0 = skip)
+//!   fsearch=indexed search of the flicker runs (indexed, the default, or shortlist)
 //!   sheet=/tmp/x.png  write a before/after contact sheet
 //!   radii=0,2,4,8   also report mean SSD (shortlist) per radius
 //! ```
@@ -19,7 +20,7 @@ use std::time::Instant;
 
 use innermouth::raster::{read_rgb, write_png, RgbImage};
 use innermouth::synthesis::{
-    LipCrops, Resynthesizer, Seam, SearchMode, SynthesisParams, TemporalCoherence,
+    IndexParams, LipCrops, Resynthesizer, Seam, SearchMode, SynthesisParams, TemporalCoherence,
 };
 
 fn list(s: &str) -> Vec<usize> {
@@ -234,6 +235,11 @@ fn main() -> innermouth::Result<()> {
     }
     if flicker_n > 1 {
         let run = tests.iter().take(flicker_n).collect::<Vec<_>>();
+        let fsearch = match kv.get("fsearch").copied().unwrap_or("indexed") {
+            "shortlist" => SearchMode::Shortlist { k: ks[0] },
+            _ => SearchMode::Indexed(IndexParams::default()),
+        };
+        println!("flicker search: {fsearch:?}");
         let input_flicker = flicker(&run.iter().map(|f| (*f).clone()).collect::<Vec<_>>());
         for (name, temporal) in [
             ("without temporal term", None),
@@ -243,7 +249,7 @@ fn main() -> innermouth::Result<()> {
                 db.clone(),
                 SynthesisParams {
                     radius,
-                    search: SearchMode::Shortlist { k: ks[0] },
+                    search: fsearch,
                     seam: Seam::MinErrorCut,
                     temporal,
                 },

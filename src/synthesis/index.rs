@@ -593,7 +593,8 @@ fn prefetch(members: &[Member]) {
 
 /// Bounds the members `lo..hi` of `cell` (origin `o`) inside the window
 /// `(x0, x1, y0, y1)` against code `qc` and hands those at most `limit` to
-/// `keep`.
+/// `keep`, which returns the limit from then on (it may tighten it: a full
+/// candidate list only takes bounds up to its worst).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn scan_leaf(
@@ -603,19 +604,21 @@ fn scan_leaf(
     o: (usize, usize),
     win: (usize, usize, usize, usize),
     qc: &Code,
-    limit: u64,
+    mut limit: u64,
     ci: u32,
-    mut keep: impl FnMut(Pending),
+    mut keep: impl FnMut(Pending) -> u64,
 ) {
     for (m, mem) in cell.members[lo as usize..hi as usize].iter().enumerate() {
-        let sx = o.0 + (mem.id & 15) as usize;
-        let sy = o.1 + ((mem.id >> 4) & 15) as usize;
-        let inside = sx >= win.0 && sx <= win.1 && sy >= win.2 && sy <= win.3;
         let b = code_bound(qc, &mem.code);
-        if !inside || u64::from(b) > limit {
+        if u64::from(b) > limit {
             continue;
         }
-        keep(Pending {
+        let sx = o.0 + (mem.id & 15) as usize;
+        let sy = o.1 + ((mem.id >> 4) & 15) as usize;
+        if sx < win.0 || sx > win.1 || sy < win.2 || sy > win.3 {
+            continue;
+        }
+        limit = keep(Pending {
             bound: b,
             cell: ci,
             node: lo + m as u32,
@@ -773,7 +776,10 @@ fn query(
             qc,
             limit,
             top.cell,
-            |cand| scratch.heap.push(Reverse(cand)),
+            |cand| {
+                scratch.heap.push(Reverse(cand));
+                limit
+            },
         );
     }
     if max_leaves > 0 {
@@ -783,6 +789,13 @@ fn query(
             let cell = index.cell(db, ci as usize);
             let (cx, cy) = (ci as usize % index.cells_x, ci as usize / index.cells_x);
             let top_heap = &mut scratch.top;
+            // Once full, a bound above the worst kept cannot enter (an
+            // equal one can: ties are ordered by position).
+            let worst = |h: &BinaryHeap<Pending>| match h.peek() {
+                Some(w) if max_exact > 0 && h.len() >= max_exact => limit.min(u64::from(w.bound)),
+                _ => limit,
+            };
+            let start = worst(top_heap);
             scan_leaf(
                 cell,
                 lo,
@@ -790,7 +803,7 @@ fn query(
                 (cx * CELL, cy * CELL),
                 (wx0, wx1, wy0, wy1),
                 qc,
-                limit,
+                start,
                 ci,
                 |cand| {
                     if max_exact == 0 || top_heap.len() < max_exact {
@@ -799,6 +812,7 @@ fn query(
                         top_heap.pop();
                         top_heap.push(cand);
                     }
+                    worst(top_heap)
                 },
             );
         }
