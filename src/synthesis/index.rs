@@ -50,8 +50,8 @@
 //! ## Measured (paper scale: 2213 crops of 241x201, R = 8)
 //! Index: 102.4M patches, 8 dimensions, 2.19 GB (20 bytes per patch plus
 //! nodes); build (PCA, codes, 750 trees) 36-62 s on the shared 2-core
-//! machine (load average 6-9 during all these runs), about 1 s per 100
-//! crops-equivalent of work per core.
+//! machine (load average 6-9 during all these runs); 12.6-13.0 s of CPU
+//! since the build was sped up (below).
 //!
 //! `examples/synth_fast_eval.rs`, frames 0, 66, 132 of the held-out person
 //! against cached exact brute force, mouth = keep mask outside a 65 x 45 px
@@ -79,11 +79,25 @@
 //! 128 leaves 1.45-1.75x at 1.9 %; criterion (`benches/synthesis.rs`, same
 //! loaded machine, one run: propagation mouth 56 / 55 ms cold / warm,
 //! indexed 150 / 141 ms, full crop 622 / 599 ms) puts the default at 2.6x.
-//! Extrapolated to the quiet machine the default is thus 26-50 ms per frame
-//! under the mouth mask: the 2 % target is met, the 30 ms budget only
-//! perhaps (not measured on an idle machine); 48 leaves stay within it at
-//! a 4.7 % gap. Over the full crop (4x the patches) neither is met (about
-//! 200 ms of 2-core time at 1.9-2.2 %). The exact mode
+//!
+//! **On the idle machine** (load average 0.9, nothing else running; same
+//! command, `only=mouth` aside, median of 3-5): the default 39.3 / 41.1 ms
+//! wall per frame warm / cold under the mouth mask at a 1.90 / 1.93 % gap
+//! (CPU of both threads 74 / 79 ms); 48 leaves 24.2 / 22.6 ms at 4.7 / 4.8 %;
+//! 64 leaves with 2 iterations 33 ms at 3.4 %; 96 with 2, 45 ms at 2.2 %.
+//! Over the full crop the default takes 210 ms at 1.9-2.2 %. **The 30 ms
+//! budget at a 2 % gap is not met**: the default is 1.3x over it. Since
+//! then a full candidate list tightens the scan's bound (same matches,
+//! about 5 % less CPU in the same minute), and the cells are built 1.5x
+//! faster (codes projected across the 8 axes as one vector, trees
+//! partitioned over the members in place, the build compiled for AVX2:
+//! 18.8-20.2 s against 12.6-13.0 s of CPU for the whole index, same
+//! minutes, `synth_fast_eval ... build=1`).
+//!
+//! What remains is spread out (source-line profile of a mouth run: the
+//! descent's node loads and heap operations 15-20 %, the leaf prefetches 5
+//! %, the code bounds 3-4 %, the exact re-ranking 5 %): no one loop to
+//! speed up. The exact mode
 //! is 7-9x faster than brute force (101 s). 16-dimensional codes (3.8 GB)
 //! gave 6.7 % at 64 leaves and 2.0 % at 256 without propagation, no better
 //! per unit of time; cells of 4 px and leaves of 128 members were worse.

@@ -31,8 +31,8 @@
 //!   an exact lower bound of the SSD, in k-d trees per position cell),
 //!   searched best-bin-first and re-ranked exactly, then one propagation
 //!   iteration. Under the mouth mask its mean SSD is 1.9 % above exact at
-//!   1.5-2.6x the propagation search's time (an estimated 26-50 ms per
-//!   frame on the 2 idle cores; 4.7 % at 0.9x with 48 leaves); with no
+//!   1.5-2.6x the propagation search's time (39-41 ms per frame measured on
+//!   the idle 2-core machine; 4.7 % at 23-24 ms with 48 leaves); with no
 //!   limits it is exact (the brute force's matches, ties included) at
 //!   3-14 s per frame.
 //! * [`Resynthesizer`] keeps the previous frame's matches. They seed the next
