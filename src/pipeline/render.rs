@@ -166,9 +166,13 @@ pub struct RenderConfig {
 /// hdtf_wda_markey, vr_face5_woman_glasses, vr_face1_man_suit and
 /// hdtf_wda_ocasiocortez, the stand-in teeth photo from each clip): mean
 /// inner-mouth PSNR 14.41 dB with the photo's brightness in every frame,
-/// 15.31 dB with exponent 0.5 and floor 0.5 (the default), 15.29 with
-/// 0.35 / 0.55, 15.13 with 1.0 / 0.4; a constant 0.8 gave 15.03. The
-/// temporal error fell on all five clips (e.g. 46.8 to 39.4 on markey).
+/// 15.23 dB with exponent 0.5 and floor 0.7 (the default), 15.31 with
+/// floor 0.5, 15.29 with 0.35 / 0.55, 15.13 with 1.0 / 0.4; a constant 0.8
+/// gave 15.03. The temporal error fell on all five clips (e.g. 46.8 to
+/// 40.3 on markey). The cost: the sharpness ratio (Laplacian variance,
+/// which goes with the contrast squared) fell from 0.37 to 0.21 on
+/// average. The floor is 0.7 rather than 0.5 because at 0.5 the teeth of
+/// the demo's animation, whose photo laughs wide open, looked grey.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TeethShading {
     /// How fast the light falls with the opening.
@@ -189,7 +193,7 @@ impl Default for TeethShading {
 /// Default [`TeethShading::exponent`].
 pub const TEETH_SHADING_EXPONENT: f32 = 0.5;
 /// Default [`TeethShading::floor`].
-pub const TEETH_SHADING_FLOOR: f32 = 0.5;
+pub const TEETH_SHADING_FLOOR: f32 = 0.7;
 
 impl TeethShading {
     /// The light on the teeth (0..1, 1: as in the photo) in a frame whose
@@ -556,9 +560,9 @@ mod tests {
         assert_eq!(s.light(45.0, 30.0), 1.0, "never brightened");
         assert_eq!(s.light(0.0, 30.0), s.floor);
         assert_eq!(s.light(10.0, 0.0), 1.0, "unknown photo opening");
-        let (a, b) = (s.light(12.0, 30.0), s.light(20.0, 30.0));
+        let (a, b) = (s.light(18.0, 30.0), s.light(25.0, 30.0));
         assert!(s.floor < a && a < b && b < 1.0, "{a} {b}");
-        assert!((b - (20.0f32 / 30.0).powf(s.exponent)).abs() < 1e-6);
+        assert!((b - (25.0f32 / 30.0).powf(s.exponent)).abs() < 1e-6);
     }
 
     #[test]
