@@ -166,13 +166,16 @@ pub struct RenderConfig {
 /// hdtf_wda_markey, vr_face5_woman_glasses, vr_face1_man_suit and
 /// hdtf_wda_ocasiocortez, the stand-in teeth photo from each clip): mean
 /// inner-mouth PSNR 14.41 dB with the photo's brightness in every frame,
-/// 15.23 dB with exponent 0.5 and floor 0.7 (the default), 15.31 with
-/// floor 0.5, 15.29 with 0.35 / 0.55, 15.13 with 1.0 / 0.4; a constant 0.8
-/// gave 15.03. The temporal error fell on all five clips (e.g. 46.8 to
-/// 40.3 on markey). The cost: the sharpness ratio (Laplacian variance,
-/// which goes with the contrast squared) fell from 0.37 to 0.21 on
-/// average. The floor is 0.7 rather than 0.5 because at 0.5 the teeth of
-/// the demo's animation, whose photo laughs wide open, looked grey.
+/// 14.87 dB with exponent 0.5 and floor 0.85 (the default), 15.23 with
+/// floor 0.7, 15.31 with floor 0.5, 15.13 with 1.0 / 0.4; a constant 0.8
+/// gave 15.03. The temporal error falls with the floor (46.8, 43.1, 40.3,
+/// 39.4 on markey for no shading, 0.85, 0.7, 0.5), and so does the
+/// sharpness ratio (Laplacian variance goes with the contrast squared:
+/// 0.37, 0.25, 0.21, 0.21 on average). The floor is not lower because the
+/// teeth then look grey on a generator's output and in the demo's
+/// animation, whose photos smile wide open: the re-synthesis matches the
+/// darkened teeth with lip patches and they fade (seen on
+/// sadtalker_art2_RD_Radio31, frame 75, at 0.7).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TeethShading {
     /// How fast the light falls with the opening.
@@ -193,7 +196,7 @@ impl Default for TeethShading {
 /// Default [`TeethShading::exponent`].
 pub const TEETH_SHADING_EXPONENT: f32 = 0.5;
 /// Default [`TeethShading::floor`].
-pub const TEETH_SHADING_FLOOR: f32 = 0.7;
+pub const TEETH_SHADING_FLOOR: f32 = 0.85;
 
 impl TeethShading {
     /// The light on the teeth (0..1, 1: as in the photo) in a frame whose
@@ -560,9 +563,9 @@ mod tests {
         assert_eq!(s.light(45.0, 30.0), 1.0, "never brightened");
         assert_eq!(s.light(0.0, 30.0), s.floor);
         assert_eq!(s.light(10.0, 0.0), 1.0, "unknown photo opening");
-        let (a, b) = (s.light(18.0, 30.0), s.light(25.0, 30.0));
+        let (a, b) = (s.light(24.0, 30.0), s.light(28.0, 30.0));
         assert!(s.floor < a && a < b && b < 1.0, "{a} {b}");
-        assert!((b - (25.0f32 / 30.0).powf(s.exponent)).abs() < 1e-6);
+        assert!((b - (28.0f32 / 30.0).powf(s.exponent)).abs() < 1e-6);
     }
 
     #[test]
