@@ -212,6 +212,8 @@ pub struct EvalJob {
     /// Tracking of the emptied frames for the filter methods (e.g. with
     /// One-Euro smoothing); the real frames are always tracked unsmoothed.
     pub filter_tracker: TrackerConfig,
+    /// Teeth shading of the filter methods (as `apply --teeth-shading`).
+    pub teeth_shading: Option<crate::pipeline::render::TeethShading>,
     /// Stops the job between frames when set.
     pub cancel: Option<CancelFlag>,
 }
@@ -855,7 +857,9 @@ fn run_clip(
                 } else {
                     lips.clone()
                 };
-                let renderer = FrameRenderer::new(p.render_config(), lips)?;
+                let mut config = p.render_config();
+                config.teeth_shading = job.teeth_shading;
+                let renderer = FrameRenderer::new(config, lips)?;
                 let tongue =
                     TongueSource::builtin(crate::tongue::procedural::TongueStyle::default())?;
                 Some(FilterMethod {

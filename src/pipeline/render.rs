@@ -152,7 +152,7 @@ pub struct RenderConfig {
     /// [`CAVITY_DARKENING`].
     pub cavity: Cavity,
     /// Teeth darkened as the mouth closes (None: the photo's brightness in
-    /// every frame, as the paper does). Default: [`TeethShading::default`].
+    /// every frame). Default: None (see [`TeethShading`] for why).
     pub teeth_shading: Option<TeethShading>,
 }
 
@@ -176,6 +176,12 @@ pub struct RenderConfig {
 /// animation, whose photos smile wide open: the re-synthesis matches the
 /// darkened teeth with lip patches and they fade (seen on
 /// sadtalker_art2_RD_Radio31, frame 75, at 0.7).
+///
+/// It is an option (`apply --teeth-shading`), not the default: even at
+/// 0.85 the teeth of that generator output look duller than with the
+/// photo's brightness, which look right there; and part of what the
+/// measures reward is a hedge (dimmer teeth cost less where they are
+/// misplaced), which the lower sharpness ratio shows.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TeethShading {
     /// How fast the light falls with the opening.
@@ -226,7 +232,7 @@ impl Default for RenderConfig {
             cavity: Cavity::Shaded {
                 darkening: CAVITY_DARKENING,
             },
-            teeth_shading: Some(TeethShading::default()),
+            teeth_shading: None,
         }
     }
 }

@@ -71,6 +71,10 @@ pub struct ApplyArgs {
     /// teeth and blend region, a little lag.
     #[arg(long)]
     pub smooth: bool,
+    /// Darken the teeth in narrow openings (by (opening / photo opening)^0.5,
+    /// at least 0.85): for a teeth photo much brighter than the footage.
+    #[arg(long)]
+    pub teeth_shading: bool,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -83,6 +87,9 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
     let preset = Preset::from_name(&a.preset)?;
     let mut render = preset.render_config();
     render.synthesis.search = innermouth::synthesis::SearchMode::from_name(&a.search)?;
+    if a.teeth_shading {
+        render.teeth_shading = Some(innermouth::pipeline::render::TeethShading::default());
+    }
     let style = TongueStyle {
         brightness: a.tongue_brightness,
         ..TongueStyle::default()

@@ -49,6 +49,9 @@ pub struct EvalArgs {
     /// Smooth the filter's landmarks over time (One-Euro), as `apply --smooth`.
     #[arg(long)]
     pub smooth: bool,
+    /// Darken the filter's teeth in narrow openings, as `apply --teeth-shading`.
+    #[arg(long)]
+    pub teeth_shading: bool,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -107,6 +110,9 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 .then(innermouth::face::smooth::OneEuroParams::default),
             ..innermouth::face::TrackerConfig::default()
         },
+        teeth_shading: a
+            .teeth_shading
+            .then(innermouth::pipeline::render::TeethShading::default),
         cancel: Some(crate::cancel::flag()),
     };
     let started = std::time::Instant::now();
