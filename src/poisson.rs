@@ -178,11 +178,27 @@ pub fn ellipse_mask(width: u32, height: u32) -> GrayImage {
 /// in the order left, right, top, bottom.
 type Sides = [bool; 4];
 
+/// Colour channels, solved together: every vector holds the three channels
+/// of a grid row next to each other (channel-interleaved rows), so one pass
+/// of a stencil reads the operator's arrays once for three values per cell.
+const CH: usize = 3;
+/// Per-channel values of a pass (dot products, CG scalars).
+type PerChannel = [f64; CH];
+/// Cells (all channels) per parallel task of a pass: rows are handed out in
+/// chunks of about this size, the same chunks whether run on one core or
+/// many, so the sums (added in chunk order) are the same bit for bit.
+const TASK_CELLS: usize = 8192;
+/// Passes over grids smaller than two tasks run on the calling thread.
+const PARALLEL_CELLS: usize = 2 * TASK_CELLS;
+
 /// One grid of the multigrid hierarchy: `nx x ny` cells of the region's box
-/// stored with a one-cell margin of zeros all round (row stride `nx + 2`),
-/// so the stencil loops have no edge cases and vectorise. Cells off the
-/// domain have `diag == inv_diag == act == 0` and their values are kept 0
-/// (the Dirichlet boundary of the correction).
+/// stored with a one-cell margin of zeros all round, so the stencil loops
+/// have no edge cases and vectorise. The operator's arrays have row stride
+/// `nx + 2`; the vectors are channel-interleaved, row stride `3 (nx + 2)`
+/// (channel c of row r starts at `r * 3 (nx + 2) + c (nx + 2)`, each
+/// channel row with its own margin cells). Cells off the domain have
+/// `diag == inv_diag == act == 0` and their values are kept 0 (the Dirichlet
+/// boundary of the correction).
 #[derive(Debug, Clone, Default)]
 struct Grid {
     nx: usize,
@@ -192,10 +208,13 @@ struct Grid {
     inv_diag: Vec<f32>,
     /// 1 on the domain, 0 elsewhere.
     act: Vec<f32>,
-    /// Domain cells near the Dirichlet boundary, in storage order: they get
-    /// extra Gauss-Seidel sweeps (the irregular boundary is where the coarse
-    /// grids approximate the fine operator worst).
+    /// Domain cells near the Dirichlet boundary, as vector indices of
+    /// channel 0, in storage order: they get extra Gauss-Seidel sweeps (the
+    /// irregular boundary is where the coarse grids approximate the fine
+    /// operator worst).
     band: Vec<usize>,
+    /// The same cells' operator indices.
+    band_op: Vec<usize>,
 }
 
 impl Grid {
@@ -208,6 +227,7 @@ impl Grid {
             inv_diag: vec![0.0; n],
             act: vec![0.0; n],
             band: Vec::new(),
+            band_op: Vec::new(),
         }
     }
 
@@ -249,22 +269,28 @@ impl Grid {
             front = next;
         }
         band.sort_unstable();
-        self.band = band;
+        self.band = band.iter().map(|&a| self.vec_index(a)).collect();
+        self.band_op = band;
     }
 
-    /// Gauss-Seidel sweeps over the band, forward or backward (the adjoint).
+    /// Gauss-Seidel sweeps over the band, forward or backward (the adjoint),
+    /// the three channels at once.
     #[inline(always)]
     fn band_sweeps(&self, x: &mut [f32], rhs: &[f32], forward: bool) {
-        let s = self.stride();
+        let (s, vr) = (self.stride(), self.vrow());
         for _ in 0..BAND_SWEEPS {
-            let mut step = |a: usize| {
-                let nb = x[a - 1] + x[a + 1] + x[a - s] + x[a + s];
-                x[a] = (rhs[a] + nb) * self.inv_diag[a];
+            let mut step = |k: usize| {
+                let (v0, inv) = (self.band[k], self.inv_diag[self.band_op[k]]);
+                for c in 0..CH {
+                    let a = v0 + c * s;
+                    let nb = x[a - 1] + x[a + 1] + x[a - vr] + x[a + vr];
+                    x[a] = (rhs[a] + nb) * inv;
+                }
             };
             if forward {
-                self.band.iter().for_each(|&a| step(a));
+                (0..self.band.len()).for_each(&mut step);
             } else {
-                self.band.iter().rev().for_each(|&a| step(a));
+                (0..self.band.len()).rev().for_each(&mut step);
             }
         }
     }
@@ -273,13 +299,35 @@ impl Grid {
         self.nx + 2
     }
 
+    /// Length of one interleaved vector row (all channels).
+    fn vrow(&self) -> usize {
+        CH * self.stride()
+    }
+
+    /// Length of the operator's arrays.
     fn len(&self) -> usize {
         self.diag.len()
     }
 
-    /// Storage index of logical cell (i, j).
+    /// Length of a vector (all channels).
+    fn vlen(&self) -> usize {
+        CH * self.len()
+    }
+
+    /// Storage index of logical cell (i, j) in the operator's arrays.
     fn at(&self, i: usize, j: usize) -> usize {
         (j + 1) * (self.nx + 2) + i + 1
+    }
+
+    /// Vector index of channel 0 of the cell at operator index `a`.
+    fn vec_index(&self, a: usize) -> usize {
+        let s = self.stride();
+        (a / s) * CH * s + a % s
+    }
+
+    /// Whether passes over this grid are worth splitting over threads.
+    fn parallel(&self, allowed: bool) -> bool {
+        allowed && CH * self.nx * self.ny >= PARALLEL_CELLS
     }
 
     /// Marks cell (i, j) as an unknown; its diagonal counts the neighbours
@@ -300,126 +348,128 @@ impl Grid {
         self.act.iter().filter(|&&a| a != 0.0).count()
     }
 
-    /// y = A x on the interior (the margin of y is left alone); returns
-    /// `x . y`.
+    /// Runs `kernel.row(j, rows)` for every row j of the grid, `rows` being
+    /// row j (all channels, margins included) of each of the `K` output
+    /// vectors; returns the per-channel sum of what the kernel returns. Rows
+    /// go in chunks of about [`TASK_CELLS`], over the rayon pool when `par`;
+    /// the chunk sums are added in chunk order, so the result does not
+    /// depend on `par`.
     #[inline(always)]
-    fn apply(&self, x: &[f32], y: &mut [f32]) -> f64 {
-        let (s, n) = (self.stride(), self.nx);
-        let mut total = 0.0f64;
-        for j in 0..self.ny {
-            let b = (j + 1) * s + 1;
-            let (xc, xl, xr) = (&x[b..b + n], &x[b - 1..b - 1 + n], &x[b + 1..b + 1 + n]);
-            let (xu, xd) = (&x[b - s..b - s + n], &x[b + s..b + s + n]);
-            let (d, a) = (&self.diag[b..b + n], &self.act[b..b + n]);
-            let y = &mut y[b..b + n];
-            for k in 0..n {
-                y[k] = a[k] * (d[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k]));
+    fn for_rows<const K: usize, R: Rows<K>>(
+        &self,
+        par: bool,
+        outs: [&mut [f32]; K],
+        kernel: &R,
+    ) -> PerChannel {
+        let (vr, ny) = (self.vrow(), self.ny);
+        let rows = (TASK_CELLS / (CH * self.nx)).clamp(1, ny.max(1));
+        let mut chunks: Vec<_> = outs
+            .into_iter()
+            .map(|o| o[vr..vr * (ny + 1)].chunks_mut(rows * vr))
+            .collect();
+        let tasks: Vec<(usize, [&mut [f32]; K])> = (0..ny.div_ceil(rows))
+            .map(|t| (t, std::array::from_fn(|k| chunks[k].next().expect("chunk"))))
+            .collect();
+        let run = |(t, o): (usize, [&mut [f32]; K])| -> PerChannel {
+            rows_task(kernel, t * rows, ((t + 1) * rows).min(ny), vr, o)
+        };
+        let parts: Vec<PerChannel> = if par && tasks.len() > 1 {
+            tasks.into_par_iter().map(run).collect()
+        } else {
+            tasks.into_iter().map(run).collect()
+        };
+        let mut total = [0.0; CH];
+        for p in parts {
+            for c in 0..CH {
+                total[c] += p[c];
             }
-            total += row_dot(xc, y);
         }
         total
     }
 
-    /// r = b - A x on the interior.
-    #[inline(always)]
-    fn residual(&self, x: &[f32], rhs: &[f32], r: &mut [f32]) {
-        let (s, n) = (self.stride(), self.nx);
-        for j in 0..self.ny {
-            let b = (j + 1) * s + 1;
-            let (xc, xl, xr) = (&x[b..b + n], &x[b - 1..b - 1 + n], &x[b + 1..b + 1 + n]);
-            let (xu, xd) = (&x[b - s..b - s + n], &x[b + s..b + s + n]);
-            let (d, a, f) = (&self.diag[b..b + n], &self.act[b..b + n], &rhs[b..b + n]);
-            let r = &mut r[b..b + n];
-            for k in 0..n {
-                r[k] = a[k] * (f[k] - (d[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k])));
-            }
-        }
+    /// r = b - A x on the interior, for the channels in `which` (the others'
+    /// values in r are left alone).
+    fn residual(&self, par: bool, x: &[f32], rhs: &[f32], r: &mut [f32], which: [bool; CH]) {
+        self.for_rows(
+            par,
+            [r],
+            &Residual {
+                g: self,
+                x,
+                rhs,
+                which,
+            },
+        );
     }
 
     /// One damped-Jacobi sweep: out = x + omega D^-1 (b - A x); returns
-    /// `b . out` (used by the conjugate gradients after the last sweep).
-    #[inline(always)]
-    fn jacobi(&self, x: &[f32], rhs: &[f32], out: &mut [f32]) -> f64 {
-        let (s, n) = (self.stride(), self.nx);
-        let mut total = 0.0f64;
-        for j in 0..self.ny {
-            let b = (j + 1) * s + 1;
-            let (xc, xl, xr) = (&x[b..b + n], &x[b - 1..b - 1 + n], &x[b + 1..b + 1 + n]);
-            let (xu, xd) = (&x[b - s..b - s + n], &x[b + s..b + s + n]);
-            let (d, inv, f) = (
-                &self.diag[b..b + n],
-                &self.inv_diag[b..b + n],
-                &rhs[b..b + n],
-            );
-            let o = &mut out[b..b + n];
-            for k in 0..n {
-                let ax = d[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k]);
-                o[k] = xc[k] + JACOBI_OMEGA * inv[k] * (f[k] - ax);
-            }
-            total += row_dot(f, o);
-        }
-        total
+    /// `b . out` per channel (used by the conjugate gradients after the
+    /// last sweep).
+    fn jacobi(&self, par: bool, x: &[f32], rhs: &[f32], out: &mut [f32]) -> PerChannel {
+        self.for_rows(par, [out], &Jacobi { g: self, x, rhs })
     }
 
     /// Two damped-Jacobi sweeps from x = 0 in one pass (the first sweep's
     /// values, `omega D^-1 b`, are formed on the fly); writes the interior
     /// of `out`.
-    #[inline(always)]
-    fn two_sweeps_from_zero(&self, rhs: &[f32], out: &mut [f32]) {
-        let (s, n) = (self.stride(), self.nx);
-        let (inv, w) = (&self.inv_diag, JACOBI_OMEGA);
-        for j in 0..self.ny {
-            let b = (j + 1) * s + 1;
-            let (fc, fl, fr) = (
-                &rhs[b..b + n],
-                &rhs[b - 1..b - 1 + n],
-                &rhs[b + 1..b + 1 + n],
-            );
-            let (fu, fd) = (&rhs[b - s..b - s + n], &rhs[b + s..b + s + n]);
-            let (ic, il, ir) = (
-                &inv[b..b + n],
-                &inv[b - 1..b - 1 + n],
-                &inv[b + 1..b + 1 + n],
-            );
-            let (iu, id) = (&inv[b - s..b - s + n], &inv[b + s..b + s + n]);
-            let d = &self.diag[b..b + n];
-            let o = &mut out[b..b + n];
-            for k in 0..n {
-                let x1 = w * ic[k] * fc[k];
-                let nb = w * (il[k] * fl[k] + ir[k] * fr[k] + iu[k] * fu[k] + id[k] * fd[k]);
-                o[k] = x1 + w * ic[k] * (fc[k] - (d[k] * x1 - nb));
-            }
-        }
+    fn two_sweeps_from_zero(&self, par: bool, rhs: &[f32], out: &mut [f32]) {
+        self.for_rows(par, [out], &TwoSweepsFromZero { g: self, rhs });
     }
 
-    /// d = z + beta d, then q = A d; returns `d . q`. One pass: row j + 1
-    /// of d is updated before row j of q is formed.
-    #[inline(always)]
-    fn update_and_apply(&self, z: &[f32], beta: f32, d: &mut [f32], q: &mut [f32]) -> f64 {
-        let (s, n) = (self.stride(), self.nx);
-        let update = |d: &mut [f32], j: usize| {
-            let b = (j + 1) * s + 1;
-            for (dv, &zv) in d[b..b + n].iter_mut().zip(&z[b..b + n]) {
-                *dv = zv + beta * *dv;
-            }
+    /// The new search direction `d = z + beta d_old` (just `z` for the
+    /// channels in `fresh`) into `d_new`, and `q = A d`, in one pass (the
+    /// neighbours' directions are formed on the fly); returns `d . q`.
+    #[allow(clippy::too_many_arguments)]
+    fn direction_and_apply(
+        &self,
+        par: bool,
+        z: &[f32],
+        d_old: &[f32],
+        beta: [f32; CH],
+        fresh: [bool; CH],
+        d_new: &mut [f32],
+        q: &mut [f32],
+    ) -> PerChannel {
+        let k = DirectionAndApply {
+            g: self,
+            z,
+            d_old,
+            beta,
+            fresh,
         };
-        let mut total = 0.0f64;
-        update(d, 0);
-        for j in 0..self.ny {
-            if j + 1 < self.ny {
-                update(d, j + 1);
-            }
-            let b = (j + 1) * s + 1;
-            let (xc, xl, xr) = (&d[b..b + n], &d[b - 1..b - 1 + n], &d[b + 1..b + 1 + n]);
-            let (xu, xd) = (&d[b - s..b - s + n], &d[b + s..b + s + n]);
-            let (dg, a) = (&self.diag[b..b + n], &self.act[b..b + n]);
-            let y = &mut q[b..b + n];
-            for k in 0..n {
-                y[k] = a[k] * (dg[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k]));
-            }
-            total += row_dot(xc, y);
-        }
-        total
+        self.for_rows(par, [d_new, q], &k)
+    }
+
+    /// h += alpha d, r -= alpha q; returns `r . r` per channel.
+    fn step(
+        &self,
+        par: bool,
+        alpha: [f32; CH],
+        d: &[f32],
+        q: &[f32],
+        h: &mut [f32],
+        r: &mut [f32],
+    ) -> PerChannel {
+        self.for_rows(
+            par,
+            [h, r],
+            &Step {
+                g: self,
+                alpha,
+                d,
+                q,
+            },
+        )
+    }
+
+    /// `x . y` per channel.
+    fn dots(&self, par: bool, x: &[f32], y: &[f32]) -> PerChannel {
+        self.for_rows(par, [], &Dots { g: self, x, y })
+    }
+
+    /// `||b - A h||^2` per channel, in f64 from the f32 iterate.
+    fn true_residual_sq(&self, par: bool, h: &[f32], rhs: &[f32]) -> PerChannel {
+        self.for_rows(par, [], &TrueResidual { g: self, h, rhs })
     }
 
     /// The next coarser grid: 2x2 cells into one, in the domain when at
@@ -447,15 +497,18 @@ impl Grid {
         c
     }
 
+    /// Zeroes the margin cells of every channel row of vector `x`.
     #[inline(always)]
     fn zero_margins(&self, x: &mut [f32]) {
-        let s = self.stride();
+        let (s, vr) = (self.stride(), self.vrow());
         let rows = self.ny + 2;
-        x[..s].iter_mut().for_each(|v| *v = 0.0);
-        x[(rows - 1) * s..].iter_mut().for_each(|v| *v = 0.0);
+        x[..vr].iter_mut().for_each(|v| *v = 0.0);
+        x[(rows - 1) * vr..].iter_mut().for_each(|v| *v = 0.0);
         for r in 1..rows - 1 {
-            x[r * s] = 0.0;
-            x[r * s + s - 1] = 0.0;
+            for c in 0..CH {
+                x[r * vr + c * s] = 0.0;
+                x[r * vr + c * s + s - 1] = 0.0;
+            }
         }
     }
 }
@@ -470,20 +523,19 @@ const FAR: f32 = 0.25;
 struct Multigrid {
     grids: Vec<Grid>,
     natural: Sides,
-    /// Storage indices of the coarsest grid's unknowns.
+    /// Vector indices (channel 0) of the coarsest grid's unknowns.
     coarse_cells: Vec<usize>,
     /// Cholesky factor (row-major lower triangle, n x n) of the coarsest
     /// operator.
     chol: Vec<f64>,
 }
 
-/// Per-level work vectors of a V-cycle.
+/// Per-level work vectors of a V-cycle (channel-interleaved).
 #[derive(Debug, Clone, Default)]
 struct VWork {
     x: Vec<Vec<f32>>,
     b: Vec<Vec<f32>>,
     t: Vec<Vec<f32>>,
-    row: Vec<f32>,
     dense: Vec<f64>,
 }
 
@@ -510,12 +562,12 @@ impl Multigrid {
             }
         }
         let g = grids.last().expect("non-empty");
-        let coarse_cells: Vec<usize> = (0..g.len()).filter(|&a| g.act[a] != 0.0).collect();
-        let n = coarse_cells.len();
+        let cells: Vec<usize> = (0..g.len()).filter(|&a| g.act[a] != 0.0).collect();
+        let n = cells.len();
         let mut m = vec![0.0f64; n * n];
-        for (r, &a) in coarse_cells.iter().enumerate() {
+        for (r, &a) in cells.iter().enumerate() {
             m[r * n + r] = f64::from(g.diag[a]) * (1.0 + COARSEST_SHIFT) + COARSEST_SHIFT;
-            for (c, &q) in coarse_cells.iter().enumerate() {
+            for (c, &q) in cells.iter().enumerate() {
                 if q == a + 1 || q + 1 == a || q == a + g.stride() || q + g.stride() == a {
                     m[r * n + c] = -1.0;
                 }
@@ -537,6 +589,7 @@ impl Multigrid {
                 m[i * n + k] = v / d;
             }
         }
+        let coarse_cells = cells.iter().map(|&a| g.vec_index(a)).collect();
         Multigrid {
             grids,
             natural,
@@ -545,172 +598,132 @@ impl Multigrid {
         }
     }
 
+    /// Sizes the work vectors. Every vector a V-cycle reads is written first
+    /// (interior) or kept zero (margins) by the cycle itself, so reused
+    /// vectors of the right size are not cleared.
     fn work(&self, w: &mut VWork) {
         let k = self.grids.len();
         w.x.resize_with(k, Vec::new);
         w.b.resize_with(k, Vec::new);
         w.t.resize_with(k, Vec::new);
         for (l, g) in self.grids.iter().enumerate() {
-            zeroed(&mut w.x[l], g.len());
-            zeroed(&mut w.b[l], g.len());
-            zeroed(&mut w.t[l], g.len());
+            for v in [&mut w.x[l], &mut w.b[l], &mut w.t[l]] {
+                if v.len() == g.vlen() {
+                    g.zero_margins(v);
+                } else {
+                    zeroed(v, g.vlen());
+                }
+            }
         }
-        w.row.resize(self.grids[0].stride() + 2, 0.0);
         w.dense.resize(self.coarse_cells.len(), 0.0);
     }
 
-    /// x = (coarsest operator)^-1 b, densely.
+    /// x = (coarsest operator)^-1 b, densely, per channel.
     #[inline(always)]
     fn coarse_solve(&self, b: &[f32], x: &mut [f32], y: &mut [f64]) {
         let n = self.coarse_cells.len();
         let l = &self.chol;
-        for (r, &a) in self.coarse_cells.iter().enumerate() {
-            let mut v = f64::from(b[a]);
-            for p in 0..r {
-                v -= l[r * n + p] * y[p];
-            }
-            y[r] = v / l[r * n + r];
-        }
-        for r in (0..n).rev() {
-            let mut v = y[r];
-            for p in r + 1..n {
-                v -= l[p * n + r] * y[p];
-            }
-            y[r] = v / l[r * n + r];
-        }
+        let s = self.grids.last().expect("non-empty").stride();
         x.iter_mut().for_each(|v| *v = 0.0);
-        for (r, &a) in self.coarse_cells.iter().enumerate() {
-            x[a] = y[r] as f32;
+        for c in 0..CH {
+            for (r, &a) in self.coarse_cells.iter().enumerate() {
+                let mut v = f64::from(b[a + c * s]);
+                for p in 0..r {
+                    v -= l[r * n + p] * y[p];
+                }
+                y[r] = v / l[r * n + r];
+            }
+            for r in (0..n).rev() {
+                let mut v = y[r];
+                for p in r + 1..n {
+                    v -= l[p * n + r] * y[p];
+                }
+                y[r] = v / l[r * n + r];
+            }
+            for (r, &a) in self.coarse_cells.iter().enumerate() {
+                x[a + c * s] = y[r] as f32;
+            }
         }
     }
 
     /// Coarse right-hand side: the transpose of [`Self::prolong_add`]
-    /// applied to the fine residual `r` (zero off the domain).
-    #[inline(always)]
-    fn restrict(&self, k: usize, r: &[f32], bc: &mut [f32], row: &mut [f32]) {
+    /// applied to the fine residual `r` (zero off the domain), formed per
+    /// coarse row from the (up to four) fine rows it gathers; the mirrored
+    /// natural-boundary ghosts are folded back into the edge cells.
+    fn restrict(&self, k: usize, par: bool, r: &[f32], bc: &mut [f32]) {
         let (f, c) = (&self.grids[k], &self.grids[k + 1]);
-        let (fs, cs) = (f.stride(), c.stride());
-        bc.iter_mut().for_each(|v| *v = 0.0);
-        let row = &mut row[..cs];
-        for j in 0..f.ny {
-            let fb = (j + 1) * fs + 1;
-            // Horizontal: coarse logical column I (storage I + 1) gathers
-            // fine columns 2I, 2I+1 (near) and 2I-1, 2I+2 (far).
-            row[0] = FAR * r[fb];
-            for i in 0..c.nx {
-                let p = fb + 2 * i;
-                row[i + 1] = NEAR * (r[p] + r[p + 1]) + FAR * (r[p - 1] + r[p + 2]);
-            }
-            row[cs - 1] = FAR * r[fb + 2 * c.nx - 1];
-            let near = (j / 2 + 1) * cs;
-            let far = if j % 2 == 0 { near - cs } else { near + cs };
-            for (i, &v) in row.iter().enumerate() {
-                bc[near + i] += NEAR * v;
-                bc[far + i] += FAR * v;
-            }
-        }
-        self.fold_ghosts(c, bc);
-        for (v, &a) in bc.iter_mut().zip(&c.act) {
-            *v *= a;
-        }
+        let kernel = Restrict {
+            f,
+            c,
+            natural: self.natural,
+            r,
+        };
+        c.for_rows(par, [bc], &kernel);
     }
 
-    /// Natural boundaries: margin (ghost) values mirror the edge cells; the
-    /// transpose adds the margins back into the edge cells.
+    /// Natural boundaries: margin (ghost) values mirror the edge cells.
     #[inline(always)]
     fn fill_ghosts(&self, c: &Grid, x: &mut [f32]) {
-        let (cs, n) = (c.stride(), self.natural);
-        for r in 1..=c.ny {
-            x[r * cs] = if n[0] { x[r * cs + 1] } else { 0.0 };
-            x[r * cs + cs - 1] = if n[1] { x[r * cs + cs - 2] } else { 0.0 };
-        }
-        for i in 0..cs {
-            x[i] = if n[2] { x[cs + i] } else { 0.0 };
-            let last = (c.ny + 1) * cs;
-            x[last + i] = if n[3] { x[last - cs + i] } else { 0.0 };
-        }
-    }
-
-    #[inline(always)]
-    fn fold_ghosts(&self, c: &Grid, x: &mut [f32]) {
-        let (cs, n) = (c.stride(), self.natural);
-        let last = (c.ny + 1) * cs;
-        for i in 0..cs {
-            if n[2] {
-                x[cs + i] += x[i];
+        let (cs, vr, n) = (c.stride(), c.vrow(), self.natural);
+        for ch in 0..CH {
+            for r in 1..=c.ny {
+                let b = r * vr + ch * cs;
+                x[b] = if n[0] { x[b + 1] } else { 0.0 };
+                x[b + cs - 1] = if n[1] { x[b + cs - 2] } else { 0.0 };
             }
-            if n[3] {
-                x[last - cs + i] += x[last + i];
+            let last = (c.ny + 1) * vr + ch * cs;
+            for i in 0..cs {
+                x[ch * cs + i] = if n[2] { x[vr + ch * cs + i] } else { 0.0 };
+                x[last + i] = if n[3] { x[last - vr + i] } else { 0.0 };
             }
         }
-        for r in 1..=c.ny {
-            if n[0] {
-                x[r * cs + 1] += x[r * cs];
-            }
-            if n[1] {
-                x[r * cs + cs - 2] += x[r * cs + cs - 1];
-            }
-        }
-        c.zero_margins(x);
     }
 
     /// xf += P xc (bilinear, only on the fine domain); uses xc's margins.
-    #[inline(always)]
-    fn prolong_add(&self, k: usize, xc: &mut [f32], xf: &mut [f32], row: &mut [f32]) {
+    fn prolong_add(&self, k: usize, par: bool, xc: &mut [f32], xf: &mut [f32]) {
         let (f, c) = (&self.grids[k], &self.grids[k + 1]);
-        let (fs, cs) = (f.stride(), c.stride());
         self.fill_ghosts(c, xc);
-        let row = &mut row[..cs];
-        for j in 0..f.ny {
-            let near = (j / 2 + 1) * cs;
-            let far = if j % 2 == 0 { near - cs } else { near + cs };
-            for i in 0..cs {
-                row[i] = NEAR * xc[near + i] + FAR * xc[far + i];
-            }
-            let fb = (j + 1) * fs + 1;
-            for i in 0..c.nx {
-                let p = fb + 2 * i;
-                xf[p] += f.act[p] * (NEAR * row[i + 1] + FAR * row[i]);
-                xf[p + 1] += f.act[p + 1] * (NEAR * row[i + 1] + FAR * row[i + 2]);
-            }
-        }
+        f.for_rows(par, [xf], &ProlongAdd { f, c, xc });
         c.zero_margins(xc);
     }
 
-    /// z = M^-1 r: one symmetric V-cycle from zero; returns `r . z`.
+    /// z = M^-1 r: one symmetric V-cycle from zero; returns `r . z` per
+    /// channel.
     #[inline(always)]
-    fn precondition(&self, r: &[f32], z: &mut Vec<f32>, w: &mut VWork) -> f64 {
+    fn precondition(&self, par: bool, r: &[f32], z: &mut Vec<f32>, w: &mut VWork) -> PerChannel {
         let last = self.grids.len() - 1;
         if last == 0 {
             self.coarse_solve(r, z, &mut w.dense);
-            return dot(r, z);
+            return self.grids[0].dots(false, r, z);
         }
         for k in 0..last {
             let g = &self.grids[k];
+            let p = g.parallel(par);
             let rhs: &[f32] = if k == 0 { r } else { &w.b[k] };
             // The first two sweeps from zero, in one pass.
-            g.two_sweeps_from_zero(rhs, &mut w.x[k]);
+            g.two_sweeps_from_zero(p, rhs, &mut w.x[k]);
             g.band_sweeps(&mut w.x[k], rhs, true);
-            g.residual(&w.x[k], rhs, &mut w.t[k]);
+            g.residual(p, &w.x[k], rhs, &mut w.t[k], [true; CH]);
             let (lo, hi) = w.b.split_at_mut(k + 1);
             let _ = lo;
-            self.restrict(k, &w.t[k], &mut hi[0], &mut w.row);
+            self.restrict(k, self.grids[k + 1].parallel(par), &w.t[k], &mut hi[0]);
         }
         {
             let (b, x) = (&w.b[last], &mut w.x[last]);
             self.coarse_solve(b, x, &mut w.dense);
         }
-        let mut rz_fine = 0.0;
+        let mut rz_fine = [0.0; CH];
         for k in (0..last).rev() {
             let g = &self.grids[k];
+            let p = g.parallel(par);
             {
                 let (lo, hi) = w.x.split_at_mut(k + 1);
-                self.prolong_add(k, &mut hi[0], &mut lo[k], &mut w.row);
+                self.prolong_add(k, p, &mut hi[0], &mut lo[k]);
             }
             let rhs: &[f32] = if k == 0 { r } else { &w.b[k] };
             g.band_sweeps(&mut w.x[k], rhs, false);
             for sweep in 0..SMOOTH_SWEEPS {
-                let rz = g.jacobi(&w.x[k], rhs, &mut w.t[k]);
+                let rz = g.jacobi(p, &w.x[k], rhs, &mut w.t[k]);
                 std::mem::swap(&mut w.x[k], &mut w.t[k]);
                 if k == 0 && sweep + 1 == SMOOTH_SWEEPS {
                     rz_fine = rz;
@@ -719,6 +732,395 @@ impl Multigrid {
         }
         std::mem::swap(z, &mut w.x[0]);
         rz_fine
+    }
+}
+
+/// One row of a pass over a grid (see [`Grid::for_rows`]): row `j`'s part
+/// of the result, written into `out` (row j of each output vector), and its
+/// per-channel contribution to the pass's sums.
+trait Rows<const K: usize>: Sync {
+    fn row(&self, j: usize, out: [&mut [f32]; K]) -> PerChannel;
+}
+
+/// Rows `j0..j1` of a pass, `o` holding those rows of the outputs. The row
+/// loops are compiled twice: for AVX2 (eight f32 lanes, chosen at run time
+/// when the processor has it) and for the baseline target.
+fn rows_task<const K: usize, R: Rows<K>>(
+    kernel: &R,
+    j0: usize,
+    j1: usize,
+    vr: usize,
+    o: [&mut [f32]; K],
+) -> PerChannel {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above), the
+            // only requirement of calling a `target_feature(enable = "avx2")`
+            // function; the body is safe Rust.
+            return unsafe { rows_avx2(kernel, j0, j1, vr, o) };
+        }
+    }
+    rows_body(kernel, j0, j1, vr, o)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn rows_avx2<const K: usize, R: Rows<K>>(
+    kernel: &R,
+    j0: usize,
+    j1: usize,
+    vr: usize,
+    o: [&mut [f32]; K],
+) -> PerChannel {
+    rows_body(kernel, j0, j1, vr, o)
+}
+
+#[inline(always)]
+fn rows_body<const K: usize, R: Rows<K>>(
+    kernel: &R,
+    j0: usize,
+    j1: usize,
+    vr: usize,
+    mut o: [&mut [f32]; K],
+) -> PerChannel {
+    let mut acc = [0.0; CH];
+    for j in j0..j1 {
+        let r = j - j0;
+        let row = o.each_mut().map(|v| &mut v[r * vr..(r + 1) * vr]);
+        let v = kernel.row(j, row);
+        for c in 0..CH {
+            acc[c] += v[c];
+        }
+    }
+    acc
+}
+
+/// The slices of channel `c`'s row `j` of vector `x` at the cell and its
+/// four neighbours (centre, left, right, up, down), `n` cells each.
+#[inline(always)]
+fn five<'a>(x: &'a [f32], g: &Grid, j: usize, c: usize) -> [&'a [f32]; 5] {
+    let (vr, n) = (g.vrow(), g.nx);
+    let b = (j + 1) * vr + c * g.stride() + 1;
+    [
+        &x[b..b + n],
+        &x[b - 1..b - 1 + n],
+        &x[b + 1..b + 1 + n],
+        &x[b - vr..b - vr + n],
+        &x[b + vr..b + vr + n],
+    ]
+}
+
+/// The interior (`n` cells) of channel `c` in an output row.
+#[inline(always)]
+fn interior<'a>(o: &'a mut [f32], g: &Grid, c: usize) -> &'a mut [f32] {
+    let s = g.stride();
+    &mut o[c * s + 1..c * s + 1 + g.nx]
+}
+
+/// The operator's array `v` on row `j`'s interior.
+#[inline(always)]
+fn op_row<'a>(v: &'a [f32], g: &Grid, j: usize) -> &'a [f32] {
+    let b = (j + 1) * g.stride() + 1;
+    &v[b..b + g.nx]
+}
+
+struct Residual<'a> {
+    g: &'a Grid,
+    x: &'a [f32],
+    rhs: &'a [f32],
+    which: [bool; CH],
+}
+
+impl Rows<1> for Residual<'_> {
+    #[inline(always)]
+    fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
+        let g = self.g;
+        let (d, a) = (op_row(&g.diag, g, j), op_row(&g.act, g, j));
+        for c in 0..CH {
+            if !self.which[c] {
+                continue;
+            }
+            let [xc, xl, xr, xu, xd] = five(self.x, g, j, c);
+            let f = five(self.rhs, g, j, c)[0];
+            let o = interior(o, g, c);
+            for k in 0..g.nx {
+                o[k] = a[k] * (f[k] - (d[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k])));
+            }
+        }
+        [0.0; CH]
+    }
+}
+
+struct Jacobi<'a> {
+    g: &'a Grid,
+    x: &'a [f32],
+    rhs: &'a [f32],
+}
+
+impl Rows<1> for Jacobi<'_> {
+    #[inline(always)]
+    fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
+        let g = self.g;
+        let (d, inv) = (op_row(&g.diag, g, j), op_row(&g.inv_diag, g, j));
+        let mut dots = [0.0; CH];
+        for c in 0..CH {
+            let [xc, xl, xr, xu, xd] = five(self.x, g, j, c);
+            let f = five(self.rhs, g, j, c)[0];
+            let o = interior(o, g, c);
+            for k in 0..g.nx {
+                let ax = d[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k]);
+                o[k] = xc[k] + JACOBI_OMEGA * inv[k] * (f[k] - ax);
+            }
+            dots[c] = row_dot(f, o);
+        }
+        dots
+    }
+}
+
+struct TwoSweepsFromZero<'a> {
+    g: &'a Grid,
+    rhs: &'a [f32],
+}
+
+impl Rows<1> for TwoSweepsFromZero<'_> {
+    #[inline(always)]
+    fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
+        let (g, w) = (self.g, JACOBI_OMEGA);
+        let (s, n) = (g.stride(), g.nx);
+        let (inv, ob) = (&g.inv_diag, (j + 1) * s + 1);
+        let (ic, il, ir) = (
+            &inv[ob..ob + n],
+            &inv[ob - 1..ob - 1 + n],
+            &inv[ob + 1..ob + 1 + n],
+        );
+        let (iu, id) = (&inv[ob - s..ob - s + n], &inv[ob + s..ob + s + n]);
+        let d = op_row(&g.diag, g, j);
+        for c in 0..CH {
+            let [fc, fl, fr, fu, fd] = five(self.rhs, g, j, c);
+            let o = interior(o, g, c);
+            for k in 0..n {
+                let x1 = w * ic[k] * fc[k];
+                let nb = w * (il[k] * fl[k] + ir[k] * fr[k] + iu[k] * fu[k] + id[k] * fd[k]);
+                o[k] = x1 + w * ic[k] * (fc[k] - (d[k] * x1 - nb));
+            }
+        }
+        [0.0; CH]
+    }
+}
+
+struct DirectionAndApply<'a> {
+    g: &'a Grid,
+    z: &'a [f32],
+    d_old: &'a [f32],
+    beta: [f32; CH],
+    fresh: [bool; CH],
+}
+
+impl Rows<2> for DirectionAndApply<'_> {
+    #[inline(always)]
+    fn row(&self, j: usize, [dn, qo]: [&mut [f32]; 2]) -> PerChannel {
+        let g = self.g;
+        let (dg, a) = (op_row(&g.diag, g, j), op_row(&g.act, g, j));
+        let mut dots = [0.0; CH];
+        for c in 0..CH {
+            // A fresh direction: z + 0 z (d_old may hold anything).
+            let (p, bt) = if self.fresh[c] {
+                (self.z, 0.0)
+            } else {
+                (self.d_old, self.beta[c])
+            };
+            let [zc, zl, zr, zu, zd] = five(self.z, g, j, c);
+            let [pc, pl, pr, pu, pd] = five(p, g, j, c);
+            let dn = interior(dn, g, c);
+            let qo = interior(qo, g, c);
+            for k in 0..g.nx {
+                let xc = zc[k] + bt * pc[k];
+                let nb = (zl[k] + bt * pl[k])
+                    + (zr[k] + bt * pr[k])
+                    + (zu[k] + bt * pu[k])
+                    + (zd[k] + bt * pd[k]);
+                dn[k] = xc;
+                qo[k] = a[k] * (dg[k] * xc - nb);
+            }
+            dots[c] = row_dot(dn, qo);
+        }
+        dots
+    }
+}
+
+struct Step<'a> {
+    g: &'a Grid,
+    alpha: [f32; CH],
+    d: &'a [f32],
+    q: &'a [f32],
+}
+
+impl Rows<2> for Step<'_> {
+    #[inline(always)]
+    fn row(&self, j: usize, [ho, ro]: [&mut [f32]; 2]) -> PerChannel {
+        let (s, vr) = (self.g.stride(), self.g.vrow());
+        let mut dots = [0.0; CH];
+        for c in 0..CH {
+            let b = (j + 1) * vr + c * s;
+            let (dc, qc) = (&self.d[b..b + s], &self.q[b..b + s]);
+            let (ho, ro) = (&mut ho[c * s..(c + 1) * s], &mut ro[c * s..(c + 1) * s]);
+            let al = self.alpha[c];
+            for k in 0..s {
+                ho[k] += al * dc[k];
+                ro[k] -= al * qc[k];
+            }
+            dots[c] = row_dot(ro, ro);
+        }
+        dots
+    }
+}
+
+struct Dots<'a> {
+    g: &'a Grid,
+    x: &'a [f32],
+    y: &'a [f32],
+}
+
+impl Rows<0> for Dots<'_> {
+    #[inline(always)]
+    fn row(&self, j: usize, _: [&mut [f32]; 0]) -> PerChannel {
+        let (s, vr) = (self.g.stride(), self.g.vrow());
+        let b = (j + 1) * vr;
+        [0, 1, 2].map(|c| row_dot(&self.x[b + c * s..][..s], &self.y[b + c * s..][..s]))
+    }
+}
+
+struct TrueResidual<'a> {
+    g: &'a Grid,
+    h: &'a [f32],
+    rhs: &'a [f32],
+}
+
+impl Rows<0> for TrueResidual<'_> {
+    #[inline(always)]
+    fn row(&self, j: usize, _: [&mut [f32]; 0]) -> PerChannel {
+        let g = self.g;
+        let (d, a) = (op_row(&g.diag, g, j), op_row(&g.act, g, j));
+        let mut sums = [0.0; CH];
+        for c in 0..CH {
+            let [xc, xl, xr, xu, xd] = five(self.h, g, j, c);
+            let f = five(self.rhs, g, j, c)[0];
+            let mut sum = 0.0f64;
+            for k in 0..g.nx {
+                let nb = f64::from(xl[k]) + f64::from(xr[k]) + f64::from(xu[k]) + f64::from(xd[k]);
+                let r =
+                    f64::from(a[k]) * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb));
+                sum += r * r;
+            }
+            sums[c] = sum;
+        }
+        sums
+    }
+}
+
+/// Restriction of a fine residual to coarse row `j` (see
+/// [`Multigrid::restrict`]).
+struct Restrict<'a> {
+    f: &'a Grid,
+    c: &'a Grid,
+    natural: Sides,
+    r: &'a [f32],
+}
+
+impl Rows<1> for Restrict<'_> {
+    #[inline(always)]
+    fn row(&self, jc: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
+        let (f, cg, nat, r) = (self.f, self.c, self.natural, self.r);
+        let (fs, fvr, cn) = (f.stride(), f.vrow(), cg.nx);
+        let act = op_row(&cg.act, cg, jc);
+        // Coarse row of fine row j's far weight: its parent's neighbour on
+        // its side, or the mirror of a ghost row beyond a natural edge.
+        let far_of = |j: usize| -> Option<usize> {
+            if j % 2 == 0 {
+                (j / 2).checked_sub(1).or(nat[2].then_some(0))
+            } else if j / 2 + 1 < cg.ny {
+                Some(j / 2 + 1)
+            } else {
+                nat[3].then_some(cg.ny - 1)
+            }
+        };
+        // The contributing fine rows blended vertically (whole rows, with
+        // one zero beyond the margin for the odd-width case), then the
+        // horizontal weights: coarse logical column I gathers fine columns
+        // 2I, 2I+1 (near) and 2I-1, 2I+2 (far); the ghost columns' far
+        // weights fold back into the edge columns.
+        let mut t = vec![0.0f32; fs + 1];
+        for ch in 0..CH {
+            t.iter_mut().for_each(|v| *v = 0.0);
+            for jf in (2 * jc).saturating_sub(1)..(2 * jc + 3).min(f.ny) {
+                let mut wv = 0.0;
+                if jf / 2 == jc {
+                    wv += NEAR;
+                }
+                if far_of(jf) == Some(jc) {
+                    wv += FAR;
+                }
+                if wv == 0.0 {
+                    continue;
+                }
+                let fr = &r[(jf + 1) * fvr + ch * fs..][..fs];
+                for (tv, &rv) in t.iter_mut().zip(fr) {
+                    *tv += wv * rv;
+                }
+            }
+            let o = interior(o, cg, ch);
+            for i in 0..cn {
+                let q = &t[2 * i..2 * i + 4];
+                o[i] = NEAR * (q[1] + q[2]) + FAR * (q[0] + q[3]);
+            }
+            if nat[0] {
+                o[0] += FAR * t[1];
+            }
+            if nat[1] {
+                o[cn - 1] += FAR * t[2 * cn];
+            }
+            for (v, &a) in o.iter_mut().zip(act) {
+                *v *= a;
+            }
+        }
+        [0.0; CH]
+    }
+}
+
+/// Bilinear prolongation added into fine row `j` (see
+/// [`Multigrid::prolong_add`]).
+struct ProlongAdd<'a> {
+    f: &'a Grid,
+    c: &'a Grid,
+    xc: &'a [f32],
+}
+
+impl Rows<1> for ProlongAdd<'_> {
+    #[inline(always)]
+    fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
+        let (f, cg, xc) = (self.f, self.c, self.xc);
+        let (fs, cs, cvr) = (f.stride(), cg.stride(), cg.vrow());
+        let act = op_row(&f.act, f, j);
+        let near = (j / 2 + 1) * cvr;
+        let far = if j % 2 == 0 { near - cvr } else { near + cvr };
+        let mut t = vec![0.0f32; cs];
+        for ch in 0..CH {
+            // Vertical blend of the two coarse rows (margins included).
+            let (xn, xf) = (&xc[near + ch * cs..][..cs], &xc[far + ch * cs..][..cs]);
+            for ((tv, &a), &b) in t.iter_mut().zip(xn).zip(xf) {
+                *tv = NEAR * a + FAR * b;
+            }
+            let o = &mut o[ch * fs + 1..ch * fs + 1 + f.nx];
+            for (i, (op, ap)) in o.chunks_mut(2).zip(act.chunks(2)).enumerate() {
+                let q = &t[i..i + 3];
+                op[0] += ap[0] * (NEAR * q[1] + FAR * q[0]);
+                if op.len() > 1 {
+                    op[1] += ap[1] * (NEAR * q[1] + FAR * q[2]);
+                }
+            }
+        }
+        [0.0; CH]
     }
 }
 
@@ -742,57 +1144,9 @@ fn row_dot(a: &[f32], b: &[f32]) -> f64 {
     acc.iter().map(|&v| f64::from(v)).sum::<f64>() + f64::from(tail)
 }
 
-/// `sum a[i] * b[i]`: eight f32 lanes per block of 256 (vectorises), blocks
-/// summed in f64 (keeps the 1e-5 stopping test meaningful).
-#[inline(always)]
-fn dot(a: &[f32], b: &[f32]) -> f64 {
-    const BLOCK: usize = 256;
-    let mut total = 0.0f64;
-    for (x, y) in a.chunks(BLOCK).zip(b.chunks(BLOCK)) {
-        let mut acc = [0.0f32; 8];
-        let mut xs = x.chunks_exact(8);
-        let mut ys = y.chunks_exact(8);
-        for (cx, cy) in (&mut xs).zip(&mut ys) {
-            for l in 0..8 {
-                acc[l] += cx[l] * cy[l];
-            }
-        }
-        let tail: f32 = xs
-            .remainder()
-            .iter()
-            .zip(ys.remainder())
-            .map(|(p, q)| p * q)
-            .sum();
-        total += acc.iter().map(|&v| f64::from(v)).sum::<f64>() + f64::from(tail);
-    }
-    total
-}
-
-/// `||b - A h||` of the fine grid, in f64 from the f32 iterate.
-#[inline(always)]
-fn true_residual(g: &Grid, h: &[f32], rhs: &[f32]) -> f64 {
-    let s = g.stride();
-    let mut sum = 0.0f64;
-    for j in 0..g.ny {
-        for i in 0..g.nx {
-            let p = g.at(i, j);
-            if g.act[p] == 0.0 {
-                continue;
-            }
-            let nb = f64::from(h[p - 1])
-                + f64::from(h[p + 1])
-                + f64::from(h[p - s])
-                + f64::from(h[p + s]);
-            let r = f64::from(rhs[p]) - (f64::from(g.diag[p]) * f64::from(h[p]) - nb);
-            sum += r * r;
-        }
-    }
-    sum.sqrt()
-}
-
-/// Per-channel vectors of a solve, all in the fine grid's storage.
+/// The vectors of a solve, channel-interleaved in the fine grid's storage.
 #[derive(Debug, Clone, Default)]
-struct ChannelWork {
+struct SolveWork {
     /// Right-hand side of the correction's system.
     b: Vec<f32>,
     /// The correction h = f - s.
@@ -800,93 +1154,153 @@ struct ChannelWork {
     r: Vec<f32>,
     z: Vec<f32>,
     d: Vec<f32>,
+    /// The previous search direction (d and d_old swap every iteration).
+    d_old: Vec<f32>,
     q: Vec<f32>,
     v: VWork,
 }
 
-/// Preconditioned conjugate gradients on the fine grid, from `w.h`, until
-/// the true relative residual `||b - A h|| / norm_b` is below `tol`.
-/// Returns the iterations and that residual. Compiled twice: for AVX2 (eight
+/// Outcome of one channel's conjugate gradients: iterations and the final
+/// true relative residual.
+type ChannelSolve = (usize, f64);
+
+/// Preconditioned conjugate gradients on the fine grid, the three channels
+/// at once (each with its own scalars; a channel that has converged is
+/// frozen), from `w.h`, until every channel's true relative residual
+/// `||b - A h|| / norm_b` is below `tol`. Compiled twice: for AVX2 (eight
 /// f32 lanes, chosen at run time when the processor has it) and for the
 /// baseline target.
-fn pcg(mg: &Multigrid, w: &mut ChannelWork, norm_b: f64, tol: f64, max_it: usize) -> (usize, f64) {
+fn pcg(
+    mg: &Multigrid,
+    w: &mut SolveWork,
+    norm_b: PerChannel,
+    tol: f64,
+    max_it: usize,
+    par: bool,
+) -> [ChannelSolve; CH] {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above), the
             // only requirement of calling a `target_feature(enable = "avx2")`
             // function; the body is safe Rust.
-            return unsafe { pcg_avx2(mg, w, norm_b, tol, max_it) };
+            return unsafe { pcg_avx2(mg, w, norm_b, tol, max_it, par) };
         }
     }
-    pcg_body(mg, w, norm_b, tol, max_it)
+    pcg_body(mg, w, norm_b, tol, max_it, par)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn pcg_avx2(
     mg: &Multigrid,
-    w: &mut ChannelWork,
-    norm_b: f64,
+    w: &mut SolveWork,
+    norm_b: PerChannel,
     tol: f64,
     max_it: usize,
-) -> (usize, f64) {
-    pcg_body(mg, w, norm_b, tol, max_it)
+    par: bool,
+) -> [ChannelSolve; CH] {
+    pcg_body(mg, w, norm_b, tol, max_it, par)
 }
 
 #[inline(always)]
 fn pcg_body(
     mg: &Multigrid,
-    w: &mut ChannelWork,
-    norm_b: f64,
+    w: &mut SolveWork,
+    norm_b: PerChannel,
     tol: f64,
     max_it: usize,
-) -> (usize, f64) {
+    par: bool,
+) -> [ChannelSolve; CH] {
     let g = &mg.grids[0];
-    g.residual(&w.h, &w.b, &mut w.r);
-    let mut rz_old: Option<f64> = None;
+    let p = g.parallel(par);
+    let true_rel = |h: &[f32], b: &[f32]| -> PerChannel {
+        let sq = g.true_residual_sq(p, h, b);
+        [0, 1, 2].map(|c| sq[c].sqrt() / norm_b[c])
+    };
+    g.residual(p, &w.h, &w.b, &mut w.r, [true; CH]);
+    let mut rz_old: [Option<f64>; CH] = [None; CH];
+    let mut done: [Option<ChannelSolve>; CH] = [None; CH];
+    let mut check = [true; CH];
     let mut it = 0;
-    let mut check = true;
-    let mut rr = dot(&w.r, &w.r);
+    let mut rr = g.dots(p, &w.r, &w.r);
     loop {
-        if check && rr.sqrt() / norm_b <= tol {
-            let rel = true_residual(g, &w.h, &w.b) / norm_b;
-            if rel <= tol {
-                return (it, rel);
+        // Channels whose recurrence residual says converged: verify on the
+        // true residual; restart the ones that drifted.
+        let candidate: [bool; CH] =
+            [0, 1, 2].map(|c| done[c].is_none() && check[c] && rr[c].sqrt() / norm_b[c] <= tol);
+        let mut restart = [false; CH];
+        if candidate.iter().any(|&v| v) {
+            let rel = true_rel(&w.h, &w.b);
+            for c in 0..CH {
+                if candidate[c] {
+                    if rel[c] <= tol {
+                        done[c] = Some((it, rel[c]));
+                    } else {
+                        restart[c] = true;
+                    }
+                }
             }
-            // The recurrence drifted from the true residual: restart.
-            g.residual(&w.h, &w.b, &mut w.r);
-            rz_old = None;
-            check = false;
-        } else {
-            check = true;
+        }
+        for c in 0..CH {
+            check[c] = !restart[c];
+        }
+        if restart.iter().any(|&v| v) {
+            g.residual(p, &w.h, &w.b, &mut w.r, restart);
+            for c in 0..CH {
+                if restart[c] {
+                    rz_old[c] = None;
+                }
+            }
+        }
+        if done.iter().all(Option::is_some) {
+            break;
         }
         if it >= max_it {
-            return (it, true_residual(g, &w.h, &w.b) / norm_b);
-        }
-        let rz = mg.precondition(&w.r, &mut w.z, &mut w.v);
-        let beta = rz_old.map_or(0.0, |old| (rz / old) as f32);
-        if rz_old.is_none() {
-            // A restart: no previous direction (and none of its values).
-            w.d.iter_mut().for_each(|v| *v = 0.0);
-        }
-        rz_old = Some(rz);
-        let dq = g.update_and_apply(&w.z, beta, &mut w.d, &mut w.q);
-        if dq.is_nan() || dq <= 0.0 {
-            return (it, true_residual(g, &w.h, &w.b) / norm_b);
-        }
-        let alpha = (rz / dq) as f32;
-        rr = 0.0;
-        let chunks = w.h.chunks_mut(256).zip(w.r.chunks_mut(256));
-        for ((hc, rc), (dc, qc)) in chunks.zip(w.d.chunks(256).zip(w.q.chunks(256))) {
-            for ((h, r), (&d, &q)) in hc.iter_mut().zip(rc.iter_mut()).zip(dc.iter().zip(qc)) {
-                *h += alpha * d;
-                *r -= alpha * q;
+            let rel = true_rel(&w.h, &w.b);
+            for c in 0..CH {
+                done[c].get_or_insert((it, rel[c]));
             }
-            rr += row_dot(rc, rc);
+            break;
         }
+        let rz = mg.precondition(par, &w.r, &mut w.z, &mut w.v);
+        let mut beta = [0.0f32; CH];
+        let mut fresh = [true; CH];
+        for c in 0..CH {
+            if let (None, Some(old)) = (done[c], rz_old[c]) {
+                beta[c] = (rz[c] / old) as f32;
+                fresh[c] = false;
+            }
+            rz_old[c] = Some(rz[c]);
+        }
+        std::mem::swap(&mut w.d, &mut w.d_old);
+        let dq = g.direction_and_apply(p, &w.z, &w.d_old, beta, fresh, &mut w.d, &mut w.q);
+        let mut alpha = [0.0f32; CH];
+        let mut broke = false;
+        for c in 0..CH {
+            if done[c].is_some() {
+                continue;
+            }
+            if dq[c].is_nan() || dq[c] <= 0.0 {
+                broke = true;
+            } else {
+                alpha[c] = (rz[c] / dq[c]) as f32;
+            }
+        }
+        if broke {
+            // No descent left in some channel: give up on it with its true
+            // residual (the caller reports it if above the tolerance).
+            let rel = true_rel(&w.h, &w.b);
+            for c in 0..CH {
+                if done[c].is_none() && (dq[c].is_nan() || dq[c] <= 0.0) {
+                    done[c] = Some((it, rel[c]));
+                }
+            }
+        }
+        rr = g.step(p, alpha, &w.d, &w.q, &mut w.h, &mut w.r);
         it += 1;
     }
+    done.map(|v| v.expect("every channel finished"))
 }
 
 /// Most angle sectors [`BoundarySmoothing::angle_bins`] may have.
@@ -927,7 +1341,26 @@ pub fn blend_into(
     mask: &GrayImage,
     opts: &PoissonOptions,
 ) -> Result<BlendStats> {
-    PoissonBlender::new(*opts, None)?.blend_into(frame, source, origin, mask)
+    let mut blender = PoissonBlender::new(*opts, None)?;
+    // The work vectors (several MB) are kept per thread between calls: a
+    // fresh allocation costs more in page faults than the solve's first
+    // iterations. Their contents never carry over (see `SolveWork`).
+    SCRATCH.with(|cell| {
+        if let Ok(mut kept) = cell.try_borrow_mut() {
+            std::mem::swap(&mut blender.work, &mut kept);
+            let res = blender.blend_into(frame, source, origin, mask);
+            std::mem::swap(&mut blender.work, &mut kept);
+            res
+        } else {
+            blender.blend_into(frame, source, origin, mask)
+        }
+    })
+}
+
+thread_local! {
+    /// The work vectors of [`blend_into`], reused by later calls on the
+    /// same thread.
+    static SCRATCH: std::cell::RefCell<SolveWork> = std::cell::RefCell::new(SolveWork::default());
 }
 
 /// The previous frame's correction, kept for the warm start.
@@ -940,7 +1373,8 @@ struct Previous {
     grid_nx: usize,
     grid_ny: usize,
     act: Vec<f32>,
-    h: [Vec<f32>; 3],
+    /// The correction, channel-interleaved like the solver's vectors.
+    h: Vec<f32>,
 }
 
 /// Blends frame after frame: keeps its work buffers, warm-starts from the
@@ -954,7 +1388,9 @@ pub struct PoissonBlender {
     /// Smoothed offset per angle sector and channel (None until seen).
     sectors: Vec<Option<[f32; 3]>>,
     previous: Option<Previous>,
-    work: [ChannelWork; 3],
+    work: SolveWork,
+    /// Whether the solver's passes may use the rayon pool.
+    parallel: bool,
 }
 
 impl PoissonBlender {
@@ -987,7 +1423,8 @@ impl PoissonBlender {
             smoothing,
             sectors: Vec::new(),
             previous: None,
-            work: Default::default(),
+            work: SolveWork::default(),
+            parallel: true,
         })
     }
 
@@ -1134,82 +1571,121 @@ impl PoissonBlender {
             mean.iter_mut().for_each(|m| *m /= counted as f64);
         }
 
-        // 4. Per channel: right-hand side, start, solve.
+        // 4. Right-hand sides, start and solve, the three channels at once.
         let mg = Multigrid::new(fine, natural);
         let g = &mg.grids[0];
+        let (vr, vn) = (g.vrow(), g.vlen());
         let mixed = self.opts.mixed_gradients;
         let (tol, max_it) = (self.opts.tolerance, self.opts.max_iterations);
         let prev = self
             .previous
             .as_ref()
             .filter(|p| p.frame == frame.dimensions());
-        let solved: Vec<(usize, f64)> = self
-            .work
-            .par_iter_mut()
-            .enumerate()
-            .map(|(c, w)| {
-                let (t, s) = (&t[c], &s[c]);
-                for v in [&mut w.b, &mut w.h, &mut w.r, &mut w.z, &mut w.d, &mut w.q] {
-                    zeroed(v, n);
+        let w = &mut self.work;
+        // Every vector but b is written before it is read (interior) or kept
+        // zero (margins): reused ones only get their margins cleared.
+        zeroed(&mut w.b, vn);
+        for v in [
+            &mut w.h,
+            &mut w.r,
+            &mut w.z,
+            &mut w.d,
+            &mut w.d_old,
+            &mut w.q,
+        ] {
+            if v.len() == vn {
+                g.zero_margins(v);
+            } else {
+                zeroed(v, vn);
+            }
+        }
+        mg.work(&mut w.v);
+        // Boundary terms.
+        for (k, &q) in ring.iter().enumerate() {
+            for p in [q - 1, q + 1, q - st, q + st] {
+                if g.act[p] != 0.0 {
+                    let v0 = g.vec_index(p);
+                    for c in 0..3 {
+                        w.b[v0 + c * st] += if in_src[q] {
+                            offset[k][c]
+                        } else {
+                            t[c][p] - s[c][p]
+                        };
+                    }
                 }
-                mg.work(&mut w.v);
-                // Boundary terms.
-                for (k, &q) in ring.iter().enumerate() {
-                    for p in [q - 1, q + 1, q - st, q + st] {
-                        if g.act[p] != 0.0 {
-                            w.b[p] += if in_src[q] { offset[k][c] } else { t[p] - s[p] };
+            }
+        }
+        if mixed {
+            for c in 0..3 {
+                add_mixed_guidance(g, &t[c], &s[c], &in_src, c, &mut w.b);
+            }
+        }
+        // ||b|| of the system for f = s + h: b_f = b + A s (s taken as 0 off
+        // the domain).
+        let mut norm_b = [0f64; 3];
+        for j in 0..ny {
+            let ob = g.at(0, j);
+            let (d, a) = (&g.diag[ob..ob + nx], &g.act[ob..ob + nx]);
+            let (al, ar) = (&g.act[ob - 1..ob - 1 + nx], &g.act[ob + 1..ob + 1 + nx]);
+            let (au, ad) = (&g.act[ob - st..ob - st + nx], &g.act[ob + st..ob + st + nx]);
+            for c in 0..3 {
+                let sc = &s[c];
+                let (sl, sr) = (&sc[ob - 1..ob - 1 + nx], &sc[ob + 1..ob + 1 + nx]);
+                let (su, sd) = (&sc[ob - st..ob - st + nx], &sc[ob + st..ob + st + nx]);
+                let sm = &sc[ob..ob + nx];
+                let b = &w.b[(j + 1) * vr + c * st + 1..][..nx];
+                let mut sum = 0f64;
+                for k in 0..nx {
+                    let z = sm[k] * a[k];
+                    let nb = sl[k] * al[k] + sr[k] * ar[k] + su[k] * au[k] + sd[k] * ad[k];
+                    let q = a[k] * (d[k] * z - nb);
+                    let v = f64::from(b[k]) + f64::from(q);
+                    sum += v * v * f64::from(a[k]);
+                }
+                norm_b[c] += sum;
+            }
+        }
+        let norm_b = norm_b.map(|v| v.sqrt().max(1.0));
+        // Start: the previous correction where the regions overlap, the mean
+        // boundary offset elsewhere (0 off the domain).
+        for j in 0..ny {
+            for i in 0..nx {
+                let a = g.at(i, j);
+                let v0 = (j + 1) * vr + i + 1;
+                if g.act[a] == 0.0 {
+                    for c in 0..3 {
+                        w.h[v0 + c * st] = 0.0;
+                    }
+                    continue;
+                }
+                let mut from_prev = None;
+                if let Some(p) = prev {
+                    let (pi, pj) = (bx + i as i64 - p.bx, by + j as i64 - p.by);
+                    if pi >= 0 && pj >= 0 && (pi as usize) < p.grid_nx && (pj as usize) < p.grid_ny
+                    {
+                        let ps = p.grid_nx + 2;
+                        if p.act[(pj as usize + 1) * ps + pi as usize + 1] != 0.0 {
+                            from_prev =
+                                Some((&p.h, (pj as usize + 1) * 3 * ps + pi as usize + 1, ps));
                         }
                     }
                 }
-                if mixed {
-                    add_mixed_guidance(g, t, s, &in_src, &mut w.b);
+                for c in 0..3 {
+                    w.h[v0 + c * st] = match from_prev {
+                        Some((ph, pv, ps)) => ph[pv + c * ps],
+                        None => mean[c] as f32,
+                    };
                 }
-                // ||b|| of the system for f = s + h: b_f = b + A s.
-                for (z, (&sv, &a)) in w.z.iter_mut().zip(s.iter().zip(&g.act)) {
-                    *z = sv * a;
-                }
-                g.apply(&w.z, &mut w.q);
-                let norm_b =
-                    w.b.iter()
-                        .zip(&w.q)
-                        .zip(&g.act)
-                        .map(|((&b, &q), &a)| {
-                            let v = f64::from(b) + f64::from(q);
-                            v * v * f64::from(a)
-                        })
-                        .sum::<f64>()
-                        .sqrt()
-                        .max(1.0);
-                w.z.iter_mut().for_each(|v| *v = 0.0);
-                w.q.iter_mut().for_each(|v| *v = 0.0);
-                // Start: the previous correction where the regions overlap,
-                // the mean boundary offset elsewhere.
-                for j in 0..g.ny {
-                    for i in 0..g.nx {
-                        let a = g.at(i, j);
-                        if g.act[a] == 0.0 {
-                            continue;
-                        }
-                        let mut v = mean[c] as f32;
-                        if let Some(p) = prev {
-                            let (pi, pj) = (bx + i as i64 - p.bx, by + j as i64 - p.by);
-                            if pi >= 0
-                                && pj >= 0
-                                && (pi as usize) < p.grid_nx
-                                && (pj as usize) < p.grid_ny
-                            {
-                                let pa = (pj as usize + 1) * (p.grid_nx + 2) + pi as usize + 1;
-                                if p.act[pa] != 0.0 {
-                                    v = p.h[c][pa];
-                                }
-                            }
-                        }
-                        w.h[a] = v;
-                    }
-                }
-                pcg(&mg, w, norm_b, tol, max_it)
-            })
-            .collect();
+            }
+        }
+        // On a worker of the rayon pool (entered once per blend), so that the
+        // passes split over threads are not each handed over from outside.
+        let par = self.parallel;
+        let solved = if par {
+            rayon::scope(|_| pcg(&mg, w, norm_b, tol, max_it, par))
+        } else {
+            pcg(&mg, w, norm_b, tol, max_it, par)
+        };
         let mut stats = BlendStats {
             pixels,
             ..BlendStats::default()
@@ -1237,9 +1713,10 @@ impl PoissonBlender {
                     continue;
                 }
                 let fp = ((y * fw + bx + i as i64) * 3) as usize;
+                let v0 = (j + 1) * vr + i + 1;
                 for c in 0..3 {
                     // Round half up; the cast saturates at 0 and 255.
-                    let f = s[c][a] + self.work[c].h[a];
+                    let f = s[c][a] + self.work.h[v0 + c * st];
                     fraw[fp + c] = (f + 0.5) as u8;
                 }
             }
@@ -1251,9 +1728,9 @@ impl PoissonBlender {
         p.grid_nx = nx;
         p.grid_ny = ny;
         p.act.clone_from(&g.act);
-        for c in 0..3 {
-            p.h[c].clone_from(&self.work[c].h);
-        }
+        // The next blend writes every value of `work.h` it reads: swap
+        // rather than copy.
+        std::mem::swap(&mut p.h, &mut self.work.h);
         self.previous = Some(p);
         Ok(stats)
     }
@@ -1345,8 +1822,9 @@ impl PoissonBlender {
 }
 
 /// Mixed gradients: adds, per neighbour pair inside the source, the frame's
-/// difference minus the source's where the frame's is larger in magnitude.
-fn add_mixed_guidance(g: &Grid, t: &[f32], s: &[f32], in_src: &[bool], b: &mut [f32]) {
+/// difference minus the source's where the frame's is larger in magnitude,
+/// into channel `c` of the interleaved right-hand side `b`.
+fn add_mixed_guidance(g: &Grid, t: &[f32], s: &[f32], in_src: &[bool], c: usize, b: &mut [f32]) {
     let st = g.stride();
     for j in 0..g.ny {
         for i in 0..g.nx {
@@ -1366,7 +1844,7 @@ fn add_mixed_guidance(g: &Grid, t: &[f32], s: &[f32], in_src: &[bool], b: &mut [
                 }
                 let (dt, ds) = (t[p] - t[q], s[p] - s[q]);
                 if dt.abs() > ds.abs() {
-                    b[p] += dt - ds;
+                    b[g.vec_index(p) + c * st] += dt - ds;
                 }
             }
         }
@@ -1470,4 +1948,145 @@ pub fn dense_reference(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn noise(w: u32, h: u32, seed: u64) -> RgbImage {
+        let mut x = seed | 1;
+        RgbImage::from_fn(w, h, |px, py| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let base = 40 + (px * 3 + py * 5) % 150;
+            let n = (x >> 58) as u32;
+            image::Rgb([
+                (base + n) as u8,
+                (base / 2 + n) as u8,
+                (220 - base + n) as u8,
+            ])
+        })
+    }
+
+    /// A blob mask: the ellipse, or random discs (holes and islands).
+    fn mask(w: u32, h: u32, seed: u64, ellipse: bool) -> GrayImage {
+        if ellipse {
+            return ellipse_mask(w, h);
+        }
+        let mut x = seed ^ 0x9e37_79b9_7f4a_7c15;
+        let mut next = |m: u32| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((x >> 33) % u64::from(m.max(1))) as i64
+        };
+        let discs: Vec<(i64, i64, i64, bool)> = (0..6)
+            .map(|k| (next(w), next(h), 3 + next(w.min(h) / 2), k % 3 != 2))
+            .collect();
+        GrayImage::from_fn(w, h, |px, py| {
+            let mut inside = false;
+            for &(cx, cy, r, add) in &discs {
+                let (dx, dy) = (i64::from(px) - cx, i64::from(py) - cy);
+                if dx * dx + dy * dy <= r * r {
+                    inside = add;
+                }
+            }
+            image::Luma([if inside { 255 } else { 0 }])
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// Passes split over threads give the serial result bit for bit,
+        /// on regions big enough to be split (several row chunks per pass
+        /// on the fine and the first coarse grids), touching or leaving
+        /// the frame, with and without mixed gradients.
+        #[test]
+        fn parallel_passes_match_serial(
+            fw in 60u32..160, fh in 60u32..160, sw in 40u32..150, sh in 40u32..150,
+            ox in -40i32..120, oy in -40i32..120, seed in any::<u64>(),
+            mixed in any::<bool>(), ellipse in any::<bool>(),
+        ) {
+            let frame = noise(fw, fh, seed);
+            let source = noise(sw, sh, seed.rotate_left(23));
+            let mask = mask(sw, sh, seed, ellipse);
+            let opts = PoissonOptions { mixed_gradients: mixed, ..PoissonOptions::default() };
+            let mut outs = Vec::new();
+            for parallel in [false, true] {
+                let mut b = PoissonBlender::new(opts, Some(BoundarySmoothing::default())).unwrap();
+                b.parallel = parallel;
+                let mut out = frame.clone();
+                let first = b.blend_into(&mut out, &source, (ox, oy), &mask);
+                // A second, warm-started frame with the region moved.
+                let mut out2 = frame.clone();
+                let second = b.blend_into(&mut out2, &source, (ox + 1, oy - 1), &mask);
+                outs.push((first.ok(), second.ok(), out, out2));
+            }
+            let (a, b) = (&outs[0], &outs[1]);
+            prop_assert_eq!(a.0, b.0);
+            prop_assert_eq!(a.1, b.1);
+            prop_assert!(a.2 == b.2 && a.3 == b.3, "images differ");
+            for stats in [a.0, a.1].into_iter().flatten() {
+                for c in 0..3 {
+                    prop_assert!(stats.residual[c] <= DEFAULT_TOLERANCE);
+                }
+            }
+        }
+    }
+
+    /// The restriction is the transpose of the prolongation (the V-cycle,
+    /// so the preconditioner, is symmetric), natural boundaries included.
+    #[test]
+    fn restriction_is_prolongation_transposed() {
+        for (nx, ny, natural) in [
+            (9, 7, [false; 4]),
+            (10, 8, [true, false, true, false]),
+            (11, 6, [false, true, false, true]),
+            (8, 9, [true; 4]),
+        ] {
+            let mut fine = Grid::new(nx, ny);
+            for j in 0..ny {
+                for i in 0..nx {
+                    if (i * 7 + j * 3) % 11 != 0 {
+                        fine.activate(i, j, natural);
+                    }
+                }
+            }
+            let c = fine.coarsen(natural);
+            let mg = Multigrid {
+                grids: vec![fine, c],
+                natural,
+                ..Multigrid::default()
+            };
+            let (f, c) = (&mg.grids[0], &mg.grids[1]);
+            let fill = |g: &Grid, seed: usize| -> Vec<f32> {
+                let mut v = vec![0.0f32; g.vlen()];
+                for j in 0..g.ny {
+                    for i in 0..g.nx {
+                        let a = g.at(i, j);
+                        for ch in 0..CH {
+                            let x = ((a * 31 + ch * 17 + seed) % 13) as f32 - 6.0;
+                            v[g.vec_index(a) + ch * g.stride()] = x * g.act[a];
+                        }
+                    }
+                }
+                v
+            };
+            let (rf, mut xc) = (fill(f, 1), fill(c, 5));
+            let mut rc = vec![0.0f32; c.vlen()];
+            mg.restrict(0, false, &rf, &mut rc);
+            let mut px = vec![0.0f32; f.vlen()];
+            mg.prolong_add(0, false, &mut xc, &mut px);
+            let lhs: f64 = rc.iter().zip(&xc).map(|(&p, &q)| f64::from(p * q)).sum();
+            let rhs: f64 = rf.iter().zip(&px).map(|(&p, &q)| f64::from(p * q)).sum();
+            assert!(
+                (lhs - rhs).abs() <= 1e-4 * lhs.abs().max(1.0),
+                "{nx}x{ny} {natural:?}: <R r, x> = {lhs}, <r, P x> = {rhs}"
+            );
+        }
+    }
 }
