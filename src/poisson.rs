@@ -215,6 +215,11 @@ struct Grid {
     band: Vec<usize>,
     /// The same cells' operator indices.
     band_op: Vec<usize>,
+    /// Per row, the columns `lo..hi` from its first to its last domain cell
+    /// (`lo == hi` for none): the passes compute only there (everything
+    /// outside is zero in every vector), which skips about a fifth of the
+    /// box around an ellipse.
+    span: Vec<(usize, usize)>,
 }
 
 impl Grid {
@@ -228,7 +233,31 @@ impl Grid {
             act: vec![0.0; n],
             band: Vec::new(),
             band_op: Vec::new(),
+            span: Vec::new(),
         }
+    }
+
+    /// Fills [`Grid::span`].
+    fn find_spans(&mut self) {
+        self.span = (0..self.ny)
+            .map(|j| {
+                let row = &self.act[self.at(0, j)..][..self.nx];
+                match row.iter().position(|&a| a != 0.0) {
+                    Some(lo) => {
+                        let hi = self.nx - row.iter().rev().position(|&a| a != 0.0).unwrap_or(0);
+                        (lo, hi)
+                    }
+                    None => (0, 0),
+                }
+            })
+            .collect();
+    }
+
+    /// Row j's span: its first column and its length.
+    #[inline(always)]
+    fn span(&self, j: usize) -> (usize, usize) {
+        let (lo, hi) = self.span[j];
+        (lo, hi - lo)
     }
 
     /// Fills [`Grid::band`]: domain cells within `depth` steps of a cell of
@@ -557,6 +586,7 @@ impl Multigrid {
         }
         let nl = grids.len();
         for (k, g) in grids.iter_mut().enumerate() {
+            g.find_spans();
             if k + 1 < nl {
                 g.find_band(BAND_DEPTH);
             }
@@ -796,33 +826,38 @@ fn rows_body<const K: usize, R: Rows<K>>(
     acc
 }
 
-/// The slices of channel `c`'s row `j` of vector `x` at the cell and its
-/// four neighbours (centre, left, right, up, down), `n` cells each.
+/// The slices of channel `c`'s row `j` of vector `x` over the row's span,
+/// at the cell and its four neighbours (centre, left, right, up, down).
 #[inline(always)]
 fn five<'a>(x: &'a [f32], g: &Grid, j: usize, c: usize) -> [&'a [f32]; 5] {
-    let (vr, n) = (g.vrow(), g.nx);
-    let b = (j + 1) * vr + c * g.stride() + 1;
+    let ((lo, m), vr) = (g.span(j), g.vrow());
+    let b = (j + 1) * vr + c * g.stride() + 1 + lo;
     [
-        &x[b..b + n],
-        &x[b - 1..b - 1 + n],
-        &x[b + 1..b + 1 + n],
-        &x[b - vr..b - vr + n],
-        &x[b + vr..b + vr + n],
+        &x[b..b + m],
+        &x[b - 1..b - 1 + m],
+        &x[b + 1..b + 1 + m],
+        &x[b - vr..b - vr + m],
+        &x[b + vr..b + vr + m],
     ]
 }
 
-/// The interior (`n` cells) of channel `c` in an output row.
+/// Channel `c` of an output row `j`: zeroes the interior outside the span
+/// and returns the span.
 #[inline(always)]
-fn interior<'a>(o: &'a mut [f32], g: &Grid, c: usize) -> &'a mut [f32] {
-    let s = g.stride();
-    &mut o[c * s + 1..c * s + 1 + g.nx]
+fn interior<'a>(o: &'a mut [f32], g: &Grid, j: usize, c: usize) -> &'a mut [f32] {
+    let ((lo, m), s) = (g.span(j), g.stride());
+    let row = &mut o[c * s + 1..c * s + 1 + g.nx];
+    row[..lo].iter_mut().for_each(|v| *v = 0.0);
+    row[lo + m..].iter_mut().for_each(|v| *v = 0.0);
+    &mut row[lo..lo + m]
 }
 
-/// The operator's array `v` on row `j`'s interior.
+/// The operator's array `v` on row `j`'s span.
 #[inline(always)]
 fn op_row<'a>(v: &'a [f32], g: &Grid, j: usize) -> &'a [f32] {
-    let b = (j + 1) * g.stride() + 1;
-    &v[b..b + g.nx]
+    let (lo, m) = g.span(j);
+    let b = (j + 1) * g.stride() + 1 + lo;
+    &v[b..b + m]
 }
 
 struct Residual<'a> {
@@ -843,8 +878,8 @@ impl Rows<1> for Residual<'_> {
             }
             let [xc, xl, xr, xu, xd] = five(self.x, g, j, c);
             let f = five(self.rhs, g, j, c)[0];
-            let o = interior(o, g, c);
-            for k in 0..g.nx {
+            let o = interior(o, g, j, c);
+            for k in 0..o.len() {
                 o[k] = a[k] * (f[k] - (d[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k])));
             }
         }
@@ -867,8 +902,8 @@ impl Rows<1> for Jacobi<'_> {
         for c in 0..CH {
             let [xc, xl, xr, xu, xd] = five(self.x, g, j, c);
             let f = five(self.rhs, g, j, c)[0];
-            let o = interior(o, g, c);
-            for k in 0..g.nx {
+            let o = interior(o, g, j, c);
+            for k in 0..o.len() {
                 let ax = d[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k]);
                 o[k] = xc[k] + JACOBI_OMEGA * inv[k] * (f[k] - ax);
             }
@@ -887,8 +922,8 @@ impl Rows<1> for TwoSweepsFromZero<'_> {
     #[inline(always)]
     fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
         let (g, w) = (self.g, JACOBI_OMEGA);
-        let (s, n) = (g.stride(), g.nx);
-        let (inv, ob) = (&g.inv_diag, (j + 1) * s + 1);
+        let (s, (lo, n)) = (g.stride(), g.span(j));
+        let (inv, ob) = (&g.inv_diag, (j + 1) * s + 1 + lo);
         let (ic, il, ir) = (
             &inv[ob..ob + n],
             &inv[ob - 1..ob - 1 + n],
@@ -898,8 +933,8 @@ impl Rows<1> for TwoSweepsFromZero<'_> {
         let d = op_row(&g.diag, g, j);
         for c in 0..CH {
             let [fc, fl, fr, fu, fd] = five(self.rhs, g, j, c);
-            let o = interior(o, g, c);
-            for k in 0..n {
+            let o = interior(o, g, j, c);
+            for k in 0..o.len() {
                 let x1 = w * ic[k] * fc[k];
                 let nb = w * (il[k] * fl[k] + ir[k] * fr[k] + iu[k] * fu[k] + id[k] * fd[k]);
                 o[k] = x1 + w * ic[k] * (fc[k] - (d[k] * x1 - nb));
@@ -932,9 +967,9 @@ impl Rows<2> for DirectionAndApply<'_> {
             };
             let [zc, zl, zr, zu, zd] = five(self.z, g, j, c);
             let [pc, pl, pr, pu, pd] = five(p, g, j, c);
-            let dn = interior(dn, g, c);
-            let qo = interior(qo, g, c);
-            for k in 0..g.nx {
+            let dn = interior(dn, g, j, c);
+            let qo = interior(qo, g, j, c);
+            for k in 0..dn.len() {
                 let xc = zc[k] + bt * pc[k];
                 let nb = (zl[k] + bt * pl[k])
                     + (zr[k] + bt * pr[k])
@@ -959,14 +994,14 @@ struct Step<'a> {
 impl Rows<2> for Step<'_> {
     #[inline(always)]
     fn row(&self, j: usize, [ho, ro]: [&mut [f32]; 2]) -> PerChannel {
-        let (s, vr) = (self.g.stride(), self.g.vrow());
+        let (s, vr, (lo, m)) = (self.g.stride(), self.g.vrow(), self.g.span(j));
         let mut dots = [0.0; CH];
         for c in 0..CH {
-            let b = (j + 1) * vr + c * s;
-            let (dc, qc) = (&self.d[b..b + s], &self.q[b..b + s]);
-            let (ho, ro) = (&mut ho[c * s..(c + 1) * s], &mut ro[c * s..(c + 1) * s]);
+            let (b, bo) = ((j + 1) * vr + c * s + 1 + lo, c * s + 1 + lo);
+            let (dc, qc) = (&self.d[b..b + m], &self.q[b..b + m]);
+            let (ho, ro) = (&mut ho[bo..bo + m], &mut ro[bo..bo + m]);
             let al = self.alpha[c];
-            for k in 0..s {
+            for k in 0..m {
                 ho[k] += al * dc[k];
                 ro[k] -= al * qc[k];
             }
@@ -985,9 +1020,9 @@ struct Dots<'a> {
 impl Rows<0> for Dots<'_> {
     #[inline(always)]
     fn row(&self, j: usize, _: [&mut [f32]; 0]) -> PerChannel {
-        let (s, vr) = (self.g.stride(), self.g.vrow());
-        let b = (j + 1) * vr;
-        [0, 1, 2].map(|c| row_dot(&self.x[b + c * s..][..s], &self.y[b + c * s..][..s]))
+        let (s, vr, (lo, m)) = (self.g.stride(), self.g.vrow(), self.g.span(j));
+        let b = (j + 1) * vr + 1 + lo;
+        [0, 1, 2].map(|c| row_dot(&self.x[b + c * s..][..m], &self.y[b + c * s..][..m]))
     }
 }
 
@@ -1007,7 +1042,7 @@ impl Rows<0> for TrueResidual<'_> {
             let [xc, xl, xr, xu, xd] = five(self.h, g, j, c);
             let f = five(self.rhs, g, j, c)[0];
             let mut sum = 0.0f64;
-            for k in 0..g.nx {
+            for k in 0..xc.len() {
                 let nb = f64::from(xl[k]) + f64::from(xr[k]) + f64::from(xu[k]) + f64::from(xd[k]);
                 let r =
                     f64::from(a[k]) * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb));
@@ -1050,8 +1085,13 @@ impl Rows<1> for Restrict<'_> {
         // horizontal weights: coarse logical column I gathers fine columns
         // 2I, 2I+1 (near) and 2I-1, 2I+2 (far); the ghost columns' far
         // weights fold back into the edge columns.
+        let (lo, m) = cg.span(jc);
         let mut t = vec![0.0f32; fs + 1];
         for ch in 0..CH {
+            let o = interior(o, cg, jc, ch);
+            if m == 0 {
+                continue;
+            }
             t.iter_mut().for_each(|v| *v = 0.0);
             for jf in (2 * jc).saturating_sub(1)..(2 * jc + 3).min(f.ny) {
                 let mut wv = 0.0;
@@ -1069,16 +1109,17 @@ impl Rows<1> for Restrict<'_> {
                     *tv += wv * rv;
                 }
             }
-            let o = interior(o, cg, ch);
-            for i in 0..cn {
-                let q = &t[2 * i..2 * i + 4];
-                o[i] = NEAR * (q[1] + q[2]) + FAR * (q[0] + q[3]);
+            // t[k] is fine storage column k: coarse column I takes storage
+            // columns 2I + 1, 2I + 2 (near) and 2I, 2I + 3 (far).
+            let tt = &t[2 * lo..2 * (lo + m) + 2];
+            for (v, w) in o.iter_mut().zip(tt.windows(4).step_by(2)) {
+                *v = NEAR * (w[1] + w[2]) + FAR * (w[0] + w[3]);
             }
-            if nat[0] {
+            if nat[0] && lo == 0 {
                 o[0] += FAR * t[1];
             }
-            if nat[1] {
-                o[cn - 1] += FAR * t[2 * cn];
+            if nat[1] && lo + m == cn {
+                o[m - 1] += FAR * t[2 * cn];
             }
             for (v, &a) in o.iter_mut().zip(act) {
                 *v *= a;
@@ -1101,23 +1142,42 @@ impl Rows<1> for ProlongAdd<'_> {
     fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
         let (f, cg, xc) = (self.f, self.c, self.xc);
         let (fs, cs, cvr) = (f.stride(), cg.stride(), cg.vrow());
-        let act = op_row(&f.act, f, j);
+        let (lo, m) = f.span(j);
+        if m == 0 {
+            return [0.0; CH];
+        }
+        // Fine columns p0..p1: the span widened to whole pairs (2I, 2I + 1)
+        // of coarse columns I0..I1 (the added cells are off the domain).
+        let (p0, p1) = (lo & !1, (lo + m + 1).min(f.nx));
+        let (i0, i1) = (p0 / 2, p1.div_ceil(2));
+        let act = &f.act[(j + 1) * fs + 1 + p0..][..p1 - p0];
         let near = (j / 2 + 1) * cvr;
         let far = if j % 2 == 0 { near - cvr } else { near + cvr };
-        let mut t = vec![0.0f32; cs];
+        let mut t = vec![0.0f32; cs + 2 * (i1 - i0)];
+        let (t, eo) = t.split_at_mut(cs);
+        let (even, odd) = eo.split_at_mut(i1 - i0);
         for ch in 0..CH {
-            // Vertical blend of the two coarse rows (margins included).
+            // Vertical blend of the two coarse rows (storage columns), then
+            // per coarse column I the values of its fine columns 2I (with
+            // its left neighbour) and 2I + 1 (with its right one).
             let (xn, xf) = (&xc[near + ch * cs..][..cs], &xc[far + ch * cs..][..cs]);
             for ((tv, &a), &b) in t.iter_mut().zip(xn).zip(xf) {
                 *tv = NEAR * a + FAR * b;
             }
-            let o = &mut o[ch * fs + 1..ch * fs + 1 + f.nx];
-            for (i, (op, ap)) in o.chunks_mut(2).zip(act.chunks(2)).enumerate() {
-                let q = &t[i..i + 3];
-                op[0] += ap[0] * (NEAR * q[1] + FAR * q[0]);
-                if op.len() > 1 {
-                    op[1] += ap[1] * (NEAR * q[1] + FAR * q[2]);
-                }
+            let (tl, tm, tr) = (&t[i0..i1], &t[i0 + 1..i1 + 1], &t[i0 + 2..i1 + 2]);
+            for k in 0..i1 - i0 {
+                even[k] = NEAR * tm[k] + FAR * tl[k];
+                odd[k] = NEAR * tm[k] + FAR * tr[k];
+            }
+            let o = &mut o[ch * fs + 1 + p0..ch * fs + 1 + p1];
+            let mut pairs = o.chunks_exact_mut(2);
+            let mut acts = act.chunks_exact(2);
+            for ((op, ap), (&e, &d)) in (&mut pairs).zip(&mut acts).zip(even.iter().zip(&*odd)) {
+                op[0] += ap[0] * e;
+                op[1] += ap[1] * d;
+            }
+            if let ([ov], [av]) = (pairs.into_remainder(), acts.remainder()) {
+                *ov += av * even[i1 - i0 - 1];
             }
         }
         [0.0; CH]
@@ -2056,7 +2116,9 @@ mod tests {
                     }
                 }
             }
-            let c = fine.coarsen(natural);
+            let mut c = fine.coarsen(natural);
+            fine.find_spans();
+            c.find_spans();
             let mg = Multigrid {
                 grids: vec![fine, c],
                 natural,
