@@ -526,6 +526,21 @@ impl Grid {
         c
     }
 
+    /// Zeroes vector `x` outside the rows' spans (margins included): the
+    /// passes never write there, so it stays zero for the whole solve.
+    fn clear_outside_spans(&self, x: &mut [f32]) {
+        let (s, vr) = (self.stride(), self.vrow());
+        self.zero_margins(x);
+        for j in 0..self.ny {
+            let (lo, m) = self.span(j);
+            for c in 0..CH {
+                let row = &mut x[(j + 1) * vr + c * s + 1..][..self.nx];
+                row[..lo].iter_mut().for_each(|v| *v = 0.0);
+                row[lo + m..].iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+    }
+
     /// Zeroes the margin cells of every channel row of vector `x`.
     #[inline(always)]
     fn zero_margins(&self, x: &mut [f32]) {
@@ -629,8 +644,8 @@ impl Multigrid {
     }
 
     /// Sizes the work vectors. Every vector a V-cycle reads is written first
-    /// (interior) or kept zero (margins) by the cycle itself, so reused
-    /// vectors of the right size are not cleared.
+    /// (the spans) or kept zero (the rest) by the cycle itself, so reused
+    /// vectors of the right size are only cleared outside the spans.
     fn work(&self, w: &mut VWork) {
         let k = self.grids.len();
         w.x.resize_with(k, Vec::new);
@@ -639,7 +654,7 @@ impl Multigrid {
         for (l, g) in self.grids.iter().enumerate() {
             for v in [&mut w.x[l], &mut w.b[l], &mut w.t[l]] {
                 if v.len() == g.vlen() {
-                    g.zero_margins(v);
+                    g.clear_outside_spans(v);
                 } else {
                     zeroed(v, g.vlen());
                 }
@@ -841,15 +856,12 @@ fn five<'a>(x: &'a [f32], g: &Grid, j: usize, c: usize) -> [&'a [f32]; 5] {
     ]
 }
 
-/// Channel `c` of an output row `j`: zeroes the interior outside the span
-/// and returns the span.
+/// The span of channel `c` in output row `j` (the rest of the row stays
+/// zero, see [`Grid::clear_outside_spans`]).
 #[inline(always)]
 fn interior<'a>(o: &'a mut [f32], g: &Grid, j: usize, c: usize) -> &'a mut [f32] {
     let ((lo, m), s) = (g.span(j), g.stride());
-    let row = &mut o[c * s + 1..c * s + 1 + g.nx];
-    row[..lo].iter_mut().for_each(|v| *v = 0.0);
-    row[lo + m..].iter_mut().for_each(|v| *v = 0.0);
-    &mut row[lo..lo + m]
+    &mut o[c * s + 1 + lo..c * s + 1 + lo + m]
 }
 
 /// The operator's array `v` on row `j`'s span.
@@ -1642,8 +1654,8 @@ impl PoissonBlender {
             .as_ref()
             .filter(|p| p.frame == frame.dimensions());
         let w = &mut self.work;
-        // Every vector but b is written before it is read (interior) or kept
-        // zero (margins): reused ones only get their margins cleared.
+        // Every vector but b is written before it is read (the spans) or kept
+        // zero (the rest): reused ones are only cleared outside the spans.
         zeroed(&mut w.b, vn);
         for v in [
             &mut w.h,
@@ -1654,7 +1666,7 @@ impl PoissonBlender {
             &mut w.q,
         ] {
             if v.len() == vn {
-                g.zero_margins(v);
+                g.clear_outside_spans(v);
             } else {
                 zeroed(v, vn);
             }
