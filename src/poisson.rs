@@ -1053,14 +1053,15 @@ impl Rows<0> for TrueResidual<'_> {
         for c in 0..CH {
             let [xc, xl, xr, xu, xd] = five(self.h, g, j, c);
             let f = five(self.rhs, g, j, c)[0];
-            let mut sum = 0.0f64;
+            // Four lanes of sums (independent chains, so they pipeline).
+            let mut sum = [0.0f64; 4];
             for k in 0..xc.len() {
                 let nb = f64::from(xl[k]) + f64::from(xr[k]) + f64::from(xu[k]) + f64::from(xd[k]);
                 let r =
                     f64::from(a[k]) * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb));
-                sum += r * r;
+                sum[k % 4] += r * r;
             }
-            sums[c] = sum;
+            sums[c] = (sum[0] + sum[1]) + (sum[2] + sum[3]);
         }
         sums
     }
@@ -1230,6 +1231,12 @@ struct SolveWork {
     d_old: Vec<f32>,
     q: Vec<f32>,
     v: VWork,
+    /// The frame and the source per channel on the box (operator layout),
+    /// and which box cells lie inside the source: kept only for their
+    /// allocations.
+    frame_t: [Vec<f32>; 3],
+    source_s: [Vec<f32>; 3],
+    in_src: Vec<bool>,
 }
 
 /// Outcome of one channel's conjugate gradients: iterations and the final
@@ -1562,9 +1569,16 @@ impl PoissonBlender {
         //    and `in_src` false outside the source).
         let mut fine = Grid::new(nx, ny);
         let n = fine.len();
-        let mut t = [vec![0f32; n], vec![0f32; n], vec![0f32; n]];
-        let mut s = [vec![0f32; n], vec![0f32; n], vec![0f32; n]];
-        let mut in_src = vec![false; n];
+        let (mut t, mut s) = (
+            std::mem::take(&mut self.work.frame_t),
+            std::mem::take(&mut self.work.source_s),
+        );
+        for v in t.iter_mut().chain(s.iter_mut()) {
+            zeroed(v, n);
+        }
+        let mut in_src = std::mem::take(&mut self.work.in_src);
+        in_src.clear();
+        in_src.resize(n, false);
         let (fraw, sraw) = (frame.as_raw(), source.as_raw());
         // Box columns that lie inside the source: i in ilo..ihi.
         let ilo = (ox - bx).clamp(0, nx as i64) as usize;
@@ -1706,15 +1720,15 @@ impl PoissonBlender {
                 let (su, sd) = (&sc[ob - st..ob - st + nx], &sc[ob + st..ob + st + nx]);
                 let sm = &sc[ob..ob + nx];
                 let b = &w.b[(j + 1) * vr + c * st + 1..][..nx];
-                let mut sum = 0f64;
+                let mut sum = [0f64; 4];
                 for k in 0..nx {
                     let z = sm[k] * a[k];
                     let nb = sl[k] * al[k] + sr[k] * ar[k] + su[k] * au[k] + sd[k] * ad[k];
                     let q = a[k] * (d[k] * z - nb);
                     let v = f64::from(b[k]) + f64::from(q);
-                    sum += v * v * f64::from(a[k]);
+                    sum[k % 4] += v * v * f64::from(a[k]);
                 }
-                norm_b[c] += sum;
+                norm_b[c] += (sum[0] + sum[1]) + (sum[2] + sum[3]);
             }
         }
         let norm_b = norm_b.map(|v| v.sqrt().max(1.0));
@@ -1804,6 +1818,7 @@ impl PoissonBlender {
         // rather than copy.
         std::mem::swap(&mut p.h, &mut self.work.h);
         self.previous = Some(p);
+        (self.work.frame_t, self.work.source_s, self.work.in_src) = (t, s, in_src);
         Ok(stats)
     }
 
