@@ -261,13 +261,15 @@ impl Grid {
     }
 
     /// Fills [`Grid::band`]: domain cells within `depth` steps of a cell of
-    /// the box that is off the domain.
+    /// the box that is off the domain (after [`Grid::find_spans`]).
     fn find_band(&mut self, depth: usize) {
         let s = self.stride();
         let mut mark = vec![false; self.len()];
         let mut front: Vec<usize> = Vec::new();
         for j in 0..self.ny {
-            for i in 0..self.nx {
+            // Off the spans nothing is on the domain.
+            let (lo, hi) = self.span[j];
+            for i in lo..hi {
                 let a = self.at(i, j);
                 if self.act[a] == 0.0 {
                     continue;
@@ -371,6 +373,36 @@ impl Grid {
         self.act[a] = 1.0;
         self.diag[a] = d as f32;
         self.inv_diag[a] = if d > 0 { 1.0 / d as f32 } else { 0.0 };
+    }
+
+    /// [`Grid::activate`] for every cell whose `act` is already 1: whole
+    /// rows with four neighbours, then the cells along natural edges.
+    fn activate_marked(&mut self, natural: Sides) {
+        for ((d, inv), &a) in self.diag.iter_mut().zip(&mut self.inv_diag).zip(&self.act) {
+            (*d, *inv) = (4.0 * a, 0.25 * a);
+        }
+        let (nx, ny) = (self.nx, self.ny);
+        let mut edge = |i: usize, j: usize| {
+            if self.act[self.at(i, j)] != 0.0 {
+                self.activate(i, j, natural);
+            }
+        };
+        for j in 0..ny {
+            if natural[0] {
+                edge(0, j);
+            }
+            if natural[1] {
+                edge(nx - 1, j);
+            }
+        }
+        for i in 0..nx {
+            if natural[2] {
+                edge(i, 0);
+            }
+            if natural[3] {
+                edge(i, ny - 1);
+            }
+        }
     }
 
     fn count(&self) -> usize {
@@ -1588,9 +1620,10 @@ impl PoissonBlender {
             let my = y - oy;
             let a0 = fine.at(0, j);
             let frow = &fraw[((y * fw + bx) * 3) as usize..((y * fw + bx) as usize + nx) * 3];
-            for (i, px) in frow.chunks_exact(3).enumerate() {
-                for c in 0..3 {
-                    t[c][a0 + i] = f32::from(px[c]);
+            {
+                let [t0, t1, t2] = t.each_mut().map(|v| &mut v[a0..a0 + nx]);
+                for (((px, v0), v1), v2) in frow.chunks_exact(3).zip(t0).zip(t1).zip(t2) {
+                    (*v0, *v1, *v2) = (px[0].into(), px[1].into(), px[2].into());
                 }
             }
             if my < 0 || my >= sh || ilo >= ihi {
@@ -1606,10 +1639,11 @@ impl PoissonBlender {
                 }
                 in_src[a] = true;
                 if m >= MASK_INSIDE {
-                    fine.activate(ilo + k, j, natural);
+                    fine.act[a] = 1.0;
                 }
             }
         }
+        fine.activate_marked(natural);
         // 3. The boundary: cells off the domain next to it, and their offset
         //    t - s (smoothed over time).
         let st = fine.stride();
