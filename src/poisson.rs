@@ -1085,15 +1085,20 @@ impl Rows<0> for TrueResidual<'_> {
         for c in 0..CH {
             let [xc, xl, xr, xu, xd] = five(self.h, g, j, c);
             let f = five(self.rhs, g, j, c)[0];
-            // Four lanes of sums (independent chains, so they pipeline).
-            let mut sum = [0.0f64; 4];
-            for k in 0..xc.len() {
-                let nb = f64::from(xl[k]) + f64::from(xr[k]) + f64::from(xu[k]) + f64::from(xd[k]);
-                let r =
-                    f64::from(a[k]) * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb));
-                sum[k % 4] += r * r;
+            // Four lanes of sums (independent chains: they pipeline).
+            let mut acc = [0.0f64; 4];
+            let m = xc.len();
+            for k0 in (0..m).step_by(4) {
+                for l in 0..4.min(m - k0) {
+                    let k = k0 + l;
+                    let nb =
+                        f64::from(xl[k]) + f64::from(xr[k]) + f64::from(xu[k]) + f64::from(xd[k]);
+                    let r = f64::from(a[k])
+                        * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb));
+                    acc[l] += r * r;
+                }
             }
-            sums[c] = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+            sums[c] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
         }
         sums
     }
@@ -1754,15 +1759,18 @@ impl PoissonBlender {
                 let (su, sd) = (&sc[ob - st..ob - st + nx], &sc[ob + st..ob + st + nx]);
                 let sm = &sc[ob..ob + nx];
                 let b = &w.b[(j + 1) * vr + c * st + 1..][..nx];
-                let mut sum = [0f64; 4];
-                for k in 0..nx {
-                    let z = sm[k] * a[k];
-                    let nb = sl[k] * al[k] + sr[k] * ar[k] + su[k] * au[k] + sd[k] * ad[k];
-                    let q = a[k] * (d[k] * z - nb);
-                    let v = f64::from(b[k]) + f64::from(q);
-                    sum[k % 4] += v * v * f64::from(a[k]);
+                let mut acc = [0f64; 4];
+                for k0 in (0..nx).step_by(4) {
+                    for l in 0..4.min(nx - k0) {
+                        let k = k0 + l;
+                        let z = sm[k] * a[k];
+                        let nb = sl[k] * al[k] + sr[k] * ar[k] + su[k] * au[k] + sd[k] * ad[k];
+                        let q = a[k] * (d[k] * z - nb);
+                        let v = (f64::from(b[k]) + f64::from(q)) * f64::from(a[k]);
+                        acc[l] += v * v;
+                    }
                 }
-                norm_b[c] += (sum[0] + sum[1]) + (sum[2] + sum[3]);
+                norm_b[c] += (acc[0] + acc[1]) + (acc[2] + acc[3]);
             }
         }
         let norm_b = norm_b.map(|v| v.sqrt().max(1.0));
