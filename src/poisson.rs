@@ -35,12 +35,23 @@
 //! Cholesky solve on the coarsest grid (at most 64 cells). Convergence is the true relative residual
 //! `||b - A f|| / max(||b||, 1)` of the fine system, recomputed in f64 from
 //! the final iterate, below [`PoissonOptions::tolerance`] (default 1e-5).
-//! The three channels are solved in parallel. Building the hierarchy takes
-//! less than one iteration (0.4 ms), so nothing is cached between frames and
-//! a region that moves every frame costs the same as a fixed one; a
-//! [`PoissonBlender`] starts from the previous frame's correction where the
-//! two regions overlap (a small gain, 4.6 to 4.9 iterations per channel on
-//! real footage instead of 5).
+//!
+//! The three channels run through one solve: every vector holds a grid
+//! row's three channel rows side by side, so each pass (a row loop, compiled
+//! for AVX2 when the processor has it) reads the operator's arrays once for
+//! three values per cell, while each channel keeps its own CG scalars and
+//! stops (is frozen) on its own. The passes split their rows in fixed chunks
+//! over the rayon pool, and their sums add chunk by chunk in a fixed order,
+//! so the result is the same bit for bit on one core or many. Each row is
+//! computed only from its first to its last domain cell (about a fifth of the
+//! box around an ellipse is skipped), and the work vectors are kept between
+//! blends (a `PoissonBlender`'s, and per thread for [`blend_into`]): their
+//! fresh allocation cost more in page faults than the first iterations.
+//! Building the hierarchy takes less than one iteration, so nothing is
+//! cached between frames and a region that moves every frame costs the same
+//! as a fixed one; a [`PoissonBlender`] starts from the previous frame's
+//! correction where the two regions overlap (a small gain, 4.6 to 4.9
+//! iterations per channel on real footage instead of 5).
 //!
 //! A direct DST solve was not chosen because it is exact only on rectangles:
 //! the mouth region is an ellipse; the multigrid-preconditioned CG reaches
@@ -49,26 +60,37 @@
 //!
 //! ## Measured speed
 //! 241x201 ellipse (38049 unknowns per channel) into a 512x512 frame, on a
-//! 2-core machine shared with other jobs (load 5 to 6 while measuring, so
-//! every figure is noisy and about 2.5x what a quiet machine gives; ratios
-//! are from the same run):
-//! - `cargo bench --bench poisson`: cold 12.8 ms, warm with the region
-//!   moving 13.1 ms, warm with nothing changing (no iteration needed, so
-//!   the setup alone) 5.2 ms;
-//! - `examples/poisson_blend` back to back with the previous solver (9
-//!   iterations of an aggregation multigrid): 11.0 to 12.4 ms median against
-//!   23.9 to 24.3 ms; single-threaded CPU time per blend 9.3 ms against
-//!   22.5 ms (2.4x);
+//! 2-core machine shared with another job that kept one core busy (load 3
+//! to 4 while measuring), against the previous per-channel solver (three
+//! channel solves side by side on the rayon pool) in the same minutes:
+//! - `cargo bench --bench poisson`, two runs each: cold 7.1 and 7.1 ms
+//!   (before 9.8 and 8.5 ms), warm with the region moving 7.0 and 6.8 ms
+//!   (before 7.5 and 9.1 ms), warm with nothing changing (the setup and the
+//!   final check only) 2.4 and 2.3 ms (before 2.6 and 3.1 ms);
+//! - single-threaded (`RAYON_NUM_THREADS=1`, `examples/poisson_blend`):
+//!   6.5 to 6.6 ms median per blend against 8.0 to 8.1 ms (0.81x); with
+//!   two threads 6.4 ms against 8.0 to 8.5 ms: the second core was not free
+//!   for either solver;
+//! - 5 iterations per channel from a cold start, as before; of the 6.5 ms,
+//!   the conjugate gradients take about 4.5 ms (0.9 ms per iteration for
+//!   the three channels) and the setup (grids, band, right-hand sides,
+//!   norms, start, output) about 1.5 ms;
 //! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`)
-//!   in the same minute: 40.5 ms, this blend 10.4 ms (3.9x faster).
+//!   in the same minute: 30.1 ms, this blend 6.5 ms (4.6x faster).
 //!
-//! The 3 ms target is not reached. The solve is bound by memory traffic:
-//! each of the about ten passes over the fine grid per iteration streams
-//! five or six 200 KB arrays per channel, more than the per-core cache holds
-//! for three channels. Next steps, not done: the three channels in one pass
-//! (the operator's arrays read once), two Jacobi sweeps fused into one pass
-//! over a few rows at a time, and splitting rows rather than channels over
-//! the two cores (three channels on two cores leave one idle half the time).
+//! The 3 ms target is not reached on this machine while the other job runs
+//! (6.5 to 7 ms). The solve is not bound by memory: a quarter-size region,
+//! whose vectors fit in the per-core cache, costs the same per pixel
+//! (0.17 against 0.16 us). It is bound by instructions: about 2 cycles per
+//! cell and channel per pass, spread over eight passes per iteration, the
+//! scalar Gauss-Seidel band sweeps and the setup's scalar loops. The row
+//! split can only shorten the solve's wall time when the second core is
+//! free; with it, an estimate from the figures above is about 4 ms per
+//! blend (half of the 4.5 ms, plus the serial setup), not measured here.
+//! Next steps, not done: fusing the two post-smoothing Jacobi sweeps (and
+//! the CG update into the next pre-smoothing) into one pass over a few rows
+//! at a time, and a cheaper setup (no rebuild of the grids when the mask
+//! and the box size repeat, as in video).
 //!
 //! ## Flicker
 //! Blending frame by frame makes the region's colour follow the noise of its
