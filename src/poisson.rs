@@ -595,6 +595,27 @@ impl Grid {
         }
     }
 
+    /// Sizes the vectors `vs` for this grid, zero outside its spans:
+    /// reused ones of the right size are cleared outside the spans, unless
+    /// `cleared` says they were last cleared for the same spans (nothing is
+    /// ever written outside them).
+    fn prepare<const K: usize>(
+        &self,
+        vs: [&mut Vec<f32>; K],
+        cleared: &mut (usize, Vec<(usize, usize)>),
+    ) {
+        let same = cleared.0 == self.nx && cleared.1 == self.span;
+        for v in vs {
+            if v.len() != self.vlen() {
+                zeroed(v, self.vlen());
+            } else if !same {
+                self.clear_outside_spans(v);
+            }
+        }
+        cleared.0 = self.nx;
+        cleared.1.clone_from(&self.span);
+    }
+
     /// Zeroes the margin cells of every channel row of vector `x`.
     #[inline(always)]
     fn zero_margins(&self, x: &mut [f32]) {
@@ -635,6 +656,9 @@ struct VWork {
     b: Vec<Vec<f32>>,
     t: Vec<Vec<f32>>,
     dense: Vec<f64>,
+    /// Per level, the width and the spans the vectors were last cleared
+    /// for (outside them they are still zero).
+    cleared: Vec<(usize, Vec<(usize, usize)>)>,
 }
 
 fn zeroed(v: &mut Vec<f32>, n: usize) {
@@ -705,14 +729,9 @@ impl Multigrid {
         w.x.resize_with(k, Vec::new);
         w.b.resize_with(k, Vec::new);
         w.t.resize_with(k, Vec::new);
+        w.cleared.resize_with(k, Default::default);
         for (l, g) in self.grids.iter().enumerate() {
-            for v in [&mut w.x[l], &mut w.b[l], &mut w.t[l]] {
-                if v.len() == g.vlen() {
-                    g.clear_outside_spans(v);
-                } else {
-                    zeroed(v, g.vlen());
-                }
-            }
+            g.prepare([&mut w.x[l], &mut w.b[l], &mut w.t[l]], &mut w.cleared[l]);
         }
         w.dense.resize(self.coarse_cells.len(), 0.0);
     }
@@ -1296,6 +1315,8 @@ struct SolveWork {
     frame_t: [Vec<f32>; 3],
     source_s: [Vec<f32>; 3],
     in_src: Vec<bool>,
+    /// See [`VWork::cleared`].
+    cleared: (usize, Vec<(usize, usize)>),
 }
 
 /// Outcome of one channel's conjugate gradients: iterations and the final
@@ -1732,20 +1753,17 @@ impl PoissonBlender {
         // Every vector but b is written before it is read (the spans) or kept
         // zero (the rest): reused ones are only cleared outside the spans.
         zeroed(&mut w.b, vn);
-        for v in [
-            &mut w.h,
-            &mut w.r,
-            &mut w.z,
-            &mut w.d,
-            &mut w.d_old,
-            &mut w.q,
-        ] {
-            if v.len() == vn {
-                g.clear_outside_spans(v);
-            } else {
-                zeroed(v, vn);
-            }
-        }
+        g.prepare(
+            [
+                &mut w.h,
+                &mut w.r,
+                &mut w.z,
+                &mut w.d,
+                &mut w.d_old,
+                &mut w.q,
+            ],
+            &mut w.cleared,
+        );
         mg.work(&mut w.v);
         // Boundary terms.
         for (k, &q) in ring.iter().enumerate() {
@@ -1770,6 +1788,7 @@ impl PoissonBlender {
         // ||b|| of the system for f = s + h: b_f = b + A s (s taken as 0 off
         // the domain).
         let mut norm_b = [0f64; 3];
+        let mut row = vec![0f32; nx];
         for j in 0..ny {
             let ob = g.at(0, j);
             let (d, a) = (&g.diag[ob..ob + nx], &g.act[ob..ob + nx]);
@@ -1781,18 +1800,14 @@ impl PoissonBlender {
                 let (su, sd) = (&sc[ob - st..ob - st + nx], &sc[ob + st..ob + st + nx]);
                 let sm = &sc[ob..ob + nx];
                 let b = &w.b[(j + 1) * vr + c * st + 1..][..nx];
-                let mut acc = [0f64; 4];
-                for k0 in (0..nx).step_by(4) {
-                    for l in 0..4.min(nx - k0) {
-                        let k = k0 + l;
-                        let z = sm[k] * a[k];
-                        let nb = sl[k] * al[k] + sr[k] * ar[k] + su[k] * au[k] + sd[k] * ad[k];
-                        let q = a[k] * (d[k] * z - nb);
-                        let v = (f64::from(b[k]) + f64::from(q)) * f64::from(a[k]);
-                        acc[l] += v * v;
-                    }
+                // In f32 per row (a norm for scaling), rows summed in f64.
+                for k in 0..nx {
+                    let z = sm[k] * a[k];
+                    let nb = sl[k] * al[k] + sr[k] * ar[k] + su[k] * au[k] + sd[k] * ad[k];
+                    let q = a[k] * (d[k] * z - nb);
+                    row[k] = (b[k] + q) * a[k];
                 }
-                norm_b[c] += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+                norm_b[c] += row_dot(&row, &row);
             }
         }
         let norm_b = norm_b.map(|v| v.sqrt().max(1.0));
