@@ -329,12 +329,15 @@ impl Grid {
     /// Gauss-Seidel sweeps over the band, forward or backward (the adjoint),
     /// the three channels at once.
     #[inline(always)]
-    fn band_sweeps(&self, x: &mut [f32], rhs: &[f32], forward: bool) {
+    fn band_sweeps(&self, on: [bool; CH], x: &mut [f32], rhs: &[f32], forward: bool) {
         let (s, vr) = (self.stride(), self.vrow());
         for _ in 0..BAND_SWEEPS {
             let mut step = |k: usize| {
                 let (v0, inv) = (self.band[k], self.inv_diag[self.band_op[k]]);
                 for c in 0..CH {
+                    if !on[c] {
+                        continue;
+                    }
                     let a = v0 + c * s;
                     let nb = x[a - 1] + x[a + 1] + x[a - vr] + x[a + vr];
                     x[a] = (rhs[a] + nb) * inv;
@@ -488,15 +491,31 @@ impl Grid {
     /// One damped-Jacobi sweep: out = x + omega D^-1 (b - A x); returns
     /// `b . out` per channel (used by the conjugate gradients after the
     /// last sweep).
-    fn jacobi(&self, par: bool, x: &[f32], rhs: &[f32], out: &mut [f32]) -> PerChannel {
-        self.for_rows(par, [out], &Jacobi { g: self, x, rhs })
+    fn jacobi(
+        &self,
+        par: bool,
+        on: [bool; CH],
+        x: &[f32],
+        rhs: &[f32],
+        out: &mut [f32],
+    ) -> PerChannel {
+        self.for_rows(
+            par,
+            [out],
+            &Jacobi {
+                g: self,
+                x,
+                rhs,
+                on,
+            },
+        )
     }
 
     /// Two damped-Jacobi sweeps from x = 0 in one pass (the first sweep's
     /// values, `omega D^-1 b`, are formed on the fly); writes the interior
     /// of `out`.
-    fn two_sweeps_from_zero(&self, par: bool, rhs: &[f32], out: &mut [f32]) {
-        self.for_rows(par, [out], &TwoSweepsFromZero { g: self, rhs });
+    fn two_sweeps_from_zero(&self, par: bool, on: [bool; CH], rhs: &[f32], out: &mut [f32]) {
+        self.for_rows(par, [out], &TwoSweepsFromZero { g: self, rhs, on });
     }
 
     /// The new search direction `d = z + beta d_old` (just `z` for the
@@ -510,6 +529,7 @@ impl Grid {
         d_old: &[f32],
         beta: [f32; CH],
         fresh: [bool; CH],
+        on: [bool; CH],
         d_new: &mut [f32],
         q: &mut [f32],
     ) -> PerChannel {
@@ -519,14 +539,17 @@ impl Grid {
             d_old,
             beta,
             fresh,
+            on,
         };
         self.for_rows(par, [d_new, q], &k)
     }
 
     /// h += alpha d, r -= alpha q; returns `r . r` per channel.
+    #[allow(clippy::too_many_arguments)]
     fn step(
         &self,
         par: bool,
+        on: [bool; CH],
         alpha: [f32; CH],
         d: &[f32],
         q: &[f32],
@@ -541,6 +564,7 @@ impl Grid {
                 alpha,
                 d,
                 q,
+                on,
             },
         )
     }
@@ -738,12 +762,15 @@ impl Multigrid {
 
     /// x = (coarsest operator)^-1 b, densely, per channel.
     #[inline(always)]
-    fn coarse_solve(&self, b: &[f32], x: &mut [f32], y: &mut [f64]) {
+    fn coarse_solve(&self, on: [bool; CH], b: &[f32], x: &mut [f32], y: &mut [f64]) {
         let n = self.coarse_cells.len();
         let l = &self.chol;
         let s = self.grids.last().expect("non-empty").stride();
         x.iter_mut().for_each(|v| *v = 0.0);
         for c in 0..CH {
+            if !on[c] {
+                continue;
+            }
             for (r, &a) in self.coarse_cells.iter().enumerate() {
                 let mut v = f64::from(b[a + c * s]);
                 for p in 0..r {
@@ -768,13 +795,14 @@ impl Multigrid {
     /// applied to the fine residual `r` (zero off the domain), formed per
     /// coarse row from the (up to four) fine rows it gathers; the mirrored
     /// natural-boundary ghosts are folded back into the edge cells.
-    fn restrict(&self, k: usize, par: bool, r: &[f32], bc: &mut [f32]) {
+    fn restrict(&self, k: usize, par: bool, on: [bool; CH], r: &[f32], bc: &mut [f32]) {
         let (f, c) = (&self.grids[k], &self.grids[k + 1]);
         let kernel = Restrict {
             f,
             c,
             natural: self.natural,
             r,
+            on,
         };
         c.for_rows(par, [bc], &kernel);
     }
@@ -798,20 +826,27 @@ impl Multigrid {
     }
 
     /// xf += P xc (bilinear, only on the fine domain); uses xc's margins.
-    fn prolong_add(&self, k: usize, par: bool, xc: &mut [f32], xf: &mut [f32]) {
+    fn prolong_add(&self, k: usize, par: bool, on: [bool; CH], xc: &mut [f32], xf: &mut [f32]) {
         let (f, c) = (&self.grids[k], &self.grids[k + 1]);
         self.fill_ghosts(c, xc);
-        f.for_rows(par, [xf], &ProlongAdd { f, c, xc });
+        f.for_rows(par, [xf], &ProlongAdd { f, c, xc, on });
         c.zero_margins(xc);
     }
 
     /// z = M^-1 r: one symmetric V-cycle from zero; returns `r . z` per
     /// channel.
     #[inline(always)]
-    fn precondition(&self, par: bool, r: &[f32], z: &mut Vec<f32>, w: &mut VWork) -> PerChannel {
+    fn precondition(
+        &self,
+        par: bool,
+        on: [bool; CH],
+        r: &[f32],
+        z: &mut Vec<f32>,
+        w: &mut VWork,
+    ) -> PerChannel {
         let last = self.grids.len() - 1;
         if last == 0 {
-            self.coarse_solve(r, z, &mut w.dense);
+            self.coarse_solve(on, r, z, &mut w.dense);
             return self.grids[0].dots(false, r, z);
         }
         for k in 0..last {
@@ -819,16 +854,16 @@ impl Multigrid {
             let p = g.parallel(par);
             let rhs: &[f32] = if k == 0 { r } else { &w.b[k] };
             // The first two sweeps from zero, in one pass.
-            g.two_sweeps_from_zero(p, rhs, &mut w.x[k]);
-            g.band_sweeps(&mut w.x[k], rhs, true);
-            g.residual(p, &w.x[k], rhs, &mut w.t[k], [true; CH]);
+            g.two_sweeps_from_zero(p, on, rhs, &mut w.x[k]);
+            g.band_sweeps(on, &mut w.x[k], rhs, true);
+            g.residual(p, &w.x[k], rhs, &mut w.t[k], on);
             let (lo, hi) = w.b.split_at_mut(k + 1);
             let _ = lo;
-            self.restrict(k, self.grids[k + 1].parallel(par), &w.t[k], &mut hi[0]);
+            self.restrict(k, self.grids[k + 1].parallel(par), on, &w.t[k], &mut hi[0]);
         }
         {
             let (b, x) = (&w.b[last], &mut w.x[last]);
-            self.coarse_solve(b, x, &mut w.dense);
+            self.coarse_solve(on, b, x, &mut w.dense);
         }
         let mut rz_fine = [0.0; CH];
         for k in (0..last).rev() {
@@ -836,12 +871,12 @@ impl Multigrid {
             let p = g.parallel(par);
             {
                 let (lo, hi) = w.x.split_at_mut(k + 1);
-                self.prolong_add(k, p, &mut hi[0], &mut lo[k]);
+                self.prolong_add(k, p, on, &mut hi[0], &mut lo[k]);
             }
             let rhs: &[f32] = if k == 0 { r } else { &w.b[k] };
-            g.band_sweeps(&mut w.x[k], rhs, false);
+            g.band_sweeps(on, &mut w.x[k], rhs, false);
             for sweep in 0..SMOOTH_SWEEPS {
-                let rz = g.jacobi(p, &w.x[k], rhs, &mut w.t[k]);
+                let rz = g.jacobi(p, on, &w.x[k], rhs, &mut w.t[k]);
                 std::mem::swap(&mut w.x[k], &mut w.t[k]);
                 if k == 0 && sweep + 1 == SMOOTH_SWEEPS {
                     rz_fine = rz;
@@ -976,6 +1011,8 @@ struct Jacobi<'a> {
     g: &'a Grid,
     x: &'a [f32],
     rhs: &'a [f32],
+    /// The channels still being solved (the others are left alone).
+    on: [bool; CH],
 }
 
 impl Rows<1> for Jacobi<'_> {
@@ -985,6 +1022,9 @@ impl Rows<1> for Jacobi<'_> {
         let (d, inv) = (op_row(&g.diag, g, j), op_row(&g.inv_diag, g, j));
         let mut dots = [0.0; CH];
         for c in 0..CH {
+            if !self.on[c] {
+                continue;
+            }
             let [xc, xl, xr, xu, xd] = five(self.x, g, j, c);
             let f = five(self.rhs, g, j, c)[0];
             let o = interior(o, g, j, c);
@@ -1001,6 +1041,8 @@ impl Rows<1> for Jacobi<'_> {
 struct TwoSweepsFromZero<'a> {
     g: &'a Grid,
     rhs: &'a [f32],
+    /// The channels still being solved (the others are left alone).
+    on: [bool; CH],
 }
 
 impl Rows<1> for TwoSweepsFromZero<'_> {
@@ -1017,6 +1059,9 @@ impl Rows<1> for TwoSweepsFromZero<'_> {
         let (iu, id) = (&inv[ob - s..ob - s + n], &inv[ob + s..ob + s + n]);
         let d = op_row(&g.diag, g, j);
         for c in 0..CH {
+            if !self.on[c] {
+                continue;
+            }
             let [fc, fl, fr, fu, fd] = five(self.rhs, g, j, c);
             let o = interior(o, g, j, c);
             for k in 0..o.len() {
@@ -1035,6 +1080,8 @@ struct DirectionAndApply<'a> {
     d_old: &'a [f32],
     beta: [f32; CH],
     fresh: [bool; CH],
+    /// The channels still being solved (the others are left alone).
+    on: [bool; CH],
 }
 
 impl Rows<2> for DirectionAndApply<'_> {
@@ -1044,6 +1091,9 @@ impl Rows<2> for DirectionAndApply<'_> {
         let (dg, a) = (op_row(&g.diag, g, j), op_row(&g.act, g, j));
         let mut dots = [0.0; CH];
         for c in 0..CH {
+            if !self.on[c] {
+                continue;
+            }
             // A fresh direction: z + 0 z (d_old may hold anything).
             let (p, bt) = if self.fresh[c] {
                 (self.z, 0.0)
@@ -1074,6 +1124,8 @@ struct Step<'a> {
     alpha: [f32; CH],
     d: &'a [f32],
     q: &'a [f32],
+    /// The channels still being solved (the others are left alone).
+    on: [bool; CH],
 }
 
 impl Rows<2> for Step<'_> {
@@ -1082,6 +1134,9 @@ impl Rows<2> for Step<'_> {
         let (s, vr, (lo, m)) = (self.g.stride(), self.g.vrow(), self.g.span(j));
         let mut dots = [0.0; CH];
         for c in 0..CH {
+            if !self.on[c] {
+                continue;
+            }
             let (b, bo) = ((j + 1) * vr + c * s + 1 + lo, c * s + 1 + lo);
             let (dc, qc) = (&self.d[b..b + m], &self.q[b..b + m]);
             let (ho, ro) = (&mut ho[bo..bo + m], &mut ro[bo..bo + m]);
@@ -1152,6 +1207,8 @@ struct Restrict<'a> {
     c: &'a Grid,
     natural: Sides,
     r: &'a [f32],
+    /// The channels still being solved (the others are left alone).
+    on: [bool; CH],
 }
 
 impl Rows<1> for Restrict<'_> {
@@ -1179,6 +1236,9 @@ impl Rows<1> for Restrict<'_> {
         let (lo, m) = cg.span(jc);
         let mut t = vec![0.0f32; fs + 1];
         for ch in 0..CH {
+            if !self.on[ch] {
+                continue;
+            }
             let o = interior(o, cg, jc, ch);
             if m == 0 {
                 continue;
@@ -1226,6 +1286,8 @@ struct ProlongAdd<'a> {
     f: &'a Grid,
     c: &'a Grid,
     xc: &'a [f32],
+    /// The channels still being solved (the others are left alone).
+    on: [bool; CH],
 }
 
 impl Rows<1> for ProlongAdd<'_> {
@@ -1248,6 +1310,9 @@ impl Rows<1> for ProlongAdd<'_> {
         let (t, eo) = t.split_at_mut(cs);
         let (even, odd) = eo.split_at_mut(i1 - i0);
         for ch in 0..CH {
+            if !self.on[ch] {
+                continue;
+            }
             // Vertical blend of the two coarse rows (storage columns), then
             // per coarse column I the values of its fine columns 2I (with
             // its left neighbour) and 2I + 1 (with its right one).
@@ -1422,7 +1487,8 @@ fn pcg_body(
             }
             break;
         }
-        let rz = mg.precondition(par, &w.r, &mut w.z, &mut w.v);
+        let on: [bool; CH] = [0, 1, 2].map(|c| done[c].is_none());
+        let rz = mg.precondition(par, on, &w.r, &mut w.z, &mut w.v);
         let mut beta = [0.0f32; CH];
         let mut fresh = [true; CH];
         for c in 0..CH {
@@ -1433,7 +1499,7 @@ fn pcg_body(
             rz_old[c] = Some(rz[c]);
         }
         std::mem::swap(&mut w.d, &mut w.d_old);
-        let dq = g.direction_and_apply(p, &w.z, &w.d_old, beta, fresh, &mut w.d, &mut w.q);
+        let dq = g.direction_and_apply(p, &w.z, &w.d_old, beta, fresh, on, &mut w.d, &mut w.q);
         let mut alpha = [0.0f32; CH];
         let mut broke = false;
         for c in 0..CH {
@@ -1456,7 +1522,7 @@ fn pcg_body(
                 }
             }
         }
-        rr = g.step(p, alpha, &w.d, &w.q, &mut w.h, &mut w.r);
+        rr = g.step(p, on, alpha, &w.d, &w.q, &mut w.h, &mut w.r);
         it += 1;
     }
     done.map(|v| v.expect("every channel finished"))
@@ -2246,9 +2312,9 @@ mod tests {
             };
             let (rf, mut xc) = (fill(f, 1), fill(c, 5));
             let mut rc = vec![0.0f32; c.vlen()];
-            mg.restrict(0, false, &rf, &mut rc);
+            mg.restrict(0, false, [true; CH], &rf, &mut rc);
             let mut px = vec![0.0f32; f.vlen()];
-            mg.prolong_add(0, false, &mut xc, &mut px);
+            mg.prolong_add(0, false, [true; CH], &mut xc, &mut px);
             let lhs: f64 = rc.iter().zip(&xc).map(|(&p, &q)| f64::from(p * q)).sum();
             let rhs: f64 = rf.iter().zip(&px).map(|(&p, &q)| f64::from(p * q)).sum();
             assert!(
