@@ -5,7 +5,8 @@
 //! `$INNERMOUTH_TEST_SOURCE` (defaults from `scripts/make_crops.sh` in
 //! `/tmp/im_crops`) exist, otherwise smooth synthetic images.
 //!
-//! - `cold`: the one-frame `blend_into` (no state).
+//! - `cold`: the one-frame `blend_into` (no state carried from blend to
+//!   blend; the allocations of its work vectors are reused per thread).
 //! - `warm_moving`: a `PoissonBlender` (with boundary smoothing) fed the
 //!   same frame with the region moving by a pixel or two each frame, as in
 //!   the filter, where the mouth ellipse follows the tracked mouth.

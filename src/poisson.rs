@@ -40,7 +40,7 @@
 //! row's three channel rows side by side, so each pass (a row loop, compiled
 //! for AVX2 when the processor has it) reads the operator's arrays once for
 //! three values per cell, while each channel keeps its own CG scalars and
-//! stops (is frozen) on its own. The passes split their rows in fixed chunks
+//! stops on its own (the passes then skip it). The passes split their rows in fixed chunks
 //! over the rayon pool, and their sums add chunk by chunk in a fixed order,
 //! so the result is the same bit for bit on one core or many. Each row is
 //! computed only from its first to its last domain cell (about a fifth of the
@@ -60,37 +60,40 @@
 //!
 //! ## Measured speed
 //! 241x201 ellipse (38049 unknowns per channel) into a 512x512 frame, on a
-//! 2-core machine shared with another job that kept one core busy (load 3
-//! to 4 while measuring), against the previous per-channel solver (three
-//! channel solves side by side on the rayon pool) in the same minutes:
-//! - `cargo bench --bench poisson`, two runs each: cold 7.1 and 7.1 ms
-//!   (before 9.8 and 8.5 ms), warm with the region moving 7.0 and 6.8 ms
-//!   (before 7.5 and 9.1 ms), warm with nothing changing (the setup and the
-//!   final check only) 2.4 and 2.3 ms (before 2.6 and 3.1 ms);
+//! 2-core machine shared with another job that kept about one core busy
+//! (load 3 to 4.6 while measuring), against the previous per-channel solver
+//! (three channel solves side by side on the rayon pool) in the same
+//! minutes:
+//! - `cargo bench --bench poisson`, two runs each: cold 7.1 and 6.5 ms
+//!   (before 9.3 and 8.1 ms), warm with the region moving 7.0 and 6.8 ms
+//!   (before 10.3 and 8.7 ms), warm with nothing changing (the setup and the
+//!   final check only) 2.1 and 1.9 ms (before 3.0 and 3.0 ms);
 //! - single-threaded (`RAYON_NUM_THREADS=1`, `examples/poisson_blend`):
-//!   6.5 to 6.6 ms median per blend against 8.0 to 8.1 ms (0.81x); with
-//!   two threads 6.4 ms against 8.0 to 8.5 ms: the second core was not free
-//!   for either solver;
-//! - 5 iterations per channel from a cold start, as before; of the 6.5 ms,
-//!   the conjugate gradients take about 4.5 ms (0.9 ms per iteration for
-//!   the three channels) and the setup (grids, band, right-hand sides,
-//!   norms, start, output) about 1.5 ms;
+//!   5.7 to 5.8 ms median per blend against 7.7 ms (0.74x); with two
+//!   threads 5.9 to 6.1 ms against 7.8 to 7.9 ms: the second core was not
+//!   free for either solver;
+//! - 5 iterations per channel from a cold start, as before (final true
+//!   residuals 6.2e-6, 6.7e-6, 6.4e-6); of a single-threaded blend, the
+//!   conjugate gradients take about three quarters (0.8 to 0.9 ms per
+//!   iteration for the three channels), the setup (grids, band, right-hand
+//!   sides, norms, start, output) the rest;
 //! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`)
-//!   in the same minute: 30.1 ms, this blend 6.5 ms (4.6x faster).
+//!   in the same minute: 29.3 ms, this blend 5.9 to 7.7 ms (4 to 5x faster).
 //!
 //! The 3 ms target is not reached on this machine while the other job runs
-//! (6.5 to 7 ms). The solve is not bound by memory: a quarter-size region,
-//! whose vectors fit in the per-core cache, costs the same per pixel
-//! (0.17 against 0.16 us). It is bound by instructions: about 2 cycles per
-//! cell and channel per pass, spread over eight passes per iteration, the
-//! scalar Gauss-Seidel band sweeps and the setup's scalar loops. The row
-//! split can only shorten the solve's wall time when the second core is
-//! free; with it, an estimate from the figures above is about 4 ms per
-//! blend (half of the 4.5 ms, plus the serial setup), not measured here.
-//! Next steps, not done: fusing the two post-smoothing Jacobi sweeps (and
-//! the CG update into the next pre-smoothing) into one pass over a few rows
-//! at a time, and a cheaper setup (no rebuild of the grids when the mask
-//! and the box size repeat, as in video).
+//! (6.5 to 7 ms in the benchmark). The solve is not bound by memory: a
+//! quarter-size region, whose vectors fit in the per-core cache, costs the
+//! same per pixel (0.17 against 0.16 us). It is bound by instructions:
+//! about 2 cycles per cell and channel per pass, spread over eight passes
+//! per iteration, the scalar Gauss-Seidel band sweeps and the setup's
+//! scalar loops. The row split can only shorten the wall time when the
+//! second core is free; with it, an estimate from the figures above is
+//! about 3.5 ms per blend (half of the conjugate gradients, plus the serial
+//! setup), not measured here. Next steps, not done: fusing the two
+//! post-smoothing Jacobi sweeps (and the CG update into the next
+//! pre-smoothing) into one pass over a few rows at a time, and a cheaper
+//! setup (no rebuild of the grids when the mask and the box size repeat, as
+//! in video).
 //!
 //! ## Flicker
 //! Blending frame by frame makes the region's colour follow the noise of its
