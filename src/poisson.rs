@@ -89,7 +89,18 @@
 //! scalar loops. The row split can only shorten the wall time when the
 //! second core is free; with it, an estimate from the figures above is
 //! about 3.5 ms per blend (half of the conjugate gradients, plus the serial
-//! setup), not measured here. Next steps, not done: fusing the two
+//! setup), not measured here.
+//!
+//! Measured later with both cores free (load below 2, nothing else running,
+//! but the machine about 1.5x slower than in the runs above: OpenCV took
+//! 39 ms), the estimate did not hold: the benchmark gave cold 8.0-8.1 ms
+//! against 7.95 ms for the previous solver (channels in parallel) in the
+//! same minutes, 8.8 ms with `RAYON_NUM_THREADS=1`; single-threaded
+//! `examples/poisson_blend` 9.4-9.7 ms against 11.9-12.0 ms (0.8x, as
+//! above); `scripts/poisson_vs_opencv.py` 10.4 ms against OpenCV's 39.1 ms
+//! (3.75x). So the gain is CPU time (what the filter's other stages, busy
+//! on the other core, need), not wall time on an idle machine: the row
+//! split costs about as much in synchronisation as it gains. Next steps, not done: fusing the two
 //! post-smoothing Jacobi sweeps (and the CG update into the next
 //! pre-smoothing) into one pass over a few rows at a time, and a cheaper
 //! setup (no rebuild of the grids when the mask and the box size repeat, as
