@@ -87,8 +87,10 @@
 //! 64 leaves with 2 iterations 33 ms at 3.4 %; 96 with 2, 45 ms at 2.2 %.
 //! Over the full crop the default takes 210 ms at 1.9-2.2 %. **The 30 ms
 //! budget at a 2 % gap is not met**: the default is 1.3x over it. Since
-//! then a full candidate list tightens the scan's bound (same matches,
-//! about 5 % less CPU in the same minute), and the cells are built 1.5x
+//! then a full candidate list tightens the scan's bound (same matches; in
+//! same-minute pairs of runs 5 % less CPU once, within the noise of
+//! +-10 % another time, when the whole machine had become about 1.15x
+//! slower: 45-50 ms for the default), and the cells are built 1.5x
 //! faster (codes projected across the 8 axes as one vector, trees
 //! partitioned over the members in place, the build compiled for AVX2:
 //! 18.8-20.2 s against 12.6-13.0 s of CPU for the whole index, same
