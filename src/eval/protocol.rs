@@ -77,7 +77,8 @@ use crate::video::{self, FrameRate};
 pub const SHARPNESS_EROSION: i32 = 3;
 
 /// Frames with the widest openings tried as the teeth photo; the one whose
-/// segmentation finds the most teeth is used.
+/// segmentation finds the most teeth (showing both rows, if any does) is
+/// used.
 pub const TEETH_PHOTO_CANDIDATES: usize = 6;
 
 /// Frames after the evaluated ones scanned for the teeth photo (so that it
@@ -655,24 +656,42 @@ fn teeth_db(
         return Ok((Some(db), None));
     }
     let mut failures = Vec::new();
-    let mut best: Option<(usize, usize, TeethDb, Vec<String>)> = None;
+    // Both rows first (a user's teeth photo shows both), then the most teeth.
+    struct Candidate {
+        frame: usize,
+        score: (bool, usize),
+        db: TeethDb,
+        warnings: Vec<String>,
+    }
+    let mut best: Option<Candidate> = None;
     for (f, img, lm) in &scan.widest {
         let name = format!("{} frame {f}", clip.video.display());
         match TeethDb::build(img, lm, &TeethDbConfig::default(), &name) {
             Ok((db, r)) => {
-                let area = r.upper_area + r.lower_area;
-                if best.as_ref().map_or(true, |b| area > b.1) {
-                    best = Some((*f, area, db, r.warnings));
+                let area = (db.meta.has_lower, r.upper_area + r.lower_area);
+                if best.as_ref().map_or(true, |b| area > b.score) {
+                    best = Some(Candidate {
+                        frame: *f,
+                        score: area,
+                        db,
+                        warnings: r.warnings,
+                    });
                 }
             }
             Err(e) => failures.push(format!("frame {f}: {e}")),
         }
     }
-    if let Some((f, area, db, warnings)) = best {
+    if let Some(Candidate {
+        frame: f,
+        score: (_, area),
+        db,
+        warnings,
+    }) = best
+    {
         let held_out = scan.lms.len() <= f;
         notes.push(format!(
             "teeth from the clip's own frame {f} ({}; the most teeth, {area} px, among the {} \
-             widest openings; stands in for the user's photo)",
+             widest openings, both rows preferred; stands in for the user's photo)",
             if held_out {
                 "after the evaluated frames"
             } else {
