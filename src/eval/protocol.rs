@@ -5,8 +5,9 @@
 //! 1. **Scan** (first pass, up to `max_frames`): landmarks of every real
 //!    frame G (tracked), the closed-mouth frames for the skull anchors
 //!    (as `apply` measures them), the frames with the widest inner-mouth
-//!    opening (the stand-in for the user's teeth photo when none is given)
-//!    and one box around the mouth for the whole clip (every measure is
+//!    opening (candidates for the stand-in of the user's teeth photo when
+//!    none is given, taken from the [`TEETH_PHOTO_SCAN`] frames after the
+//!    evaluated ones when the clip has more) and one box around the mouth for the whole clip (every measure is
 //!    restricted to a mouth region, so the metrics run on that box: same
 //!    numbers, a fraction of the work).
 //! 2. **Measure** (second pass, streaming): G's inner mouth is emptied (the
@@ -37,8 +38,11 @@
 //! hole, which favours them. No timing file exists for real footage, so the
 //! filter methods insert teeth and re-synthesise, without a tongue layer.
 //! The lip database is used leave-one-person-out: entries of the clip's
-//! person are excluded. Without a teeth photo the clip's own frame with the
-//! widest opening stands in for the user's photo of the character.
+//! person are excluded. Without a teeth photo one of the clip's own frames
+//! stands in for the user's photo of the character: among the
+//! [`TEETH_PHOTO_CANDIDATES`] widest openings after the evaluated frames,
+//! the one whose segmentation shows both rows and the most teeth (a frame
+//! the photo comes from is then never measured).
 //!
 //! Frames where the real frame has no face are skipped (counted) and break
 //! the temporal measures; frames where E has no face pass E through for the

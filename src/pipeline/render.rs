@@ -166,7 +166,7 @@ pub struct RenderConfig {
 /// hdtf_wda_markey, vr_face5_woman_glasses, vr_face1_man_suit and
 /// hdtf_wda_ocasiocortez, the stand-in teeth photo from each clip): mean
 /// inner-mouth PSNR 14.41 dB with the photo's brightness in every frame,
-/// 14.87 dB with exponent 0.5 and floor 0.85 (the default), 15.23 with
+/// 14.87 dB with exponent 0.5 and floor 0.85 (the option's values), 15.23 with
 /// floor 0.7, 15.31 with floor 0.5, 15.13 with 1.0 / 0.4; a constant 0.8
 /// gave 15.03. The temporal error falls with the floor (46.8, 43.1, 40.3,
 /// 39.4 on markey for no shading, 0.85, 0.7, 0.5), and so does the

@@ -23,8 +23,9 @@ pub struct EvalArgs {
     /// use the file stems); must match the lip database's person names.
     #[arg(long)]
     pub person: Vec<String>,
-    /// A teeth photo per clip, in order (default: the clip's own frame with
-    /// the widest inner-mouth opening stands in for the user's photo).
+    /// A teeth photo per clip, in order (default: of the clip's widest
+    /// inner-mouth openings after the evaluated frames, the frame showing
+    /// the most teeth stands in for the user's photo).
     #[arg(long)]
     pub teeth: Vec<PathBuf>,
     /// Use at most N frames of each clip (from the start).
