@@ -477,7 +477,6 @@ fn percentile(v: &mut [f32], p: f32) -> f32 {
     v[k]
 }
 
-/// Removes 8-connected components of `m` smaller than `min` pixels.
 /// The 8-connected components of the pixels where `on` holds (`w` x `h`,
 /// row-major), each as its pixel indices.
 fn components(on: &[bool], w: usize, h: usize) -> Vec<Vec<usize>> {
@@ -512,6 +511,7 @@ fn components(on: &[bool], w: usize, h: usize) -> Vec<Vec<usize>> {
     out
 }
 
+/// Removes 8-connected components of `m` smaller than `min` pixels.
 fn drop_small_components(m: &mut GrayImage, min: usize) {
     let (w, h) = (m.width() as usize, m.height() as usize);
     let on: Vec<bool> = m.as_raw().iter().map(|&v| v >= 128).collect();
