@@ -887,10 +887,7 @@ pub(crate) fn indexed_search(
                             continue;
                         }
                         let (x, y) = (grid.xs[k], grid.ys[m]);
-                        for rr in 0..PATCH_SIZE {
-                            let s = ((y + rr) * w + x) * 3;
-                            q[rr * 18..(rr + 1) * 18].copy_from_slice(&input[s..s + 18]);
-                        }
+                        super::propagation::gather(input, w, x, y, &mut q);
                         if let Some(prev) = seed {
                             let s = prev[p];
                             let (dx, dy) = (isize::from(s.dx), isize::from(s.dy));

@@ -131,7 +131,7 @@ impl Default for PropagationParams {
 
 /// The query patch as 108 contiguous bytes.
 #[inline(always)]
-fn gather(input: &[u8], w: usize, x: usize, y: usize, q: &mut [u8; 108]) {
+pub(super) fn gather(input: &[u8], w: usize, x: usize, y: usize, q: &mut [u8; 108]) {
     for r in 0..PATCH_SIZE {
         let s = ((y + r) * w + x) * 3;
         q[r * ROW..(r + 1) * ROW].copy_from_slice(&input[s..s + ROW]);
