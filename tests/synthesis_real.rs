@@ -219,38 +219,21 @@ fn portable_path_equals_fast_path() {
     assert_eq!(fast.matches(), slow.matches());
 }
 
-/// The propagation search on real crops at the paper's radius: every match
-/// names a valid source at its true SSD, never better than exact, and the
-/// frame's mean SSD stays within the bound measured for this database (one
-/// crop held out as the input, the others the database).
-#[test]
-fn propagation_gap_on_real_crops() {
-    let Some(mut crops) = real_crops() else {
-        return;
-    };
-    let input = crops.remove(0);
-    let db = Arc::new(LipCrops::from_images(crops).expect("db"));
+/// Runs `params` (an approximate search) on `input`, checks that every
+/// match names a valid source at its true SSD within +-8 px and is never
+/// better than `exact`'s, and returns the frame's mean-SSD gap to
+/// `exact_mean`.
+fn approximate_gap(
+    db: &Arc<LipCrops>,
+    input: &RgbImage,
+    exact: &Resynthesizer,
+    exact_mean: f64,
+    params: SynthesisParams,
+) -> f64 {
     let grid = PatchGrid::new(db.width(), db.height());
-    let p = SynthesisParams {
-        radius: 8,
-        search: SearchMode::Exact,
-        seam: Seam::Average,
-        temporal: None,
-    };
-    let mut exact = Resynthesizer::new(db.clone(), p).expect("params");
-    let exact_stats = exact
-        .resynthesize_into(&input, None, &mut RgbImage::new(1, 1))
-        .expect("frame");
-    let mut fast = Resynthesizer::new(
-        db.clone(),
-        SynthesisParams {
-            search: SearchMode::Propagation(PropagationParams::default()),
-            ..p
-        },
-    )
-    .expect("params");
+    let mut fast = Resynthesizer::new(db.clone(), params).expect("params");
     let stats = fast
-        .resynthesize_into(&input, None, &mut RgbImage::new(1, 1))
+        .resynthesize_into(input, None, &mut RgbImage::new(1, 1))
         .expect("frame");
     for (i, (a, b)) in fast.matches().iter().zip(exact.matches()).enumerate() {
         assert!(a.ssd >= b.ssd, "patch {i}: {a:?} better than exact {b:?}");
@@ -267,12 +250,45 @@ fn propagation_gap_on_real_crops() {
         assert_eq!(ssd, a.ssd, "patch {i}");
         assert!(a.dx.abs() <= 8 && a.dy.abs() <= 8);
     }
-    let gap = stats.mean_ssd / exact_stats.mean_ssd - 1.0;
+    stats.mean_ssd / exact_mean - 1.0
+}
+
+/// The propagation search on real crops at the paper's radius: every match
+/// names a valid source at its true SSD, never better than exact, and the
+/// frame's mean SSD stays within the bound measured for this database (one
+/// crop held out as the input, the others the database).
+#[test]
+fn propagation_gap_on_real_crops() {
+    let Some(mut crops) = real_crops() else {
+        return;
+    };
+    let input = crops.remove(0);
+    let db = Arc::new(LipCrops::from_images(crops).expect("db"));
+    let p = SynthesisParams {
+        radius: 8,
+        search: SearchMode::Exact,
+        seam: Seam::Average,
+        temporal: None,
+    };
+    let mut exact = Resynthesizer::new(db.clone(), p).expect("params");
+    let exact_stats = exact
+        .resynthesize_into(&input, None, &mut RgbImage::new(1, 1))
+        .expect("frame");
+    let gap = approximate_gap(
+        &db,
+        &input,
+        &exact,
+        exact_stats.mean_ssd,
+        SynthesisParams {
+            search: SearchMode::Propagation(PropagationParams::default()),
+            ..p
+        },
+    );
     eprintln!(
         "{} crops: exact mean SSD {:.1}, propagation {:.1}, gap {:.1} %",
         db.len(),
         exact_stats.mean_ssd,
-        stats.mean_ssd,
+        exact_stats.mean_ssd * (1.0 + gap),
         gap * 100.0
     );
     assert!(gap <= PROPAGATION_GAP_BOUND, "gap {gap}");
@@ -290,7 +306,6 @@ fn indexed_search_on_real_crops() {
     let input = crops.remove(0);
     let next = crops.remove(0);
     let db = Arc::new(LipCrops::from_images(crops).expect("db"));
-    let grid = PatchGrid::new(db.width(), db.height());
     let p = SynthesisParams {
         radius: 8,
         search: SearchMode::Exact,
@@ -317,38 +332,21 @@ fn indexed_search_on_real_crops() {
     full.resynthesize(&next, None).expect("frame");
     full.resynthesize(&input, None).expect("frame");
     assert_eq!(full.matches(), exact.matches());
-    let mut fast = Resynthesizer::new(
-        db.clone(),
+    let gap = approximate_gap(
+        &db,
+        &input,
+        &exact,
+        exact_stats.mean_ssd,
         SynthesisParams {
             search: SearchMode::Indexed(IndexParams::default()),
             ..p
         },
-    )
-    .expect("params");
-    let stats = fast
-        .resynthesize_into(&input, None, &mut RgbImage::new(1, 1))
-        .expect("frame");
-    for (i, (a, b)) in fast.matches().iter().zip(exact.matches()).enumerate() {
-        assert!(a.ssd >= b.ssd, "patch {i}: {a:?} better than exact {b:?}");
-        let (x, y) = grid.corner(i);
-        let ssd = patch_ssd_slow(
-            input.as_raw(),
-            db.crop(a.image as usize),
-            db.width(),
-            x,
-            y,
-            a.dx,
-            a.dy,
-        );
-        assert_eq!(ssd, a.ssd, "patch {i}");
-        assert!(a.dx.abs() <= 8 && a.dy.abs() <= 8);
-    }
-    let gap = stats.mean_ssd / exact_stats.mean_ssd - 1.0;
+    );
     eprintln!(
         "{} crops: exact mean SSD {:.1}, indexed {:.1}, gap {:.2} %",
         db.len(),
         exact_stats.mean_ssd,
-        stats.mean_ssd,
+        exact_stats.mean_ssd * (1.0 + gap),
         gap * 100.0
     );
     assert!(gap <= INDEXED_GAP_BOUND, "gap {gap}");
