@@ -243,13 +243,101 @@ fn project(axes: &Axes, f: &[f32; BLOCK_DIMS]) -> Code {
             acc[k] += a[k] * fj;
         }
     }
-    let mut code = [0i16; CODE_DIMS];
-    for k in 0..CODE_DIMS {
-        code[k] = (acc[k] * CODE_SCALE)
-            .round_ties_even()
-            .clamp(f32::from(i16::MIN), f32::from(i16::MAX)) as i16;
+    acc.map(quantise)
+}
+
+/// A block-space coefficient in code units, rounded to even on ties.
+#[inline(always)]
+fn quantise(v: f32) -> i16 {
+    (v * CODE_SCALE)
+        .round_ties_even()
+        .clamp(f32::from(i16::MIN), f32::from(i16::MAX)) as i16
+}
+
+/// Box sums one cell's patches read: the cell's side plus the patch's
+/// last block offset (4 px).
+const CELL_BOX: usize = CELL + 2 * 2;
+
+/// Crops ahead whose cell pixels are prefetched while one is coded: the
+/// rows of one crop's cell lie in 13 cache lines 723 bytes apart, and
+/// consecutive crops 145 KB apart, a pattern the hardware prefetcher does
+/// not follow (the loads of the pixels were 40 % of a cell's build).
+const CELL_PREFETCH: usize = 4;
+
+/// Prefetches the pixels [`push_cell_codes`] reads of `img`.
+#[inline(always)]
+fn prefetch_cell(
+    img: &[u8],
+    width: usize,
+    (xs, ys): (&std::ops::Range<usize>, &std::ops::Range<usize>),
+) {
+    let bytes = (xs.len() + PATCH_SIZE - 1) * 3;
+    for y in ys.start..ys.end + PATCH_SIZE - 1 {
+        let start = (y * width + xs.start) * 3;
+        // Both lines when the row straddles a line boundary.
+        super::kernel::prefetch_bytes(img[start..].as_ptr(), bytes);
+        super::kernel::prefetch_bytes(img[start + bytes - 1..].as_ptr(), 1);
     }
-    code
+}
+
+/// Appends the members of one crop's patches at positions `xs` x `ys` (one
+/// cell, row by row): the codes of [`project`]`(`[`block_features`]`)`,
+/// computed from the cell's 2x2 box sums once and across a row of
+/// positions at a time (one 8-lane vector per code dimension). The
+/// arithmetic per patch is the same, in the same order, so the codes are
+/// identical; it is 3-4x cheaper, and building cells is what the filter's
+/// first frames wait for.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // a position is a lane of every code dimension
+fn push_cell_codes(
+    axes: &Axes,
+    img: &[u8],
+    width: usize,
+    (xs, ys): (std::ops::Range<usize>, std::ops::Range<usize>),
+    crop: u32,
+    members: &mut Vec<Member>,
+) {
+    const _: () = assert!(CELL == 8, "a row of a cell is one 8-lane vector");
+    let stride = width * 3;
+    // Halved 2x2 sums per channel, [c][y][x] relative to the cell's corner;
+    // columns past the cell's last patch stay 0 and are never stored.
+    let mut b = [[[0f32; CELL_BOX]; CELL_BOX]; 3];
+    for yy in 0..ys.len() + 4 {
+        let r0 = (ys.start + yy) * stride;
+        for xx in 0..xs.len() + 4 {
+            let o = r0 + (xs.start + xx) * 3;
+            for (c, bc) in b.iter_mut().enumerate() {
+                let s = u32::from(img[o + c])
+                    + u32::from(img[o + c + 3])
+                    + u32::from(img[o + c + stride])
+                    + u32::from(img[o + c + stride + 3]);
+                bc[yy][xx] = s as f32 * 0.5;
+            }
+        }
+    }
+    for ly in 0..ys.len() {
+        let mut acc = [[0f32; CELL]; CODE_DIMS];
+        for by in 0..3 {
+            for bx in 0..3 {
+                for c in 0..3 {
+                    let a = &axes[(by * 3 + bx) * 3 + c];
+                    let f = &b[c][ly + 2 * by][2 * bx..2 * bx + CELL];
+                    for (acc_k, &a_k) in acc.iter_mut().zip(a) {
+                        for (v, &fl) in acc_k.iter_mut().zip(f) {
+                            *v += a_k * fl;
+                        }
+                    }
+                }
+            }
+        }
+        for lx in 0..xs.len() {
+            let code = std::array::from_fn(|k| quantise(acc[k][lx]));
+            members.push(Member {
+                code,
+                id: crop << 8 | (ly as u32) << 4 | lx as u32,
+            });
+        }
+    }
 }
 
 /// Squared code distance with one unit of rounding slack per dimension
@@ -492,7 +580,6 @@ impl PatchIndex {
     fn cell(&self, db: &LipCrops, ci: usize) -> &Cell {
         self.cells[ci].get_or_init(|| {
             let (w, h) = (self.width, self.height);
-            let stride = w * 3;
             let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
             let (cx, cy) = (ci % self.cells_x, ci / self.cells_x);
             let xs = cx * CELL..((cx + 1) * CELL).min(px);
@@ -503,18 +590,17 @@ impl PatchIndex {
                 #[inline(always)]
                 || {
                     for i in 0..db.len() {
-                        let crop = db.crop(i);
-                        for y in ys.clone() {
-                            for x in xs.clone() {
-                                let f = block_features(crop, (y * w + x) * 3, stride);
-                                members.push(Member {
-                                    code: project(&self.axes, &f),
-                                    id: (i as u32) << 8
-                                        | ((y - ys.start) as u32) << 4
-                                        | (x - xs.start) as u32,
-                                });
-                            }
+                        if i + CELL_PREFETCH < db.len() {
+                            prefetch_cell(db.crop(i + CELL_PREFETCH), w, (&xs, &ys));
                         }
+                        push_cell_codes(
+                            &self.axes,
+                            db.crop(i),
+                            w,
+                            (xs.clone(), ys.clone()),
+                            i as u32,
+                            &mut members,
+                        );
                     }
                 },
             );
@@ -946,4 +1032,47 @@ pub(crate) fn indexed_search(
                 },
             )
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The cell-wise codes equal the per-patch reference (features then
+        /// projection), bit for bit, in member order, on cells inside the
+        /// crop and at its right and bottom edges.
+        #[test]
+        fn cell_codes_match_per_patch_codes(
+            w in 6usize..30,
+            h in 6usize..30,
+            seed in any::<u64>(),
+            cell in any::<(u8, u8)>(),
+        ) {
+            let mut state = seed;
+            let img: Vec<u8> = (0..w * h * 3).map(|_| (splitmix(&mut state) >> 56) as u8).collect();
+            let mut axes = [[0f32; CODE_DIMS]; BLOCK_DIMS];
+            for a in axes.iter_mut().flatten() {
+                *a = (splitmix(&mut state) >> 40) as f32 / (1u64 << 24) as f32 - 0.5;
+            }
+            let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
+            let cx = usize::from(cell.0) % px.div_ceil(CELL);
+            let cy = usize::from(cell.1) % py.div_ceil(CELL);
+            let xs = cx * CELL..((cx + 1) * CELL).min(px);
+            let ys = cy * CELL..((cy + 1) * CELL).min(py);
+            let mut members = Vec::new();
+            push_cell_codes(&axes, &img, w, (xs.clone(), ys.clone()), 7, &mut members);
+            let mut expected = Vec::new();
+            for y in ys.clone() {
+                for x in xs.clone() {
+                    let code = project(&axes, &block_features(&img, (y * w + x) * 3, w * 3));
+                    let id = 7 << 8 | ((y - ys.start) as u32) << 4 | (x - xs.start) as u32;
+                    expected.push((code, id));
+                }
+            }
+            let got: Vec<(Code, u32)> = members.iter().map(|m| (m.code, m.id)).collect();
+            prop_assert_eq!(got, expected);
+        }
+    }
 }
