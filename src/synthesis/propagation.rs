@@ -494,18 +494,17 @@ impl CropGraph {
             .into_par_iter()
             .flat_map_iter(|i| {
                 let a = &desc[i * dlen..(i + 1) * dlen];
-                let mut d: Vec<(u32, u32)> = super::kernel::run_fast(
+                // A plain loop: an iterator's `collect` is not inlined into
+                // the AVX2 build, and ran at a quarter of the speed.
+                let mut d: Vec<(u32, u32)> = Vec::with_capacity(n);
+                super::kernel::run_fast(
                     #[inline(always)]
                     || {
-                        (0..n)
-                            .filter(|&j| j != i)
-                            .map(|j| {
-                                (
-                                    super::kernel::sq_diff_sum(a, &desc[j * dlen..(j + 1) * dlen]),
-                                    j as u32,
-                                )
-                            })
-                            .collect()
+                        for (j, b) in desc.chunks_exact(dlen).enumerate() {
+                            if j != i {
+                                d.push((super::kernel::sq_diff_sum(a, b), j as u32));
+                            }
+                        }
                     },
                 );
                 if degree < d.len() {
