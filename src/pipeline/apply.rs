@@ -5,7 +5,9 @@
 //!    and then a [`TonguePlan`] over the video's frames (which tongue group
 //!    plays when, eq. 2);
 //!    The teeth database is built from the photo (or opened), and the
-//!    skull anchors are measured on the closed-mouth frames;
+//!    skull anchors are measured on the closed-mouth frames, while the lip
+//!    database loads on another thread; the landmarks of the frames tracked
+//!    for the anchors serve the second phase too;
 //! 2. per frame, streaming: decode -> landmarks (tracked) -> layers (teeth
 //!    placed by the skull's constant distances, tongue from the plan) ->
 //!    [`FrameRenderer`] (composite, re-synthesise, Poisson) -> encode with
@@ -159,12 +161,18 @@ impl StageTimes {
 /// Skull anchors from the closed-mouth frames among the first
 /// [`REFERENCE_WINDOW`] frames (the median over every frame within 1 px of
 /// the smallest opening), or from the given frame.
+///
+/// Also returns the landmarks of the frames it tracked, and leaves the
+/// tracker where it stopped: the main pass takes those frames' landmarks
+/// from here and tracks on from the next frame, with the same result as
+/// tracking the clip again from the start (the tracker is deterministic),
+/// at none of the cost.
 fn teeth_anchors(
     job: &ApplyJob,
     db: &TeethDb,
     tracker: &mut FaceTracker<DlibLandmarks>,
     notes: &mut Vec<String>,
-) -> Result<SkullAnchors> {
+) -> Result<(SkullAnchors, Vec<Option<Landmarks>>)> {
     let mut src = video::open(&job.video, FrameRate::new(25, 1))?;
     let mut frame = RgbImage::new(1, 1);
     let mut lms: Vec<Option<Landmarks>> = Vec::new();
@@ -172,28 +180,40 @@ fn teeth_anchors(
     while lms.len() < limit && src.read_frame(&mut frame)? {
         lms.push(tracker.next_frame(&frame).map(|t| t.face.landmarks));
     }
-    tracker.reset();
     let no_face = || Error::NoFace {
         path: job.video.clone(),
     };
     if let Some(f) = job.reference_frame {
         let lm = lms.get(f).copied().flatten().ok_or_else(no_face)?;
         notes.push(format!("teeth reference: frame {f} (given)"));
-        return Ok(SkullAnchors::from_closed_mouth(&lm, db.geometry()));
+        return Ok((SkullAnchors::from_closed_mouth(&lm, db.geometry()), lms));
     }
     match SkullAnchors::from_clip(&lms, db.geometry()) {
         Some((a, AnchorSource::Median(n))) => {
             notes.push(format!(
                 "teeth reference: median of {n} closed-mouth frames"
             ));
-            Ok(a)
+            Ok((a, lms))
         }
         Some((a, AnchorSource::Frame(f))) => {
             notes.push(format!("teeth reference: frame {f}"));
-            Ok(a)
+            Ok((a, lms))
         }
         None => Err(no_face()),
     }
+}
+
+/// The frame renderer with the lip database loaded and its search
+/// structures made (the longest part of the set-up, run beside the rest).
+fn renderer_for(job: &ApplyJob) -> Result<FrameRenderer> {
+    let lips = match &job.lips {
+        Some(p) => Some(Arc::new(lip_crops(
+            &Database::open(p)?,
+            job.exclude_person.as_deref(),
+        )?)),
+        None => None,
+    };
+    FrameRenderer::new(job.render.clone(), lips)
 }
 
 /// The RGB crops of a lip database as a contiguous [`LipCrops`] view,
@@ -238,6 +258,27 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     inputs.extend(job.tongue.iter().cloned());
     ensure_not_input(&job.out, &inputs)?;
     let started = Instant::now();
+    // The lip database and its search structures load on their own thread
+    // while this one probes the video, builds the teeth and tracks the
+    // reference frames.
+    std::thread::scope(|scope| {
+        let renderer = scope.spawn(|| renderer_for(job));
+        run_with(job, progress, started, || {
+            renderer
+                .join()
+                .expect("loading the lip database does not panic")
+        })
+    })
+}
+
+/// [`run`] once the lip database's loading has started: `renderer` waits
+/// for it.
+fn run_with(
+    job: &ApplyJob,
+    progress: &mut dyn FnMut(Progress),
+    started: Instant,
+    renderer: impl FnOnce() -> Result<FrameRenderer>,
+) -> Result<ApplyReport> {
     let mut source = video::open(&job.video, FrameRate::new(25, 1))?;
     let info = source.info().clone();
     let mut report = ApplyReport::default();
@@ -274,14 +315,6 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         }
         None => None,
     };
-    let lips = match &job.lips {
-        Some(p) => Some(Arc::new(lip_crops(
-            &Database::open(p)?,
-            job.exclude_person.as_deref(),
-        )?)),
-        None => None,
-    };
-    let renderer = FrameRenderer::new(job.render.clone(), lips)?;
     let dlib = DlibLandmarks::new(job.model.as_deref())?;
     let mut cfg = job.tracker.clone();
     cfg.fps = info.rate.fps();
@@ -297,14 +330,17 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         Some(p) => Some(TeethDb::open(p)?),
         None => None,
     };
+    let mut tracked = Vec::new();
     let placer = match &teeth_db {
         Some(db) => {
-            let anchors = teeth_anchors(job, db, &mut tracker, &mut report.notes)?
-                .with_rest_display(job.rest_incisal_display);
+            let (anchors, lms) = teeth_anchors(job, db, &mut tracker, &mut report.notes)?;
+            tracked = lms;
+            let anchors = anchors.with_rest_display(job.rest_incisal_display);
             Some(TeethPlacer::with_anchors(db, anchors))
         }
         None => None,
     };
+    let renderer = renderer()?;
     let out_w = if job.side_by_side {
         info.width * 2
     } else {
@@ -329,6 +365,7 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     std::thread::scope(|scope| -> Result<()> {
         let reader = scope.spawn(move || -> Result<(f64, f64)> {
             let (mut decode, mut landmarks) = (0.0, 0.0);
+            let mut tracked = tracked.into_iter();
             loop {
                 let t0 = Instant::now();
                 let mut frame = RgbImage::new(w, h);
@@ -336,7 +373,10 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
                     break;
                 }
                 let t1 = Instant::now();
-                let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
+                let lm = match tracked.next() {
+                    Some(lm) => lm,
+                    None => tracker.next_frame(&frame).map(|t| t.face.landmarks),
+                };
                 landmarks += t1.elapsed().as_secs_f64();
                 decode += (t1 - t0).as_secs_f64();
                 if decoded_tx.send(Decoded { frame, lm }).is_err() {
