@@ -16,6 +16,7 @@
 //! Frames without a face pass through untouched and are counted.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::Instant;
 
@@ -204,8 +205,10 @@ fn teeth_anchors(
 }
 
 /// The frame renderer with the lip database loaded and its search
-/// structures made (the longest part of the set-up, run beside the rest).
-fn renderer_for(job: &ApplyJob) -> Result<FrameRenderer> {
+/// structures made (the longest part of the set-up, run beside the rest),
+/// then the search index around the mouth built until `stop` is set (the
+/// rest of the set-up runs on one core; this uses the other).
+fn renderer_for(job: &ApplyJob, stop: &AtomicBool) -> Result<FrameRenderer> {
     let lips = match &job.lips {
         Some(p) => Some(Arc::new(lip_crops(
             &Database::open(p)?,
@@ -213,7 +216,9 @@ fn renderer_for(job: &ApplyJob) -> Result<FrameRenderer> {
         )?)),
         None => None,
     };
-    FrameRenderer::new(job.render.clone(), lips)
+    let renderer = FrameRenderer::new(job.render.clone(), lips)?;
+    renderer.prebuild_search(stop);
+    Ok(renderer)
 }
 
 /// The RGB crops of a lip database as a contiguous [`LipCrops`] view,
@@ -261,13 +266,18 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     // The lip database and its search structures load on their own thread
     // while this one probes the video, builds the teeth and tracks the
     // reference frames.
+    let stop = AtomicBool::new(false);
     std::thread::scope(|scope| {
-        let renderer = scope.spawn(|| renderer_for(job));
-        run_with(job, progress, started, || {
+        let renderer = scope.spawn(|| renderer_for(job, &stop));
+        let report = run_with(job, progress, started, || {
+            stop.store(true, Ordering::Relaxed);
             renderer
                 .join()
                 .expect("loading the lip database does not panic")
-        })
+        });
+        // An early error must not wait for a whole prebuild.
+        stop.store(true, Ordering::Relaxed);
+        report
     })
 }
 

@@ -24,6 +24,14 @@ pub const CAVITY_COLOUR: Rgb<u8> = Rgb([52, 22, 26]);
 /// (the default; the paper re-synthesises the whole blend region).
 pub const SYNTHESIS_OF_BLEND: f32 = 0.8;
 
+/// Half-axes, relative to the crop's width and height, of the ellipse
+/// about the crop's centre where the re-synthesis searches the lip database
+/// (the searched patches plus the search window), measured on
+/// hdtf_rd_radio2 and vr_face1_man_suit: the patch index cells their 200
+/// frames used lay within about 72 x 56 px of the centre of a 241 x 201
+/// crop.
+pub const PREBUILT_MOUTH: (f32, f32) = (0.3, 0.28);
+
 /// The blend ellipse's half-axes relative to the outer lip's half-extent.
 pub const ELLIPSE_SCALE: f32 = 1.35;
 
@@ -464,6 +472,23 @@ impl FrameRenderer {
     #[must_use]
     pub fn crop_of(&self, lm: &Landmarks) -> MouthCrop {
         MouthCrop::new(lm, self.config.geometry)
+    }
+
+    /// Prepares the re-synthesis's search structures for the region a
+    /// typical mouth covers in the crop ([`PREBUILT_MOUTH`]), until `stop`
+    /// is set (what the first frames would otherwise wait for). Returns the
+    /// index cells built.
+    pub fn prebuild_search(&self, stop: &std::sync::atomic::AtomicBool) -> usize {
+        let Some(r) = &self.resynth else {
+            return 0;
+        };
+        let g = self.config.geometry;
+        let (w, h) = (g.width as f32, g.height as f32);
+        r.prebuild_around(
+            ((w - 1.0) / 2.0, (h - 1.0) / 2.0),
+            (PREBUILT_MOUTH.0 * w, PREBUILT_MOUTH.1 * h),
+            stop,
+        )
     }
 
     /// Renders one frame in place. Returns the composited crop before

@@ -609,6 +609,48 @@ impl PatchIndex {
         })
     }
 
+    /// Builds the cells whose positions' centre lies in the ellipse of
+    /// `centre` and `half_axes` (patch-centre coordinates of the crop, px),
+    /// nearest the centre first, on the calling thread, until `stop` is set.
+    /// Returns the cells built. `db` must be the database the index was
+    /// made for.
+    ///
+    /// For a caller that knows where its searches will be and has a core to
+    /// spare before they start: the filter builds the cells around the
+    /// mouth while it tracks the clip's reference frames.
+    pub fn prebuild_around(
+        &self,
+        db: &LipCrops,
+        centre: (f32, f32),
+        half_axes: (f32, f32),
+        stop: &std::sync::atomic::AtomicBool,
+    ) -> usize {
+        let half = (PATCH_SIZE as f32 - 1.0) / 2.0;
+        let mut order: Vec<(f32, usize)> = (0..self.cells.len())
+            .filter_map(|ci| {
+                let (cx, cy) = (ci % self.cells_x, ci / self.cells_x);
+                let u = ((cx * CELL) as f32 + (CELL as f32 - 1.0) / 2.0 + half - centre.0)
+                    / half_axes.0.max(1.0);
+                let v = ((cy * CELL) as f32 + (CELL as f32 - 1.0) / 2.0 + half - centre.1)
+                    / half_axes.1.max(1.0);
+                let d = u * u + v * v;
+                (d <= 1.0).then_some((d, ci))
+            })
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut built = 0;
+        for (_, ci) in order {
+            if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                break;
+            }
+            if self.cells[ci].get().is_none() {
+                let _ = self.cell(db, ci);
+                built += 1;
+            }
+        }
+        built
+    }
+
     /// Cells built so far.
     #[must_use]
     pub fn built_cells(&self) -> usize {
@@ -1038,6 +1080,42 @@ pub(crate) fn indexed_search(
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// Prebuilding builds exactly the cells whose centre lies in the
+    /// ellipse, and nothing once stopped.
+    #[test]
+    fn prebuild_builds_the_cells_in_the_ellipse() {
+        let (w, h, n) = (61, 45, 3);
+        let mut state = 5;
+        let bytes: Vec<u8> = (0..w * h * 3 * n)
+            .map(|_| (splitmix(&mut state) >> 56) as u8)
+            .collect();
+        let db = LipCrops::from_bytes(w, h, n, bytes).expect("crops");
+        let stop = std::sync::atomic::AtomicBool::new(true);
+        let index = PatchIndex::lazy(&db);
+        assert_eq!(
+            index.prebuild_around(&db, (30.0, 22.0), (20.0, 12.0), &stop),
+            0
+        );
+        assert_eq!(index.built_cells(), 0);
+        stop.store(false, std::sync::atomic::Ordering::Relaxed);
+        let built = index.prebuild_around(&db, (30.0, 22.0), (20.0, 12.0), &stop);
+        let half = (PATCH_SIZE as f32 - 1.0) / 2.0 + (CELL as f32 - 1.0) / 2.0;
+        let expected: Vec<bool> = (0..index.cells.len())
+            .map(|ci| {
+                let u = ((ci % index.cells_x * CELL) as f32 + half - 30.0) / 20.0;
+                let v = ((ci / index.cells_x * CELL) as f32 + half - 22.0) / 12.0;
+                u * u + v * v <= 1.0
+            })
+            .collect();
+        let got: Vec<bool> = index.cells.iter().map(|c| c.get().is_some()).collect();
+        assert_eq!(got, expected);
+        assert!(built > 2 && built < index.cells.len(), "{built} cells");
+        assert_eq!(
+            index.prebuild_around(&db, (30.0, 22.0), (20.0, 12.0), &stop),
+            0
+        );
+    }
 
     proptest! {
         /// The cell-wise codes equal the per-patch reference (features then

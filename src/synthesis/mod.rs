@@ -223,6 +223,24 @@ impl Resynthesizer {
         })
     }
 
+    /// Builds the patch index's cells of the searches around `centre` (see
+    /// [`PatchIndex::prebuild_around`]) until `stop` is set; nothing in the
+    /// other search modes. Returns the cells built.
+    pub fn prebuild_around(
+        &self,
+        centre: (f32, f32),
+        half_axes: (f32, f32),
+        stop: &std::sync::atomic::AtomicBool,
+    ) -> usize {
+        match self.params.search {
+            SearchMode::Indexed(_) => self
+                .db
+                .patch_index()
+                .prebuild_around(&self.db, centre, half_axes, stop),
+            _ => 0,
+        }
+    }
+
     /// The parameters.
     #[must_use]
     pub fn params(&self) -> &SynthesisParams {
