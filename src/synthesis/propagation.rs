@@ -500,10 +500,9 @@ impl CropGraph {
                 super::kernel::run_fast(
                     #[inline(always)]
                     || {
-                        for (j, b) in desc.chunks_exact(dlen).enumerate() {
-                            if j != i {
-                                d.push((super::kernel::sq_diff_sum(a, b), j as u32));
-                            }
+                        for j in (0..n).filter(|&j| j != i) {
+                            let b = &desc[j * dlen..(j + 1) * dlen];
+                            d.push((super::kernel::sq_diff_sum(a, b), j as u32));
                         }
                     },
                 );
