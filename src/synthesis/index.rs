@@ -30,7 +30,20 @@
 //!   [`IndexParams::max_leaves`] leaves (approximate).
 //! * **Cells are built on first use** ([`PatchIndex::lazy`], what
 //!   [`LipCrops::patch_index`] makes): the filter searches only the cells
-//!   around the mouth, so it pays for a fraction of the full index below.
+//!   around the mouth, so it pays for a fraction of the full index below
+//!   (210 of the 750 cells for the 200 frames of hdtf_rd_radio2, about 14 ms
+//!   of CPU each). A caller with a core to spare can build them ahead
+//!   ([`PatchIndex::prebuild_around`]: `apply` does while it tracks the
+//!   clip's reference frames). A cell's codes come from its 2x2 box sums
+//!   (computed once per crop, not once per patch), a row of 8 positions per
+//!   vector, with the next crops' pixels prefetched: the same codes, and the
+//!   whole index built in 0.87x the time (16.3-16.4 s against 18.4-19.3 s
+//!   single-threaded, same minutes). The rest of a cell's cost is the tree's
+//!   median selections; a histogram median with a stable partition was
+//!   slower (1.2x), and one tree per 2x2 block of positions (to skip the
+//!   half of a visited leaf's members that lies outside the query's window)
+//!   raised the gap at 64 leaves from 3.6 % to 6.6 %: a block's leaves cover
+//!   16 times the code volume for the same members.
 //! * The previous frame's match seeds each patch's best, so that pruning
 //!   starts tight; a few propagation iterations ([`super::propagation`])
 //!   can follow. One halves the gap for about 15 % more time: the index
