@@ -203,71 +203,11 @@ struct Member {
     id: u32,
 }
 
-/// Side in px of a position block: a cell's members are grouped by blocks
-/// of `BLOCK` x `BLOCK` positions with one k-d tree each, so that a query
-/// enters only the blocks its window overlaps. With one tree per cell, half
-/// of the members of the leaves a query visited lay outside its window (a
-/// 17-position window spans three 8-position cells per axis); with blocks
-/// of 2, about a fifth.
-pub const BLOCK: usize = 2;
-
-/// Blocks along a cell's side.
-const BLOCKS_PER_SIDE: usize = CELL / BLOCK;
-
-/// Blocks per cell.
-const BLOCKS: usize = BLOCKS_PER_SIDE * BLOCKS_PER_SIDE;
-
-/// `Cell::roots` of a block without members (at a crop's edge).
-const NO_ROOT: u32 = u32::MAX;
-
-/// One position cell: its block trees and members (block by block, each
-/// block's in leaf order).
-#[derive(Debug)]
+/// One position cell: its tree and members (in leaf order).
+#[derive(Debug, Default)]
 struct Cell {
     nodes: Vec<Node>,
     members: Vec<Member>,
-    /// The root node of each block's tree (row-major blocks), or
-    /// [`NO_ROOT`].
-    roots: [u32; BLOCKS],
-}
-
-/// The block of a member's position within its cell.
-#[inline(always)]
-fn block_of(id: u32) -> usize {
-    let (lx, ly) = ((id & 15) as usize, ((id >> 4) & 15) as usize);
-    (ly / BLOCK) * BLOCKS_PER_SIDE + lx / BLOCK
-}
-
-/// Groups `members` by block (stably) and builds each block's tree.
-fn build_cell(members: Vec<Member>) -> Cell {
-    let mut counts = [0usize; BLOCKS];
-    for m in &members {
-        counts[block_of(m.id)] += 1;
-    }
-    let mut starts = [0usize; BLOCKS + 1];
-    for b in 0..BLOCKS {
-        starts[b + 1] = starts[b] + counts[b];
-    }
-    let mut grouped = members.clone();
-    let mut next = starts;
-    for m in &members {
-        let b = block_of(m.id);
-        grouped[next[b]] = *m;
-        next[b] += 1;
-    }
-    drop(members);
-    let mut nodes = Vec::with_capacity(2 * grouped.len() / LEAF + 2 * BLOCKS);
-    let mut roots = [NO_ROOT; BLOCKS];
-    for b in 0..BLOCKS {
-        if counts[b] > 0 {
-            roots[b] = build_node(&mut grouped[starts[b]..starts[b + 1]], starts[b], &mut nodes);
-        }
-    }
-    Cell {
-        nodes,
-        members: grouped,
-        roots,
-    }
 }
 
 /// The content index of one [`LipCrops`] (see the module docs).
@@ -560,6 +500,13 @@ fn pca_axes(db: &LipCrops) -> Axes {
     axes
 }
 
+/// Builds the k-d tree over `members`, reordering them into leaf order.
+fn build_tree(members: &mut [Member]) -> Vec<Node> {
+    let mut nodes = Vec::with_capacity(2 * members.len() / LEAF + 2);
+    build_node(members, 0, &mut nodes);
+    nodes
+}
+
 /// Appends the subtree over `members` (at `base..` of the cell) and returns
 /// its node index. The members are partitioned in place (contiguous, so
 /// the median selection streams through memory).
@@ -670,7 +617,8 @@ impl PatchIndex {
                     }
                 },
             );
-            build_cell(members)
+            let nodes = build_tree(&mut members);
+            Cell { nodes, members }
         })
     }
 
@@ -899,29 +847,19 @@ fn query(
     let wy1 = (y + radius).min(h - PATCH_SIZE);
     scratch.heap.clear();
     scratch.offs.clear();
-    // Every block root starts at bound 0 with zero offsets (entry 0).
-    scratch.offs.push([0; CODE_DIMS]);
     for cy in wy0 / CELL..=wy1 / CELL {
         for cx in wx0 / CELL..=wx1 / CELL {
             let ci = cy * index.cells_x + cx;
-            let cell = index.cell(db, ci);
-            // The window in the cell's own positions.
-            let (ox, oy) = (cx * CELL, cy * CELL);
-            let (lx0, lx1) = (wx0.saturating_sub(ox), (wx1 - ox).min(CELL - 1));
-            let (ly0, ly1) = (wy0.saturating_sub(oy), (wy1 - oy).min(CELL - 1));
-            for by in ly0 / BLOCK..=ly1 / BLOCK {
-                for bx in lx0 / BLOCK..=lx1 / BLOCK {
-                    let root = cell.roots[by * BLOCKS_PER_SIDE + bx];
-                    if root != NO_ROOT {
-                        scratch.heap.push(Reverse(Pending {
-                            bound: 0,
-                            cell: ci as u32,
-                            node: root,
-                            offs: 0,
-                        }));
-                    }
-                }
+            if index.cell(db, ci).nodes.is_empty() {
+                continue;
             }
+            scratch.offs.push([0; CODE_DIMS]);
+            scratch.heap.push(Reverse(Pending {
+                bound: 0,
+                cell: ci as u32,
+                node: 0,
+                offs: (scratch.offs.len() - 1) as u32,
+            }));
         }
     }
     let mut leaves = 0usize;
