@@ -121,11 +121,13 @@ struct Rendered {
 /// stages overlap and their sum exceeds the run's wall time).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimes {
-    /// Clip-level preparation: the plan, databases, teeth, skull anchors.
+    /// Clip-level preparation: the plan, databases, teeth, skull anchors
+    /// (with the tracking of the first [`REFERENCE_WINDOW`] frames), the
+    /// patch index cells built meanwhile.
     pub setup: f64,
     /// Reading decoded frames from ffmpeg.
     pub decode: f64,
-    /// Face tracking and landmarks.
+    /// Face tracking and landmarks of the frames not tracked in the set-up.
     pub landmarks: f64,
     /// Teeth placement and the tongue layer.
     pub layers: f64,
