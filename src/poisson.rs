@@ -1396,6 +1396,61 @@ struct SolveWork {
     in_src: Vec<bool>,
     /// See [`VWork::cleared`].
     cleared: (usize, Vec<(usize, usize)>),
+    /// The last region's hierarchy, reused while the domain repeats.
+    region: Option<Region>,
+    /// The domain of the fine grid being set up (operator layout), kept for
+    /// its allocation.
+    act: Vec<f32>,
+    /// How many times a hierarchy was built (not reused).
+    builds: usize,
+}
+
+/// What depends only on the region's domain (its cells in the box, the box
+/// size and which sides are the frame's edge), not on the images or where
+/// the box lies in the frame: the multigrid hierarchy and the boundary.
+/// Kept between blends, so a region that only moves (a mouth followed
+/// through a video) skips its setup.
+#[derive(Debug, Clone)]
+struct Region {
+    mg: Multigrid,
+    /// Fine-grid cells off the domain next to it (operator indices).
+    ring: Vec<usize>,
+}
+
+impl Region {
+    /// The hierarchy of the fine grid whose domain is `act` (1 on it, 0
+    /// elsewhere, operator layout of an `nx x ny` grid).
+    fn new(nx: usize, ny: usize, act: &[f32], natural: Sides) -> Region {
+        let mut fine = Grid::new(nx, ny);
+        fine.act.copy_from_slice(act);
+        fine.activate_marked(natural);
+        let st = fine.stride();
+        let mut ring: Vec<usize> = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let a = fine.at(i, j);
+                if fine.act[a] == 0.0
+                    && (fine.act[a - 1] != 0.0
+                        || fine.act[a + 1] != 0.0
+                        || fine.act[a - st] != 0.0
+                        || fine.act[a + st] != 0.0)
+                {
+                    ring.push(a);
+                }
+            }
+        }
+        Region {
+            mg: Multigrid::new(fine, natural),
+            ring,
+        }
+    }
+
+    /// Whether this is the hierarchy of the domain `act` (see
+    /// [`Region::new`]).
+    fn matches(&self, nx: usize, ny: usize, act: &[f32], natural: Sides) -> bool {
+        let g = &self.mg.grids[0];
+        g.nx == nx && g.ny == ny && self.mg.natural == natural && g.act == act
+    }
 }
 
 /// Outcome of one channel's conjugate gradients: iterations and the final
@@ -1727,8 +1782,10 @@ impl PoissonBlender {
 
         // 2. The fine grid, the frame t and the source s on the box (s = 0
         //    and `in_src` false outside the source).
-        let mut fine = Grid::new(nx, ny);
-        let n = fine.len();
+        let n = (nx + 2) * (ny + 2);
+        let at = |i: usize, j: usize| (j + 1) * (nx + 2) + i + 1;
+        let mut act = std::mem::take(&mut self.work.act);
+        zeroed(&mut act, n);
         let (mut t, mut s) = (
             std::mem::take(&mut self.work.frame_t),
             std::mem::take(&mut self.work.source_s),
@@ -1746,7 +1803,7 @@ impl PoissonBlender {
         for j in 0..ny {
             let y = by + j as i64;
             let my = y - oy;
-            let a0 = fine.at(0, j);
+            let a0 = at(0, j);
             let frow = &fraw[((y * fw + bx) * 3) as usize..((y * fw + bx) as usize + nx) * 3];
             {
                 let [t0, t1, t2] = t.each_mut().map(|v| &mut v[a0..a0 + nx]);
@@ -1767,28 +1824,24 @@ impl PoissonBlender {
                 }
                 in_src[a] = true;
                 if m >= MASK_INSIDE {
-                    fine.act[a] = 1.0;
+                    act[a] = 1.0;
                 }
             }
         }
-        fine.activate_marked(natural);
-        // 3. The boundary: cells off the domain next to it, and their offset
-        //    t - s (smoothed over time).
+        // 3. The hierarchy (the last one when the domain repeats) and the
+        //    boundary: cells off the domain next to it, and their offset t - s
+        //    (smoothed over time).
+        let region = match self.work.region.take() {
+            Some(r) if r.matches(nx, ny, &act, natural) => r,
+            _ => {
+                self.work.builds += 1;
+                Region::new(nx, ny, &act, natural)
+            }
+        };
+        self.work.act = act;
+        let (mg, ring) = (&region.mg, &region.ring);
+        let fine = &mg.grids[0];
         let st = fine.stride();
-        let mut ring: Vec<usize> = Vec::new();
-        for j in 0..ny {
-            for i in 0..nx {
-                let a = fine.at(i, j);
-                if fine.act[a] == 0.0
-                    && (fine.act[a - 1] != 0.0
-                        || fine.act[a + 1] != 0.0
-                        || fine.act[a - st] != 0.0
-                        || fine.act[a + st] != 0.0)
-                {
-                    ring.push(a);
-                }
-            }
-        }
         let mut offset: Vec<[f32; 3]> = ring
             .iter()
             .map(|&a| [0, 1, 2].map(|c| t[c][a] - s[c][a]))
@@ -1799,8 +1852,8 @@ impl PoissonBlender {
                 mask,
                 (ox, oy),
                 (bx, by),
-                &fine,
-                &ring,
+                fine,
+                ring,
                 &in_src,
                 &mut offset,
             );
@@ -1820,8 +1873,7 @@ impl PoissonBlender {
         }
 
         // 4. Right-hand sides, start and solve, the three channels at once.
-        let mg = Multigrid::new(fine, natural);
-        let g = &mg.grids[0];
+        let g = fine;
         let (vr, vn) = (g.vrow(), g.vlen());
         let mixed = self.opts.mixed_gradients;
         let (tol, max_it) = (self.opts.tolerance, self.opts.max_iterations);
@@ -1927,9 +1979,9 @@ impl PoissonBlender {
         // passes split over threads are not each handed over from outside.
         let par = self.parallel;
         let solved = if par {
-            rayon::scope(|_| pcg(&mg, w, norm_b, tol, max_it, par))
+            rayon::scope(|_| pcg(mg, w, norm_b, tol, max_it, par))
         } else {
-            pcg(&mg, w, norm_b, tol, max_it, par)
+            pcg(mg, w, norm_b, tol, max_it, par)
         };
         let mut stats = BlendStats {
             pixels,
@@ -1939,6 +1991,7 @@ impl PoissonBlender {
             stats.iterations[c] = it;
             stats.residual[c] = rel;
             if rel.is_nan() || rel > tol {
+                self.work.region = Some(region);
                 return Err(Error::Invalid {
                     what: "Poisson solve",
                     value: format!(
@@ -1977,6 +2030,7 @@ impl PoissonBlender {
         // rather than copy.
         std::mem::swap(&mut p.h, &mut self.work.h);
         self.previous = Some(p);
+        self.work.region = Some(region);
         (self.work.frame_t, self.work.source_s, self.work.in_src) = (t, s, in_src);
         Ok(stats)
     }
@@ -2281,6 +2335,59 @@ mod tests {
                     prop_assert!(stats.residual[c] <= DEFAULT_TOLERANCE);
                 }
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(16))]
+
+        /// A hierarchy kept from the previous blend (same domain, the box
+        /// moved and the images changed) gives the result of a fresh
+        /// blender bit for bit; a changed domain of the same box size is
+        /// rebuilt.
+        #[test]
+        fn reused_hierarchy_matches_fresh(
+            fw in 40u32..120, fh in 40u32..120, sw in 20u32..90, sh in 20u32..90,
+            ox in -20i32..80, oy in -20i32..80, seed in any::<u64>(),
+            mixed in any::<bool>(), ellipse in any::<bool>(),
+        ) {
+            let frame = noise(fw, fh, seed);
+            let frame2 = noise(fw, fh, seed.rotate_left(7));
+            let source = noise(sw, sh, seed.rotate_left(23));
+            let mask = mask(sw, sh, seed, ellipse);
+            let opts = PoissonOptions { mixed_gradients: mixed, ..PoissonOptions::default() };
+            let mut kept = PoissonBlender::new(opts, None).unwrap();
+            let mut out = frame.clone();
+            let first = kept.blend_into(&mut out, &source, (ox, oy), &mask);
+            let builds = kept.work.builds;
+            kept.reset();
+            // Moved by a whole 2x2 block of the frame, far from its edges the
+            // box and the domain are the same.
+            let o2 = (ox + 2, oy - 2);
+            let mut out_kept = frame2.clone();
+            let second = kept.blend_into(&mut out_kept, &source, o2, &mask);
+            let mut fresh = PoissonBlender::new(opts, None).unwrap();
+            let mut out_fresh = frame2.clone();
+            let reference = fresh.blend_into(&mut out_fresh, &source, o2, &mask);
+            prop_assert_eq!(second.ok(), reference.ok());
+            prop_assert!(out_kept == out_fresh, "images differ");
+            let inner = ox >= 4 && oy >= 4 && ox + sw as i32 + 4 <= fw as i32
+                && oy + sh as i32 + 4 <= fh as i32;
+            if first.is_ok_and(|s| s.pixels > 0) && inner {
+                prop_assert_eq!(kept.work.builds, builds, "hierarchy rebuilt");
+            }
+            // Another domain in a box of the same size: rebuilt, and right.
+            let mut other = mask.clone();
+            let (cx, cy) = (sw / 2, sh / 2);
+            other.put_pixel(cx, cy, image::Luma([255 - other.get_pixel(cx, cy).0[0]]));
+            kept.reset();
+            let mut out_kept = frame2.clone();
+            let third = kept.blend_into(&mut out_kept, &source, o2, &other);
+            let mut fresh = PoissonBlender::new(opts, None).unwrap();
+            let mut out_fresh = frame2.clone();
+            let reference = fresh.blend_into(&mut out_fresh, &source, o2, &other);
+            prop_assert_eq!(third.ok(), reference.ok());
+            prop_assert!(out_kept == out_fresh, "images differ (changed domain)");
         }
     }
 
