@@ -463,6 +463,24 @@ impl Grid {
     ) -> PerChannel {
         let (vr, ny) = (self.vrow(), self.ny);
         let rows = (TASK_CELLS / (CH * self.nx)).clamp(1, ny.max(1));
+        if !par {
+            // The same chunks in the same order, without the task lists.
+            let mut rest = outs.map(|o| &mut o[vr..vr * (ny + 1)]);
+            let mut total = [0.0; CH];
+            for j0 in (0..ny).step_by(rows) {
+                let j1 = (j0 + rows).min(ny);
+                let o = std::array::from_fn(|k| {
+                    let (head, tail) = std::mem::take(&mut rest[k]).split_at_mut((j1 - j0) * vr);
+                    rest[k] = tail;
+                    head
+                });
+                let p = rows_task(kernel, j0, j1, vr, o);
+                for c in 0..CH {
+                    total[c] += p[c];
+                }
+            }
+            return total;
+        }
         let mut chunks: Vec<_> = outs
             .into_iter()
             .map(|o| o[vr..vr * (ny + 1)].chunks_mut(rows * vr))
@@ -1944,40 +1962,53 @@ impl PoissonBlender {
         }
         let norm_b = norm_b.map(|v| v.sqrt().max(1.0));
         // Start: the previous correction where the regions overlap, the mean
-        // boundary offset elsewhere (0 off the domain).
+        // boundary offset elsewhere (0 off the domain: `w.h` may hold an
+        // older blend's values there, see the end of this function).
         for j in 0..ny {
-            for i in 0..nx {
-                let a = g.at(i, j);
-                let v0 = (j + 1) * vr + i + 1;
-                if g.act[a] == 0.0 {
-                    for c in 0..3 {
-                        w.h[v0 + c * st] = 0.0;
-                    }
-                    continue;
+            let (lo, m) = g.span(j);
+            let a = &g.act[g.at(lo, j)..][..m];
+            for c in 0..3 {
+                let row = &mut w.h[(j + 1) * vr + c * st + 1..][..nx];
+                row[..lo].iter_mut().for_each(|v| *v = 0.0);
+                row[lo + m..].iter_mut().for_each(|v| *v = 0.0);
+                let mc = mean[c] as f32;
+                for (hv, &av) in row[lo..lo + m].iter_mut().zip(a) {
+                    *hv = mc * av;
                 }
-                let mut from_prev = None;
-                if let Some(p) = prev {
-                    let (pi, pj) = (bx + i as i64 - p.bx, by + j as i64 - p.by);
-                    if pi >= 0 && pj >= 0 && (pi as usize) < p.grid_nx && (pj as usize) < p.grid_ny
-                    {
-                        let ps = p.grid_nx + 2;
-                        if p.act[(pj as usize + 1) * ps + pi as usize + 1] != 0.0 {
-                            from_prev =
-                                Some((&p.h, (pj as usize + 1) * 3 * ps + pi as usize + 1, ps));
-                        }
+            }
+            let Some(p) = prev else { continue };
+            // The row of the previous box at this frame row, and the columns
+            // i0..i1 of this row's span that lie in it.
+            let pj = by + j as i64 - p.by;
+            if pj < 0 || pj >= p.grid_ny as i64 {
+                continue;
+            }
+            let pj = pj as usize;
+            let shift = bx - p.bx;
+            let i0 = (lo as i64).max(-shift);
+            let i1 = ((lo + m) as i64).min(p.grid_nx as i64 - shift);
+            if i0 >= i1 {
+                continue;
+            }
+            let ps = p.grid_nx + 2;
+            let (i0, i1) = (i0 as usize, i1 as usize);
+            let pi0 = (i0 as i64 + shift) as usize;
+            let pa = &p.act[(pj + 1) * ps + pi0 + 1..][..i1 - i0];
+            let a = &g.act[g.at(i0, j)..][..i1 - i0];
+            for c in 0..3 {
+                let ph = &p.h[(pj + 1) * 3 * ps + c * ps + pi0 + 1..][..i1 - i0];
+                let h = &mut w.h[(j + 1) * vr + c * st + 1 + i0..][..i1 - i0];
+                for k in 0..h.len() {
+                    if pa[k] != 0.0 && a[k] != 0.0 {
+                        h[k] = ph[k];
                     }
-                }
-                for c in 0..3 {
-                    w.h[v0 + c * st] = match from_prev {
-                        Some((ph, pv, ps)) => ph[pv + c * ps],
-                        None => mean[c] as f32,
-                    };
                 }
             }
         }
         // On a worker of the rayon pool (entered once per blend), so that the
         // passes split over threads are not each handed over from outside.
-        let par = self.parallel;
+        // (A pool of one thread would only add the hand-overs.)
+        let par = self.parallel && rayon::current_num_threads() > 1;
         let solved = if par {
             rayon::scope(|_| pcg(mg, w, norm_b, tol, max_it, par))
         } else {
@@ -2003,19 +2034,25 @@ impl PoissonBlender {
         }
         // 5. f = s + h into the frame.
         let fraw: &mut [u8] = frame;
+        let mut vals = [Vec::new(), Vec::new(), Vec::new()];
         for j in 0..ny {
             let y = by + j as i64;
-            for i in 0..nx {
-                let a = g.at(i, j);
-                if g.act[a] == 0.0 {
-                    continue;
-                }
-                let fp = ((y * fw + bx + i as i64) * 3) as usize;
-                let v0 = (j + 1) * vr + i + 1;
-                for c in 0..3 {
-                    // Round half up; the cast saturates at 0 and 255.
-                    let f = s[c][a] + self.work.h[v0 + c * st];
-                    fraw[fp + c] = (f + 0.5) as u8;
+            let (lo, m) = g.span(j);
+            let a0 = g.at(lo, j);
+            for c in 0..3 {
+                // Round half up; the cast saturates at 0 and 255.
+                let (sc, h) = (
+                    &s[c][a0..a0 + m],
+                    &self.work.h[(j + 1) * vr + c * st + 1 + lo..],
+                );
+                vals[c].clear();
+                vals[c].extend(sc.iter().zip(h).map(|(&sv, &hv)| (sv + hv + 0.5) as u8));
+            }
+            let fp = ((y * fw + bx + lo as i64) * 3) as usize;
+            let px = fraw[fp..fp + 3 * m].chunks_exact_mut(3);
+            for (k, (px, &av)) in px.zip(&g.act[a0..a0 + m]).enumerate() {
+                if av != 0.0 {
+                    px.copy_from_slice(&[vals[0][k], vals[1][k], vals[2][k]]);
                 }
             }
         }
@@ -2388,6 +2425,30 @@ mod tests {
             let reference = fresh.blend_into(&mut out_fresh, &source, o2, &other);
             prop_assert_eq!(third.ok(), reference.ok());
             prop_assert!(out_kept == out_fresh, "images differ (changed domain)");
+            // Warm-started blends after a change of the rows' spans agree
+            // with a cold one to within the rounding.
+            let mut narrow = other.clone();
+            for x in 0..sw {
+                narrow.put_pixel(x, sh / 2, image::Luma([0]));
+            }
+            let mut last = None;
+            for _ in 0..2 {
+                let mut out = frame2.clone();
+                last = Some((kept.blend_into(&mut out, &source, o2, &narrow), out));
+            }
+            let (warm, out_warm) = last.unwrap();
+            let mut out_cold = frame2.clone();
+            let cold = PoissonBlender::new(opts, None)
+                .unwrap()
+                .blend_into(&mut out_cold, &source, o2, &narrow);
+            prop_assert_eq!(warm.is_ok(), cold.is_ok());
+            let worst = out_warm
+                .as_raw()
+                .iter()
+                .zip(out_cold.as_raw())
+                .map(|(&p, &q)| (i16::from(p) - i16::from(q)).abs())
+                .max();
+            prop_assert!(worst <= Some(1), "warm and cold differ by {:?}", worst);
         }
     }
 
