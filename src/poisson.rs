@@ -1214,17 +1214,24 @@ impl Rows<0> for TrueResidual<'_> {
             let [xc, xl, xr, xu, xd] = five(self.h, g, j, c);
             let f = five(self.rhs, g, j, c)[0];
             // Four lanes of sums (independent chains: they pipeline).
+            // Whole groups of four first (a fixed-length inner loop, which
+            // the compiler vectorises), then the rest.
             let mut acc = [0.0f64; 4];
             let m = xc.len();
-            for k0 in (0..m).step_by(4) {
-                for l in 0..4.min(m - k0) {
-                    let k = k0 + l;
-                    let nb =
-                        f64::from(xl[k]) + f64::from(xr[k]) + f64::from(xu[k]) + f64::from(xd[k]);
-                    let r = f64::from(a[k])
-                        * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb));
+            let res = |k: usize| {
+                let nb = f64::from(xl[k]) + f64::from(xr[k]) + f64::from(xu[k]) + f64::from(xd[k]);
+                f64::from(a[k]) * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb))
+            };
+            let whole = m / 4 * 4;
+            for k0 in (0..whole).step_by(4) {
+                for l in 0..4 {
+                    let r = res(k0 + l);
                     acc[l] += r * r;
                 }
+            }
+            for k in whole..m {
+                let r = res(k);
+                acc[k - whole] += r * r;
             }
             sums[c] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
         }
@@ -1246,6 +1253,15 @@ struct Restrict<'a> {
 impl Rows<1> for Restrict<'_> {
     #[inline(always)]
     fn row(&self, jc: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
+        with_row_buffer(self.f.stride() + 1, |t| self.channels(jc, t, o));
+        [0.0; CH]
+    }
+}
+
+impl Restrict<'_> {
+    /// [`Rows::row`] with `t`, a buffer of a fine row's length plus one.
+    #[inline(always)]
+    fn channels(&self, jc: usize, t: &mut [f32], o: &mut [f32]) {
         let (f, cg, nat, r) = (self.f, self.c, self.natural, self.r);
         let (fs, fvr, cn) = (f.stride(), f.vrow(), cg.nx);
         let act = op_row(&cg.act, cg, jc);
@@ -1266,7 +1282,6 @@ impl Rows<1> for Restrict<'_> {
         // 2I, 2I+1 (near) and 2I-1, 2I+2 (far); the ghost columns' far
         // weights fold back into the edge columns.
         let (lo, m) = cg.span(jc);
-        let mut t = vec![0.0f32; fs + 1];
         for ch in 0..CH {
             if !self.on[ch] {
                 continue;
@@ -1308,7 +1323,6 @@ impl Rows<1> for Restrict<'_> {
                 *v *= a;
             }
         }
-        [0.0; CH]
     }
 }
 
@@ -1325,20 +1339,38 @@ struct ProlongAdd<'a> {
 impl Rows<1> for ProlongAdd<'_> {
     #[inline(always)]
     fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
-        let (f, cg, xc) = (self.f, self.c, self.xc);
-        let (fs, cs, cvr) = (f.stride(), cg.stride(), cg.vrow());
-        let (lo, m) = f.span(j);
+        let (lo, m) = self.f.span(j);
         if m == 0 {
             return [0.0; CH];
         }
         // Fine columns p0..p1: the span widened to whole pairs (2I, 2I + 1)
         // of coarse columns I0..I1 (the added cells are off the domain).
-        let (p0, p1) = (lo & !1, (lo + m + 1).min(f.nx));
+        let (p0, p1) = (lo & !1, (lo + m + 1).min(self.f.nx));
         let (i0, i1) = (p0 / 2, p1.div_ceil(2));
+        with_row_buffer(self.c.stride() + 2 * (i1 - i0), |t| {
+            self.channels(j, (p0, p1), (i0, i1), t, o);
+        });
+        [0.0; CH]
+    }
+}
+
+impl ProlongAdd<'_> {
+    /// [`Rows::row`] over fine columns `p0..p1` (coarse `i0..i1`) with `t`, a
+    /// buffer of a coarse row's length plus `2 (i1 - i0)`.
+    #[inline(always)]
+    fn channels(
+        &self,
+        j: usize,
+        (p0, p1): (usize, usize),
+        (i0, i1): (usize, usize),
+        t: &mut [f32],
+        o: &mut [f32],
+    ) {
+        let (f, cg, xc) = (self.f, self.c, self.xc);
+        let (fs, cs, cvr) = (f.stride(), cg.stride(), cg.vrow());
         let act = &f.act[(j + 1) * fs + 1 + p0..][..p1 - p0];
         let near = (j / 2 + 1) * cvr;
         let far = if j % 2 == 0 { near - cvr } else { near + cvr };
-        let mut t = vec![0.0f32; cs + 2 * (i1 - i0)];
         let (t, eo) = t.split_at_mut(cs);
         let (even, odd) = eo.split_at_mut(i1 - i0);
         for ch in 0..CH {
@@ -1368,8 +1400,27 @@ impl Rows<1> for ProlongAdd<'_> {
                 *ov += av * even[i1 - i0 - 1];
             }
         }
-        [0.0; CH]
     }
+}
+
+thread_local! {
+    /// Per thread, the row buffer of [`with_row_buffer`].
+    static ROW_BUFFER: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Runs `f` with a buffer of `n` values (contents unspecified), kept per
+/// thread: a pass's row kernels would otherwise allocate one per row.
+#[inline(always)]
+fn with_row_buffer<T>(n: usize, f: impl FnOnce(&mut [f32]) -> T) -> T {
+    ROW_BUFFER.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut v) => {
+            if v.len() < n {
+                v.resize(n, 0.0);
+            }
+            f(&mut v[..n])
+        }
+        Err(_) => f(&mut vec![0.0; n]),
+    })
 }
 
 /// `sum a[i] * b[i]` of one row (eight f32 lanes), in f64.
