@@ -5,8 +5,12 @@
 //! `$INNERMOUTH_TEST_SOURCE` (defaults from `scripts/make_crops.sh` in
 //! `/tmp/im_crops`) exist, otherwise smooth synthetic images.
 //!
-//! - `cold`: the one-frame `blend_into` (no state carried from blend to
-//!   blend; the allocations of its work vectors are reused per thread).
+//! - `cold`: the one-frame `blend_into` (no warm start; the allocations of
+//!   its work vectors and the last region's multigrid hierarchy are kept
+//!   per thread, and the mask repeats, so the hierarchy is reused).
+//! - `cold_new_domain`: the same with the mask alternating between two
+//!   domains (the ellipse, and the ellipse with a one-pixel island in its
+//!   box), so every blend builds its hierarchy.
 //! - `warm_moving`: a `PoissonBlender` (with boundary smoothing) fed the
 //!   same frame with the region moving by a pixel or two each frame, as in
 //!   the filter, where the mouth ellipse follows the tracked mouth.
@@ -50,6 +54,18 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             out.clone_from(&frame);
             black_box(blend_into(&mut out, &source, origin, &mask, &opts).expect("blend"))
+        })
+    });
+    let mut other = mask.clone();
+    // A pixel outside the ellipse joins the domain (an island).
+    other.put_pixel(1, 1, image::Luma([255]));
+    let masks = [&mask, &other];
+    let mut flip = 0usize;
+    g.bench_function("cold_new_domain_241x201_ellipse_512", |b| {
+        b.iter(|| {
+            flip ^= 1;
+            out.clone_from(&frame);
+            black_box(blend_into(&mut out, &source, origin, masks[flip], &opts).expect("blend"))
         })
     });
     let mut moving = PoissonBlender::new(opts, Some(BoundarySmoothing::default())).expect("opts");

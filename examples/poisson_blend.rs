@@ -5,7 +5,12 @@
 //! cargo run --release --example poisson_blend -- FRAME.png SOURCE.png X Y OUT.png [repeats] [mixed]
 //! ```
 //! X, Y: frame position of the source's top-left corner. Prints
-//! `median_ms=... iterations=... residual=...`.
+//! `cached_region_median_ms=... new_domain_median_ms=... median_ms=...
+//! iterations=... residual=...`: `median_ms` is the one-frame `blend_into`
+//! (the mask repeats, so the region's multigrid hierarchy kept per thread
+//! is reused), `new_domain_median_ms` the same with the mask alternating
+//! between two domains (the hierarchy built every time),
+//! `cached_region_median_ms` a `PoissonBlender` reset before every frame.
 
 use std::time::Instant;
 
@@ -38,6 +43,19 @@ fn main() -> innermouth::Result<()> {
     }
     times.sort_by(|p, q| p.partial_cmp(q).expect("finite"));
     write_png(&a[4], &out)?;
+    // A new domain every blend: the ellipse, and the ellipse with a pixel
+    // outside it (an island in its box).
+    let mut other = mask.clone();
+    other.put_pixel(1, 1, image::Luma([255]));
+    let mut fresh = Vec::new();
+    for k in 0..repeats {
+        out.clone_from(&frame);
+        let m = if k % 2 == 0 { &other } else { &mask };
+        let t = Instant::now();
+        blend_into(&mut out, &source, (x, y), m, &opts)?;
+        fresh.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    fresh.sort_by(|p, q| p.partial_cmp(q).expect("finite"));
     // The per-frame cost in a video, where the region's hierarchy is cached
     // (same mask and origin) and the solve starts cold (no warm start).
     let mut blender = PoissonBlender::new(opts, None)?;
@@ -51,6 +69,7 @@ fn main() -> innermouth::Result<()> {
     }
     cached.sort_by(|p, q| p.partial_cmp(q).expect("finite"));
     print!("cached_region_median_ms={:.3} ", cached[cached.len() / 2]);
+    print!("new_domain_median_ms={:.3} ", fresh[fresh.len() / 2]);
     println!(
         "median_ms={:.3} min_ms={:.3} pixels={} iterations={:?} residual={:?}",
         times[times.len() / 2],

@@ -68,6 +68,7 @@ def main():
         ours = cv2.imread(out_p, cv2.IMREAD_COLOR)
     ours_ms = float(re.search(r"\bmedian_ms=([0-9.]+)", res).group(1))
     cached_ms = float(re.search(r"cached_region_median_ms=([0-9.]+)", res).group(1))
+    fresh_ms = float(re.search(r"new_domain_median_ms=([0-9.]+)", res).group(1))
     region = np.zeros(frame.shape[:2], bool)
     region[y:y + h, x:x + w] = mask >= 128
     d = np.abs(ours.astype(np.int32) - out_cv.astype(np.int32))[region]
@@ -83,8 +84,10 @@ def main():
     changed_cv = (np.abs(out_cv.astype(np.int32) - frame.astype(np.int32)).sum(axis=2) > 0)
     print(f"opencv seamlessClone (cv2 {cv2.__version__}): median {cv_ms:.2f} ms over {repeats}; "
           f"its own runs differ from the first by up to {max(spread)} levels")
-    print(f"innermouth blend_into: median {ours_ms:.2f} ms (region cached: {cached_ms:.2f} ms); {res.strip()}")
-    print(f"ratio opencv / innermouth: {cv_ms / ours_ms:.2f}x (cached {cv_ms / cached_ms:.2f}x)")
+    print(f"innermouth blend_into: median {ours_ms:.2f} ms (blender: {cached_ms:.2f} ms; "
+          f"hierarchy rebuilt every blend: {fresh_ms:.2f} ms); {res.strip()}")
+    print(f"ratio opencv / innermouth: {cv_ms / ours_ms:.2f}x (blender {cv_ms / cached_ms:.2f}x, "
+          f"rebuilt {cv_ms / fresh_ms:.2f}x)")
     print(f"difference in the region: mean abs {d.mean():.3f}, max {d.max()} levels; "
           f"pixels differing by more than 2: {(d > 2).mean() * 100:.2f} %")
     print(f"inner region (10 px from the edge): mean abs {shifts[(0, 0)]:.3f}; "

@@ -47,11 +47,14 @@
 //! box around an ellipse is skipped), and the work vectors are kept between
 //! blends (a `PoissonBlender`'s, and per thread for [`blend_into`]): their
 //! fresh allocation cost more in page faults than the first iterations.
-//! Building the hierarchy takes less than one iteration, so nothing is
-//! cached between frames and a region that moves every frame costs the same
-//! as a fixed one; a [`PoissonBlender`] starts from the previous frame's
-//! correction where the two regions overlap (a small gain, 4.6 to 4.9
-//! iterations per channel on real footage instead of 5).
+//! What depends only on the domain (the hierarchy, its bands and spans, the
+//! boundary cells) is kept too and reused while the domain repeats: the same
+//! box size, the same sides on the frame's edge and the same cells, wherever
+//! the box lies in the frame, as for a mouth ellipse followed through a
+//! video (checked by comparing the fine grid's cells, a few microseconds). A
+//! [`PoissonBlender`] starts from the previous frame's correction where the
+//! two regions overlap (a small gain, 4.6 to 4.9 iterations per channel on
+//! real footage instead of 5).
 //!
 //! A direct DST solve was not chosen because it is exact only on rectangles:
 //! the mouth region is an ellipse; the multigrid-preconditioned CG reaches
@@ -60,51 +63,62 @@
 //!
 //! ## Measured speed
 //! 241x201 ellipse (38049 unknowns per channel) into a 512x512 frame, on a
-//! 2-core machine shared with another job that kept about one core busy
-//! (load 3 to 4.6 while measuring), against the previous per-channel solver
-//! (three channel solves side by side on the rayon pool) in the same
-//! minutes:
-//! - `cargo bench --bench poisson`, two runs each: cold 7.1 and 6.5 ms
-//!   (before 9.3 and 8.1 ms), warm with the region moving 7.0 and 6.8 ms
-//!   (before 10.3 and 8.7 ms), warm with nothing changing (the setup and the
-//!   final check only) 2.1 and 1.9 ms (before 3.0 and 3.0 ms);
-//! - single-threaded (`RAYON_NUM_THREADS=1`, `examples/poisson_blend`):
-//!   5.7 to 5.8 ms median per blend against 7.7 ms (0.74x); with two
-//!   threads 5.9 to 6.1 ms against 7.8 to 7.9 ms: the second core was not
-//!   free for either solver;
-//! - 5 iterations per channel from a cold start, as before (final true
-//!   residuals 6.2e-6, 6.7e-6, 6.4e-6); of a single-threaded blend, the
-//!   conjugate gradients take about three quarters (0.8 to 0.9 ms per
-//!   iteration for the three channels), the setup (grids, band, right-hand
-//!   sides, norms, start, output) the rest;
+//! 2-core machine shared with another job (load 1.8 to 3.8 while measuring:
+//! a median moves by up to 1.5x from minute to minute, so the previous code's
+//! binaries and the current ones ran alternately, 15 runs of 20 blends each,
+//! and the figures are medians of the runs' medians):
+//! - single-threaded `examples/poisson_blend` (`RAYON_NUM_THREADS=1`):
+//!   5.65 ms per blend against 6.49 ms before the kept hierarchy and the
+//!   setup changes below (0.87x; fastest blend 5.13 against 5.76 ms,
+//!   0.89x); with two threads 6.82 against 7.70 ms (0.89x; fastest 5.16
+//!   against 5.78); with the domain alternating every blend (the hierarchy
+//!   built each time) 5.9 to 6.2 ms, the same as before (6.0 to 7.8 ms);
+//! - `cargo bench --bench poisson` (two threads), two alternating runs,
+//!   the previous code in brackets: cold 6.5 and 6.6 ms (6.7 and 8.1), the
+//!   domain alternating 7.5 and 8.6 ms, warm with the region moving 6.6
+//!   and 7.4 ms (7.1 and 6.8), warm with nothing changing 1.9 and 1.7 ms
+//!   (2.1 and 2.6): mostly within the noise of this machine; cold with
+//!   `RAYON_NUM_THREADS=1` 6.7 and 6.3 ms, with two threads 7.0 and 7.0
+//!   (the previous code with one thread 6.8 and 7.2): the row split does
+//!   not pay while the other job runs (nor did it with both cores free,
+//!   see below);
+//! - 5 iterations per channel from a cold start, unchanged (final true
+//!   residuals 6.2e-6, 6.7e-6, 6.4e-6; the output is the same bit for bit);
+//! - of a single-threaded blend (`perf record`), the passes take about 70%
+//!   (damped Jacobi 12%, the pre-smoothing 8%, the direction and `A d` 7%,
+//!   residuals 7%, prolongation 5%, restriction 5%, the CG step 5%, dots
+//!   5%, the final f64 residual 4%, the rest in their loop code), the band
+//!   sweeps 6%, the setup (images in and out, right-hand side, norms,
+//!   start) 6% (18% when the hierarchy was built every blend), allocation
+//!   and clearing of vectors 3 to 5%;
 //! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`)
-//!   in the same minute: 29.3 ms, this blend 5.9 to 7.7 ms (4 to 5x faster).
+//!   in the same minute: 29.3 ms, this blend 5.2 to 5.5 ms (5.6x faster).
 //!
-//! The 3 ms target is not reached on this machine while the other job runs
-//! (6.5 to 7 ms in the benchmark). The solve is not bound by memory: a
-//! quarter-size region, whose vectors fit in the per-core cache, costs the
-//! same per pixel (0.17 against 0.16 us). It is bound by instructions:
-//! about 2 cycles per cell and channel per pass, spread over eight passes
-//! per iteration, the scalar Gauss-Seidel band sweeps and the setup's
-//! scalar loops. The row split can only shorten the wall time when the
-//! second core is free; with it, an estimate from the figures above is
-//! about 3.5 ms per blend (half of the conjugate gradients, plus the serial
-//! setup), not measured here.
-//!
-//! Measured later with both cores free (load below 2, nothing else running,
-//! but the machine about 1.5x slower than in the runs above: OpenCV took
-//! 39 ms), the estimate did not hold: the benchmark gave cold 8.0-8.1 ms
-//! against 7.95 ms for the previous solver (channels in parallel) in the
-//! same minutes, 8.8 ms with `RAYON_NUM_THREADS=1`; single-threaded
-//! `examples/poisson_blend` 9.4-9.7 ms against 11.9-12.0 ms (0.8x, as
-//! above); `scripts/poisson_vs_opencv.py` 10.4 ms against OpenCV's 39.1 ms
-//! (3.75x). So the gain is CPU time (what the filter's other stages, busy
-//! on the other core, need), not wall time on an idle machine: the row
-//! split costs about as much in synchronisation as it gains. Next steps, not done: fusing the two
-//! post-smoothing Jacobi sweeps (and the CG update into the next
-//! pre-smoothing) into one pass over a few rows at a time, and a cheaper
-//! setup (no rebuild of the grids when the mask and the box size repeat, as
-//! in video).
+//! The 3 ms target is not met on this machine (5.1 to 7 ms). Earlier, with
+//! both cores free (and the machine about 1.5x slower: OpenCV took 39 ms),
+//! the row split gained nothing either (cold 8.0 ms with two threads, 8.8
+//! with one): the synchronisation of about fifteen passes per iteration
+//! costs about what the second core gains. The iteration count is the lever
+//! left, and the cycle resists it; tried and dropped (iterations to 1e-5 on
+//! this input, from 5):
+//! - red-black Gauss-Seidel instead of damped Jacobi (red-black before the
+//!   coarse correction, black-red after, so the cycle stays symmetric): 6
+//!   iterations with one sweep on each side (the same number of passes), 5
+//!   with two or three;
+//! - deeper or more band sweeps (depth 1 to 4, 1 to 4 sweeps): 5 or 6;
+//! - a coarse diagonal raised or lowered by 0.1 to 1.5 per Dirichlet
+//!   neighbour (where the boundary lies between coarse cells): 5 or more;
+//! - a start from the least-squares fit of the boundary offsets by harmonic
+//!   polynomials (exactly harmonic under the 5-point stencil): the first
+//!   residual falls from 0.49 to 0.31 (degree 3), 0.15 (degree 8), 0.09
+//!   (degree 20), but the fourth iteration's only from 6.2e-5 to 3.3e-5,
+//!   2.4e-5, 1.3e-5 (what the fit removes, the first V-cycle removes
+//!   anyway); with degree 8 and 3 or 4 band sweeps 3 or 4 deep, 4 iterations,
+//!   but the scalar band sweeps then cost more than the iteration saved
+//!   (0.97x to 1.0x);
+//! - an AVX-512 build of the passes: no faster than AVX2 (within the noise);
+//! - the band cells in red-black order (no update waiting for the one
+//!   before): the band's share of the profile unchanged (6.5 against 6.3%).
 //!
 //! ## Flicker
 //! Blending frame by frame makes the region's colour follow the noise of its
