@@ -72,16 +72,18 @@
 //!   setup changes below (0.87x; fastest blend 5.13 against 5.76 ms,
 //!   0.89x); with two threads 6.82 against 7.70 ms (0.89x; fastest 5.16
 //!   against 5.78); with the domain alternating every blend (the hierarchy
-//!   built each time) 5.9 to 6.2 ms, the same as before (6.0 to 7.8 ms);
-//! - `cargo bench --bench poisson` (two threads), two alternating runs,
-//!   the previous code in brackets: cold 6.5 and 6.6 ms (6.7 and 8.1), the
-//!   domain alternating 7.5 and 8.6 ms, warm with the region moving 6.6
-//!   and 7.4 ms (7.1 and 6.8), warm with nothing changing 1.9 and 1.7 ms
-//!   (2.1 and 2.6): mostly within the noise of this machine; cold with
+//!   built each time, five runs) 5.9 to 6.2 ms, about the previous code's
+//!   time (6.0 to 7.8 ms in three runs, two more disturbed);
+//! - `cargo bench --bench poisson` (two threads), four alternating runs,
+//!   the previous code in brackets: cold 6.5, 6.6, 5.0 and 7.5 ms (6.7,
+//!   8.1, 7.4 and 6.4), the domain alternating 7.5, 8.6, 6.0 and 10.2 ms,
+//!   warm with the region moving 6.6, 7.4, 6.4 and 6.0 ms (7.1, 6.8, 6.4
+//!   and 7.4), warm with nothing changing (the setup and the final check)
+//!   1.9, 1.7, 1.4 and 1.3 ms (2.1, 2.6, 2.3 and 2.4): only the last is
+//!   clearly out of the noise of this machine (about 0.6x); cold with
 //!   `RAYON_NUM_THREADS=1` 6.7 and 6.3 ms, with two threads 7.0 and 7.0
-//!   (the previous code with one thread 6.8 and 7.2): the row split does
-//!   not pay while the other job runs (nor did it with both cores free,
-//!   see below);
+//!   (the previous code with one thread 6.8 and 7.2): the row split did
+//!   not pay in these minutes (about 10% at a calmer one, below);
 //! - 5 iterations per channel from a cold start, unchanged (final true
 //!   residuals 6.2e-6, 6.7e-6, 6.4e-6; the output is the same bit for bit);
 //! - of a single-threaded blend (`perf record`), the passes take about 70%
@@ -91,23 +93,29 @@
 //!   sweeps 6%, the setup (images in and out, right-hand side, norms,
 //!   start) 6% (18% when the hierarchy was built every blend), allocation
 //!   and clearing of vectors 3 to 5%;
-//! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`)
-//!   in the same minute: 29.3 ms, this blend 5.2 to 5.5 ms (5.6x faster).
+//! - the same binary at a calmer minute (load 1.5), eight alternating runs
+//!   each: 5.3 ms median with one thread, 5.15 ms with two (fastest 5.05
+//!   against 4.55 ms): the second core gains about 10%;
+//! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`,
+//!   two threads), two runs: 31.3 and 31.0 ms, this blend 6.6 and 5.5 ms
+//!   (4.8x and 5.6x faster), 6.6 and 6.3 ms with the hierarchy built every
+//!   blend (4.7x and 4.9x).
 //!
-//! The 3 ms target is not met on this machine (5.1 to 7 ms). Earlier, with
+//! The 3 ms target is not met on this machine (4.6 to 7 ms). Earlier, with
 //! both cores free (and the machine about 1.5x slower: OpenCV took 39 ms),
-//! the row split gained nothing either (cold 8.0 ms with two threads, 8.8
-//! with one): the synchronisation of about fifteen passes per iteration
-//! costs about what the second core gains. The iteration count is the lever
-//! left, and the cycle resists it; tried and dropped (iterations to 1e-5 on
-//! this input, from 5):
+//! the row split gained about 10% as well (cold 8.0 ms with two threads,
+//! 8.8 with one): the synchronisation of about fifteen passes per iteration
+//! costs most of what the second core gains. The iteration count is the
+//! lever left, and the cycle resists it; tried and dropped (iterations to
+//! 1e-5 on this input, from 5):
 //! - red-black Gauss-Seidel instead of damped Jacobi (red-black before the
 //!   coarse correction, black-red after, so the cycle stays symmetric): 6
 //!   iterations with one sweep on each side (the same number of passes), 5
 //!   with two or three;
 //! - deeper or more band sweeps (depth 1 to 4, 1 to 4 sweeps): 5 or 6;
-//! - a coarse diagonal raised or lowered by 0.1 to 1.5 per Dirichlet
-//!   neighbour (where the boundary lies between coarse cells): 5 or more;
+//! - a coarse diagonal raised by 0.1 to 1.5 or lowered by 0.1 to 1.0 per
+//!   Dirichlet neighbour (where the boundary lies between coarse cells): 5
+//!   or more;
 //! - a start from the least-squares fit of the boundary offsets by harmonic
 //!   polynomials (exactly harmonic under the 5-point stencil): the first
 //!   residual falls from 0.49 to 0.31 (degree 3), 0.15 (degree 8), 0.09
