@@ -47,11 +47,14 @@
 //! box around an ellipse is skipped), and the work vectors are kept between
 //! blends (a `PoissonBlender`'s, and per thread for [`blend_into`]): their
 //! fresh allocation cost more in page faults than the first iterations.
-//! Building the hierarchy takes less than one iteration, so nothing is
-//! cached between frames and a region that moves every frame costs the same
-//! as a fixed one; a [`PoissonBlender`] starts from the previous frame's
-//! correction where the two regions overlap (a small gain, 4.6 to 4.9
-//! iterations per channel on real footage instead of 5).
+//! What depends only on the domain (the hierarchy, its bands and spans, the
+//! boundary cells) is kept too and reused while the domain repeats: the same
+//! box size, the same sides on the frame's edge and the same cells, wherever
+//! the box lies in the frame, as for a mouth ellipse followed through a
+//! video (checked by comparing the fine grid's cells, a few microseconds). A
+//! [`PoissonBlender`] starts from the previous frame's correction where the
+//! two regions overlap (a small gain, 4.6 to 4.9 iterations per channel on
+//! real footage instead of 5).
 //!
 //! A direct DST solve was not chosen because it is exact only on rectangles:
 //! the mouth region is an ellipse; the multigrid-preconditioned CG reaches
@@ -60,51 +63,70 @@
 //!
 //! ## Measured speed
 //! 241x201 ellipse (38049 unknowns per channel) into a 512x512 frame, on a
-//! 2-core machine shared with another job that kept about one core busy
-//! (load 3 to 4.6 while measuring), against the previous per-channel solver
-//! (three channel solves side by side on the rayon pool) in the same
-//! minutes:
-//! - `cargo bench --bench poisson`, two runs each: cold 7.1 and 6.5 ms
-//!   (before 9.3 and 8.1 ms), warm with the region moving 7.0 and 6.8 ms
-//!   (before 10.3 and 8.7 ms), warm with nothing changing (the setup and the
-//!   final check only) 2.1 and 1.9 ms (before 3.0 and 3.0 ms);
-//! - single-threaded (`RAYON_NUM_THREADS=1`, `examples/poisson_blend`):
-//!   5.7 to 5.8 ms median per blend against 7.7 ms (0.74x); with two
-//!   threads 5.9 to 6.1 ms against 7.8 to 7.9 ms: the second core was not
-//!   free for either solver;
-//! - 5 iterations per channel from a cold start, as before (final true
-//!   residuals 6.2e-6, 6.7e-6, 6.4e-6); of a single-threaded blend, the
-//!   conjugate gradients take about three quarters (0.8 to 0.9 ms per
-//!   iteration for the three channels), the setup (grids, band, right-hand
-//!   sides, norms, start, output) the rest;
-//! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`)
-//!   in the same minute: 29.3 ms, this blend 5.9 to 7.7 ms (4 to 5x faster).
+//! 2-core machine shared with another job (load 1.8 to 3.8 while measuring:
+//! a median moves by up to 1.5x from minute to minute, so the previous code's
+//! binaries and the current ones ran alternately, 15 runs of 20 blends each,
+//! and the figures are medians of the runs' medians):
+//! - single-threaded `examples/poisson_blend` (`RAYON_NUM_THREADS=1`):
+//!   5.65 ms per blend against 6.49 ms before the kept hierarchy and the
+//!   setup changes below (0.87x; fastest blend 5.13 against 5.76 ms,
+//!   0.89x); with two threads 6.82 against 7.70 ms (0.89x; fastest 5.16
+//!   against 5.78); with the domain alternating every blend (the hierarchy
+//!   built each time, five runs) 5.9 to 6.2 ms, about the previous code's
+//!   time (6.0 to 7.8 ms in three runs, two more disturbed);
+//! - `cargo bench --bench poisson` (two threads), four alternating runs,
+//!   the previous code in brackets: cold 6.5, 6.6, 5.0 and 7.5 ms (6.7,
+//!   8.1, 7.4 and 6.4), the domain alternating 7.5, 8.6, 6.0 and 10.2 ms,
+//!   warm with the region moving 6.6, 7.4, 6.4 and 6.0 ms (7.1, 6.8, 6.4
+//!   and 7.4), warm with nothing changing (the setup and the final check)
+//!   1.9, 1.7, 1.4 and 1.3 ms (2.1, 2.6, 2.3 and 2.4): only the last is
+//!   clearly out of the noise of this machine (about 0.6x); cold with
+//!   `RAYON_NUM_THREADS=1` 6.7 and 6.3 ms, with two threads 7.0 and 7.0
+//!   (the previous code with one thread 6.8 and 7.2): the row split did
+//!   not pay in these minutes (about 10% at a calmer one, below);
+//! - 5 iterations per channel from a cold start, unchanged (final true
+//!   residuals 6.2e-6, 6.7e-6, 6.4e-6; the output is the same bit for bit);
+//! - of a single-threaded blend (`perf record`), the passes take about 70%
+//!   (damped Jacobi 12%, the pre-smoothing 8%, the direction and `A d` 7%,
+//!   residuals 7%, prolongation 5%, restriction 5%, the CG step 5%, dots
+//!   5%, the final f64 residual 4%, the rest in their loop code), the band
+//!   sweeps 6%, the setup (images in and out, right-hand side, norms,
+//!   start) 6% (18% when the hierarchy was built every blend), allocation
+//!   and clearing of vectors 3 to 5%;
+//! - the same binary at a calmer minute (load 1.5), eight alternating runs
+//!   each: 5.3 ms median with one thread, 5.15 ms with two (fastest 5.05
+//!   against 4.55 ms): the second core gains about 10%;
+//! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`,
+//!   two threads), two runs: 31.3 and 31.0 ms, this blend 6.6 and 5.5 ms
+//!   (4.8x and 5.6x faster), 6.6 and 6.3 ms with the hierarchy built every
+//!   blend (4.7x and 4.9x).
 //!
-//! The 3 ms target is not reached on this machine while the other job runs
-//! (6.5 to 7 ms in the benchmark). The solve is not bound by memory: a
-//! quarter-size region, whose vectors fit in the per-core cache, costs the
-//! same per pixel (0.17 against 0.16 us). It is bound by instructions:
-//! about 2 cycles per cell and channel per pass, spread over eight passes
-//! per iteration, the scalar Gauss-Seidel band sweeps and the setup's
-//! scalar loops. The row split can only shorten the wall time when the
-//! second core is free; with it, an estimate from the figures above is
-//! about 3.5 ms per blend (half of the conjugate gradients, plus the serial
-//! setup), not measured here.
-//!
-//! Measured later with both cores free (load below 2, nothing else running,
-//! but the machine about 1.5x slower than in the runs above: OpenCV took
-//! 39 ms), the estimate did not hold: the benchmark gave cold 8.0-8.1 ms
-//! against 7.95 ms for the previous solver (channels in parallel) in the
-//! same minutes, 8.8 ms with `RAYON_NUM_THREADS=1`; single-threaded
-//! `examples/poisson_blend` 9.4-9.7 ms against 11.9-12.0 ms (0.8x, as
-//! above); `scripts/poisson_vs_opencv.py` 10.4 ms against OpenCV's 39.1 ms
-//! (3.75x). So the gain is CPU time (what the filter's other stages, busy
-//! on the other core, need), not wall time on an idle machine: the row
-//! split costs about as much in synchronisation as it gains. Next steps, not done: fusing the two
-//! post-smoothing Jacobi sweeps (and the CG update into the next
-//! pre-smoothing) into one pass over a few rows at a time, and a cheaper
-//! setup (no rebuild of the grids when the mask and the box size repeat, as
-//! in video).
+//! The 3 ms target is not met on this machine (4.6 to 7 ms). Earlier, with
+//! both cores free (and the machine about 1.5x slower: OpenCV took 39 ms),
+//! the row split gained about 10% as well (cold 8.0 ms with two threads,
+//! 8.8 with one): the synchronisation of about fifteen passes per iteration
+//! costs most of what the second core gains. The iteration count is the
+//! lever left, and the cycle resists it; tried and dropped (iterations to
+//! 1e-5 on this input, from 5):
+//! - red-black Gauss-Seidel instead of damped Jacobi (red-black before the
+//!   coarse correction, black-red after, so the cycle stays symmetric): 6
+//!   iterations with one sweep on each side (the same number of passes), 5
+//!   with two or three;
+//! - deeper or more band sweeps (depth 1 to 4, 1 to 4 sweeps): 5 or 6;
+//! - a coarse diagonal raised by 0.1 to 1.5 or lowered by 0.1 to 1.0 per
+//!   Dirichlet neighbour (where the boundary lies between coarse cells): 5
+//!   or more;
+//! - a start from the least-squares fit of the boundary offsets by harmonic
+//!   polynomials (exactly harmonic under the 5-point stencil): the first
+//!   residual falls from 0.49 to 0.31 (degree 3), 0.15 (degree 8), 0.09
+//!   (degree 20), but the fourth iteration's only from 6.2e-5 to 3.3e-5,
+//!   2.4e-5, 1.3e-5 (what the fit removes, the first V-cycle removes
+//!   anyway); with degree 8 and 3 or 4 band sweeps 3 or 4 deep, 4 iterations,
+//!   but the scalar band sweeps then cost more than the iteration saved
+//!   (0.97x to 1.0x);
+//! - an AVX-512 build of the passes: no faster than AVX2 (within the noise);
+//! - the band cells in red-black order (no update waiting for the one
+//!   before): the band's share of the profile unchanged (6.5 against 6.3%).
 //!
 //! ## Flicker
 //! Blending frame by frame makes the region's colour follow the noise of its
@@ -463,6 +485,24 @@ impl Grid {
     ) -> PerChannel {
         let (vr, ny) = (self.vrow(), self.ny);
         let rows = (TASK_CELLS / (CH * self.nx)).clamp(1, ny.max(1));
+        if !par {
+            // The same chunks in the same order, without the task lists.
+            let mut rest = outs.map(|o| &mut o[vr..vr * (ny + 1)]);
+            let mut total = [0.0; CH];
+            for j0 in (0..ny).step_by(rows) {
+                let j1 = (j0 + rows).min(ny);
+                let o = std::array::from_fn(|k| {
+                    let (head, tail) = std::mem::take(&mut rest[k]).split_at_mut((j1 - j0) * vr);
+                    rest[k] = tail;
+                    head
+                });
+                let p = rows_task(kernel, j0, j1, vr, o);
+                for c in 0..CH {
+                    total[c] += p[c];
+                }
+            }
+            return total;
+        }
         let mut chunks: Vec<_> = outs
             .into_iter()
             .map(|o| o[vr..vr * (ny + 1)].chunks_mut(rows * vr))
@@ -1196,17 +1236,24 @@ impl Rows<0> for TrueResidual<'_> {
             let [xc, xl, xr, xu, xd] = five(self.h, g, j, c);
             let f = five(self.rhs, g, j, c)[0];
             // Four lanes of sums (independent chains: they pipeline).
+            // Whole groups of four first (a fixed-length inner loop, which
+            // the compiler vectorises), then the rest.
             let mut acc = [0.0f64; 4];
             let m = xc.len();
-            for k0 in (0..m).step_by(4) {
-                for l in 0..4.min(m - k0) {
-                    let k = k0 + l;
-                    let nb =
-                        f64::from(xl[k]) + f64::from(xr[k]) + f64::from(xu[k]) + f64::from(xd[k]);
-                    let r = f64::from(a[k])
-                        * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb));
+            let res = |k: usize| {
+                let nb = f64::from(xl[k]) + f64::from(xr[k]) + f64::from(xu[k]) + f64::from(xd[k]);
+                f64::from(a[k]) * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb))
+            };
+            let whole = m / 4 * 4;
+            for k0 in (0..whole).step_by(4) {
+                for l in 0..4 {
+                    let r = res(k0 + l);
                     acc[l] += r * r;
                 }
+            }
+            for k in whole..m {
+                let r = res(k);
+                acc[k - whole] += r * r;
             }
             sums[c] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
         }
@@ -1228,6 +1275,15 @@ struct Restrict<'a> {
 impl Rows<1> for Restrict<'_> {
     #[inline(always)]
     fn row(&self, jc: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
+        with_row_buffer(self.f.stride() + 1, |t| self.channels(jc, t, o));
+        [0.0; CH]
+    }
+}
+
+impl Restrict<'_> {
+    /// [`Rows::row`] with `t`, a buffer of a fine row's length plus one.
+    #[inline(always)]
+    fn channels(&self, jc: usize, t: &mut [f32], o: &mut [f32]) {
         let (f, cg, nat, r) = (self.f, self.c, self.natural, self.r);
         let (fs, fvr, cn) = (f.stride(), f.vrow(), cg.nx);
         let act = op_row(&cg.act, cg, jc);
@@ -1248,7 +1304,6 @@ impl Rows<1> for Restrict<'_> {
         // 2I, 2I+1 (near) and 2I-1, 2I+2 (far); the ghost columns' far
         // weights fold back into the edge columns.
         let (lo, m) = cg.span(jc);
-        let mut t = vec![0.0f32; fs + 1];
         for ch in 0..CH {
             if !self.on[ch] {
                 continue;
@@ -1290,7 +1345,6 @@ impl Rows<1> for Restrict<'_> {
                 *v *= a;
             }
         }
-        [0.0; CH]
     }
 }
 
@@ -1307,20 +1361,38 @@ struct ProlongAdd<'a> {
 impl Rows<1> for ProlongAdd<'_> {
     #[inline(always)]
     fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
-        let (f, cg, xc) = (self.f, self.c, self.xc);
-        let (fs, cs, cvr) = (f.stride(), cg.stride(), cg.vrow());
-        let (lo, m) = f.span(j);
+        let (lo, m) = self.f.span(j);
         if m == 0 {
             return [0.0; CH];
         }
         // Fine columns p0..p1: the span widened to whole pairs (2I, 2I + 1)
         // of coarse columns I0..I1 (the added cells are off the domain).
-        let (p0, p1) = (lo & !1, (lo + m + 1).min(f.nx));
+        let (p0, p1) = (lo & !1, (lo + m + 1).min(self.f.nx));
         let (i0, i1) = (p0 / 2, p1.div_ceil(2));
+        with_row_buffer(self.c.stride() + 2 * (i1 - i0), |t| {
+            self.channels(j, (p0, p1), (i0, i1), t, o);
+        });
+        [0.0; CH]
+    }
+}
+
+impl ProlongAdd<'_> {
+    /// [`Rows::row`] over fine columns `p0..p1` (coarse `i0..i1`) with `t`, a
+    /// buffer of a coarse row's length plus `2 (i1 - i0)`.
+    #[inline(always)]
+    fn channels(
+        &self,
+        j: usize,
+        (p0, p1): (usize, usize),
+        (i0, i1): (usize, usize),
+        t: &mut [f32],
+        o: &mut [f32],
+    ) {
+        let (f, cg, xc) = (self.f, self.c, self.xc);
+        let (fs, cs, cvr) = (f.stride(), cg.stride(), cg.vrow());
         let act = &f.act[(j + 1) * fs + 1 + p0..][..p1 - p0];
         let near = (j / 2 + 1) * cvr;
         let far = if j % 2 == 0 { near - cvr } else { near + cvr };
-        let mut t = vec![0.0f32; cs + 2 * (i1 - i0)];
         let (t, eo) = t.split_at_mut(cs);
         let (even, odd) = eo.split_at_mut(i1 - i0);
         for ch in 0..CH {
@@ -1350,8 +1422,27 @@ impl Rows<1> for ProlongAdd<'_> {
                 *ov += av * even[i1 - i0 - 1];
             }
         }
-        [0.0; CH]
     }
+}
+
+thread_local! {
+    /// Per thread, the row buffer of [`with_row_buffer`].
+    static ROW_BUFFER: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Runs `f` with a buffer of `n` values (contents unspecified), kept per
+/// thread: a pass's row kernels would otherwise allocate one per row.
+#[inline(always)]
+fn with_row_buffer<T>(n: usize, f: impl FnOnce(&mut [f32]) -> T) -> T {
+    ROW_BUFFER.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut v) => {
+            if v.len() < n {
+                v.resize(n, 0.0);
+            }
+            f(&mut v[..n])
+        }
+        Err(_) => f(&mut vec![0.0; n]),
+    })
 }
 
 /// `sum a[i] * b[i]` of one row (eight f32 lanes), in f64.
@@ -1396,6 +1487,61 @@ struct SolveWork {
     in_src: Vec<bool>,
     /// See [`VWork::cleared`].
     cleared: (usize, Vec<(usize, usize)>),
+    /// The last region's hierarchy, reused while the domain repeats.
+    region: Option<Region>,
+    /// The domain of the fine grid being set up (operator layout), kept for
+    /// its allocation.
+    act: Vec<f32>,
+    /// How many times a hierarchy was built (not reused).
+    builds: usize,
+}
+
+/// What depends only on the region's domain (its cells in the box, the box
+/// size and which sides are the frame's edge), not on the images or where
+/// the box lies in the frame: the multigrid hierarchy and the boundary.
+/// Kept between blends, so a region that only moves (a mouth followed
+/// through a video) skips its setup.
+#[derive(Debug, Clone)]
+struct Region {
+    mg: Multigrid,
+    /// Fine-grid cells off the domain next to it (operator indices).
+    ring: Vec<usize>,
+}
+
+impl Region {
+    /// The hierarchy of the fine grid whose domain is `act` (1 on it, 0
+    /// elsewhere, operator layout of an `nx x ny` grid).
+    fn new(nx: usize, ny: usize, act: &[f32], natural: Sides) -> Region {
+        let mut fine = Grid::new(nx, ny);
+        fine.act.copy_from_slice(act);
+        fine.activate_marked(natural);
+        let st = fine.stride();
+        let mut ring: Vec<usize> = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let a = fine.at(i, j);
+                if fine.act[a] == 0.0
+                    && (fine.act[a - 1] != 0.0
+                        || fine.act[a + 1] != 0.0
+                        || fine.act[a - st] != 0.0
+                        || fine.act[a + st] != 0.0)
+                {
+                    ring.push(a);
+                }
+            }
+        }
+        Region {
+            mg: Multigrid::new(fine, natural),
+            ring,
+        }
+    }
+
+    /// Whether this is the hierarchy of the domain `act` (see
+    /// [`Region::new`]).
+    fn matches(&self, nx: usize, ny: usize, act: &[f32], natural: Sides) -> bool {
+        let g = &self.mg.grids[0];
+        g.nx == nx && g.ny == ny && self.mg.natural == natural && g.act == act
+    }
 }
 
 /// Outcome of one channel's conjugate gradients: iterations and the final
@@ -1727,8 +1873,10 @@ impl PoissonBlender {
 
         // 2. The fine grid, the frame t and the source s on the box (s = 0
         //    and `in_src` false outside the source).
-        let mut fine = Grid::new(nx, ny);
-        let n = fine.len();
+        let n = (nx + 2) * (ny + 2);
+        let at = |i: usize, j: usize| (j + 1) * (nx + 2) + i + 1;
+        let mut act = std::mem::take(&mut self.work.act);
+        zeroed(&mut act, n);
         let (mut t, mut s) = (
             std::mem::take(&mut self.work.frame_t),
             std::mem::take(&mut self.work.source_s),
@@ -1746,7 +1894,7 @@ impl PoissonBlender {
         for j in 0..ny {
             let y = by + j as i64;
             let my = y - oy;
-            let a0 = fine.at(0, j);
+            let a0 = at(0, j);
             let frow = &fraw[((y * fw + bx) * 3) as usize..((y * fw + bx) as usize + nx) * 3];
             {
                 let [t0, t1, t2] = t.each_mut().map(|v| &mut v[a0..a0 + nx]);
@@ -1767,28 +1915,24 @@ impl PoissonBlender {
                 }
                 in_src[a] = true;
                 if m >= MASK_INSIDE {
-                    fine.act[a] = 1.0;
+                    act[a] = 1.0;
                 }
             }
         }
-        fine.activate_marked(natural);
-        // 3. The boundary: cells off the domain next to it, and their offset
-        //    t - s (smoothed over time).
+        // 3. The hierarchy (the last one when the domain repeats) and the
+        //    boundary: cells off the domain next to it, and their offset t - s
+        //    (smoothed over time).
+        let region = match self.work.region.take() {
+            Some(r) if r.matches(nx, ny, &act, natural) => r,
+            _ => {
+                self.work.builds += 1;
+                Region::new(nx, ny, &act, natural)
+            }
+        };
+        self.work.act = act;
+        let (mg, ring) = (&region.mg, &region.ring);
+        let fine = &mg.grids[0];
         let st = fine.stride();
-        let mut ring: Vec<usize> = Vec::new();
-        for j in 0..ny {
-            for i in 0..nx {
-                let a = fine.at(i, j);
-                if fine.act[a] == 0.0
-                    && (fine.act[a - 1] != 0.0
-                        || fine.act[a + 1] != 0.0
-                        || fine.act[a - st] != 0.0
-                        || fine.act[a + st] != 0.0)
-                {
-                    ring.push(a);
-                }
-            }
-        }
         let mut offset: Vec<[f32; 3]> = ring
             .iter()
             .map(|&a| [0, 1, 2].map(|c| t[c][a] - s[c][a]))
@@ -1799,8 +1943,8 @@ impl PoissonBlender {
                 mask,
                 (ox, oy),
                 (bx, by),
-                &fine,
-                &ring,
+                fine,
+                ring,
                 &in_src,
                 &mut offset,
             );
@@ -1820,8 +1964,7 @@ impl PoissonBlender {
         }
 
         // 4. Right-hand sides, start and solve, the three channels at once.
-        let mg = Multigrid::new(fine, natural);
-        let g = &mg.grids[0];
+        let g = fine;
         let (vr, vn) = (g.vrow(), g.vlen());
         let mixed = self.opts.mixed_gradients;
         let (tol, max_it) = (self.opts.tolerance, self.opts.max_iterations);
@@ -1892,44 +2035,57 @@ impl PoissonBlender {
         }
         let norm_b = norm_b.map(|v| v.sqrt().max(1.0));
         // Start: the previous correction where the regions overlap, the mean
-        // boundary offset elsewhere (0 off the domain).
+        // boundary offset elsewhere (0 off the domain: `w.h` may hold an
+        // older blend's values there, see the end of this function).
         for j in 0..ny {
-            for i in 0..nx {
-                let a = g.at(i, j);
-                let v0 = (j + 1) * vr + i + 1;
-                if g.act[a] == 0.0 {
-                    for c in 0..3 {
-                        w.h[v0 + c * st] = 0.0;
-                    }
-                    continue;
+            let (lo, m) = g.span(j);
+            let a = &g.act[g.at(lo, j)..][..m];
+            for c in 0..3 {
+                let row = &mut w.h[(j + 1) * vr + c * st + 1..][..nx];
+                row[..lo].iter_mut().for_each(|v| *v = 0.0);
+                row[lo + m..].iter_mut().for_each(|v| *v = 0.0);
+                let mc = mean[c] as f32;
+                for (hv, &av) in row[lo..lo + m].iter_mut().zip(a) {
+                    *hv = mc * av;
                 }
-                let mut from_prev = None;
-                if let Some(p) = prev {
-                    let (pi, pj) = (bx + i as i64 - p.bx, by + j as i64 - p.by);
-                    if pi >= 0 && pj >= 0 && (pi as usize) < p.grid_nx && (pj as usize) < p.grid_ny
-                    {
-                        let ps = p.grid_nx + 2;
-                        if p.act[(pj as usize + 1) * ps + pi as usize + 1] != 0.0 {
-                            from_prev =
-                                Some((&p.h, (pj as usize + 1) * 3 * ps + pi as usize + 1, ps));
-                        }
+            }
+            let Some(p) = prev else { continue };
+            // The row of the previous box at this frame row, and the columns
+            // i0..i1 of this row's span that lie in it.
+            let pj = by + j as i64 - p.by;
+            if pj < 0 || pj >= p.grid_ny as i64 {
+                continue;
+            }
+            let pj = pj as usize;
+            let shift = bx - p.bx;
+            let i0 = (lo as i64).max(-shift);
+            let i1 = ((lo + m) as i64).min(p.grid_nx as i64 - shift);
+            if i0 >= i1 {
+                continue;
+            }
+            let ps = p.grid_nx + 2;
+            let (i0, i1) = (i0 as usize, i1 as usize);
+            let pi0 = (i0 as i64 + shift) as usize;
+            let pa = &p.act[(pj + 1) * ps + pi0 + 1..][..i1 - i0];
+            let a = &g.act[g.at(i0, j)..][..i1 - i0];
+            for c in 0..3 {
+                let ph = &p.h[(pj + 1) * 3 * ps + c * ps + pi0 + 1..][..i1 - i0];
+                let h = &mut w.h[(j + 1) * vr + c * st + 1 + i0..][..i1 - i0];
+                for k in 0..h.len() {
+                    if pa[k] != 0.0 && a[k] != 0.0 {
+                        h[k] = ph[k];
                     }
-                }
-                for c in 0..3 {
-                    w.h[v0 + c * st] = match from_prev {
-                        Some((ph, pv, ps)) => ph[pv + c * ps],
-                        None => mean[c] as f32,
-                    };
                 }
             }
         }
         // On a worker of the rayon pool (entered once per blend), so that the
         // passes split over threads are not each handed over from outside.
-        let par = self.parallel;
+        // (A pool of one thread would only add the hand-overs.)
+        let par = self.parallel && rayon::current_num_threads() > 1;
         let solved = if par {
-            rayon::scope(|_| pcg(&mg, w, norm_b, tol, max_it, par))
+            rayon::scope(|_| pcg(mg, w, norm_b, tol, max_it, par))
         } else {
-            pcg(&mg, w, norm_b, tol, max_it, par)
+            pcg(mg, w, norm_b, tol, max_it, par)
         };
         let mut stats = BlendStats {
             pixels,
@@ -1939,6 +2095,7 @@ impl PoissonBlender {
             stats.iterations[c] = it;
             stats.residual[c] = rel;
             if rel.is_nan() || rel > tol {
+                self.work.region = Some(region);
                 return Err(Error::Invalid {
                     what: "Poisson solve",
                     value: format!(
@@ -1950,19 +2107,25 @@ impl PoissonBlender {
         }
         // 5. f = s + h into the frame.
         let fraw: &mut [u8] = frame;
+        let mut vals = [Vec::new(), Vec::new(), Vec::new()];
         for j in 0..ny {
             let y = by + j as i64;
-            for i in 0..nx {
-                let a = g.at(i, j);
-                if g.act[a] == 0.0 {
-                    continue;
-                }
-                let fp = ((y * fw + bx + i as i64) * 3) as usize;
-                let v0 = (j + 1) * vr + i + 1;
-                for c in 0..3 {
-                    // Round half up; the cast saturates at 0 and 255.
-                    let f = s[c][a] + self.work.h[v0 + c * st];
-                    fraw[fp + c] = (f + 0.5) as u8;
+            let (lo, m) = g.span(j);
+            let a0 = g.at(lo, j);
+            for c in 0..3 {
+                // Round half up; the cast saturates at 0 and 255.
+                let (sc, h) = (
+                    &s[c][a0..a0 + m],
+                    &self.work.h[(j + 1) * vr + c * st + 1 + lo..],
+                );
+                vals[c].clear();
+                vals[c].extend(sc.iter().zip(h).map(|(&sv, &hv)| (sv + hv + 0.5) as u8));
+            }
+            let fp = ((y * fw + bx + lo as i64) * 3) as usize;
+            let px = fraw[fp..fp + 3 * m].chunks_exact_mut(3);
+            for (k, (px, &av)) in px.zip(&g.act[a0..a0 + m]).enumerate() {
+                if av != 0.0 {
+                    px.copy_from_slice(&[vals[0][k], vals[1][k], vals[2][k]]);
                 }
             }
         }
@@ -1977,6 +2140,7 @@ impl PoissonBlender {
         // rather than copy.
         std::mem::swap(&mut p.h, &mut self.work.h);
         self.previous = Some(p);
+        self.work.region = Some(region);
         (self.work.frame_t, self.work.source_s, self.work.in_src) = (t, s, in_src);
         Ok(stats)
     }
@@ -2281,6 +2445,83 @@ mod tests {
                     prop_assert!(stats.residual[c] <= DEFAULT_TOLERANCE);
                 }
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(16))]
+
+        /// A hierarchy kept from the previous blend (same domain, the box
+        /// moved and the images changed) gives the result of a fresh
+        /// blender bit for bit; a changed domain of the same box size is
+        /// rebuilt.
+        #[test]
+        fn reused_hierarchy_matches_fresh(
+            fw in 40u32..120, fh in 40u32..120, sw in 20u32..90, sh in 20u32..90,
+            ox in -20i32..80, oy in -20i32..80, seed in any::<u64>(),
+            mixed in any::<bool>(), ellipse in any::<bool>(),
+        ) {
+            let frame = noise(fw, fh, seed);
+            let frame2 = noise(fw, fh, seed.rotate_left(7));
+            let source = noise(sw, sh, seed.rotate_left(23));
+            let mask = mask(sw, sh, seed, ellipse);
+            let opts = PoissonOptions { mixed_gradients: mixed, ..PoissonOptions::default() };
+            let mut kept = PoissonBlender::new(opts, None).unwrap();
+            let mut out = frame.clone();
+            let first = kept.blend_into(&mut out, &source, (ox, oy), &mask);
+            let builds = kept.work.builds;
+            kept.reset();
+            // Moved by a whole 2x2 block of the frame, far from its edges the
+            // box and the domain are the same.
+            let o2 = (ox + 2, oy - 2);
+            let mut out_kept = frame2.clone();
+            let second = kept.blend_into(&mut out_kept, &source, o2, &mask);
+            let mut fresh = PoissonBlender::new(opts, None).unwrap();
+            let mut out_fresh = frame2.clone();
+            let reference = fresh.blend_into(&mut out_fresh, &source, o2, &mask);
+            prop_assert_eq!(second.ok(), reference.ok());
+            prop_assert!(out_kept == out_fresh, "images differ");
+            let inner = ox >= 4 && oy >= 4 && ox + sw as i32 + 4 <= fw as i32
+                && oy + sh as i32 + 4 <= fh as i32;
+            if first.is_ok_and(|s| s.pixels > 0) && inner {
+                prop_assert_eq!(kept.work.builds, builds, "hierarchy rebuilt");
+            }
+            // Another domain in a box of the same size: rebuilt, and right.
+            let mut other = mask.clone();
+            let (cx, cy) = (sw / 2, sh / 2);
+            other.put_pixel(cx, cy, image::Luma([255 - other.get_pixel(cx, cy).0[0]]));
+            kept.reset();
+            let mut out_kept = frame2.clone();
+            let third = kept.blend_into(&mut out_kept, &source, o2, &other);
+            let mut fresh = PoissonBlender::new(opts, None).unwrap();
+            let mut out_fresh = frame2.clone();
+            let reference = fresh.blend_into(&mut out_fresh, &source, o2, &other);
+            prop_assert_eq!(third.ok(), reference.ok());
+            prop_assert!(out_kept == out_fresh, "images differ (changed domain)");
+            // Warm-started blends after a change of the rows' spans agree
+            // with a cold one to within the rounding.
+            let mut narrow = other.clone();
+            for x in 0..sw {
+                narrow.put_pixel(x, sh / 2, image::Luma([0]));
+            }
+            let mut last = None;
+            for _ in 0..2 {
+                let mut out = frame2.clone();
+                last = Some((kept.blend_into(&mut out, &source, o2, &narrow), out));
+            }
+            let (warm, out_warm) = last.unwrap();
+            let mut out_cold = frame2.clone();
+            let cold = PoissonBlender::new(opts, None)
+                .unwrap()
+                .blend_into(&mut out_cold, &source, o2, &narrow);
+            prop_assert_eq!(warm.is_ok(), cold.is_ok());
+            let worst = out_warm
+                .as_raw()
+                .iter()
+                .zip(out_cold.as_raw())
+                .map(|(&p, &q)| (i16::from(p) - i16::from(q)).abs())
+                .max();
+            prop_assert!(worst <= Some(1), "warm and cold differ by {:?}", worst);
         }
     }
 
