@@ -996,6 +996,9 @@ fn query(
     leaves
 }
 
+/// Patches per parallel task of the indexed search.
+const QUERY_RUN: usize = 8;
+
 /// The indexed search; `seed` is the previous frame's field (or none).
 /// Patches with `skip[p]` get [`PatchMatch::NONE`].
 #[allow(clippy::too_many_arguments)]
@@ -1015,19 +1018,22 @@ pub(crate) fn indexed_search(
     let r = radius as isize;
     out.clear();
     out.resize(grid.len(), PatchMatch::NONE);
-    out.par_chunks_mut(nx)
-        .enumerate()
-        .for_each_init(QueryScratch::default, |scratch, (m, row)| {
+    // Runs of a few patches rather than whole rows: a mouth mask's rows hold
+    // from a handful of patches to sixty, and the last row taken kept one
+    // core waiting.
+    out.par_chunks_mut(QUERY_RUN).enumerate().for_each_init(
+        QueryScratch::default,
+        |scratch, (c, run)| {
             super::kernel::run_fast(
                 #[inline(always)]
                 || {
                     let mut q = [0u8; 108];
-                    for (k, best) in row.iter_mut().enumerate() {
-                        let p = m * nx + k;
+                    for (k, best) in run.iter_mut().enumerate() {
+                        let p = c * QUERY_RUN + k;
                         if skip[p] {
                             continue;
                         }
-                        let (x, y) = (grid.xs[k], grid.ys[m]);
+                        let (x, y) = (grid.xs[p % nx], grid.ys[p / nx]);
                         super::propagation::gather(input, w, x, y, &mut q);
                         if let Some(prev) = seed {
                             let s = prev[p];
@@ -1086,7 +1092,8 @@ pub(crate) fn indexed_search(
                     }
                 },
             )
-        });
+        },
+    );
 }
 
 #[cfg(test)]
