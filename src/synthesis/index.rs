@@ -298,8 +298,9 @@ fn prefetch_cell(
 /// computed from the cell's 2x2 box sums once and across a row of
 /// positions at a time (one 8-lane vector per code dimension). The
 /// arithmetic per patch is the same, in the same order, so the codes are
-/// identical; it is 3-4x cheaper, and building cells is what the filter's
-/// first frames wait for.
+/// identical; the sums are made once per crop and cell instead of 27 per
+/// patch (with the prefetch, the whole index builds in 0.87x the time: the
+/// projection's multiply-adds and the trees are most of what is left).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // a position is a lane of every code dimension
 fn push_cell_codes(
