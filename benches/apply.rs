@@ -71,6 +71,7 @@ fn job(video: PathBuf, teeth: PathBuf, lips: PathBuf, out: PathBuf, preset: Pres
         teeth: Some(teeth),
         reference_frame: None,
         rest_incisal_display: preset.rest_incisal_display(),
+        teeth_anchoring: preset.teeth_anchoring(),
         lips: Some(lips),
         exclude_person: None,
         tongue: None,

@@ -7,6 +7,7 @@ use innermouth::face::{DlibLandmarks, Landmarks, MouthCrop, MouthGeometry};
 use innermouth::raster::warp::{warp_into, Similarity};
 use innermouth::raster::{read_rgb, Point, RgbImage, RgbaImage};
 use innermouth::teeth::accuracy::{measure_frame, segment_frame};
+use innermouth::teeth::place::TeethAnchoring;
 use innermouth::teeth::{build_from_photo, SkullAnchors, TeethDb, TeethPlacer};
 use proptest::prelude::*;
 
@@ -244,4 +245,56 @@ fn synthetic_jaw_openings_are_predicted_within_bounds() {
     // (measured: 2.0-4.9 px over the known opening); the bound holds that.
     assert!(worst_upper < 2.0, "upper edge error {worst_upper:.2} px");
     assert!(worst_opening < 5.5, "opening error {worst_opening:.2} px");
+}
+
+#[test]
+fn photo_anchors_put_the_teeth_where_the_photo_shows_them() {
+    let Some((db, lm)) = photo_db().map(|(d, l)| (d, *l)) else {
+        return;
+    };
+    let g = db.geometry();
+    // The franck photo shows upper teeth only: give it a lower edge.
+    let mut meta = db.meta.clone();
+    assert!(meta.lower_edge.is_none() && meta.photo_nose_chin.is_some());
+    let lower = Point::new(meta.upper_edge.x + 1.0, meta.upper_edge.y + 20.0);
+    meta.lower_edge = Some(lower);
+    // Closed-frame anchors far off: the photo's own vectors replace both.
+    let off = SkullAnchors {
+        nose_to_upper: Point::new(0.0, 100.0),
+        chin_to_lower: Point::new(0.0, -100.0),
+        inter_eye: g.inter_eye,
+    };
+    let a = TeethAnchoring::Photo.anchors(off, &meta, 4.6);
+    // The photo's face, however it lies in the image, gets its own edges.
+    for t in [
+        Similarity::about(Point::new(0.0, 0.0), 0.0, 1.0, Point::new(0.0, 0.0)),
+        Similarity::about(Point::new(300.0, 300.0), 0.2, 1.3, Point::new(-40.0, 25.0)),
+    ] {
+        let face = moved(&lm, &t);
+        let crop = MouthCrop::new(&face, g);
+        let e = a.predict(&face, &crop);
+        let d = |p: Point, q: Point| (p.x - q.x).hypot(p.y - q.y);
+        assert!(
+            d(e.upper, db.meta.upper_edge) < 0.05,
+            "{e:?} vs {:?}",
+            db.meta
+        );
+        assert!(d(e.lower, lower) < 0.05, "{e:?} vs {:?}", db.meta);
+    }
+    // Closed anchoring keeps the closed frames' vectors (and the rest display).
+    let c = TeethAnchoring::Closed.anchors(off, &meta, 4.6);
+    assert_eq!(c.chin_to_lower, off.chin_to_lower);
+    assert!(
+        (c.nose_to_upper.y - (100.0 + 4.6 * g.inter_eye / 110.0)).abs() < 1e-3,
+        "{c:?}"
+    );
+    // Without the photo's landmarks (an older database) or lower teeth,
+    // the closed frames' vectors stay.
+    meta.lower_edge = None;
+    assert_eq!(
+        TeethAnchoring::Photo.anchors(off, &meta, 0.0).chin_to_lower,
+        off.chin_to_lower
+    );
+    meta.photo_nose_chin = None;
+    assert_eq!(TeethAnchoring::Photo.anchors(off, &meta, 0.0), off);
 }

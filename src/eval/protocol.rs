@@ -219,6 +219,9 @@ pub struct EvalJob {
     pub filter_tracker: TrackerConfig,
     /// Teeth shading of the filter methods (as `apply --teeth-shading`).
     pub teeth_shading: Option<crate::pipeline::render::TeethShading>,
+    /// Where the filter methods' teeth anchors come from (as `apply
+    /// --teeth-anchor`).
+    pub teeth_anchoring: crate::teeth::place::TeethAnchoring,
     /// Stops the job between frames when set.
     pub cancel: Option<CancelFlag>,
 }
@@ -871,7 +874,11 @@ fn run_clip(
                 let placer = match (&teeth, anchors) {
                     (Some(db), Some(a)) => Some(TeethPlacer::with_anchors(
                         db,
-                        a.with_rest_display(p.rest_incisal_display()),
+                        match p {
+                            Preset::Paper => p.teeth_anchoring(),
+                            Preset::Improved => job.teeth_anchoring,
+                        }
+                        .anchors(a, &db.meta, p.rest_incisal_display()),
                     )),
                     _ => None,
                 };

@@ -31,6 +31,7 @@ use crate::output::ensure_not_input;
 use crate::raster::RgbImage;
 use crate::synthesis::LipCrops;
 use crate::teeth::place::AnchorSource;
+use crate::teeth::place::TeethAnchoring;
 use crate::teeth::{self, SkullAnchors, TeethDb, TeethPlacer};
 use crate::timing::{self, Format};
 use crate::tongue::TonguePlan;
@@ -54,6 +55,8 @@ pub struct ApplyJob {
     /// Upper teeth shown below the closed lip line, px at the working scale
     /// (see [`teeth::place::REST_INCISAL_DISPLAY`]; 0 is the paper's setting).
     pub rest_incisal_display: f32,
+    /// Where the teeth's skull anchors come from.
+    pub teeth_anchoring: TeethAnchoring,
     /// The lip database (None: no re-synthesis).
     pub lips: Option<PathBuf>,
     /// Use only lip entries of other people than this one.
@@ -347,7 +350,9 @@ fn run_with(
         Some(db) => {
             let (anchors, lms) = teeth_anchors(job, db, &mut tracker, &mut report.notes)?;
             tracked = lms;
-            let anchors = anchors.with_rest_display(job.rest_incisal_display);
+            let anchors = job
+                .teeth_anchoring
+                .anchors(anchors, &db.meta, job.rest_incisal_display);
             Some(TeethPlacer::with_anchors(db, anchors))
         }
         None => None,

@@ -32,6 +32,20 @@ pub const SYNTHESIS_OF_BLEND: f32 = 0.8;
 /// crop.
 pub const PREBUILT_MOUTH: (f32, f32) = (0.3, 0.28);
 
+/// The default's teeth anchoring: as measured in the teeth photo.
+///
+/// Measured with `innermouth eval` (40 frames of each HDTF and
+/// video-retalking clip, the stand-in photo from each clip's later frames):
+/// mean inner-mouth PSNR 15.99 dB against 15.80 with the closed frames'
+/// lip line, temporal error 31.7 against 32.3, sharpness ratio 0.47 against
+/// 0.37. Not every clip gains (hdtf_wda_menendez loses 1.6 dB, markey and
+/// vr_face1 0.6-0.8: where the photo's head is pitched unlike the clip's,
+/// the nose-to-teeth distance is off); on the demo's animation of the teeth
+/// photo itself the teeth then sit exactly where the photo has them, where
+/// the lip line put them half behind the upper lip.
+pub const DEFAULT_TEETH_ANCHORING: crate::teeth::place::TeethAnchoring =
+    crate::teeth::place::TeethAnchoring::Photo;
+
 /// The blend ellipse's half-axes relative to the outer lip's half-extent.
 pub const ELLIPSE_SCALE: f32 = 1.35;
 
@@ -46,7 +60,8 @@ pub enum Preset {
     /// The improved default: minimum-error seams, the temporal term,
     /// boundary smoothing, a re-synthesised ellipse inside the blend one
     /// (so the Poisson boundary lies in the frame's own pixels) and the
-    /// upper incisors' rest display.
+    /// teeth anchored as the teeth photo shows them (the upper incisors'
+    /// rest display where the photo lacks a row).
     #[default]
     Improved,
 }
@@ -95,6 +110,15 @@ impl Preset {
                 teeth_shading: None,
                 ..RenderConfig::default()
             },
+        }
+    }
+
+    /// Where its teeth's skull anchors come from.
+    #[must_use]
+    pub fn teeth_anchoring(self) -> crate::teeth::place::TeethAnchoring {
+        match self {
+            Preset::Paper => crate::teeth::place::TeethAnchoring::Closed,
+            Preset::Improved => DEFAULT_TEETH_ANCHORING,
         }
     }
 

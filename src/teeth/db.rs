@@ -120,6 +120,12 @@ pub struct TeethDbMeta {
     /// a database written before it was recorded).
     #[serde(default)]
     pub photo_opening: f32,
+    /// The photo's nose tip and chin landmarks in the
+    /// crop: with the two edges they give the photo's own skull anchors
+    /// ([`crate::teeth::SkullAnchors::from_photo`]). `None` for a database
+    /// written before they were recorded.
+    #[serde(default)]
+    pub photo_nose_chin: Option<(Point, Point)>,
     /// Where the database came from (the photo's file name).
     pub source: String,
 }
@@ -444,6 +450,10 @@ impl TeethDb {
                 resample_factor: factor,
                 photo_opening: lmc.inner_opening() * crate::face::mouth::WORKING_INTER_EYE
                     / config.geometry.inter_eye,
+                photo_nose_chin: Some((
+                    lmc.get(crate::face::idx::NOSE_TIP),
+                    lmc.get(crate::face::idx::CHIN),
+                )),
                 source: source.to_string(),
             },
             images,

@@ -172,6 +172,24 @@ impl SkullAnchors {
         }
     }
 
+    /// The anchors with the vectors measured in the teeth photo itself
+    /// where it has them: nose tip -> upper edge always, chin -> lower edge
+    /// when the photo shows lower teeth (else this one's is kept). `self`
+    /// unchanged for a database that did not record the photo's landmarks.
+    #[must_use]
+    pub fn with_photo(mut self, meta: &super::db::TeethDbMeta) -> Self {
+        let Some((nose, chin)) = meta.photo_nose_chin else {
+            return self;
+        };
+        let k = self.inter_eye / meta.inter_eye;
+        let scaled = |p: Point| Point::new(p.x * k, p.y * k);
+        self.nose_to_upper = scaled(sub(meta.upper_edge, nose));
+        if let Some(lower) = meta.lower_edge {
+            self.chin_to_lower = scaled(sub(lower, chin));
+        }
+        self
+    }
+
     /// The anchors with the upper teeth's edge `px` lower than measured
     /// (see [`REST_INCISAL_DISPLAY`]), scaled from the working scale to the
     /// anchors' geometry.
@@ -237,6 +255,60 @@ pub fn closed_frames(openings: &[Option<f32>], tolerance: f32) -> Vec<usize> {
         .enumerate()
         .filter_map(|(f, o)| o.filter(|&o| o <= min + tolerance).map(|_| f))
         .collect()
+}
+
+/// Where the teeth's skull anchors come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TeethAnchoring {
+    /// The paper's: the lip boundary of the clip's closed-mouth frames is
+    /// taken as both teeth edges (plus the preset's rest display of the
+    /// upper incisors).
+    #[default]
+    Closed,
+    /// The teeth photo's own: nose tip -> upper edge and chin -> lower
+    /// edge as measured in the photo ([`SkullAnchors::with_photo`]); the
+    /// closed frames for what the photo lacks (a database without its
+    /// landmarks, a photo without lower teeth).
+    Photo,
+}
+
+impl TeethAnchoring {
+    /// Every choice with its name.
+    pub const ALL: [(&'static str, TeethAnchoring); 2] = [
+        ("closed", TeethAnchoring::Closed),
+        ("photo", TeethAnchoring::Photo),
+    ];
+
+    /// The choice called `name` (`closed` or `photo`).
+    pub fn from_name(name: &str) -> Result<Self> {
+        Self::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, a)| *a)
+            .ok_or_else(|| Error::Invalid {
+                what: "teeth anchoring",
+                value: name.to_string(),
+                expected: "closed or photo".into(),
+            })
+    }
+
+    /// The anchors of a clip whose closed frames gave `closed`, for the
+    /// teeth database `meta`, with the upper incisors shown `rest_display`
+    /// px (working scale) below the closed lip line where the closed frames
+    /// set them.
+    #[must_use]
+    pub fn anchors(
+        self,
+        closed: SkullAnchors,
+        meta: &super::db::TeethDbMeta,
+        rest_display: f32,
+    ) -> SkullAnchors {
+        let a = closed.with_rest_display(rest_display);
+        match self {
+            TeethAnchoring::Closed => a,
+            TeethAnchoring::Photo => a.with_photo(meta),
+        }
+    }
 }
 
 /// One frame's placement.

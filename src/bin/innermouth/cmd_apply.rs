@@ -71,6 +71,12 @@ pub struct ApplyArgs {
     /// teeth and blend region, a little lag.
     #[arg(long)]
     pub smooth: bool,
+    /// Where the teeth's skull anchors come from: `closed` (the lip line of
+    /// the clip's closed-mouth frames, the paper's) or `photo` (nose -> upper
+    /// teeth and chin -> lower teeth as measured in the teeth photo)
+    /// [default: the preset's]
+    #[arg(long, value_name = "closed|photo")]
+    pub teeth_anchor: Option<String>,
     /// Darken the teeth in narrow openings (by (opening / photo opening)^0.5,
     /// at least 0.85): for a teeth photo much brighter than the footage.
     #[arg(long)]
@@ -82,6 +88,8 @@ pub struct ApplyArgs {
     #[arg(long, short)]
     pub quiet: bool,
 }
+
+use innermouth::teeth::place::TeethAnchoring;
 
 pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
     let preset = Preset::from_name(&a.preset)?;
@@ -101,6 +109,10 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         teeth: a.teeth,
         reference_frame: a.reference_frame,
         rest_incisal_display: preset.rest_incisal_display(),
+        teeth_anchoring: match &a.teeth_anchor {
+            Some(n) => TeethAnchoring::from_name(n)?,
+            None => preset.teeth_anchoring(),
+        },
         lips: a.lips,
         exclude_person: a.exclude_person,
         tongue: a.tongue,

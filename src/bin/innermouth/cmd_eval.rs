@@ -50,6 +50,12 @@ pub struct EvalArgs {
     /// Smooth the filter's landmarks over time (One-Euro), as `apply --smooth`.
     #[arg(long)]
     pub smooth: bool,
+    /// Where the teeth's skull anchors come from: `closed` (the lip line of
+    /// the clip's closed-mouth frames, the paper's) or `photo` (nose -> upper
+    /// teeth and chin -> lower teeth as measured in the teeth photo)
+    /// [default: the preset's]
+    #[arg(long, value_name = "closed|photo")]
+    pub teeth_anchor: Option<String>,
     /// Darken the filter's teeth in narrow openings, as `apply --teeth-shading`.
     #[arg(long)]
     pub teeth_shading: bool,
@@ -114,6 +120,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         teeth_shading: a
             .teeth_shading
             .then(innermouth::pipeline::render::TeethShading::default),
+        teeth_anchoring: match &a.teeth_anchor {
+            Some(n) => innermouth::teeth::place::TeethAnchoring::from_name(n)?,
+            None => innermouth::pipeline::render::DEFAULT_TEETH_ANCHORING,
+        },
         cancel: Some(crate::cancel::flag()),
     };
     let started = std::time::Instant::now();
