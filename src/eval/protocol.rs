@@ -867,6 +867,11 @@ fn run_clip(
     let anchors = teeth
         .as_ref()
         .and_then(|db| anchors(&sc.lms, db, &mut notes));
+    if let (Some(db), Some(_)) = (&teeth, anchors) {
+        if job.methods.contains(&Method::Default) || job.methods.contains(&Method::Composite) {
+            notes.extend(job.teeth_anchoring.describe(&db.meta).map(String::from));
+        }
+    }
     let mut filters: Vec<Option<FilterMethod<'_>>> = Vec::new();
     for m in &job.methods {
         filters.push(match m.preset() {

@@ -353,6 +353,9 @@ fn run_with(
             let anchors = job
                 .teeth_anchoring
                 .anchors(anchors, &db.meta, job.rest_incisal_display);
+            report
+                .notes
+                .extend(job.teeth_anchoring.describe(&db.meta).map(String::from));
             Some(TeethPlacer::with_anchors(db, anchors))
         }
         None => None,

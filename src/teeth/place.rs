@@ -292,6 +292,22 @@ impl TeethAnchoring {
             })
     }
 
+    /// What [`TeethAnchoring::anchors`] takes from where, for the user
+    /// (None: only the closed frames).
+    #[must_use]
+    pub fn describe(self, meta: &super::db::TeethDbMeta) -> Option<&'static str> {
+        match (self, meta.photo_nose_chin, meta.lower_edge) {
+            (TeethAnchoring::Closed, ..) | (_, None, _) => None,
+            (TeethAnchoring::Photo, Some(_), Some(_)) => {
+                Some("both teeth rows placed as the teeth photo shows them")
+            }
+            (TeethAnchoring::Photo, Some(_), None) => Some(
+                "upper teeth placed as the teeth photo shows them (lower teeth from the \
+                 closed-mouth frames: the photo shows none)",
+            ),
+        }
+    }
+
     /// The anchors of a clip whose closed frames gave `closed`, for the
     /// teeth database `meta`, with the upper incisors shown `rest_display`
     /// px (working scale) below the closed lip line where the closed frames
