@@ -359,3 +359,56 @@ fn painted_lower_teeth_become_a_lower_layer_that_moves_with_the_opening() {
         .count();
     assert_eq!(below, 0);
 }
+
+/// hdtf_rd_radio34's frame 89 shows upper teeth, a lit tongue and lower
+/// teeth in front of it. The tongue is redder than the lips' Otsu split
+/// expects of lips, so it used to become "lower teeth"; it must not.
+#[test]
+fn a_lit_tongue_is_not_taken_for_lower_teeth() {
+    let Some(mut f) = faces() else { return };
+    let Some(clip) = common::shared("data/talking/hdtf_rd_radio34.mp4") else {
+        return;
+    };
+    let mut src = innermouth::video::open(&clip, innermouth::video::FrameRate::new(25, 1)).unwrap();
+    let mut img = RgbImage::new(1, 1);
+    for _ in 0..=89 {
+        assert!(
+            src.read_frame(&mut img).unwrap(),
+            "{} is too short",
+            clip.display()
+        );
+    }
+    let lm = f.faces(&img)[0].landmarks;
+    let (db, report) =
+        TeethDb::build(&img, &lm, &TeethDbConfig::default(), "radio34 frame 89").unwrap();
+    let lab = innermouth::teeth::lab::LabConverter::default();
+    let mean_a = |layer: &innermouth::raster::RgbaImage| {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for (p, q) in layer.pixels().zip(db.source_crop.pixels()) {
+            if p.0[3] >= 128 {
+                sum += lab.lab(q.0)[1];
+                n += 1;
+            }
+        }
+        (sum / n.max(1) as f32, n)
+    };
+    // The layers at the photo's own opening lie over the source crop.
+    let own = db.nearest(
+        db.meta
+            .lower_edge
+            .map_or(0.0, |l| l.y - db.meta.upper_edge.y),
+    );
+    let (upper_a, upper_n) = mean_a(&db.images[own].upper);
+    let (lower_a, lower_n) = mean_a(&db.images[own].lower);
+    assert!(upper_n > 100, "{report:?}");
+    // Enamel's a* stays low; the tongue's is about 21.
+    assert!(
+        upper_a < 12.0,
+        "upper teeth a* {upper_a:.1} over {upper_n} px"
+    );
+    assert!(
+        lower_a < 14.0,
+        "lower teeth a* {lower_a:.1} over {lower_n} px: the tongue?"
+    );
+    assert!(report.lower_area < 400, "{report:?}");
+}

@@ -38,6 +38,11 @@
 //! regions darker than [`CAVITY_REL_L`] of the opening's bright end are
 //! cavity. Red regions lying mostly inside the polygon (not on its rim)
 //! and below the opening's centre are tongue, other red regions gums/lips.
+//! A lit tongue can fall below that split (it is paler than lipstick): when
+//! the enamel candidates hold a group redder by [`TONGUE_A_GAP`] and darker
+//! by [`TONGUE_L_GAP`] than the rest (a size-weighted Otsu split of their
+//! `a*`), its regions that lie where a tongue lies (inside, below the
+//! centre) are tongue.
 //!
 //! # Upper and lower teeth
 //!
@@ -437,6 +442,48 @@ fn cluster(
     (id, count as usize)
 }
 
+/// Smallest `a*` gap between the means of the redder and the whiter part
+/// of the enamel candidates for the redder part to be a tongue (a lit
+/// tongue's `a*` can fall below the lips' Otsu split): enamel spans a few
+/// units (white front teeth to shaded side teeth), a tongue sits 10-15 above.
+pub const TONGUE_A_GAP: f32 = 8.0;
+
+/// Smallest `L*` by which that redder part must be darker than the whiter
+/// one: a tongue is darker than enamel, while teeth tinted by the lips'
+/// reflection are not.
+pub const TONGUE_L_GAP: f32 = 8.0;
+
+/// The largest `a*` of enamel when the enamel candidates (regions' mean
+/// `a*`, mean `L*`, size) hold a redder, darker group (a tongue the lips'
+/// Otsu split let through): the size-weighted Otsu split of their `a*`,
+/// taken only when the two groups lie [`TONGUE_A_GAP`] apart in `a*` and
+/// the redder one [`TONGUE_L_GAP`] darker. `None`: one group.
+fn tongue_split(candidates: &[(f32, f32, usize)]) -> Option<f32> {
+    let mut c = candidates.to_vec();
+    c.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let total: f64 = c.iter().map(|x| x.2 as f64).sum();
+    let (mut best, mut best_var) = (None, 0.0);
+    let (mut w0, mut sa0, mut sl0) = (0.0f64, 0.0f64, 0.0f64);
+    let sa: f64 = c.iter().map(|x| x.0 as f64 * x.2 as f64).sum();
+    let sl: f64 = c.iter().map(|x| x.1 as f64 * x.2 as f64).sum();
+    for k in 0..c.len().saturating_sub(1) {
+        let n = c[k].2 as f64;
+        w0 += n;
+        sa0 += c[k].0 as f64 * n;
+        sl0 += c[k].1 as f64 * n;
+        let w1 = total - w0;
+        let (m0, m1) = (sa0 / w0, (sa - sa0) / w1);
+        let var = w0 * w1 * (m1 - m0) * (m1 - m0);
+        if var > best_var {
+            best_var = var;
+            let (l0, l1) = (sl0 / w0, (sl - sl0) / w1);
+            best = Some((c[k].0, m1 - m0, l0 - l1));
+        }
+    }
+    let (split, gap_a, gap_l) = best?;
+    (gap_a >= f64::from(TONGUE_A_GAP) && gap_l >= f64::from(TONGUE_L_GAP)).then_some(split)
+}
+
 /// Otsu's threshold of `values` over `[lo, hi)` in `bins` bins.
 fn otsu(values: &[f32], lo: f32, hi: f32, bins: usize) -> Option<f32> {
     if values.len() < 2 {
@@ -675,16 +722,28 @@ pub fn segment_mouth(
         .min(lip_a_med - 4.0);
 
     let open_centre_y = open_y / open_n.max(1) as f32;
+    // Mostly inside the polygon (not on its rim) and below the opening's
+    // centre: where a tongue lies.
+    let tongue_like = |r: usize| {
+        (rim[r] as f32) < 0.4 * size[r] as f32 && sum_y[r] / size[r].max(1) as f32 > open_centre_y
+    };
+    let enamel = |r: usize| {
+        let [l, a, _b] = mean[r];
+        l >= cavity_l && a < a_split && l >= lip_l_med - 5.0
+    };
+    let candidates: Vec<(f32, f32, usize)> = (0..regions)
+        .filter(|&r| enamel(r))
+        .map(|r| (mean[r][1], mean[r][0], size[r]))
+        .collect();
+    let enamel_a_max = tongue_split(&candidates).unwrap_or(f32::INFINITY);
     let region_class: Vec<MouthClass> = (0..regions)
         .map(|r| {
             let [l, a, _b] = mean[r];
             if l < cavity_l {
                 MouthClass::Cavity
-            } else if a < a_split && l >= lip_l_med - 5.0 {
+            } else if enamel(r) && !(a > enamel_a_max && tongue_like(r)) {
                 MouthClass::Teeth
-            } else if (rim[r] as f32) < 0.4 * size[r] as f32
-                && sum_y[r] / size[r].max(1) as f32 > open_centre_y
-            {
+            } else if tongue_like(r) {
                 MouthClass::Tongue
             } else {
                 MouthClass::GumsLips
@@ -809,6 +868,34 @@ mod tests {
             let slow = mean_shift_reference(&lab, w, h, &inside, hs, hr, 10);
             prop_assert_eq!(fast, slow);
         }
+    }
+
+    #[test]
+    fn a_redder_darker_group_of_enamel_candidates_is_split_off() {
+        // The radio34 frame's regions: enamel (a* 1-12, L 60-93) and a lit
+        // tongue (a* 21, L 52) that the lips' split let through.
+        let teeth = [
+            (1.4, 71.2, 22),
+            (2.9, 87.0, 44),
+            (11.2, 60.7, 29),
+            (7.3, 82.9, 51),
+        ];
+        let mut c: Vec<(f32, f32, usize)> = teeth.to_vec();
+        c.push((21.3, 51.6, 452));
+        let split = tongue_split(&c).expect("a tongue");
+        assert!((11.2..21.3).contains(&split), "{split}");
+        // Enamel alone: no split.
+        assert_eq!(tongue_split(&teeth), None);
+        // Redder but as light (teeth tinted by the lips): no split.
+        let mut tinted = teeth.to_vec();
+        tinted.push((21.3, 80.0, 100));
+        assert_eq!(tongue_split(&tinted), None);
+        // Darker but hardly redder (shaded side teeth): no split.
+        let mut shaded = teeth.to_vec();
+        shaded.push((10.0, 50.0, 100));
+        assert_eq!(tongue_split(&shaded), None);
+        assert_eq!(tongue_split(&[]), None);
+        assert_eq!(tongue_split(&[(3.0, 80.0, 10)]), None);
     }
 
     #[test]
