@@ -35,14 +35,16 @@ pub const PREBUILT_MOUTH: (f32, f32) = (0.3, 0.28);
 /// The default's teeth anchoring: as measured in the teeth photo.
 ///
 /// Measured with `innermouth eval` (40 frames of each HDTF and
-/// video-retalking clip, the stand-in photo from each clip's later frames):
-/// mean inner-mouth PSNR 15.99 dB against 15.80 with the closed frames'
-/// lip line, temporal error 31.7 against 32.3, sharpness ratio 0.47 against
-/// 0.37. Not every clip gains (hdtf_wda_menendez loses 1.6 dB, markey and
-/// vr_face1 0.6-0.8: where the photo's head is pitched unlike the clip's,
-/// the nose-to-teeth distance is off); on the demo's animation of the teeth
-/// photo itself the teeth then sit exactly where the photo has them, where
-/// the lip line put them half behind the upper lip.
+/// video-retalking clip, the stand-in photo from each clip's later frames,
+/// with the tongue split of the teeth segmentation): mean inner-mouth PSNR
+/// 15.93 dB against 15.85 with the closed frames' lip line, the same
+/// temporal error (32.1), sharpness ratio 0.48 against 0.37. Per clip it is
+/// mixed (vr_face5 +1.7 dB, radio2 +0.5; menendez -1.6, vr_face1 -0.8:
+/// where the photo's head is pitched unlike the clip's, the nose-to-teeth
+/// distance is off; a half-way mix of the two anchorings scored below both,
+/// 15.77 dB). On the demo's animation of the teeth photo itself the teeth
+/// then sit exactly where the photo has them, where the lip line put them
+/// half behind the upper lip.
 pub const DEFAULT_TEETH_ANCHORING: crate::teeth::place::TeethAnchoring =
     crate::teeth::place::TeethAnchoring::Photo;
 
