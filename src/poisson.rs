@@ -1275,7 +1275,10 @@ struct Restrict<'a> {
 impl Rows<1> for Restrict<'_> {
     #[inline(always)]
     fn row(&self, jc: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
-        with_row_buffer(self.f.stride() + 1, |t| self.channels(jc, t, o));
+        let n = self.f.stride() + 1;
+        let mut t = take_row_buffer(n);
+        self.channels(jc, &mut t[..n], o);
+        return_row_buffer(t);
         [0.0; CH]
     }
 }
@@ -1369,9 +1372,10 @@ impl Rows<1> for ProlongAdd<'_> {
         // of coarse columns I0..I1 (the added cells are off the domain).
         let (p0, p1) = (lo & !1, (lo + m + 1).min(self.f.nx));
         let (i0, i1) = (p0 / 2, p1.div_ceil(2));
-        with_row_buffer(self.c.stride() + 2 * (i1 - i0), |t| {
-            self.channels(j, (p0, p1), (i0, i1), t, o);
-        });
+        let n = self.c.stride() + 2 * (i1 - i0);
+        let mut t = take_row_buffer(n);
+        self.channels(j, (p0, p1), (i0, i1), &mut t[..n], o);
+        return_row_buffer(t);
         [0.0; CH]
     }
 }
@@ -1426,23 +1430,28 @@ impl ProlongAdd<'_> {
 }
 
 thread_local! {
-    /// Per thread, the row buffer of [`with_row_buffer`].
-    static ROW_BUFFER: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Per thread, the row buffer of [`take_row_buffer`].
+    static ROW_BUFFER: std::cell::Cell<Vec<f32>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
-/// Runs `f` with a buffer of `n` values (contents unspecified), kept per
-/// thread: a pass's row kernels would otherwise allocate one per row.
+/// This thread's row buffer, at least `n` values long (contents
+/// unspecified); hand it back with [`return_row_buffer`]. Kept per thread:
+/// a pass's row kernels would otherwise allocate one per row. (Not a
+/// closure-taking helper: the closure was kept out of line, compiled
+/// without the row loop's target features.)
 #[inline(always)]
-fn with_row_buffer<T>(n: usize, f: impl FnOnce(&mut [f32]) -> T) -> T {
-    ROW_BUFFER.with(|cell| match cell.try_borrow_mut() {
-        Ok(mut v) => {
-            if v.len() < n {
-                v.resize(n, 0.0);
-            }
-            f(&mut v[..n])
-        }
-        Err(_) => f(&mut vec![0.0; n]),
-    })
+fn take_row_buffer(n: usize) -> Vec<f32> {
+    let mut v = ROW_BUFFER.take();
+    if v.len() < n {
+        v.resize(n, 0.0);
+    }
+    v
+}
+
+/// See [`take_row_buffer`].
+#[inline(always)]
+fn return_row_buffer(v: Vec<f32>) {
+    ROW_BUFFER.set(v);
 }
 
 /// `sum a[i] * b[i]` of one row (eight f32 lanes), in f64.
