@@ -739,6 +739,21 @@ struct VWork {
     cleared: Vec<(usize, Vec<(usize, usize)>)>,
 }
 
+/// Sizes `v` for an `nx x ny` box in operator layout (a one-cell margin
+/// all round) and sets its margin cells to the default value; the box's
+/// cells are left as they are, for the caller to write every one.
+fn zero_margins_of<T: Copy + Default>(v: &mut Vec<T>, nx: usize, ny: usize) {
+    let (s, z) = (nx + 2, T::default());
+    let n = s * (ny + 2);
+    v.resize(n, z);
+    v[..s].iter_mut().for_each(|x| *x = z);
+    v[n - s..].iter_mut().for_each(|x| *x = z);
+    for r in 1..=ny {
+        v[r * s] = z;
+        v[r * s + s - 1] = z;
+    }
+}
+
 fn zeroed(v: &mut Vec<f32>, n: usize) {
     v.clear();
     v.resize(n, 0.0);
@@ -1245,9 +1260,19 @@ impl Rows<0> for TrueResidual<'_> {
                 f64::from(a[k]) * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb))
             };
             let whole = m / 4 * 4;
+            // Per group, fixed-size arrays (one bounds check each, not one
+            // per value, which kept the loop scalar).
+            let quad = |v: &[f32], k0: usize| -> [f64; 4] {
+                let q: &[f32; 4] = v[k0..k0 + 4].try_into().expect("four values");
+                q.map(f64::from)
+            };
             for k0 in (0..whole).step_by(4) {
+                let (xc, xl, xr) = (quad(xc, k0), quad(xl, k0), quad(xr, k0));
+                let (xu, xd, f) = (quad(xu, k0), quad(xd, k0), quad(f, k0));
+                let (d, a) = (quad(d, k0), quad(a, k0));
                 for l in 0..4 {
-                    let r = res(k0 + l);
+                    let nb = xl[l] + xr[l] + xu[l] + xd[l];
+                    let r = a[l] * (f[l] - (d[l] * xc[l] - nb));
                     acc[l] += r * r;
                 }
             }
@@ -1880,22 +1905,28 @@ impl PoissonBlender {
         let (nx, ny) = ((bx1 - bx + 1) as usize, (by1 - by + 1) as usize);
         let natural: Sides = [bx == 0, bx1 == fw - 1, by == 0, by1 == fh - 1];
 
-        // 2. The fine grid, the frame t and the source s on the box (s = 0
-        //    and `in_src` false outside the source).
-        let n = (nx + 2) * (ny + 2);
+        // 2. The fine grid, the source s on the box (s = 0 and `in_src`
+        //    false outside the source) and, for mixed gradients, the frame t
+        //    (otherwise the frame is read where needed, on the boundary).
+        //    Every box cell is written below, the margins here.
+        let mixed = self.opts.mixed_gradients;
         let at = |i: usize, j: usize| (j + 1) * (nx + 2) + i + 1;
         let mut act = std::mem::take(&mut self.work.act);
-        zeroed(&mut act, n);
         let (mut t, mut s) = (
             std::mem::take(&mut self.work.frame_t),
             std::mem::take(&mut self.work.source_s),
         );
-        for v in t.iter_mut().chain(s.iter_mut()) {
-            zeroed(v, n);
-        }
         let mut in_src = std::mem::take(&mut self.work.in_src);
-        in_src.clear();
-        in_src.resize(n, false);
+        zero_margins_of(&mut act, nx, ny);
+        zero_margins_of(&mut in_src, nx, ny);
+        for v in &mut s {
+            zero_margins_of(v, nx, ny);
+        }
+        if mixed {
+            for v in &mut t {
+                zero_margins_of(v, nx, ny);
+            }
+        }
         let (fraw, sraw) = (frame.as_raw(), source.as_raw());
         // Box columns that lie inside the source: i in ilo..ihi.
         let ilo = (ox - bx).clamp(0, nx as i64) as usize;
@@ -1904,30 +1935,48 @@ impl PoissonBlender {
             let y = by + j as i64;
             let my = y - oy;
             let a0 = at(0, j);
-            let frow = &fraw[((y * fw + bx) * 3) as usize..((y * fw + bx) as usize + nx) * 3];
-            {
+            if mixed {
+                let frow = &fraw[((y * fw + bx) * 3) as usize..((y * fw + bx) as usize + nx) * 3];
                 let [t0, t1, t2] = t.each_mut().map(|v| &mut v[a0..a0 + nx]);
                 for (((px, v0), v1), v2) in frow.chunks_exact(3).zip(t0).zip(t1).zip(t2) {
                     (*v0, *v1, *v2) = (px[0].into(), px[1].into(), px[2].into());
                 }
             }
-            if my < 0 || my >= sh || ilo >= ihi {
+            // Off the source: s = 0, not in the source nor the domain.
+            let (i0, i1) = if my < 0 || my >= sh || ilo >= ihi {
+                (nx, nx)
+            } else {
+                (ilo, ihi)
+            };
+            for range in [a0..a0 + i0, a0 + i1.max(i0)..a0 + nx] {
+                act[range.clone()].iter_mut().for_each(|v| *v = 0.0);
+                in_src[range.clone()].iter_mut().for_each(|v| *v = false);
+                for v in &mut s {
+                    v[range.clone()].iter_mut().for_each(|v| *v = 0.0);
+                }
+            }
+            if i0 >= i1 {
                 continue;
             }
             let mx0 = (bx + ilo as i64 - ox) as usize;
             let srow = &sraw[(my as usize * sw as usize + mx0) * 3..][..(ihi - ilo) * 3];
             let mrow = &mraw[my as usize * sw as usize + mx0..][..ihi - ilo];
+            let (ar, ir) = (
+                &mut act[a0 + ilo..a0 + ihi],
+                &mut in_src[a0 + ilo..a0 + ihi],
+            );
+            let [s0, s1, s2] = s.each_mut().map(|v| &mut v[a0 + ilo..a0 + ihi]);
             for (k, (px, &m)) in srow.chunks_exact(3).zip(mrow).enumerate() {
-                let a = a0 + ilo + k;
-                for c in 0..3 {
-                    s[c][a] = f32::from(px[c]);
-                }
-                in_src[a] = true;
-                if m >= MASK_INSIDE {
-                    act[a] = 1.0;
-                }
+                (s0[k], s1[k], s2[k]) = (px[0].into(), px[1].into(), px[2].into());
+                ir[k] = true;
+                ar[k] = if m >= MASK_INSIDE { 1.0 } else { 0.0 };
             }
         }
+        // The frame's channel c at box cell a (operator index).
+        let frame_at = |a: usize, c: usize| -> f32 {
+            let (j, i) = ((a / (nx + 2)) as i64 - 1, (a % (nx + 2)) as i64 - 1);
+            f32::from(fraw[(((by + j) * fw + bx + i) * 3) as usize + c])
+        };
         // 3. The hierarchy (the last one when the domain repeats) and the
         //    boundary: cells off the domain next to it, and their offset t - s
         //    (smoothed over time).
@@ -1944,7 +1993,7 @@ impl PoissonBlender {
         let st = fine.stride();
         let mut offset: Vec<[f32; 3]> = ring
             .iter()
-            .map(|&a| [0, 1, 2].map(|c| t[c][a] - s[c][a]))
+            .map(|&a| [0, 1, 2].map(|c| frame_at(a, c) - s[c][a]))
             .collect();
         if let Some(sm) = self.smoothing {
             self.smooth_offsets(
@@ -1975,7 +2024,6 @@ impl PoissonBlender {
         // 4. Right-hand sides, start and solve, the three channels at once.
         let g = fine;
         let (vr, vn) = (g.vrow(), g.vlen());
-        let mixed = self.opts.mixed_gradients;
         let (tol, max_it) = (self.opts.tolerance, self.opts.max_iterations);
         let prev = self
             .previous
@@ -2006,7 +2054,7 @@ impl PoissonBlender {
                         w.b[v0 + c * st] += if in_src[q] {
                             offset[k][c]
                         } else {
-                            t[c][p] - s[c][p]
+                            frame_at(p, c) - s[c][p]
                         };
                     }
                 }
@@ -2116,25 +2164,22 @@ impl PoissonBlender {
         }
         // 5. f = s + h into the frame.
         let fraw: &mut [u8] = frame;
-        let mut vals = [Vec::new(), Vec::new(), Vec::new()];
         for j in 0..ny {
             let y = by + j as i64;
             let (lo, m) = g.span(j);
             let a0 = g.at(lo, j);
-            for c in 0..3 {
-                // Round half up; the cast saturates at 0 and 255.
-                let (sc, h) = (
-                    &s[c][a0..a0 + m],
-                    &self.work.h[(j + 1) * vr + c * st + 1 + lo..],
-                );
-                vals[c].clear();
-                vals[c].extend(sc.iter().zip(h).map(|(&sv, &hv)| (sv + hv + 0.5) as u8));
-            }
+            let hb = (j + 1) * vr + 1 + lo;
+            let [h0, h1, h2] = [0, 1, 2].map(|c| &self.work.h[hb + c * st..][..m]);
+            let [s0, s1, s2] = [0, 1, 2].map(|c| &s[c][a0..a0 + m]);
+            let act = &g.act[a0..a0 + m];
             let fp = ((y * fw + bx + lo as i64) * 3) as usize;
-            let px = fraw[fp..fp + 3 * m].chunks_exact_mut(3);
-            for (k, (px, &av)) in px.zip(&g.act[a0..a0 + m]).enumerate() {
-                if av != 0.0 {
-                    px.copy_from_slice(&[vals[0][k], vals[1][k], vals[2][k]]);
+            let px = &mut fraw[fp..fp + 3 * m];
+            for k in 0..m {
+                if act[k] != 0.0 {
+                    // Round half up; the cast saturates at 0 and 255.
+                    px[3 * k] = (s0[k] + h0[k] + 0.5) as u8;
+                    px[3 * k + 1] = (s1[k] + h1[k] + 0.5) as u8;
+                    px[3 * k + 2] = (s2[k] + h2[k] + 0.5) as u8;
                 }
             }
         }
