@@ -542,10 +542,11 @@ impl Grid {
         );
     }
 
-    /// One damped-Jacobi sweep: out = x + omega D^-1 (b - A x); returns
-    /// `b . out` per channel (used by the conjugate gradients after the
-    /// last sweep).
-    fn jacobi(
+    /// Two damped-Jacobi sweeps, each `x + omega D^-1 (b - A x)`, in one
+    /// pass (the first sweep's rows kept only while the second needs them);
+    /// returns `b . out` per channel (used by the conjugate gradients after
+    /// the last sweep).
+    fn two_jacobi(
         &self,
         par: bool,
         on: [bool; CH],
@@ -556,7 +557,7 @@ impl Grid {
         self.for_rows(
             par,
             [out],
-            &Jacobi {
+            &TwoJacobi {
                 g: self,
                 x,
                 rhs,
@@ -944,12 +945,11 @@ impl Multigrid {
             }
             let rhs: &[f32] = if k == 0 { r } else { &w.b[k] };
             g.band_sweeps(on, &mut w.x[k], rhs, false);
-            for sweep in 0..SMOOTH_SWEEPS {
-                let rz = g.jacobi(p, on, &w.x[k], rhs, &mut w.t[k]);
-                std::mem::swap(&mut w.x[k], &mut w.t[k]);
-                if k == 0 && sweep + 1 == SMOOTH_SWEEPS {
-                    rz_fine = rz;
-                }
+            // The two sweeps after, in one pass.
+            let rz = g.two_jacobi(p, on, &w.x[k], rhs, &mut w.t[k]);
+            std::mem::swap(&mut w.x[k], &mut w.t[k]);
+            if k == 0 {
+                rz_fine = rz;
             }
         }
         std::mem::swap(z, &mut w.x[0]);
@@ -962,6 +962,23 @@ impl Multigrid {
 /// per-channel contribution to the pass's sums.
 trait Rows<const K: usize>: Sync {
     fn row(&self, j: usize, out: [&mut [f32]; K]) -> PerChannel;
+
+    /// Rows `j0..j1`, `o` holding those rows of the outputs (`vr` values
+    /// each); the row sums added in row order. By default row by row; a
+    /// kernel that keeps values from one row to the next overrides it.
+    #[inline(always)]
+    fn rows(&self, j0: usize, j1: usize, vr: usize, mut o: [&mut [f32]; K]) -> PerChannel {
+        let mut acc = [0.0; CH];
+        for j in j0..j1 {
+            let r = j - j0;
+            let row = o.each_mut().map(|v| &mut v[r * vr..(r + 1) * vr]);
+            let v = self.row(j, row);
+            for c in 0..CH {
+                acc[c] += v[c];
+            }
+        }
+        acc
+    }
 }
 
 /// Rows `j0..j1` of a pass, `o` holding those rows of the outputs. The row
@@ -1004,18 +1021,9 @@ fn rows_body<const K: usize, R: Rows<K>>(
     j0: usize,
     j1: usize,
     vr: usize,
-    mut o: [&mut [f32]; K],
+    o: [&mut [f32]; K],
 ) -> PerChannel {
-    let mut acc = [0.0; CH];
-    for j in j0..j1 {
-        let r = j - j0;
-        let row = o.each_mut().map(|v| &mut v[r * vr..(r + 1) * vr]);
-        let v = kernel.row(j, row);
-        for c in 0..CH {
-            acc[c] += v[c];
-        }
-    }
-    acc
+    kernel.rows(j0, j1, vr, o)
 }
 
 /// The slices of channel `c`'s row `j` of vector `x` over the row's span,
@@ -1076,7 +1084,7 @@ impl Rows<1> for Residual<'_> {
     }
 }
 
-struct Jacobi<'a> {
+struct TwoJacobi<'a> {
     g: &'a Grid,
     x: &'a [f32],
     rhs: &'a [f32],
@@ -1084,26 +1092,100 @@ struct Jacobi<'a> {
     on: [bool; CH],
 }
 
-impl Rows<1> for Jacobi<'_> {
+impl TwoJacobi<'_> {
+    /// The first sweep on row `jj` (`None`: the margin row above the
+    /// grid; `jj == ny`: the one below), all channels, into `y` (one
+    /// vector row), over the storage columns the second sweep reads on
+    /// rows `jj - 1..=jj + 1`: their spans widened by one (off the domain
+    /// the sweep gives 0, as in the vector of a separate sweep).
     #[inline(always)]
-    fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
-        let g = self.g;
-        let (d, inv) = (op_row(&g.diag, g, j), op_row(&g.inv_diag, g, j));
-        let mut dots = [0.0; CH];
+    fn first(&self, jj: Option<usize>, y: &mut [f32]) {
+        let (g, w) = (self.g, JACOBI_OMEGA);
+        let (s, vr) = (g.stride(), g.vrow());
+        let Some(jj) = jj.filter(|&jj| jj < g.ny) else {
+            y.iter_mut().for_each(|v| *v = 0.0);
+            return;
+        };
+        let (mut e0, mut e1) = (usize::MAX, 0);
+        for r in jj.saturating_sub(1)..(jj + 2).min(g.ny) {
+            let (lo, m) = g.span(r);
+            if m > 0 {
+                (e0, e1) = (e0.min(lo), e1.max(lo + m + 2));
+            }
+        }
+        if e0 >= e1 {
+            return;
+        }
+        let n = e1 - e0;
+        let ob = (jj + 1) * s + e0;
+        let (d, inv) = (&g.diag[ob..ob + n], &g.inv_diag[ob..ob + n]);
         for c in 0..CH {
             if !self.on[c] {
                 continue;
             }
-            let [xc, xl, xr, xu, xd] = five(self.x, g, j, c);
-            let f = five(self.rhs, g, j, c)[0];
-            let o = interior(o, g, j, c);
-            for k in 0..o.len() {
+            let (x, vb) = (self.x, (jj + 1) * vr + c * s + e0);
+            let (xc, xl, xr) = (
+                &x[vb..vb + n],
+                &x[vb - 1..vb - 1 + n],
+                &x[vb + 1..vb + 1 + n],
+            );
+            let (xu, xd) = (&x[vb - vr..vb - vr + n], &x[vb + vr..vb + vr + n]);
+            let f = &self.rhs[vb..vb + n];
+            let y = &mut y[c * s + e0..c * s + e1];
+            for k in 0..n {
                 let ax = d[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k]);
-                o[k] = xc[k] + JACOBI_OMEGA * inv[k] * (f[k] - ax);
+                y[k] = xc[k] + w * inv[k] * (f[k] - ax);
             }
-            dots[c] = row_dot(f, o);
         }
-        dots
+    }
+}
+
+impl Rows<1> for TwoJacobi<'_> {
+    fn row(&self, j: usize, o: [&mut [f32]; 1]) -> PerChannel {
+        self.rows(j, j + 1, self.g.vrow(), o)
+    }
+
+    #[inline(always)]
+    fn rows(&self, j0: usize, j1: usize, vr: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
+        let (g, w, s) = (self.g, JACOBI_OMEGA, self.g.stride());
+        // The first sweep's rows j - 1, j, j + 1 in three slots (row jj in
+        // slot (jj + 1) % 3), each computed once per task.
+        let mut buf = take_row_buffer(3 * vr);
+        let slot = |jj: usize| ((jj + 1) % 3) * vr;
+        {
+            let b = &mut buf[..3 * vr];
+            self.first(j0.checked_sub(1), &mut b[slot(j0.wrapping_sub(1))..][..vr]);
+            self.first(Some(j0), &mut b[slot(j0)..][..vr]);
+        }
+        let mut acc = [0.0; CH];
+        for j in j0..j1 {
+            self.first(Some(j + 1), &mut buf[slot(j + 1)..][..vr]);
+            let (lo, m) = g.span(j);
+            if m == 0 {
+                continue;
+            }
+            let (d, inv) = (op_row(&g.diag, g, j), op_row(&g.inv_diag, g, j));
+            let row = &mut o[(j - j0) * vr..(j - j0 + 1) * vr];
+            for c in 0..CH {
+                if !self.on[c] {
+                    continue;
+                }
+                let col = c * s + 1 + lo;
+                let ym = &buf[slot(j) + col - 1..][..m + 2];
+                let (yc, yl, yr) = (&ym[1..m + 1], &ym[..m], &ym[2..m + 2]);
+                let yu = &buf[slot(j.wrapping_sub(1)) + col..][..m];
+                let yd = &buf[slot(j + 1) + col..][..m];
+                let f = five(self.rhs, g, j, c)[0];
+                let o = interior(row, g, j, c);
+                for k in 0..m {
+                    let ax = d[k] * yc[k] - (yl[k] + yr[k] + yu[k] + yd[k]);
+                    o[k] = yc[k] + w * inv[k] * (f[k] - ax);
+                }
+                acc[c] += row_dot(f, o);
+            }
+        }
+        return_row_buffer(buf);
+        acc
     }
 }
 
