@@ -29,7 +29,9 @@
 //! operators, bilinear prolongation with restriction its transpose (so the
 //! preconditioner is symmetric), natural boundaries mirrored at the frame's
 //! edge, two damped-Jacobi sweeps before and after (whole-row loops that the
-//! compiler vectorises) plus two Gauss-Seidel sweeps over the cells within
+//! compiler vectorises; each pair in one pass: before from zero, formed on
+//! the fly, after with the first sweep's rows kept in three row slots per
+//! task) plus two Gauss-Seidel sweeps over the cells within
 //! two steps of the boundary (where the coarse grids fit worst; backwards
 //! after the correction, so the cycle stays symmetric), and a dense
 //! Cholesky solve on the coarsest grid (at most 64 cells). Convergence is the true relative residual
@@ -63,51 +65,85 @@
 //!
 //! ## Measured speed
 //! 241x201 ellipse (38049 unknowns per channel) into a 512x512 frame, on a
-//! 2-core machine shared with another job (load 1.8 to 3.8 while measuring:
-//! a median moves by up to 1.5x from minute to minute, so the previous code's
-//! binaries and the current ones ran alternately, 15 runs of 20 blends each,
-//! and the figures are medians of the runs' medians):
-//! - single-threaded `examples/poisson_blend` (`RAYON_NUM_THREADS=1`):
-//!   5.65 ms per blend against 6.49 ms before the kept hierarchy and the
-//!   setup changes below (0.87x; fastest blend 5.13 against 5.76 ms,
-//!   0.89x); with two threads 6.82 against 7.70 ms (0.89x; fastest 5.16
-//!   against 5.78); with the domain alternating every blend (the hierarchy
-//!   built each time, five runs) 5.9 to 6.2 ms, about the previous code's
-//!   time (6.0 to 7.8 ms in three runs, two more disturbed);
+//! 2-core machine shared with another job (load 2.4 to 4.1 while measuring:
+//! a median moves by up to 1.5x from minute to minute, so the previous
+//! code's binaries and the current ones ran alternately, and the figures are
+//! medians of the runs' medians; "before": the code before the changes
+//! listed under "what paid" below):
+//! - single-threaded `examples/poisson_blend` (`RAYON_NUM_THREADS=1`), 20
+//!   alternating runs of 20 blends each: 5.11 ms per blend against 5.83 ms
+//!   before (0.88x; fastest blend 4.57 against 5.35 ms, 0.85x); with the
+//!   domain alternating every blend (the hierarchy built each time) 5.73
+//!   against 6.51 ms (0.88x); a `PoissonBlender` reset before every frame
+//!   5.12 against 5.80 ms (0.88x); with two threads the machine was too busy
+//!   to tell (9.1 against 9.6 ms, fastest 5.22 against 5.64);
 //! - `cargo bench --bench poisson` (two threads), four alternating runs,
-//!   the previous code in brackets: cold 6.5, 6.6, 5.0 and 7.5 ms (6.7,
-//!   8.1, 7.4 and 6.4), the domain alternating 7.5, 8.6, 6.0 and 10.2 ms,
-//!   warm with the region moving 6.6, 7.4, 6.4 and 6.0 ms (7.1, 6.8, 6.4
-//!   and 7.4), warm with nothing changing (the setup and the final check)
-//!   1.9, 1.7, 1.4 and 1.3 ms (2.1, 2.6, 2.3 and 2.4): only the last is
-//!   clearly out of the noise of this machine (about 0.6x); cold with
-//!   `RAYON_NUM_THREADS=1` 6.7 and 6.3 ms, with two threads 7.0 and 7.0
-//!   (the previous code with one thread 6.8 and 7.2): the row split did
-//!   not pay in these minutes (about 10% at a calmer one, below);
+//!   medians of criterion's estimates: cold 5.97 against 6.60 ms (0.90x),
+//!   the domain alternating 6.65 against 7.46 ms (0.89x), warm with the
+//!   region moving 5.62 against 6.84 ms (0.82x), warm with nothing changing
+//!   (the setup and the final check) 0.94 against 1.31 ms (0.72x);
 //! - 5 iterations per channel from a cold start, unchanged (final true
-//!   residuals 6.2e-6, 6.7e-6, 6.4e-6; the output is the same bit for bit);
-//! - of a single-threaded blend (`perf record`), the passes take about 70%
-//!   (damped Jacobi 12%, the pre-smoothing 8%, the direction and `A d` 7%,
-//!   residuals 7%, prolongation 5%, restriction 5%, the CG step 5%, dots
-//!   5%, the final f64 residual 4%, the rest in their loop code), the band
-//!   sweeps 6%, the setup (images in and out, right-hand side, norms,
-//!   start) 6% (18% when the hierarchy was built every blend), allocation
-//!   and clearing of vectors 3 to 5%;
-//! - the same binary at a calmer minute (load 1.5), eight alternating runs
-//!   each: 5.3 ms median with one thread, 5.15 ms with two (fastest 5.05
-//!   against 4.55 ms): the second core gains about 10%;
+//!   residuals 6.2e-6, 6.7e-6, 6.4e-6; the output is the same bit for bit
+//!   as before);
+//! - one blend's steps timed (one thread): the solve 4.4 ms, the setup
+//!   about 0.6 ms (the result into the frame 0.14, the norm of the
+//!   right-hand side 0.11, clearing the right-hand side and sizing vectors
+//!   0.10, the frame and the source in 0.09, the domain check and the
+//!   boundary offsets 0.07, the box 0.04, the start 0.03);
+//! - of a single-threaded blend (`perf record`), the passes take about 75%
+//!   (eight row kernels of 3 to 16% each), the band sweeps 8%, the setup 9%,
+//!   clearing and copying vectors 3.5%;
 //! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`,
-//!   two threads), two runs: 31.3 and 31.0 ms, this blend 6.6 and 5.5 ms
-//!   (4.8x and 5.6x faster), 6.6 and 6.3 ms with the hierarchy built every
-//!   blend (4.7x and 4.9x).
+//!   two threads), four runs: 37.6 to 37.9 ms (the machine slower than in
+//!   earlier runs, 31 ms), this blend 4.6x to 6.2x faster.
 //!
-//! The 3 ms target is not met on this machine (4.6 to 7 ms). Earlier, with
-//! both cores free (and the machine about 1.5x slower: OpenCV took 39 ms),
-//! the row split gained about 10% as well (cold 8.0 ms with two threads,
-//! 8.8 with one): the synchronisation of about fifteen passes per iteration
-//! costs most of what the second core gains. The iteration count is the
-//! lever left, and the cycle resists it; tried and dropped (iterations to
-//! 1e-5 on this input, from 5):
+//! What paid (each against the code before it, alternating runs, one
+//! thread):
+//! - the restriction's and prolongation's rows compiled for AVX2 like the
+//!   other passes (their row buffer was handed over through a closure that
+//!   stayed out of line, in the baseline build): 0.95x;
+//! - a setup that writes each box cell once (no clearing of the source,
+//!   domain and frame arrays first), reads the frame only on the boundary
+//!   without mixed gradients, and writes the result in one loop per row;
+//!   and the final f64 check vectorised: 0.94x;
+//! - the two Jacobi sweeps after the coarse correction in one pass, the
+//!   first sweep's rows kept in three slots per task: 0.95x (the same
+//!   values).
+//!
+//! The 3 ms target is not met on this machine (4.6 to 6 ms). Earlier, with
+//! both cores free, the row split over two threads gained about 10%: the
+//! synchronisation of the passes of each iteration costs most of what the
+//! second core gains. The passes are bound by their loads and arithmetic
+//! more than by memory traffic (fusing passes that only save a vector's
+//! round trip did not pay, below). The iteration count is the lever left,
+//! and the cycle resists it; tried and dropped (iterations to 1e-5 on this
+//! input, from 5):
+//! - a full-multigrid start (the fine residual restricted to every grid,
+//!   the coarsest solved, then on each finer grid the coarser solution
+//!   prolonged and a V-cycle from it; conjugate gradients from the result):
+//!   the start's residual 0.011 (one iteration from the cold start: 0.035),
+//!   then 4 iterations (to 2.6e-6); with two V-cycles on the fine grid 3;
+//!   with two per coarse grid 4; prolonged to the fine grid without its
+//!   V-cycle 0.40 instead of 0.49, and 5. No faster: 1.08x (one fine cycle)
+//!   and 1.08x (two) against the plain start, as the fine V-cycles cost the
+//!   iterations they save and the coarse grids' work comes on top;
+//! - V(1,1) Jacobi cycles: 6 iterations (7 passes each against 8); V(3,3)
+//!   and V(4,4): 5;
+//! - a different damping per sweep of each pair (0.5/1.5, 0.56/1.39, the
+//!   two-step Chebyshev roots for [0.5, 2], 0.6/1.2, 0.65/1.3, 0.7/1.0) or
+//!   0.7 or 0.9 for both: 5 iterations (final residuals 3.7e-6 to 8.8e-6);
+//!   1.0: 65 to 73;
+//! - band sweeps on the finer grids only (none, the fine grid, two or three
+//!   grids): 7, 7, 6 and 6 iterations;
+//! - a coarsest grid of at most 20 or 200 unknowns instead of 64: 5
+//!   iterations, 1.05x to 1.1x slower;
+//! - the fine residual formed inside the restriction (its rows kept in four
+//!   slots per task, one pass fewer per grid): 1.01x to 1.03x slower;
+//! - the two Jacobi sweeps after in one pass with the first sweep's rows
+//!   recomputed for each row (not kept): 1.1x slower;
+//! - spans padded to whole groups of 8, 16 or 32 values (no scalar tails in
+//!   the row loops): within the noise (0.97x to 1.02x);
+//! - the norm of the right-hand side as an AVX2 row pass: within the noise;
 //! - red-black Gauss-Seidel instead of damped Jacobi (red-black before the
 //!   coarse correction, black-red after, so the cycle stays symmetric): 6
 //!   iterations with one sweep on each side (the same number of passes), 5
@@ -164,10 +200,14 @@ const MASK_INSIDE: u8 = 128;
 /// 5-point Laplacian).
 const JACOBI_OMEGA: f32 = 0.8;
 /// Jacobi sweeps before and after each coarse correction (before: both in
-/// one pass, [`Grid::two_sweeps_from_zero`]; the counts must match for the
-/// cycle to be symmetric).
+/// one pass, [`Grid::two_sweeps_from_zero`]; after: both in one pass,
+/// [`Grid::two_jacobi`]; the counts must match for the cycle to be
+/// symmetric).
 const SMOOTH_SWEEPS: usize = 2;
-const _: () = assert!(SMOOTH_SWEEPS == 2, "the pre-smoothing pass does two sweeps");
+const _: () = assert!(
+    SMOOTH_SWEEPS == 2,
+    "the smoothing passes do two sweeps each"
+);
 /// A coarse cell is in the domain when at least this many of its four
 /// children are (3 of 4 converged fastest on the mouth ellipse: 7 iterations
 /// to 1e-5 against 11 with any child).
