@@ -29,7 +29,9 @@
 //! operators, bilinear prolongation with restriction its transpose (so the
 //! preconditioner is symmetric), natural boundaries mirrored at the frame's
 //! edge, two damped-Jacobi sweeps before and after (whole-row loops that the
-//! compiler vectorises) plus two Gauss-Seidel sweeps over the cells within
+//! compiler vectorises; each pair in one pass: before from zero, formed on
+//! the fly, after with the first sweep's rows kept in three row slots per
+//! task) plus two Gauss-Seidel sweeps over the cells within
 //! two steps of the boundary (where the coarse grids fit worst; backwards
 //! after the correction, so the cycle stays symmetric), and a dense
 //! Cholesky solve on the coarsest grid (at most 64 cells). Convergence is the true relative residual
@@ -63,51 +65,85 @@
 //!
 //! ## Measured speed
 //! 241x201 ellipse (38049 unknowns per channel) into a 512x512 frame, on a
-//! 2-core machine shared with another job (load 1.8 to 3.8 while measuring:
-//! a median moves by up to 1.5x from minute to minute, so the previous code's
-//! binaries and the current ones ran alternately, 15 runs of 20 blends each,
-//! and the figures are medians of the runs' medians):
-//! - single-threaded `examples/poisson_blend` (`RAYON_NUM_THREADS=1`):
-//!   5.65 ms per blend against 6.49 ms before the kept hierarchy and the
-//!   setup changes below (0.87x; fastest blend 5.13 against 5.76 ms,
-//!   0.89x); with two threads 6.82 against 7.70 ms (0.89x; fastest 5.16
-//!   against 5.78); with the domain alternating every blend (the hierarchy
-//!   built each time, five runs) 5.9 to 6.2 ms, about the previous code's
-//!   time (6.0 to 7.8 ms in three runs, two more disturbed);
+//! 2-core machine shared with another job (load 2.4 to 4.1 while measuring:
+//! a median moves by up to 1.5x from minute to minute, so the previous
+//! code's binaries and the current ones ran alternately, and the figures are
+//! medians of the runs' medians; "before": the code before the changes
+//! listed under "what paid" below):
+//! - single-threaded `examples/poisson_blend` (`RAYON_NUM_THREADS=1`), 20
+//!   alternating runs of 20 blends each: 5.11 ms per blend against 5.83 ms
+//!   before (0.88x; fastest blend 4.57 against 5.35 ms, 0.85x); with the
+//!   domain alternating every blend (the hierarchy built each time) 5.73
+//!   against 6.51 ms (0.88x); a `PoissonBlender` reset before every frame
+//!   5.12 against 5.80 ms (0.88x); with two threads the machine was too busy
+//!   to tell (9.1 against 9.6 ms, fastest 5.22 against 5.64);
 //! - `cargo bench --bench poisson` (two threads), four alternating runs,
-//!   the previous code in brackets: cold 6.5, 6.6, 5.0 and 7.5 ms (6.7,
-//!   8.1, 7.4 and 6.4), the domain alternating 7.5, 8.6, 6.0 and 10.2 ms,
-//!   warm with the region moving 6.6, 7.4, 6.4 and 6.0 ms (7.1, 6.8, 6.4
-//!   and 7.4), warm with nothing changing (the setup and the final check)
-//!   1.9, 1.7, 1.4 and 1.3 ms (2.1, 2.6, 2.3 and 2.4): only the last is
-//!   clearly out of the noise of this machine (about 0.6x); cold with
-//!   `RAYON_NUM_THREADS=1` 6.7 and 6.3 ms, with two threads 7.0 and 7.0
-//!   (the previous code with one thread 6.8 and 7.2): the row split did
-//!   not pay in these minutes (about 10% at a calmer one, below);
+//!   medians of criterion's estimates: cold 5.97 against 6.60 ms (0.90x),
+//!   the domain alternating 6.65 against 7.46 ms (0.89x), warm with the
+//!   region moving 5.62 against 6.84 ms (0.82x), warm with nothing changing
+//!   (the setup and the final check) 0.94 against 1.31 ms (0.72x);
 //! - 5 iterations per channel from a cold start, unchanged (final true
-//!   residuals 6.2e-6, 6.7e-6, 6.4e-6; the output is the same bit for bit);
-//! - of a single-threaded blend (`perf record`), the passes take about 70%
-//!   (damped Jacobi 12%, the pre-smoothing 8%, the direction and `A d` 7%,
-//!   residuals 7%, prolongation 5%, restriction 5%, the CG step 5%, dots
-//!   5%, the final f64 residual 4%, the rest in their loop code), the band
-//!   sweeps 6%, the setup (images in and out, right-hand side, norms,
-//!   start) 6% (18% when the hierarchy was built every blend), allocation
-//!   and clearing of vectors 3 to 5%;
-//! - the same binary at a calmer minute (load 1.5), eight alternating runs
-//!   each: 5.3 ms median with one thread, 5.15 ms with two (fastest 5.05
-//!   against 4.55 ms): the second core gains about 10%;
+//!   residuals 6.2e-6, 6.7e-6, 6.4e-6; the output is the same bit for bit
+//!   as before);
+//! - one blend's steps timed (one thread): the solve 4.4 ms, the setup
+//!   about 0.6 ms (the result into the frame 0.14, the norm of the
+//!   right-hand side 0.11, clearing the right-hand side and sizing vectors
+//!   0.10, the frame and the source in 0.09, the domain check and the
+//!   boundary offsets 0.07, the box 0.04, the start 0.03);
+//! - of a single-threaded blend (`perf record`), the passes take about 75%
+//!   (eight row kernels of 3 to 16% each), the band sweeps 8%, the setup 9%,
+//!   clearing and copying vectors 3.5%;
 //! - OpenCV `seamlessClone` on the same input (`scripts/poisson_vs_opencv.py`,
-//!   two threads), two runs: 31.3 and 31.0 ms, this blend 6.6 and 5.5 ms
-//!   (4.8x and 5.6x faster), 6.6 and 6.3 ms with the hierarchy built every
-//!   blend (4.7x and 4.9x).
+//!   two threads), four runs: 37.6 to 37.9 ms (the machine slower than in
+//!   earlier runs, 31 ms), this blend 4.6x to 6.2x faster.
 //!
-//! The 3 ms target is not met on this machine (4.6 to 7 ms). Earlier, with
-//! both cores free (and the machine about 1.5x slower: OpenCV took 39 ms),
-//! the row split gained about 10% as well (cold 8.0 ms with two threads,
-//! 8.8 with one): the synchronisation of about fifteen passes per iteration
-//! costs most of what the second core gains. The iteration count is the
-//! lever left, and the cycle resists it; tried and dropped (iterations to
-//! 1e-5 on this input, from 5):
+//! What paid (each against the code before it, alternating runs, one
+//! thread):
+//! - the restriction's and prolongation's rows compiled for AVX2 like the
+//!   other passes (their row buffer was handed over through a closure that
+//!   stayed out of line, in the baseline build): 0.95x;
+//! - a setup that writes each box cell once (no clearing of the source,
+//!   domain and frame arrays first), reads the frame only on the boundary
+//!   without mixed gradients, and writes the result in one loop per row;
+//!   and the final f64 check vectorised: 0.94x;
+//! - the two Jacobi sweeps after the coarse correction in one pass, the
+//!   first sweep's rows kept in three slots per task: 0.95x (the same
+//!   values).
+//!
+//! The 3 ms target is not met on this machine (4.6 to 6 ms). Earlier, with
+//! both cores free, the row split over two threads gained about 10%: the
+//! synchronisation of the passes of each iteration costs most of what the
+//! second core gains. The passes are bound by their loads and arithmetic
+//! more than by memory traffic (fusing passes that only save a vector's
+//! round trip did not pay, below). The iteration count is the lever left,
+//! and the cycle resists it; tried and dropped (iterations to 1e-5 on this
+//! input, from 5):
+//! - a full-multigrid start (the fine residual restricted to every grid,
+//!   the coarsest solved, then on each finer grid the coarser solution
+//!   prolonged and a V-cycle from it; conjugate gradients from the result):
+//!   the start's residual 0.011 (one iteration from the cold start: 0.035),
+//!   then 4 iterations (to 2.6e-6); with two V-cycles on the fine grid 3;
+//!   with two per coarse grid 4; prolonged to the fine grid without its
+//!   V-cycle 0.40 instead of 0.49, and 5. No faster: 1.08x (one fine cycle)
+//!   and 1.08x (two) against the plain start, as the fine V-cycles cost the
+//!   iterations they save and the coarse grids' work comes on top;
+//! - V(1,1) Jacobi cycles: 6 iterations (7 passes each against 8); V(3,3)
+//!   and V(4,4): 5;
+//! - a different damping per sweep of each pair (0.5/1.5, 0.56/1.39, the
+//!   two-step Chebyshev roots for [0.5, 2], 0.6/1.2, 0.65/1.3, 0.7/1.0) or
+//!   0.7 or 0.9 for both: 5 iterations (final residuals 3.7e-6 to 8.8e-6);
+//!   1.0: 65 to 73;
+//! - band sweeps on the finer grids only (none, the fine grid, two or three
+//!   grids): 7, 7, 6 and 6 iterations;
+//! - a coarsest grid of at most 20 or 200 unknowns instead of 64: 5
+//!   iterations, 1.05x to 1.1x slower;
+//! - the fine residual formed inside the restriction (its rows kept in four
+//!   slots per task, one pass fewer per grid): 1.01x to 1.03x slower;
+//! - the two Jacobi sweeps after in one pass with the first sweep's rows
+//!   recomputed for each row (not kept): 1.1x slower;
+//! - spans padded to whole groups of 8, 16 or 32 values (no scalar tails in
+//!   the row loops): within the noise (0.97x to 1.02x);
+//! - the norm of the right-hand side as an AVX2 row pass: within the noise;
 //! - red-black Gauss-Seidel instead of damped Jacobi (red-black before the
 //!   coarse correction, black-red after, so the cycle stays symmetric): 6
 //!   iterations with one sweep on each side (the same number of passes), 5
@@ -164,10 +200,14 @@ const MASK_INSIDE: u8 = 128;
 /// 5-point Laplacian).
 const JACOBI_OMEGA: f32 = 0.8;
 /// Jacobi sweeps before and after each coarse correction (before: both in
-/// one pass, [`Grid::two_sweeps_from_zero`]; the counts must match for the
-/// cycle to be symmetric).
+/// one pass, [`Grid::two_sweeps_from_zero`]; after: both in one pass,
+/// [`Grid::two_jacobi`]; the counts must match for the cycle to be
+/// symmetric).
 const SMOOTH_SWEEPS: usize = 2;
-const _: () = assert!(SMOOTH_SWEEPS == 2, "the pre-smoothing pass does two sweeps");
+const _: () = assert!(
+    SMOOTH_SWEEPS == 2,
+    "the smoothing passes do two sweeps each"
+);
 /// A coarse cell is in the domain when at least this many of its four
 /// children are (3 of 4 converged fastest on the mouth ellipse: 7 iterations
 /// to 1e-5 against 11 with any child).
@@ -542,10 +582,11 @@ impl Grid {
         );
     }
 
-    /// One damped-Jacobi sweep: out = x + omega D^-1 (b - A x); returns
-    /// `b . out` per channel (used by the conjugate gradients after the
-    /// last sweep).
-    fn jacobi(
+    /// Two damped-Jacobi sweeps, each `x + omega D^-1 (b - A x)`, in one
+    /// pass (the first sweep's rows kept only while the second needs them);
+    /// returns `b . out` per channel (used by the conjugate gradients after
+    /// the last sweep).
+    fn two_jacobi(
         &self,
         par: bool,
         on: [bool; CH],
@@ -556,7 +597,7 @@ impl Grid {
         self.for_rows(
             par,
             [out],
-            &Jacobi {
+            &TwoJacobi {
                 g: self,
                 x,
                 rhs,
@@ -737,6 +778,21 @@ struct VWork {
     /// Per level, the width and the spans the vectors were last cleared
     /// for (outside them they are still zero).
     cleared: Vec<(usize, Vec<(usize, usize)>)>,
+}
+
+/// Sizes `v` for an `nx x ny` box in operator layout (a one-cell margin
+/// all round) and sets its margin cells to the default value; the box's
+/// cells are left as they are, for the caller to write every one.
+fn zero_margins_of<T: Copy + Default>(v: &mut Vec<T>, nx: usize, ny: usize) {
+    let (s, z) = (nx + 2, T::default());
+    let n = s * (ny + 2);
+    v.resize(n, z);
+    v[..s].iter_mut().for_each(|x| *x = z);
+    v[n - s..].iter_mut().for_each(|x| *x = z);
+    for r in 1..=ny {
+        v[r * s] = z;
+        v[r * s + s - 1] = z;
+    }
 }
 
 fn zeroed(v: &mut Vec<f32>, n: usize) {
@@ -929,12 +985,11 @@ impl Multigrid {
             }
             let rhs: &[f32] = if k == 0 { r } else { &w.b[k] };
             g.band_sweeps(on, &mut w.x[k], rhs, false);
-            for sweep in 0..SMOOTH_SWEEPS {
-                let rz = g.jacobi(p, on, &w.x[k], rhs, &mut w.t[k]);
-                std::mem::swap(&mut w.x[k], &mut w.t[k]);
-                if k == 0 && sweep + 1 == SMOOTH_SWEEPS {
-                    rz_fine = rz;
-                }
+            // The two sweeps after, in one pass.
+            let rz = g.two_jacobi(p, on, &w.x[k], rhs, &mut w.t[k]);
+            std::mem::swap(&mut w.x[k], &mut w.t[k]);
+            if k == 0 {
+                rz_fine = rz;
             }
         }
         std::mem::swap(z, &mut w.x[0]);
@@ -947,6 +1002,23 @@ impl Multigrid {
 /// per-channel contribution to the pass's sums.
 trait Rows<const K: usize>: Sync {
     fn row(&self, j: usize, out: [&mut [f32]; K]) -> PerChannel;
+
+    /// Rows `j0..j1`, `o` holding those rows of the outputs (`vr` values
+    /// each); the row sums added in row order. By default row by row; a
+    /// kernel that keeps values from one row to the next overrides it.
+    #[inline(always)]
+    fn rows(&self, j0: usize, j1: usize, vr: usize, mut o: [&mut [f32]; K]) -> PerChannel {
+        let mut acc = [0.0; CH];
+        for j in j0..j1 {
+            let r = j - j0;
+            let row = o.each_mut().map(|v| &mut v[r * vr..(r + 1) * vr]);
+            let v = self.row(j, row);
+            for c in 0..CH {
+                acc[c] += v[c];
+            }
+        }
+        acc
+    }
 }
 
 /// Rows `j0..j1` of a pass, `o` holding those rows of the outputs. The row
@@ -989,18 +1061,9 @@ fn rows_body<const K: usize, R: Rows<K>>(
     j0: usize,
     j1: usize,
     vr: usize,
-    mut o: [&mut [f32]; K],
+    o: [&mut [f32]; K],
 ) -> PerChannel {
-    let mut acc = [0.0; CH];
-    for j in j0..j1 {
-        let r = j - j0;
-        let row = o.each_mut().map(|v| &mut v[r * vr..(r + 1) * vr]);
-        let v = kernel.row(j, row);
-        for c in 0..CH {
-            acc[c] += v[c];
-        }
-    }
-    acc
+    kernel.rows(j0, j1, vr, o)
 }
 
 /// The slices of channel `c`'s row `j` of vector `x` over the row's span,
@@ -1061,7 +1124,7 @@ impl Rows<1> for Residual<'_> {
     }
 }
 
-struct Jacobi<'a> {
+struct TwoJacobi<'a> {
     g: &'a Grid,
     x: &'a [f32],
     rhs: &'a [f32],
@@ -1069,26 +1132,100 @@ struct Jacobi<'a> {
     on: [bool; CH],
 }
 
-impl Rows<1> for Jacobi<'_> {
+impl TwoJacobi<'_> {
+    /// The first sweep on row `jj` (`None`: the margin row above the
+    /// grid; `jj == ny`: the one below), all channels, into `y` (one
+    /// vector row), over the storage columns the second sweep reads on
+    /// rows `jj - 1..=jj + 1`: their spans widened by one (off the domain
+    /// the sweep gives 0, as in the vector of a separate sweep).
     #[inline(always)]
-    fn row(&self, j: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
-        let g = self.g;
-        let (d, inv) = (op_row(&g.diag, g, j), op_row(&g.inv_diag, g, j));
-        let mut dots = [0.0; CH];
+    fn first(&self, jj: Option<usize>, y: &mut [f32]) {
+        let (g, w) = (self.g, JACOBI_OMEGA);
+        let (s, vr) = (g.stride(), g.vrow());
+        let Some(jj) = jj.filter(|&jj| jj < g.ny) else {
+            y.iter_mut().for_each(|v| *v = 0.0);
+            return;
+        };
+        let (mut e0, mut e1) = (usize::MAX, 0);
+        for r in jj.saturating_sub(1)..(jj + 2).min(g.ny) {
+            let (lo, m) = g.span(r);
+            if m > 0 {
+                (e0, e1) = (e0.min(lo), e1.max(lo + m + 2));
+            }
+        }
+        if e0 >= e1 {
+            return;
+        }
+        let n = e1 - e0;
+        let ob = (jj + 1) * s + e0;
+        let (d, inv) = (&g.diag[ob..ob + n], &g.inv_diag[ob..ob + n]);
         for c in 0..CH {
             if !self.on[c] {
                 continue;
             }
-            let [xc, xl, xr, xu, xd] = five(self.x, g, j, c);
-            let f = five(self.rhs, g, j, c)[0];
-            let o = interior(o, g, j, c);
-            for k in 0..o.len() {
+            let (x, vb) = (self.x, (jj + 1) * vr + c * s + e0);
+            let (xc, xl, xr) = (
+                &x[vb..vb + n],
+                &x[vb - 1..vb - 1 + n],
+                &x[vb + 1..vb + 1 + n],
+            );
+            let (xu, xd) = (&x[vb - vr..vb - vr + n], &x[vb + vr..vb + vr + n]);
+            let f = &self.rhs[vb..vb + n];
+            let y = &mut y[c * s + e0..c * s + e1];
+            for k in 0..n {
                 let ax = d[k] * xc[k] - (xl[k] + xr[k] + xu[k] + xd[k]);
-                o[k] = xc[k] + JACOBI_OMEGA * inv[k] * (f[k] - ax);
+                y[k] = xc[k] + w * inv[k] * (f[k] - ax);
             }
-            dots[c] = row_dot(f, o);
         }
-        dots
+    }
+}
+
+impl Rows<1> for TwoJacobi<'_> {
+    fn row(&self, j: usize, o: [&mut [f32]; 1]) -> PerChannel {
+        self.rows(j, j + 1, self.g.vrow(), o)
+    }
+
+    #[inline(always)]
+    fn rows(&self, j0: usize, j1: usize, vr: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
+        let (g, w, s) = (self.g, JACOBI_OMEGA, self.g.stride());
+        // The first sweep's rows j - 1, j, j + 1 in three slots (row jj in
+        // slot (jj + 1) % 3), each computed once per task.
+        let mut buf = take_row_buffer(3 * vr);
+        let slot = |jj: usize| ((jj + 1) % 3) * vr;
+        {
+            let b = &mut buf[..3 * vr];
+            self.first(j0.checked_sub(1), &mut b[slot(j0.wrapping_sub(1))..][..vr]);
+            self.first(Some(j0), &mut b[slot(j0)..][..vr]);
+        }
+        let mut acc = [0.0; CH];
+        for j in j0..j1 {
+            self.first(Some(j + 1), &mut buf[slot(j + 1)..][..vr]);
+            let (lo, m) = g.span(j);
+            if m == 0 {
+                continue;
+            }
+            let (d, inv) = (op_row(&g.diag, g, j), op_row(&g.inv_diag, g, j));
+            let row = &mut o[(j - j0) * vr..(j - j0 + 1) * vr];
+            for c in 0..CH {
+                if !self.on[c] {
+                    continue;
+                }
+                let col = c * s + 1 + lo;
+                let ym = &buf[slot(j) + col - 1..][..m + 2];
+                let (yc, yl, yr) = (&ym[1..m + 1], &ym[..m], &ym[2..m + 2]);
+                let yu = &buf[slot(j.wrapping_sub(1)) + col..][..m];
+                let yd = &buf[slot(j + 1) + col..][..m];
+                let f = five(self.rhs, g, j, c)[0];
+                let o = interior(row, g, j, c);
+                for k in 0..m {
+                    let ax = d[k] * yc[k] - (yl[k] + yr[k] + yu[k] + yd[k]);
+                    o[k] = yc[k] + w * inv[k] * (f[k] - ax);
+                }
+                acc[c] += row_dot(f, o);
+            }
+        }
+        return_row_buffer(buf);
+        acc
     }
 }
 
@@ -1245,9 +1382,19 @@ impl Rows<0> for TrueResidual<'_> {
                 f64::from(a[k]) * (f64::from(f[k]) - (f64::from(d[k]) * f64::from(xc[k]) - nb))
             };
             let whole = m / 4 * 4;
+            // Per group, fixed-size arrays (one bounds check each, not one
+            // per value, which kept the loop scalar).
+            let quad = |v: &[f32], k0: usize| -> [f64; 4] {
+                let q: &[f32; 4] = v[k0..k0 + 4].try_into().expect("four values");
+                q.map(f64::from)
+            };
             for k0 in (0..whole).step_by(4) {
+                let (xc, xl, xr) = (quad(xc, k0), quad(xl, k0), quad(xr, k0));
+                let (xu, xd, f) = (quad(xu, k0), quad(xd, k0), quad(f, k0));
+                let (d, a) = (quad(d, k0), quad(a, k0));
                 for l in 0..4 {
-                    let r = res(k0 + l);
+                    let nb = xl[l] + xr[l] + xu[l] + xd[l];
+                    let r = a[l] * (f[l] - (d[l] * xc[l] - nb));
                     acc[l] += r * r;
                 }
             }
@@ -1275,7 +1422,10 @@ struct Restrict<'a> {
 impl Rows<1> for Restrict<'_> {
     #[inline(always)]
     fn row(&self, jc: usize, [o]: [&mut [f32]; 1]) -> PerChannel {
-        with_row_buffer(self.f.stride() + 1, |t| self.channels(jc, t, o));
+        let n = self.f.stride() + 1;
+        let mut t = take_row_buffer(n);
+        self.channels(jc, &mut t[..n], o);
+        return_row_buffer(t);
         [0.0; CH]
     }
 }
@@ -1369,9 +1519,10 @@ impl Rows<1> for ProlongAdd<'_> {
         // of coarse columns I0..I1 (the added cells are off the domain).
         let (p0, p1) = (lo & !1, (lo + m + 1).min(self.f.nx));
         let (i0, i1) = (p0 / 2, p1.div_ceil(2));
-        with_row_buffer(self.c.stride() + 2 * (i1 - i0), |t| {
-            self.channels(j, (p0, p1), (i0, i1), t, o);
-        });
+        let n = self.c.stride() + 2 * (i1 - i0);
+        let mut t = take_row_buffer(n);
+        self.channels(j, (p0, p1), (i0, i1), &mut t[..n], o);
+        return_row_buffer(t);
         [0.0; CH]
     }
 }
@@ -1426,23 +1577,28 @@ impl ProlongAdd<'_> {
 }
 
 thread_local! {
-    /// Per thread, the row buffer of [`with_row_buffer`].
-    static ROW_BUFFER: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Per thread, the row buffer of [`take_row_buffer`].
+    static ROW_BUFFER: std::cell::Cell<Vec<f32>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
-/// Runs `f` with a buffer of `n` values (contents unspecified), kept per
-/// thread: a pass's row kernels would otherwise allocate one per row.
+/// This thread's row buffer, at least `n` values long (contents
+/// unspecified); hand it back with [`return_row_buffer`]. Kept per thread:
+/// a pass's row kernels would otherwise allocate one per row. (Not a
+/// closure-taking helper: the closure was kept out of line, compiled
+/// without the row loop's target features.)
 #[inline(always)]
-fn with_row_buffer<T>(n: usize, f: impl FnOnce(&mut [f32]) -> T) -> T {
-    ROW_BUFFER.with(|cell| match cell.try_borrow_mut() {
-        Ok(mut v) => {
-            if v.len() < n {
-                v.resize(n, 0.0);
-            }
-            f(&mut v[..n])
-        }
-        Err(_) => f(&mut vec![0.0; n]),
-    })
+fn take_row_buffer(n: usize) -> Vec<f32> {
+    let mut v = ROW_BUFFER.take();
+    if v.len() < n {
+        v.resize(n, 0.0);
+    }
+    v
+}
+
+/// See [`take_row_buffer`].
+#[inline(always)]
+fn return_row_buffer(v: Vec<f32>) {
+    ROW_BUFFER.set(v);
 }
 
 /// `sum a[i] * b[i]` of one row (eight f32 lanes), in f64.
@@ -1871,22 +2027,28 @@ impl PoissonBlender {
         let (nx, ny) = ((bx1 - bx + 1) as usize, (by1 - by + 1) as usize);
         let natural: Sides = [bx == 0, bx1 == fw - 1, by == 0, by1 == fh - 1];
 
-        // 2. The fine grid, the frame t and the source s on the box (s = 0
-        //    and `in_src` false outside the source).
-        let n = (nx + 2) * (ny + 2);
+        // 2. The fine grid, the source s on the box (s = 0 and `in_src`
+        //    false outside the source) and, for mixed gradients, the frame t
+        //    (otherwise the frame is read where needed, on the boundary).
+        //    Every box cell is written below, the margins here.
+        let mixed = self.opts.mixed_gradients;
         let at = |i: usize, j: usize| (j + 1) * (nx + 2) + i + 1;
         let mut act = std::mem::take(&mut self.work.act);
-        zeroed(&mut act, n);
         let (mut t, mut s) = (
             std::mem::take(&mut self.work.frame_t),
             std::mem::take(&mut self.work.source_s),
         );
-        for v in t.iter_mut().chain(s.iter_mut()) {
-            zeroed(v, n);
-        }
         let mut in_src = std::mem::take(&mut self.work.in_src);
-        in_src.clear();
-        in_src.resize(n, false);
+        zero_margins_of(&mut act, nx, ny);
+        zero_margins_of(&mut in_src, nx, ny);
+        for v in &mut s {
+            zero_margins_of(v, nx, ny);
+        }
+        if mixed {
+            for v in &mut t {
+                zero_margins_of(v, nx, ny);
+            }
+        }
         let (fraw, sraw) = (frame.as_raw(), source.as_raw());
         // Box columns that lie inside the source: i in ilo..ihi.
         let ilo = (ox - bx).clamp(0, nx as i64) as usize;
@@ -1895,30 +2057,48 @@ impl PoissonBlender {
             let y = by + j as i64;
             let my = y - oy;
             let a0 = at(0, j);
-            let frow = &fraw[((y * fw + bx) * 3) as usize..((y * fw + bx) as usize + nx) * 3];
-            {
+            if mixed {
+                let frow = &fraw[((y * fw + bx) * 3) as usize..((y * fw + bx) as usize + nx) * 3];
                 let [t0, t1, t2] = t.each_mut().map(|v| &mut v[a0..a0 + nx]);
                 for (((px, v0), v1), v2) in frow.chunks_exact(3).zip(t0).zip(t1).zip(t2) {
                     (*v0, *v1, *v2) = (px[0].into(), px[1].into(), px[2].into());
                 }
             }
-            if my < 0 || my >= sh || ilo >= ihi {
+            // Off the source: s = 0, not in the source nor the domain.
+            let (i0, i1) = if my < 0 || my >= sh || ilo >= ihi {
+                (nx, nx)
+            } else {
+                (ilo, ihi)
+            };
+            for range in [a0..a0 + i0, a0 + i1.max(i0)..a0 + nx] {
+                act[range.clone()].iter_mut().for_each(|v| *v = 0.0);
+                in_src[range.clone()].iter_mut().for_each(|v| *v = false);
+                for v in &mut s {
+                    v[range.clone()].iter_mut().for_each(|v| *v = 0.0);
+                }
+            }
+            if i0 >= i1 {
                 continue;
             }
             let mx0 = (bx + ilo as i64 - ox) as usize;
             let srow = &sraw[(my as usize * sw as usize + mx0) * 3..][..(ihi - ilo) * 3];
             let mrow = &mraw[my as usize * sw as usize + mx0..][..ihi - ilo];
+            let (ar, ir) = (
+                &mut act[a0 + ilo..a0 + ihi],
+                &mut in_src[a0 + ilo..a0 + ihi],
+            );
+            let [s0, s1, s2] = s.each_mut().map(|v| &mut v[a0 + ilo..a0 + ihi]);
             for (k, (px, &m)) in srow.chunks_exact(3).zip(mrow).enumerate() {
-                let a = a0 + ilo + k;
-                for c in 0..3 {
-                    s[c][a] = f32::from(px[c]);
-                }
-                in_src[a] = true;
-                if m >= MASK_INSIDE {
-                    act[a] = 1.0;
-                }
+                (s0[k], s1[k], s2[k]) = (px[0].into(), px[1].into(), px[2].into());
+                ir[k] = true;
+                ar[k] = if m >= MASK_INSIDE { 1.0 } else { 0.0 };
             }
         }
+        // The frame's channel c at box cell a (operator index).
+        let frame_at = |a: usize, c: usize| -> f32 {
+            let (j, i) = ((a / (nx + 2)) as i64 - 1, (a % (nx + 2)) as i64 - 1);
+            f32::from(fraw[(((by + j) * fw + bx + i) * 3) as usize + c])
+        };
         // 3. The hierarchy (the last one when the domain repeats) and the
         //    boundary: cells off the domain next to it, and their offset t - s
         //    (smoothed over time).
@@ -1935,7 +2115,7 @@ impl PoissonBlender {
         let st = fine.stride();
         let mut offset: Vec<[f32; 3]> = ring
             .iter()
-            .map(|&a| [0, 1, 2].map(|c| t[c][a] - s[c][a]))
+            .map(|&a| [0, 1, 2].map(|c| frame_at(a, c) - s[c][a]))
             .collect();
         if let Some(sm) = self.smoothing {
             self.smooth_offsets(
@@ -1966,7 +2146,6 @@ impl PoissonBlender {
         // 4. Right-hand sides, start and solve, the three channels at once.
         let g = fine;
         let (vr, vn) = (g.vrow(), g.vlen());
-        let mixed = self.opts.mixed_gradients;
         let (tol, max_it) = (self.opts.tolerance, self.opts.max_iterations);
         let prev = self
             .previous
@@ -1997,7 +2176,7 @@ impl PoissonBlender {
                         w.b[v0 + c * st] += if in_src[q] {
                             offset[k][c]
                         } else {
-                            t[c][p] - s[c][p]
+                            frame_at(p, c) - s[c][p]
                         };
                     }
                 }
@@ -2107,25 +2286,22 @@ impl PoissonBlender {
         }
         // 5. f = s + h into the frame.
         let fraw: &mut [u8] = frame;
-        let mut vals = [Vec::new(), Vec::new(), Vec::new()];
         for j in 0..ny {
             let y = by + j as i64;
             let (lo, m) = g.span(j);
             let a0 = g.at(lo, j);
-            for c in 0..3 {
-                // Round half up; the cast saturates at 0 and 255.
-                let (sc, h) = (
-                    &s[c][a0..a0 + m],
-                    &self.work.h[(j + 1) * vr + c * st + 1 + lo..],
-                );
-                vals[c].clear();
-                vals[c].extend(sc.iter().zip(h).map(|(&sv, &hv)| (sv + hv + 0.5) as u8));
-            }
+            let hb = (j + 1) * vr + 1 + lo;
+            let [h0, h1, h2] = [0, 1, 2].map(|c| &self.work.h[hb + c * st..][..m]);
+            let [s0, s1, s2] = [0, 1, 2].map(|c| &s[c][a0..a0 + m]);
+            let act = &g.act[a0..a0 + m];
             let fp = ((y * fw + bx + lo as i64) * 3) as usize;
-            let px = fraw[fp..fp + 3 * m].chunks_exact_mut(3);
-            for (k, (px, &av)) in px.zip(&g.act[a0..a0 + m]).enumerate() {
-                if av != 0.0 {
-                    px.copy_from_slice(&[vals[0][k], vals[1][k], vals[2][k]]);
+            let px = &mut fraw[fp..fp + 3 * m];
+            for k in 0..m {
+                if act[k] != 0.0 {
+                    // Round half up; the cast saturates at 0 and 255.
+                    px[3 * k] = (s0[k] + h0[k] + 0.5) as u8;
+                    px[3 * k + 1] = (s1[k] + h1[k] + 0.5) as u8;
+                    px[3 * k + 2] = (s2[k] + h2[k] + 0.5) as u8;
                 }
             }
         }
