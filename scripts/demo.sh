@@ -11,7 +11,9 @@
 #     emptied input | output | original;
 #  b. the paper's setting: the built-in speech-animation generator makes a
 #     poor animation of "I take a yellow book and" from the photo and the
-#     shipped timing file; the full filter (teeth, tongue, lips) runs on it:
+#     shipped timing file; the full filter (teeth, tongue, lips) runs on it,
+#     with the teeth where the photo has them (the animation is that photo's
+#     face):
 #     out/demo/paper_side_by_side.mp4 shows input | output.
 # Contact sheets of both are written as PNG beside them.
 set -euo pipefail
@@ -48,7 +50,8 @@ echo "== b. the paper's setting: a poor animation of \"I take a yellow book and\
 "$bin" animate --photo "$photo" --timing examples/timing/i_take_a_yellow_book_and.txt \
   --out "$out/paper_input.mp4"
 "$bin" apply --video "$out/paper_input.mp4" --teeth "$photo" --lips "$out/lips.imdb" \
-  --timing examples/timing/i_take_a_yellow_book_and.txt --side-by-side --out "$out/paper_side_by_side.mp4"
+  --timing examples/timing/i_take_a_yellow_book_and.txt --teeth-anchor photo \
+  --side-by-side --out "$out/paper_side_by_side.mp4"
 "$bin" sheet "$out/paper_side_by_side.mp4" --panels 2 --every 8 --rows 10 --out "$out/paper_sheet.png"
 
 echo "wrote $out/real_side_by_side.mp4, $out/real_sheet.png,"

@@ -32,21 +32,24 @@ pub const SYNTHESIS_OF_BLEND: f32 = 0.8;
 /// crop.
 pub const PREBUILT_MOUTH: (f32, f32) = (0.3, 0.28);
 
-/// The default's teeth anchoring: as measured in the teeth photo.
+/// The default's teeth anchoring: the closed frames' lip line (the paper's).
 ///
-/// Measured with `innermouth eval` (40 frames of each HDTF and
-/// video-retalking clip, the stand-in photo from each clip's later frames,
-/// with the tongue split of the teeth segmentation): mean inner-mouth PSNR
-/// 15.93 dB against 15.85 with the closed frames' lip line, the same
-/// temporal error (32.1), sharpness ratio 0.48 against 0.37. Per clip it is
-/// mixed (vr_face5 +1.7 dB, radio2 +0.5; menendez -1.6, vr_face1 -0.8:
-/// where the photo's head is pitched unlike the clip's, the nose-to-teeth
-/// distance is off; a half-way mix of the two anchorings scored below both,
-/// 15.77 dB). On the demo's animation of the teeth photo itself the teeth
-/// then sit exactly where the photo has them, where the lip line put them
-/// half behind the upper lip.
+/// [`TeethAnchoring::Photo`](crate::teeth::place::TeethAnchoring::Photo)
+/// is right only for a photo of the same face at the same head pose, such
+/// as the photo an animation was made from. Measured with `innermouth eval`
+/// (40 frames of each HDTF and video-retalking clip, the stand-in photo from
+/// each clip's later frames): mean inner-mouth PSNR 15.93 dB with the photo
+/// against 15.85 with the lip line, the same temporal error (32.1), a
+/// sharpness ratio of 0.48 against 0.37; but per clip from -1.6 dB
+/// (hdtf_wda_menendez) to +1.7 dB (vr_face5), and the photo's nose-to-teeth
+/// height differed from the lip line's by -4.8 to +12.8 px (working scale)
+/// on the same person. With another person's photo it is far off (-11 to
+/// -25 px on hdtf_rd_radio2 with three other people's photos: the teeth
+/// hide behind the upper lip). A half-way mix of the two scored below both
+/// (15.77 dB), the photo's heights with the lip line's horizontal centre
+/// too (15.72).
 pub const DEFAULT_TEETH_ANCHORING: crate::teeth::place::TeethAnchoring =
-    crate::teeth::place::TeethAnchoring::Photo;
+    crate::teeth::place::TeethAnchoring::Closed;
 
 /// The blend ellipse's half-axes relative to the outer lip's half-extent.
 pub const ELLIPSE_SCALE: f32 = 1.35;
@@ -62,8 +65,7 @@ pub enum Preset {
     /// The improved default: minimum-error seams, the temporal term,
     /// boundary smoothing, a re-synthesised ellipse inside the blend one
     /// (so the Poisson boundary lies in the frame's own pixels) and the
-    /// teeth anchored as the teeth photo shows them (the upper incisors'
-    /// rest display where the photo lacks a row).
+    /// upper incisors' rest display.
     #[default]
     Improved,
 }

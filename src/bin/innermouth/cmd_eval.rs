@@ -52,8 +52,9 @@ pub struct EvalArgs {
     pub smooth: bool,
     /// Where the teeth's skull anchors come from: `closed` (the lip line of
     /// the clip's closed-mouth frames, the paper's) or `photo` (nose -> upper
-    /// teeth and chin -> lower teeth as measured in the teeth photo)
-    /// [default: the preset's]
+    /// teeth and chin -> lower teeth as measured in the teeth photo: for a
+    /// photo of the same face at the same head pose, such as the photo an
+    /// animation was made from) [default: closed]
     #[arg(long, value_name = "closed|photo")]
     pub teeth_anchor: Option<String>,
     /// Darken the filter's teeth in narrow openings, as `apply --teeth-shading`.
