@@ -1191,7 +1191,7 @@ impl Rows<1> for TwoJacobi<'_> {
         // The first sweep's rows j - 1, j, j + 1 in three slots (row jj in
         // slot (jj + 1) % 3), each computed once per task.
         let mut buf = take_row_buffer(3 * vr);
-        let slot = |jj: usize| ((jj + 1) % 3) * vr;
+        let slot = |jj: usize| (jj.wrapping_add(1) % 3) * vr;
         {
             let b = &mut buf[..3 * vr];
             self.first(j0.checked_sub(1), &mut b[slot(j0.wrapping_sub(1))..][..vr]);
