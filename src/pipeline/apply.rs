@@ -184,6 +184,8 @@ fn teeth_anchors(
     let mut lms: Vec<Option<Landmarks>> = Vec::new();
     let limit = job.reference_frame.map_or(REFERENCE_WINDOW, |f| f + 1);
     while lms.len() < limit && src.read_frame(&mut frame)? {
+        // Up to 250 frames of tracking: a Ctrl-C must not wait for them.
+        check_cancel(job.cancel.as_ref())?;
         lms.push(tracker.next_frame(&frame).map(|t| t.face.landmarks));
     }
     let no_face = || Error::NoFace {
