@@ -185,6 +185,25 @@ pub enum Error {
     Cancelled,
 }
 
+/// The value called `name` in a table of named choices (`Preset::ALL`
+/// and the like), else [`Error::Invalid`] for `what` with `expected`.
+pub(crate) fn by_name<T: Copy>(
+    table: &[(&str, T)],
+    name: &str,
+    what: &'static str,
+    expected: &str,
+) -> Result<T> {
+    table
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, v)| *v)
+        .ok_or_else(|| Error::Invalid {
+            what,
+            value: name.to_string(),
+            expected: expected.into(),
+        })
+}
+
 impl Error {
     /// An [`Error::Io`] for `path`.
     pub fn io(op: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {

@@ -121,15 +121,12 @@ impl Method {
 
     /// The method called `name`.
     pub fn from_name(name: &str) -> Result<Method> {
-        Method::ALL
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, m)| *m)
-            .ok_or_else(|| Error::Invalid {
-                what: "evaluation method",
-                value: name.to_string(),
-                expected: "one of emptied, harmonic, telea, paper, default, composite".into(),
-            })
+        crate::error::by_name(
+            &Method::ALL,
+            name,
+            "evaluation method",
+            "one of emptied, harmonic, telea, paper, default, composite",
+        )
     }
 
     /// A comma-separated list of methods (`emptied,harmonic,default`),

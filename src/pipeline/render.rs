@@ -77,15 +77,7 @@ impl Preset {
 
     /// The preset called `name` (`paper` or `default`).
     pub fn from_name(name: &str) -> Result<Preset> {
-        Preset::ALL
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, p)| *p)
-            .ok_or_else(|| crate::error::Error::Invalid {
-                what: "preset",
-                value: name.to_string(),
-                expected: "paper or default".into(),
-            })
+        crate::error::by_name(&Preset::ALL, name, "preset", "paper or default")
     }
 
     /// Its name.

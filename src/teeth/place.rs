@@ -281,15 +281,7 @@ impl TeethAnchoring {
 
     /// The choice called `name` (`closed` or `photo`).
     pub fn from_name(name: &str) -> Result<Self> {
-        Self::ALL
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, a)| *a)
-            .ok_or_else(|| Error::Invalid {
-                what: "teeth anchoring",
-                value: name.to_string(),
-                expected: "closed or photo".into(),
-            })
+        crate::error::by_name(&Self::ALL, name, "teeth anchoring", "closed or photo")
     }
 
     /// What [`TeethAnchoring::anchors`] takes from where, for the user
