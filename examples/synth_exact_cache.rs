@@ -4,18 +4,22 @@
 //! paper's scale).
 //!
 //! ```text
-//! cargo run --release --example synth_exact_cache -- DB_DIR TEST_DIR OUT.txt [frames=3] [radius=8]
+//! cargo run --release --example synth_exact_cache -- DB_DIR TEST_DIR OUT.txt [frames=3] [radius=8] [search=brute|index]
 //! ```
 //!
 //! Frames are sampled like `synth_eval` (every len/frames-th, sorted by
-//! name). Each line: `frame_index patch image dx dy ssd`.
+//! name). Each line: `frame_index patch image dx dy ssd`. `search=index`
+//! uses the content index without limits (exact, ties included, as the
+//! oracle tests check) and takes seconds per frame instead of minutes.
 
 use std::io::Write;
 use std::sync::Arc;
 use std::time::Instant;
 
 use innermouth::raster::{read_rgb, RgbImage};
-use innermouth::synthesis::{LipCrops, Resynthesizer, Seam, SearchMode, SynthesisParams};
+use innermouth::synthesis::{
+    IndexParams, LipCrops, Resynthesizer, Seam, SearchMode, SynthesisParams,
+};
 
 fn main() -> innermouth::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -34,7 +38,14 @@ fn main() -> innermouth::Result<()> {
         db,
         SynthesisParams {
             radius,
-            search: SearchMode::Exact,
+            search: match kv.get("search").copied() {
+                Some("index") => SearchMode::Indexed(IndexParams {
+                    max_leaves: 0,
+                    max_exact: 0,
+                    iterations: 0,
+                }),
+                _ => SearchMode::Exact,
+            },
             seam: Seam::Average,
             temporal: None,
         },

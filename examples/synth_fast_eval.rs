@@ -168,6 +168,7 @@ fn main() -> innermouth::Result<()> {
             }
             for warm in [false, true] {
                 let (mut times, mut gaps, mut cpus) = (Vec::new(), Vec::new(), Vec::new());
+                let (mut timed_q, mut timed_leaves, mut timed_exact) = (0usize, 0usize, 0usize);
                 for (fi_n, &fi) in frames.iter().enumerate() {
                     let input = read_rgb(&paths[fi])?;
                     let before: Vec<RgbImage> = (fi.saturating_sub(get("warmup", 1))..fi)
@@ -183,9 +184,27 @@ fn main() -> innermouth::Result<()> {
                                 rs.resynthesize_into(b, m, &mut out)?;
                             }
                         }
+                        {
+                            use innermouth::synthesis::index::{
+                                STATS_EXACT, STATS_LEAVES, STATS_Q,
+                            };
+                            use std::sync::atomic::Ordering::Relaxed;
+                            STATS_Q.store(0, Relaxed);
+                            STATS_LEAVES.store(0, Relaxed);
+                            STATS_EXACT.store(0, Relaxed);
+                        }
                         let t = Instant::now();
                         let c = cpu_ms();
                         rs.resynthesize_into(&input, m, &mut out)?;
+                        {
+                            use innermouth::synthesis::index::{
+                                STATS_EXACT, STATS_LEAVES, STATS_Q,
+                            };
+                            use std::sync::atomic::Ordering::Relaxed;
+                            timed_q += STATS_Q.load(Relaxed);
+                            timed_leaves += STATS_LEAVES.load(Relaxed);
+                            timed_exact += STATS_EXACT.load(Relaxed);
+                        }
                         ft.push(t.elapsed().as_secs_f64() * 1e3);
                         fc.push(cpu_ms() - c);
                     }
@@ -214,13 +233,11 @@ fn main() -> innermouth::Result<()> {
                     let _ = n;
                 }
                 {
-                    use innermouth::synthesis::index::{STATS_EXACT, STATS_LEAVES, STATS_Q};
-                    use std::sync::atomic::Ordering::Relaxed;
-                    let q = STATS_Q.swap(0, Relaxed).max(1);
+                    let q = timed_q.max(1);
                     println!(
-                        "  per query: {:.1} leaves, {:.1} exact",
-                        STATS_LEAVES.swap(0, Relaxed) as f64 / q as f64,
-                        STATS_EXACT.swap(0, Relaxed) as f64 / q as f64
+                        "  per query of the timed frames: {:.1} leaves, {:.1} exact",
+                        timed_leaves as f64 / q as f64,
+                        timed_exact as f64 / q as f64
                     );
                 }
                 println!(
