@@ -219,6 +219,9 @@ pub struct EvalJob {
     /// Where the filter methods' teeth anchors come from (as `apply
     /// --teeth-anchor`).
     pub teeth_anchoring: crate::teeth::place::TeethAnchoring,
+    /// Whether the `default` method smooths its re-synthesised mouth over
+    /// time (as `apply`, unless `--no-deflicker`); `paper` never does.
+    pub deflicker: bool,
     /// Stops the job between frames when set.
     pub cancel: Option<CancelFlag>,
 }
@@ -891,6 +894,9 @@ fn run_clip(
                 };
                 let mut config = p.render_config();
                 config.teeth_shading = job.teeth_shading;
+                if !job.deflicker {
+                    config.deflicker = None;
+                }
                 let renderer = FrameRenderer::new(config, lips)?;
                 let tongue =
                     TongueSource::builtin(crate::tongue::procedural::TongueStyle::default())?;

@@ -4,6 +4,8 @@
 //!   the filter is shown on;
 //! * [`apply`]: the filter (tongue plan, then per frame [`render`]: layers,
 //!   re-synthesis, Poisson), with [`tongue_source`] for the tongue layers;
+//! * [`deflicker`]: temporal smoothing of the re-synthesised mouth, in
+//!   [`render`];
 //! * [`debug`]: per-frame PNGs of the layers and landmarks (`apply --debug`);
 //! * [`filter`]: the per-frame step shared by `apply` and the evaluation;
 //! * [`empty`]: a real video with its inner mouth emptied (the protocol's
@@ -20,6 +22,7 @@
 pub mod animate;
 pub mod apply;
 pub mod debug;
+pub mod deflicker;
 pub mod empty;
 pub mod filter;
 pub mod landmarks;

@@ -10,6 +10,7 @@
 
 use std::sync::Arc;
 
+use super::deflicker::Deflicker;
 use crate::error::Result;
 use crate::face::mouth::mouth_ellipse;
 use crate::face::{Landmarks, MouthCrop, MouthGeometry};
@@ -104,6 +105,7 @@ impl Preset {
                 synthesis_of_blend: 1.0,
                 cavity: Cavity::Flat(CAVITY_COLOUR),
                 teeth_shading: None,
+                deflicker: None,
                 ..RenderConfig::default()
             },
         }
@@ -182,6 +184,9 @@ pub struct RenderConfig {
     /// Teeth darkened as the mouth closes (None: the photo's brightness in
     /// every frame). Default: None (see [`TeethShading`] for why).
     pub teeth_shading: Option<TeethShading>,
+    /// Temporal smoothing of the re-synthesised region (None: every frame
+    /// alone). Default: [`Deflicker::default`] (measured: [`super::deflicker`]).
+    pub deflicker: Option<Deflicker>,
 }
 
 /// Teeth darkened by the light a narrower opening lets in: the teeth photo
@@ -261,6 +266,7 @@ impl Default for RenderConfig {
                 darkening: CAVITY_DARKENING,
             },
             teeth_shading: None,
+            deflicker: Some(Deflicker::default()),
         }
     }
 }
@@ -305,6 +311,8 @@ pub struct FrameRenderer {
     cavity: RgbImage,
     grey: RgbImage,
     depth: Vec<u32>,
+    /// The previous frame's re-synthesised crop (for [`Deflicker`]).
+    previous: Option<RgbImage>,
 }
 
 /// `layer` over `dst` where `clip` allows, its colours scaled by `light`
@@ -386,6 +394,9 @@ impl FrameRenderer {
     /// A renderer; `lips` is the lip database (None: no re-synthesis, the
     /// composited crop is blended as it is).
     pub fn new(config: RenderConfig, lips: Option<Arc<LipCrops>>) -> Result<Self> {
+        if let Some(d) = &config.deflicker {
+            d.validate()?;
+        }
         let resynth = match lips {
             Some(db) => Some(Resynthesizer::new(db, config.synthesis)?),
             None => None,
@@ -403,6 +414,7 @@ impl FrameRenderer {
             cavity: RgbImage::new(1, 1),
             grey: RgbImage::new(1, 1),
             depth: Vec::new(),
+            previous: None,
         })
     }
 
@@ -418,6 +430,7 @@ impl FrameRenderer {
             r.reset();
         }
         self.blender.reset();
+        self.previous = None;
     }
 
     /// Draws [`Cavity::Shaded`] into the crop under the soft `inner` mask.
@@ -552,18 +565,26 @@ impl FrameRenderer {
         self.times.composite += t1 - t0;
         // 2. Re-synthesis of the mouth (lips and inside) from the lip database.
         let (ec, erx, ery) = mouth_ellipse(&lmc, self.config.ellipse_scale, 6.0);
+        // Re-synthesise a smaller ellipse than the blend's, so that the
+        // Poisson boundary and the gradients near it are the frame's own:
+        // the blend then has no seam where the synthesised texture ends.
+        let s = self.config.synthesis_of_blend;
+        let inside = mask::ellipse(cw, ch, ec, erx * s, ery * s);
         if let Some(r) = &mut self.resynth {
-            // Re-synthesise a smaller ellipse than the blend's, so that the
-            // Poisson boundary and the gradients near it are the frame's own:
-            // the blend then has no seam where the synthesised texture ends.
-            let s = self.config.synthesis_of_blend;
-            let inside = mask::ellipse(cw, ch, ec, erx * s, ery * s);
             let keep = GrayImage::from_fn(cw, ch, |x, y| {
                 image::Luma([255 - inside.get_pixel(x, y).0[0]])
             });
             r.resynthesize_into(&self.crop, Some(&keep), &mut self.synth)?;
         } else {
             self.synth.clone_from(&self.crop);
+        }
+        if let Some(d) = self.config.deflicker {
+            if let Some(prev) = &self.previous {
+                d.apply(&mut self.synth, prev, &inside);
+            }
+            self.previous
+                .get_or_insert_with(|| RgbImage::new(1, 1))
+                .clone_from(&self.synth);
         }
         let t2 = std::time::Instant::now();
         self.times.synthesis += t2 - t1;

@@ -82,6 +82,11 @@ pub struct ApplyArgs {
     /// at least 0.85): for a teeth photo much brighter than the footage.
     #[arg(long)]
     pub teeth_shading: bool,
+    /// Render every frame alone: no temporal smoothing of the re-generated
+    /// mouth (the default pulls each frame toward the previous output where
+    /// they differ by a few levels, against patch flicker).
+    #[arg(long)]
+    pub no_deflicker: bool,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -98,6 +103,9 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
     render.synthesis.search = innermouth::synthesis::SearchMode::from_name(&a.search)?;
     if a.teeth_shading {
         render.teeth_shading = Some(innermouth::pipeline::render::TeethShading::default());
+    }
+    if a.no_deflicker {
+        render.deflicker = None;
     }
     let style = TongueStyle {
         brightness: a.tongue_brightness,

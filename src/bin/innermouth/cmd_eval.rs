@@ -60,6 +60,9 @@ pub struct EvalArgs {
     /// Darken the filter's teeth in narrow openings, as `apply --teeth-shading`.
     #[arg(long)]
     pub teeth_shading: bool,
+    /// Every frame of the default method alone, as `apply --no-deflicker`.
+    #[arg(long)]
+    pub no_deflicker: bool,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -125,6 +128,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             Some(n) => innermouth::teeth::place::TeethAnchoring::from_name(n)?,
             None => innermouth::pipeline::render::DEFAULT_TEETH_ANCHORING,
         },
+        deflicker: !a.no_deflicker,
         cancel: Some(crate::cancel::flag()),
     };
     let started = std::time::Instant::now();
