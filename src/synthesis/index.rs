@@ -109,6 +109,18 @@
 //! 18.8-20.2 s against 12.6-13.0 s of CPU for the whole index, same
 //! minutes, `synth_fast_eval ... build=1`).
 //!
+//! **On more frames** (10 of the held-out person, every 20th, the exact
+//! matches from `synth_exact_cache ... frames=10 search=index`, which are
+//! the brute force's bit for bit on the frame both cover and take 2-3 s per
+//! frame): the default's gap is 2.07 % (per frame 1.62 to 2.85 %), 160
+//! leaves 1.74 %, 192 leaves 1.52 %; the three sampled frames above were
+//! easier than the average. A leaf budget per patch from its seed's SSD
+//! (more leaves where the previous frame's source fits worse) did worse
+//! than a uniform one at the same mean budget (1.90 % at 168 leaves against
+//! 1.74 % at 160). Keeping the codes and the ids in separate arrays (a leaf
+//! scan then reads 16 bytes per member instead of 20) changed nothing
+//! measurable (three alternating pairs of runs, within the +-10 % noise).
+//!
 //! What remains is spread out (source-line profile of a mouth run: the
 //! descent's node loads and heap operations 15-20 %, the leaf prefetches 5
 //! %, the code bounds 3-4 %, the exact re-ranking 5 %): no one loop to
