@@ -122,7 +122,7 @@ pub struct TeethDbMeta {
     pub photo_opening: f32,
     /// The photo's nose tip and chin landmarks in the
     /// crop: with the two edges they give the photo's own skull anchors
-    /// ([`crate::teeth::SkullAnchors::from_photo`]). `None` for a database
+    /// ([`crate::teeth::place::SkullAnchors::with_photo`]). `None` for a database
     /// written before they were recorded.
     #[serde(default)]
     pub photo_nose_chin: Option<(Point, Point)>,
