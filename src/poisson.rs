@@ -43,8 +43,12 @@
 //! for AVX2 when the processor has it) reads the operator's arrays once for
 //! three values per cell, while each channel keeps its own CG scalars and
 //! stops on its own (the passes then skip it). The passes split their rows in fixed chunks
-//! over the rayon pool, and their sums add chunk by chunk in a fixed order,
-//! so the result is the same bit for bit on one core or many. Each row is
+//! over two threads, the solving one and a helper taken from the rayon pool
+//! that spins while the solve runs (`Team`: a pass is picked up in well
+//! under a microsecond, where waking a pool worker that fell asleep during
+//! the coarse grids' serial work cost tens), and their sums add chunk by
+//! chunk in a fixed order, so the result is the same bit for bit on one
+//! core or many, with or without the helper. Each row is
 //! computed only from its first to its last domain cell (about a fifth of the
 //! box around an ellipse is skipped), and the work vectors are kept between
 //! blends (a `PoissonBlender`'s, and per thread for [`blend_into`]): their
@@ -110,10 +114,22 @@
 //!   first sweep's rows kept in three slots per task: 0.95x (the same
 //!   values).
 //!
-//! The 3 ms target is not met on this machine (4.6 to 6 ms). Earlier, with
-//! both cores free, the row split over two threads gained about 10%: the
-//! synchronisation of the passes of each iteration costs most of what the
-//! second core gains. The passes are bound by their loads and arithmetic
+//! The spinning helper (against the rayon hand-over of each pass before it;
+//! `cargo bench --bench poisson`, two alternating pairs of runs in a slow
+//! minute, criterion's estimates): cold 5.33 / 5.49 ms against 7.48 / 6.37
+//! (about 0.8x), warm with the region moving 5.63 / 5.24 against 6.82 /
+//! 5.79 (0.85x), a new domain each blend 8.39 / 7.50 against 7.82 / 7.90
+//! (the hierarchy's build is serial: no change), warm with nothing changing
+//! 1.25 / 1.27 against 1.24 / 1.13 (no change); `examples/poisson_blend`'s
+//! fastest blend 3.70 to 4.13 ms against 4.06 to 5.39 (four alternating
+//! runs). The output is the same bit for bit. A profile of it shows the
+//! helper idle 40% of the time: the setup (a quarter of the solving
+//! thread's time), the coarse grids and the band sweeps are serial. Chunks
+//! of 4096 cells instead of 8192 (better balance on the first coarse grid)
+//! did not measurably help.
+//!
+//! The 3 ms target is not met on this machine (4.6 to 6 ms before the
+//! helper, 3.7 to 5.5 with it). The passes are bound by their loads and arithmetic
 //! more than by memory traffic (fusing passes that only save a vector's
 //! round trip did not pay, below). The iteration count is the lever left,
 //! and the cycle resists it; tried and dropped (iterations to 1e-5 on this
@@ -185,6 +201,9 @@
 // One `unsafe` call: the AVX2 build of the solver, after checking the
 // processor has AVX2 (measured: about twice the baseline's speed).
 #![allow(unsafe_code)]
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
 
 use rayon::prelude::*;
 
@@ -288,6 +307,167 @@ type PerChannel = [f64; CH];
 const TASK_CELLS: usize = 8192;
 /// Passes over grids smaller than two tasks run on the calling thread.
 const PARALLEL_CELLS: usize = 2 * TASK_CELLS;
+
+/// The second thread of one solve: it spins while the solve runs and takes
+/// tasks of each pass as soon as they are posted. Handing a pass to a rayon
+/// worker that has gone to sleep between passes (the coarse grids' serial
+/// work is long enough for that) costs a wake-up, tens of microseconds on a
+/// virtual machine, about 40 times per solve; a spinning thread picks a
+/// pass up in well under a microsecond. The helper is optional: tasks are
+/// claimed from a counter, so if no second thread joins (a pool of one, or
+/// its other worker busy) the solving thread does them all, and the sums
+/// are added in task order either way (the same result bit for bit).
+struct Team {
+    /// Bumped each time a job is posted.
+    posted: AtomicUsize,
+    /// Set when the solve is over: the helper returns.
+    stop: AtomicBool,
+    /// The job being run, if any.
+    slot: Mutex<Option<JobPtr>>,
+    /// Helpers inside a job (counted under the slot's lock).
+    active: AtomicUsize,
+    /// A job panicked on the helper.
+    panicked: AtomicBool,
+}
+
+/// A job of [`Team::run`] with its lifetime erased.
+#[derive(Clone, Copy)]
+struct JobPtr(*const (dyn Fn() + Sync + 'static));
+
+// SAFETY: the pointee is `Sync` (callable from any thread through a shared
+// reference), and `Team::run` does not return (so the job is not dropped)
+// until the slot no longer holds it and no helper is inside it.
+unsafe impl Send for JobPtr {}
+
+thread_local! {
+    /// The team of the solve running on this thread (null: none).
+    static CURRENT_TEAM: std::cell::Cell<*const Team> = const { std::cell::Cell::new(std::ptr::null()) };
+}
+
+impl Team {
+    fn new() -> Self {
+        Team {
+            posted: AtomicUsize::new(0),
+            stop: AtomicBool::new(false),
+            slot: Mutex::new(None),
+            active: AtomicUsize::new(0),
+            panicked: AtomicBool::new(false),
+        }
+    }
+
+    /// The team entered on this thread by [`Team::solve`], if any.
+    fn current() -> Option<&'static Team> {
+        let p = CURRENT_TEAM.with(std::cell::Cell::get);
+        // SAFETY: the pointer is set by `Team::solve` for the duration of
+        // its `work` call on this thread and cleared (by a guard, even on a
+        // panic) before the team is dropped; a reference obtained here is
+        // only used inside a pass of that work.
+        (!p.is_null()).then(|| unsafe { &*p })
+    }
+
+    /// Runs `work` on this thread with a helper from the rayon pool.
+    fn solve<T: Send>(work: impl FnOnce() -> T + Send) -> T {
+        struct Entered;
+        impl Drop for Entered {
+            fn drop(&mut self) {
+                CURRENT_TEAM.with(|c| c.set(std::ptr::null()));
+            }
+        }
+        let team = Team::new();
+        let (out, ()) = rayon::join(
+            || {
+                CURRENT_TEAM.with(|c| c.set(&team));
+                let entered = Entered;
+                let out = work();
+                drop(entered);
+                team.stop.store(true, Ordering::Release);
+                out
+            },
+            || team.help(),
+        );
+        out
+    }
+
+    /// The helper's loop: run each posted job until the solve stops.
+    fn help(&self) {
+        let mut seen = 0;
+        while !self.stop.load(Ordering::Acquire) {
+            let posted = self.posted.load(Ordering::Acquire);
+            if posted == seen {
+                std::hint::spin_loop();
+                continue;
+            }
+            seen = posted;
+            let job = {
+                let slot = self.slot.lock().unwrap_or_else(PoisonError::into_inner);
+                if slot.is_some() {
+                    self.active.fetch_add(1, Ordering::AcqRel);
+                }
+                *slot
+            };
+            if let Some(JobPtr(f)) = job {
+                // SAFETY: `active` was counted while the slot held the job,
+                // so `Team::run` is still waiting and the job alive.
+                let ok =
+                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| unsafe { (*f)() }));
+                if ok.is_err() {
+                    self.panicked.store(true, Ordering::Release);
+                }
+                self.active.fetch_sub(1, Ordering::AcqRel);
+            }
+        }
+    }
+
+    /// Runs `job` here and on the helper; `job` takes work until none is
+    /// left. Returns when every call of it has returned.
+    fn run(&self, job: &(dyn Fn() + Sync)) {
+        // SAFETY: only the lifetime is changed; the job is not used after
+        // this function returns (see `JobPtr`).
+        let ptr = unsafe {
+            std::mem::transmute::<*const (dyn Fn() + Sync + '_), *const (dyn Fn() + Sync + 'static)>(
+                job,
+            )
+        };
+        *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = Some(JobPtr(ptr));
+        self.posted.fetch_add(1, Ordering::AcqRel);
+        job();
+        *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = None;
+        while self.active.load(Ordering::Acquire) != 0 {
+            std::hint::spin_loop();
+        }
+        assert!(
+            !self.panicked.load(Ordering::Acquire),
+            "a pass of the Poisson solve panicked on the helper thread"
+        );
+    }
+
+    /// `tasks` mapped by `f` (on both threads), in task order.
+    fn map<T: Send, U: Send + Default>(
+        &self,
+        tasks: Vec<T>,
+        f: &(impl Fn(T) -> U + Sync),
+    ) -> Vec<U> {
+        let n = tasks.len();
+        let tasks: Vec<Mutex<Option<T>>> = tasks.into_iter().map(|t| Mutex::new(Some(t))).collect();
+        let out: Vec<Mutex<U>> = (0..n).map(|_| Mutex::new(U::default())).collect();
+        let next = AtomicUsize::new(0);
+        self.run(&|| loop {
+            let t = next.fetch_add(1, Ordering::Relaxed);
+            if t >= n {
+                break;
+            }
+            let task = tasks[t]
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .take()
+                .expect("each task is claimed once");
+            *out[t].lock().unwrap_or_else(PoisonError::into_inner) = f(task);
+        });
+        out.into_iter()
+            .map(|m| m.into_inner().unwrap_or_else(PoisonError::into_inner))
+            .collect()
+    }
+}
 
 /// One grid of the multigrid hierarchy: `nx x ny` cells of the region's box
 /// stored with a one-cell margin of zeros all round, so the stencil loops
@@ -553,10 +733,12 @@ impl Grid {
         let run = |(t, o): (usize, [&mut [f32]; K])| -> PerChannel {
             rows_task(kernel, t * rows, ((t + 1) * rows).min(ny), vr, o)
         };
-        let parts: Vec<PerChannel> = if par && tasks.len() > 1 {
-            tasks.into_par_iter().map(run).collect()
-        } else {
+        let parts: Vec<PerChannel> = if tasks.len() < 2 {
             tasks.into_iter().map(run).collect()
+        } else if let Some(team) = Team::current() {
+            team.map(tasks, &run)
+        } else {
+            tasks.into_par_iter().map(run).collect()
         };
         let mut total = [0.0; CH];
         for p in parts {
@@ -2262,7 +2444,7 @@ impl PoissonBlender {
         // (A pool of one thread would only add the hand-overs.)
         let par = self.parallel && rayon::current_num_threads() > 1;
         let solved = if par {
-            rayon::scope(|_| pcg(mg, w, norm_b, tol, max_it, par))
+            Team::solve(|| pcg(mg, w, norm_b, tol, max_it, par))
         } else {
             pcg(mg, w, norm_b, tol, max_it, par)
         };
@@ -2582,6 +2764,31 @@ mod tests {
             }
             image::Luma([if inside { 255 } else { 0 }])
         })
+    }
+
+    /// Blends running at once on the pool's threads (each solve's helper
+    /// then finds the other thread busy, or is taken by the other solve's
+    /// thread between its own passes) give the serial results bit for bit.
+    #[test]
+    fn concurrent_blends_match_serial() {
+        let frame = noise(320, 240, 7);
+        let sources = [noise(241, 201, 11), noise(241, 201, 13)];
+        let region = ellipse_mask(241, 201);
+        let blend = |source: &RgbImage, parallel: bool| {
+            let mut b = PoissonBlender::new(PoissonOptions::default(), None).unwrap();
+            b.parallel = parallel;
+            let mut out = frame.clone();
+            b.blend_into(&mut out, source, (30, 20), &region).unwrap();
+            out
+        };
+        let serial = sources.each_ref().map(|s| blend(s, false));
+        for _ in 0..4 {
+            let (a, b) = rayon::join(|| blend(&sources[0], true), || blend(&sources[1], true));
+            assert!(
+                a == serial[0] && b == serial[1],
+                "a concurrent blend differs"
+            );
+        }
     }
 
     proptest! {
