@@ -99,6 +99,40 @@ fn eval_measures_every_method_on_a_real_clip() {
         .failure();
     let msg = String::from_utf8_lossy(&err.get_output().stderr).into_owned();
     assert!(msg.contains("no lip crops"), "{msg}");
+
+    // The deflicker: on a mouth that hardly moves, the re-generated one
+    // changes less from frame to frame, and more like the real one.
+    let Some(still) = common::shared("data/talking/vr_face1_man_suit.mp4") else {
+        return;
+    };
+    let default_scores = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        Command::cargo_bin("innermouth")
+            .unwrap()
+            .args(["eval", "--quiet", "--frames", "20", "--methods", "default"])
+            .args(extra)
+            .arg("--lips")
+            .arg(&lips)
+            .arg(&still)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success();
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap();
+        json["clips"][0]["methods"]["default"].clone()
+    };
+    let (on, off) = (
+        default_scores(&[], "deflicker"),
+        default_scores(&["--no-deflicker"], "no_deflicker"),
+    );
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    assert!(
+        f(&on, "temporal_error") < 0.95 * f(&off, "temporal_error"),
+        "temporal error {on} with the deflicker, {off} without"
+    );
+    assert!(f(&on, "motion") < f(&off, "motion"), "{on} / {off}");
+    assert!(f(&on, "psnr") > f(&off, "psnr") - 0.2, "{on} / {off}");
 }
 
 #[test]
