@@ -81,6 +81,10 @@ fn eval_measures_every_method_on_a_real_clip() {
         md.contains("| hdtf_wda_markey.mp4 | 20 | default |"),
         "{md}"
     );
+    // The skull anchors come from the closed-mouth frames of the clip's
+    // first 250 frames (all its 200), as `apply` finds them, not only of
+    // the 20 evaluated.
+    assert!(md.contains("closed-mouth frames of the first 200"), "{md}");
     let sheet = image::open(out.join("sheet.png")).unwrap();
     // Two sampled frames, real + five methods.
     assert_eq!(sheet.width(), 6 * (161 + 3) + 3);

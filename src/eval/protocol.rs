@@ -4,7 +4,12 @@
 //! Per clip:
 //! 1. **Scan** (first pass, up to `max_frames`): landmarks of every real
 //!    frame G (tracked), the closed-mouth frames for the skull anchors
-//!    (as `apply` measures them), the frames with the widest inner-mouth
+//!    (as `apply` measures them: among the clip's first
+//!    [`REFERENCE_WINDOW`] frames, also those after the evaluated ones, as
+//!    `apply` sees a whole video; with only the 40 evaluated frames three
+//!    of the eight HDTF and video-retalking clips had a single closed
+//!    frame, and the default's means over the eight were 15.97 dB and a
+//!    temporal error of 30.9, against 16.62 and 29.4 now), the frames with the widest inner-mouth
 //!    opening (candidates for the stand-in of the user's teeth photo when
 //!    none is given, taken from the [`TEETH_PHOTO_SCAN`] frames after the
 //!    evaluated ones when the clip has more) and one box around the mouth for the whole clip (every measure is
@@ -576,6 +581,9 @@ impl MouthBox {
 /// What the first pass learns about a clip.
 struct Scan {
     lms: Vec<Option<Landmarks>>,
+    /// The first [`REFERENCE_WINDOW`] frames' landmarks, held-out frames
+    /// included: where `apply` looks for the closed-mouth frames.
+    reference: Vec<Option<Landmarks>>,
     width: u32,
     height: u32,
     /// The widest-opening frames (index, image, landmarks), widest first:
@@ -592,7 +600,7 @@ fn scan(
     let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
     let info = src.info().clone();
     let mut frame = RgbImage::new(info.width, info.height);
-    let mut lms = Vec::new();
+    let (mut lms, mut reference) = (Vec::new(), Vec::new());
     // Candidates among the evaluated frames and after them.
     let mut widest: [Vec<(usize, f32, RgbImage, Landmarks)>; 2] = [Vec::new(), Vec::new()];
     let mut index = 0u64;
@@ -609,6 +617,9 @@ fn scan(
                 group.truncate(TEETH_PHOTO_CANDIDATES);
             }
         }
+        if reference.len() < REFERENCE_WINDOW {
+            reference.push(lm);
+        }
         if !held_out {
             lms.push(lm);
         }
@@ -624,6 +635,7 @@ fn scan(
     }
     Ok(Scan {
         lms,
+        reference,
         width: info.width,
         height: info.height,
         widest: widest.into_iter().map(|(f, _, i, l)| (f, i, l)).collect(),
@@ -631,7 +643,8 @@ fn scan(
 }
 
 /// The skull anchors as `apply` measures them: the median over the
-/// closed-mouth frames among the first [`REFERENCE_WINDOW`] frames.
+/// closed-mouth frames among `lms`, the clip's first [`REFERENCE_WINDOW`]
+/// frames (also those after the evaluated ones: `apply` sees a whole video).
 fn anchors(
     lms: &[Option<Landmarks>],
     db: &TeethDb,
@@ -639,11 +652,12 @@ fn anchors(
 ) -> Option<SkullAnchors> {
     let lms = &lms[..lms.len().min(REFERENCE_WINDOW)];
     let (a, source) = SkullAnchors::from_clip(lms, db.geometry())?;
+    let of = lms.len();
     notes.push(match source {
         AnchorSource::Median(n) => {
-            format!("teeth anchored at the median of {n} closed-mouth frames")
+            format!("teeth anchored at the median of {n} closed-mouth frames of the first {of}")
         }
-        AnchorSource::Frame(f) => format!("teeth anchored at frame {f}"),
+        AnchorSource::Frame(f) => format!("teeth anchored at frame {f} of the first {of}"),
     });
     Some(a)
 }
@@ -866,7 +880,7 @@ fn run_clip(
     };
     let anchors = teeth
         .as_ref()
-        .and_then(|db| anchors(&sc.lms, db, &mut notes));
+        .and_then(|db| anchors(&sc.reference, db, &mut notes));
     if let (Some(db), Some(_)) = (&teeth, anchors) {
         if job.methods.contains(&Method::Default) || job.methods.contains(&Method::Composite) {
             notes.extend(job.teeth_anchoring.describe(&db.meta).map(String::from));
