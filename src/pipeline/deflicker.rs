@@ -45,6 +45,10 @@
 //! | 0.7 / 25 (default) | 15.97 | 30.91 | 0.264 |
 //! | 0.85 / 40        | 16.11 | 30.01 | 0.198 |
 //!
+//! (The eval then took the closed-mouth reference for the teeth from the
+//! evaluated frames only; with it from the clips' first 250 frames, as
+//! since: off 16.50 dB, 30.52, 0.288; the default 16.62 dB, 29.41, 0.206.)
+//!
 //! The temporal error fell on every clip (on vr_face1_man_suit from 13.8 to
 //! 11.0, its mean change from 11.7 to 8.1 levels against the real 8.2).
 //! Stronger settings score better still, but the measures reward blur (the

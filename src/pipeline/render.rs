@@ -48,7 +48,10 @@ pub const PREBUILT_MOUTH: (f32, f32) = (0.3, 0.28);
 /// -25 px on hdtf_rd_radio2 with three other people's photos: the teeth
 /// hide behind the upper lip). A half-way mix of the two scored below both
 /// (15.77 dB), the photo's heights with the lip line's horizontal centre
-/// too (15.72).
+/// too (15.72). Re-measured since the evaluation takes the closed-mouth
+/// frames from each clip's first 250 frames (as `apply` does) and with the
+/// deflicker: the lip line 16.62 dB, temporal error 29.4, sharpness 0.21;
+/// the photo 16.06 dB, 30.9, 0.35.
 pub const DEFAULT_TEETH_ANCHORING: crate::teeth::place::TeethAnchoring =
     crate::teeth::place::TeethAnchoring::Closed;
 
