@@ -872,7 +872,7 @@ fn run_clip(
                 job.lips.display()
             ));
         }
-        let crops = Arc::new(lip_crops(db, Some(&clip.person))?);
+        let crops = Arc::new(lip_crops(db, Some(&clip.person), job.cancel.as_ref())?);
         let n = crops.len();
         (teeth_db(clip, &sc, tracker, &mut notes)?, Some(crops), n)
     } else {

@@ -220,6 +220,7 @@ fn renderer_for(job: &ApplyJob, stop: &AtomicBool) -> Result<FrameRenderer> {
         Some(p) => Some(Arc::new(lip_crops(
             &Database::open(p)?,
             job.exclude_person.as_deref(),
+            job.cancel.as_ref(),
         )?)),
         None => None,
     };
@@ -229,12 +230,19 @@ fn renderer_for(job: &ApplyJob, stop: &AtomicBool) -> Result<FrameRenderer> {
 }
 
 /// The RGB crops of a lip database as a contiguous [`LipCrops`] view,
-/// leaving out the entries of `exclude_person`.
-pub fn lip_crops(db: &Database, exclude_person: Option<&str>) -> Result<LipCrops> {
+/// leaving out the entries of `exclude_person`. Stops with
+/// [`Error::Cancelled`] between entries once `cancel` is set (a database
+/// of the paper's size takes a second or more to check and copy).
+pub fn lip_crops(
+    db: &Database,
+    exclude_person: Option<&str>,
+    cancel: Option<&CancelFlag>,
+) -> Result<LipCrops> {
     let mut bytes = Vec::new();
     let mut n = 0;
     let (mut w, mut h) = (0, 0);
     for (i, e) in db.entries().iter().enumerate() {
+        check_cancel(cancel)?;
         if e.kind != LayerKind::LipRgb || Some(e.person.as_str()) == exclude_person {
             continue;
         }
@@ -485,4 +493,44 @@ fn run_with(
     })?;
     report.times = spent;
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::db::{DbWriter, Entry};
+
+    /// A lip database of three crops, two people.
+    fn small_lip_db(dir: &std::path::Path) -> Database {
+        let path = dir.join("lips.imdb");
+        let mut w = DbWriter::create(&path, "test lips").unwrap();
+        for (k, person) in ["a", "b", "a"].into_iter().enumerate() {
+            let img = RgbImage::from_pixel(
+                crate::db::CROP_WIDTH,
+                crate::db::CROP_HEIGHT,
+                image::Rgb([k as u8 * 40, 90, 200]),
+            );
+            w.push_rgb(Entry::new(LayerKind::LipRgb, person), &img)
+                .unwrap();
+        }
+        w.finish().unwrap();
+        Database::open(&path).unwrap()
+    }
+
+    #[test]
+    fn lip_crops_leave_out_a_person_and_stop_when_cancelled() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = small_lip_db(dir.path());
+        assert_eq!(lip_crops(&db, None, None).unwrap().len(), 3);
+        let others = lip_crops(&db, Some("a"), None).unwrap();
+        assert_eq!(others.len(), 1);
+        assert_eq!(others.crop(0)[0], 40, "the crop of person b");
+        let flag: CancelFlag = std::sync::Arc::new(AtomicBool::new(false));
+        assert_eq!(lip_crops(&db, None, Some(&flag)).unwrap().len(), 3);
+        flag.store(true, Ordering::Relaxed);
+        assert!(matches!(
+            lip_crops(&db, None, Some(&flag)),
+            Err(Error::Cancelled)
+        ));
+    }
 }
