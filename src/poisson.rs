@@ -335,8 +335,8 @@ struct Team {
 struct JobPtr(*const (dyn Fn() + Sync + 'static));
 
 // SAFETY: the pointee is `Sync` (callable from any thread through a shared
-// reference), and `Team::run` does not return (so the job is not dropped)
-// until the slot no longer holds it and no helper is inside it.
+// reference), and `Team::run` neither returns nor unwinds (so the job is not
+// dropped) until the slot no longer holds it and no helper is inside it.
 unsafe impl Send for JobPtr {}
 
 thread_local! {
@@ -367,21 +367,22 @@ impl Team {
 
     /// Runs `work` on this thread with a helper from the rayon pool.
     fn solve<T: Send>(work: impl FnOnce() -> T + Send) -> T {
-        struct Entered;
-        impl Drop for Entered {
+        /// Leaves the team when the work ends, by returning or by a panic
+        /// (which must still stop the helper, or the join would wait for
+        /// it for ever).
+        struct Entered<'a>(&'a Team);
+        impl Drop for Entered<'_> {
             fn drop(&mut self) {
                 CURRENT_TEAM.with(|c| c.set(std::ptr::null()));
+                self.0.stop.store(true, Ordering::Release);
             }
         }
         let team = Team::new();
         let (out, ()) = rayon::join(
             || {
                 CURRENT_TEAM.with(|c| c.set(&team));
-                let entered = Entered;
-                let out = work();
-                drop(entered);
-                team.stop.store(true, Ordering::Release);
-                out
+                let _entered = Entered(&team);
+                work()
             },
             || team.help(),
         );
@@ -428,13 +429,23 @@ impl Team {
                 job,
             )
         };
+        /// Withdraws the job and waits for the helper to leave it, also
+        /// when the job panics here (the helper must not run it once this
+        /// frame, which owns what it borrows, unwinds).
+        struct Withdraw<'a>(&'a Team);
+        impl Drop for Withdraw<'_> {
+            fn drop(&mut self) {
+                *self.0.slot.lock().unwrap_or_else(PoisonError::into_inner) = None;
+                while self.0.active.load(Ordering::Acquire) != 0 {
+                    std::hint::spin_loop();
+                }
+            }
+        }
         *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = Some(JobPtr(ptr));
+        let withdraw = Withdraw(self);
         self.posted.fetch_add(1, Ordering::AcqRel);
         job();
-        *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = None;
-        while self.active.load(Ordering::Acquire) != 0 {
-            std::hint::spin_loop();
-        }
+        drop(withdraw);
         assert!(
             !self.panicked.load(Ordering::Acquire),
             "a pass of the Poisson solve panicked on the helper thread"
