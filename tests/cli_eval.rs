@@ -8,6 +8,28 @@ use assert_cmd::prelude::*;
 
 const METHODS: [&str; 5] = ["emptied", "harmonic", "telea", "paper", "default"];
 
+/// Runs `innermouth eval` on the first 20 frames of `clip` with `lips` and
+/// the `extra` options, into `out`; returns its `eval.json`.
+fn eval_json(
+    clip: &std::path::Path,
+    lips: &std::path::Path,
+    extra: &[&str],
+    out: &std::path::Path,
+) -> serde_json::Value {
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "--quiet", "--frames", "20"])
+        .args(extra)
+        .arg("--lips")
+        .arg(lips)
+        .arg(clip)
+        .arg("--out")
+        .arg(out)
+        .assert()
+        .success();
+    serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap()
+}
+
 #[test]
 fn eval_measures_every_method_on_a_real_clip() {
     let (Some(clip), Some(other)) = (
@@ -28,17 +50,7 @@ fn eval_measures_every_method_on_a_real_clip() {
         .assert()
         .success();
     let out = dir.path().join("eval");
-    Command::cargo_bin("innermouth")
-        .unwrap()
-        .args(["eval", "--quiet", "--frames", "20", "--lips"])
-        .arg(&lips)
-        .arg(&clip)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap();
+    let json = eval_json(&clip, &lips, &[], &out);
     let clips = json["clips"].as_array().unwrap();
     assert_eq!(clips.len(), 1);
     let c = &clips[0];
@@ -110,25 +122,12 @@ fn eval_measures_every_method_on_a_real_clip() {
         return;
     };
     let default_scores = |extra: &[&str], name: &str| {
-        let out = dir.path().join(name);
-        Command::cargo_bin("innermouth")
-            .unwrap()
-            .args(["eval", "--quiet", "--frames", "20", "--methods", "default"])
-            .args(extra)
-            .arg("--lips")
-            .arg(&lips)
-            .arg(&still)
-            .arg("--out")
-            .arg(&out)
-            .assert()
-            .success();
-        let json: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap();
-        json["clips"][0]["methods"]["default"].clone()
+        eval_json(&still, &lips, extra, &dir.path().join(name))["clips"][0]["methods"]["default"]
+            .clone()
     };
     let (on, off) = (
-        default_scores(&[], "deflicker"),
-        default_scores(&["--no-deflicker"], "no_deflicker"),
+        default_scores(&["--methods", "default"], "deflicker"),
+        default_scores(&["--methods", "default", "--no-deflicker"], "no_deflicker"),
     );
     let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
     assert!(
