@@ -650,7 +650,6 @@ fn anchors(
     db: &TeethDb,
     notes: &mut Vec<String>,
 ) -> Option<SkullAnchors> {
-    let lms = &lms[..lms.len().min(REFERENCE_WINDOW)];
     let (a, source) = SkullAnchors::from_clip(lms, db.geometry())?;
     let of = lms.len();
     notes.push(match source {
