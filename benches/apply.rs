@@ -4,8 +4,9 @@
 //! of about 2200 crops (2281: four other HDTF clips, three LivePortrait,
 //! three video-retalking and one StyleTalk clip, none of the clip's person),
 //! Poisson blend and H.264 encode. Target: at least 25 frames/s, i.e. at
-//! most 8 s per run of 200 frames. Cases: the default (indexed patch
-//! search), the paper preset, and the default with the propagation search.
+//! most 8 s per run of 200 frames. Cases: the default (propagation patch
+//! search), the paper preset (indexed search), and the default with the
+//! indexed search.
 //! Each run includes its set-up (teeth database from the photo, skull
 //! anchors, lip database, patch index cells), as a user's run does.
 //!
@@ -99,9 +100,9 @@ fn bench_apply(c: &mut Criterion) {
     let mut g = c.benchmark_group("apply_512x512_200_frames_2281_crops");
     g.sample_size(10);
     let cases = [
-        ("default", Preset::Improved, "indexed"),
+        ("default", Preset::Improved, "propagation"),
         ("paper", Preset::Paper, "indexed"),
-        ("default_propagation", Preset::Improved, "propagation"),
+        ("default_indexed", Preset::Improved, "indexed"),
     ];
     for (name, preset, search) in cases {
         let mut j = job(

@@ -227,6 +227,9 @@ pub struct EvalJob {
     /// Whether the `default` method smooths its re-synthesised mouth over
     /// time (as `apply`, unless `--no-deflicker`); `paper` never does.
     pub deflicker: bool,
+    /// The filter methods' lip-database patch search (as `apply --search`;
+    /// None: the preset's).
+    pub search: Option<crate::synthesis::SearchMode>,
     /// Stops the job between frames when set.
     pub cancel: Option<CancelFlag>,
 }
@@ -909,6 +912,9 @@ fn run_clip(
                 config.teeth_shading = job.teeth_shading;
                 if !job.deflicker {
                     config.deflicker = None;
+                }
+                if let Some(s) = job.search {
+                    config.synthesis.search = s;
                 }
                 let renderer = FrameRenderer::new(config, lips)?;
                 let tongue =

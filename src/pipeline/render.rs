@@ -16,7 +16,7 @@ use crate::face::mouth::mouth_ellipse;
 use crate::face::{Landmarks, MouthCrop, MouthGeometry};
 use crate::poisson::{BoundarySmoothing, PoissonBlender, PoissonOptions};
 use crate::raster::{mask, GrayImage, Point, Rgb, RgbImage, RgbaImage};
-use crate::synthesis::{LipCrops, Resynthesizer, SynthesisParams};
+use crate::synthesis::{LipCrops, PropagationParams, Resynthesizer, SearchMode, SynthesisParams};
 
 /// The colour of the back of the mouth behind tongue and teeth.
 pub const CAVITY_COLOUR: Rgb<u8> = Rgb([52, 22, 26]);
@@ -61,12 +61,13 @@ pub const ELLIPSE_SCALE: f32 = 1.35;
 /// A named set of render settings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Preset {
-    /// The paper's settings (METHOD 4.4, 4.5): patches averaged in their
-    /// overlaps, every frame alone (no temporal term, no boundary
+    /// The paper's settings (METHOD 4.4, 4.5): the near-exact indexed patch
+    /// search, patches averaged in their overlaps, every frame alone (no temporal term, no boundary
     /// smoothing), the whole blend ellipse re-synthesised, the upper teeth
     /// hidden behind the closed lips.
     Paper,
-    /// The improved default: minimum-error seams, the temporal term,
+    /// The improved default: the propagation search ([`default_search`]),
+    /// minimum-error seams, the temporal term,
     /// boundary smoothing, a re-synthesised ellipse inside the blend one
     /// (so the Poisson boundary lies in the frame's own pixels) and the
     /// upper incisors' rest display.
@@ -164,12 +165,43 @@ pub const CAVITY_FULL_DEPTH: f32 = 15.0;
 /// polygon, so its boundary values are lip, not the polygon's edge.
 const CAVITY_REACH: i32 = 4;
 
+/// The filter's lip-database patch search: the propagation search
+/// (PatchMatch over the whole database, no index), not the library's
+/// near-exact indexed default.
+///
+/// How close each patch comes to its exact best match does not show in the
+/// filter's output, because the temporal term then keeps the previous
+/// frame's source wherever it costs up to 25 % more, and the deflicker and
+/// the Poisson blend follow. Measured with `innermouth eval` (the 5 HDTF
+/// and 3 video-retalking clips, 40 frames each, leave-one-person-out),
+/// means of the default method, inner-polygon PSNR / temporal error /
+/// sharpness ratio:
+///
+/// | search (patch SSD above exact) | 1312-entry database | 2281 entries |
+/// |---|---:|---:|
+/// | indexed (about 2 %) | 16.62 / 29.41 / 0.206 | 16.64 / 29.40 / 0.196 |
+/// | quick (about 5 %) | 16.61 / 29.38 / 0.204 | |
+/// | propagation (40-60 %) | 16.71 / 28.86 / 0.184 | 16.73 / 28.87 / 0.164 |
+///
+/// Contact sheets of the indexed and propagation outputs could not be told
+/// apart. The propagation search takes about half the time (`apply` on
+/// hdtf_rd_radio2, 200 frames, 2281 crops: 16 ms of synthesis per frame
+/// and 32 frames/s against 35 ms and 20 frames/s), needs no index (none of
+/// its memory or build time) and is what makes `apply` reach 25 frames/s.
+/// `--search indexed` stays for near-exact matches; the paper preset uses
+/// it.
+#[must_use]
+pub fn default_search() -> SearchMode {
+    SearchMode::Propagation(PropagationParams::default())
+}
+
 /// Settings of the per-frame render.
 #[derive(Debug, Clone)]
 pub struct RenderConfig {
     /// Crop geometry. Default: 241x201 at the working scale.
     pub geometry: MouthGeometry,
-    /// Re-synthesis settings.
+    /// Re-synthesis settings. Default: [`SynthesisParams::default`] with
+    /// the search [`default_search`].
     pub synthesis: SynthesisParams,
     /// Poisson settings.
     pub poisson: PoissonOptions,
@@ -260,7 +292,10 @@ impl Default for RenderConfig {
     fn default() -> Self {
         RenderConfig {
             geometry: MouthGeometry::default(),
-            synthesis: SynthesisParams::default(),
+            synthesis: SynthesisParams {
+                search: default_search(),
+                ..SynthesisParams::default()
+            },
             poisson: PoissonOptions::default(),
             boundary_smoothing: Some(BoundarySmoothing::default()),
             ellipse_scale: ELLIPSE_SCALE,

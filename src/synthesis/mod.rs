@@ -26,7 +26,10 @@
 //!   and 34-40 % (full crop) above exact, against 75-113 % and 78-96 % for
 //!   the shortlist at comparable or greater cost (measured numbers and why
 //!   neither reaches a few percent: [`propagation`]'s docs).
-//! * The default search is [`SearchMode::Indexed`] ([`index`]): a content
+//! * The default search of [`SynthesisParams`] is [`SearchMode::Indexed`]
+//!   ([`index`]; the filter's own default is the propagation search, which
+//!   gives the same output there, see
+//!   [`crate::pipeline::render::default_search`]): a content
 //!   index over every patch of the database (PCA codes of 2x2-block means,
 //!   an exact lower bound of the SSD, in k-d trees per position cell),
 //!   searched best-bin-first and re-ranked exactly, then one propagation

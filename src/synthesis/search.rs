@@ -54,8 +54,8 @@ pub enum SearchMode {
 }
 
 impl SearchMode {
-    /// The named searches a user can pick: `indexed` (the default: within
-    /// about 2 % of exact), `quick` (the index with 48 leaves: about 5 %,
+    /// The named searches a user can pick: `indexed` (the library's default:
+    /// within about 2 % of exact), `quick` (the index with 48 leaves: about 5 %,
     /// faster), `propagation` (PatchMatch: far from exact, no index to
     /// build) and `exact` (the exact index search; seconds per frame).
     pub const NAMES: [&'static str; 4] = ["indexed", "quick", "propagation", "exact"];

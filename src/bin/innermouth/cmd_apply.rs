@@ -59,11 +59,12 @@ pub struct ApplyArgs {
     /// filter: minimum-error seams, temporal coherence, boundary smoothing).
     #[arg(long, default_value = "default")]
     pub preset: String,
-    /// The lip-database patch search: indexed (within about 2 % of exact),
-    /// quick (about 5 %, faster), propagation (no index, far from exact),
-    /// exact (seconds per frame).
-    #[arg(long, default_value = "indexed")]
-    pub search: String,
+    /// The lip-database patch search: propagation (no index, patches far
+    /// from their exact best, output alike and twice as fast: the default's),
+    /// indexed (within about 2 % of exact: the paper preset's), quick (the
+    /// index, about 5 %), exact (seconds per frame) [default: the preset's]
+    #[arg(long)]
+    pub search: Option<String>,
     /// Write each frame's layers and landmarks as PNG into this folder.
     #[arg(long)]
     pub debug: Option<PathBuf>,
@@ -100,7 +101,9 @@ use innermouth::teeth::place::TeethAnchoring;
 pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
     let preset = Preset::from_name(&a.preset)?;
     let mut render = preset.render_config();
-    render.synthesis.search = innermouth::synthesis::SearchMode::from_name(&a.search)?;
+    if let Some(s) = &a.search {
+        render.synthesis.search = innermouth::synthesis::SearchMode::from_name(s)?;
+    }
     if a.teeth_shading {
         render.teeth_shading = Some(innermouth::pipeline::render::TeethShading::default());
     }

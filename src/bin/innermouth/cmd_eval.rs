@@ -63,6 +63,10 @@ pub struct EvalArgs {
     /// Every frame of the default method alone, as `apply --no-deflicker`.
     #[arg(long)]
     pub no_deflicker: bool,
+    /// The filter methods' lip-database patch search, as `apply --search`
+    /// (default: each preset's).
+    #[arg(long)]
+    pub search: Option<String>,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -129,6 +133,11 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             None => innermouth::pipeline::render::DEFAULT_TEETH_ANCHORING,
         },
         deflicker: !a.no_deflicker,
+        search: a
+            .search
+            .as_deref()
+            .map(innermouth::synthesis::SearchMode::from_name)
+            .transpose()?,
         cancel: Some(crate::cancel::flag()),
     };
     let started = std::time::Instant::now();
