@@ -73,3 +73,69 @@ pub struct LandmarksArgs {
     #[arg(long, short)]
     pub quiet: bool,
 }
+
+/// The filter's settings that `apply` and `eval` share (`eval` gives them
+/// to its filter methods).
+#[derive(Debug, Args)]
+pub struct FilterArgs {
+    /// The lip-database patch search: propagation (no index, patches far
+    /// from their exact best, output alike and twice as fast: the default's),
+    /// indexed (within about 2 % of exact: the paper preset's), quick (the
+    /// index, about 5 %), exact (seconds per frame) [default: the preset's]
+    #[arg(long)]
+    pub search: Option<String>,
+    /// Smooth the landmarks over time (One-Euro filter): less jitter of
+    /// teeth and blend region, a little lag.
+    #[arg(long)]
+    pub smooth: bool,
+    /// Where the teeth's skull anchors come from: `closed` (the lip line of
+    /// the clip's closed-mouth frames, the paper's) or `photo` (nose -> upper
+    /// teeth and chin -> lower teeth as measured in the teeth photo: for a
+    /// photo of the same face at the same head pose, such as the photo an
+    /// animation was made from) [default: closed]
+    #[arg(long, value_name = "closed|photo")]
+    pub teeth_anchor: Option<String>,
+    /// Darken the teeth in narrow openings (by (opening / photo opening)^0.5,
+    /// at least 0.85): for a teeth photo much brighter than the footage.
+    #[arg(long)]
+    pub teeth_shading: bool,
+    /// Render every frame alone: no temporal smoothing of the re-generated
+    /// mouth (the default pulls each frame toward the previous output where
+    /// they differ by a few levels, against patch flicker).
+    #[arg(long)]
+    pub no_deflicker: bool,
+}
+
+impl FilterArgs {
+    /// The patch search asked for (None: the preset's).
+    pub fn search(&self) -> anyhow::Result<Option<innermouth::synthesis::SearchMode>> {
+        Ok(self
+            .search
+            .as_deref()
+            .map(innermouth::synthesis::SearchMode::from_name)
+            .transpose()?)
+    }
+
+    /// The teeth anchoring asked for, else `default`.
+    pub fn teeth_anchoring(
+        &self,
+        default: innermouth::teeth::place::TeethAnchoring,
+    ) -> anyhow::Result<innermouth::teeth::place::TeethAnchoring> {
+        Ok(match &self.teeth_anchor {
+            Some(n) => innermouth::teeth::place::TeethAnchoring::from_name(n)?,
+            None => default,
+        })
+    }
+
+    /// The teeth shading asked for.
+    pub fn teeth_shading(&self) -> Option<innermouth::pipeline::render::TeethShading> {
+        self.teeth_shading
+            .then(innermouth::pipeline::render::TeethShading::default)
+    }
+
+    /// The landmark smoothing asked for.
+    pub fn smoothing(&self) -> Option<innermouth::face::smooth::OneEuroParams> {
+        self.smooth
+            .then(innermouth::face::smooth::OneEuroParams::default)
+    }
+}

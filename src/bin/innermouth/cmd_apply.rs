@@ -59,35 +59,11 @@ pub struct ApplyArgs {
     /// filter: minimum-error seams, temporal coherence, boundary smoothing).
     #[arg(long, default_value = "default")]
     pub preset: String,
-    /// The lip-database patch search: propagation (no index, patches far
-    /// from their exact best, output alike and twice as fast: the default's),
-    /// indexed (within about 2 % of exact: the paper preset's), quick (the
-    /// index, about 5 %), exact (seconds per frame) [default: the preset's]
-    #[arg(long)]
-    pub search: Option<String>,
     /// Write each frame's layers and landmarks as PNG into this folder.
     #[arg(long)]
     pub debug: Option<PathBuf>,
-    /// Smooth the landmarks over time (One-Euro filter): less jitter of
-    /// teeth and blend region, a little lag.
-    #[arg(long)]
-    pub smooth: bool,
-    /// Where the teeth's skull anchors come from: `closed` (the lip line of
-    /// the clip's closed-mouth frames, the paper's) or `photo` (nose -> upper
-    /// teeth and chin -> lower teeth as measured in the teeth photo: for a
-    /// photo of the same face at the same head pose, such as the photo an
-    /// animation was made from) [default: closed]
-    #[arg(long, value_name = "closed|photo")]
-    pub teeth_anchor: Option<String>,
-    /// Darken the teeth in narrow openings (by (opening / photo opening)^0.5,
-    /// at least 0.85): for a teeth photo much brighter than the footage.
-    #[arg(long)]
-    pub teeth_shading: bool,
-    /// Render every frame alone: no temporal smoothing of the re-generated
-    /// mouth (the default pulls each frame toward the previous output where
-    /// they differ by a few levels, against patch flicker).
-    #[arg(long)]
-    pub no_deflicker: bool,
+    #[command(flatten)]
+    pub filter: crate::args::FilterArgs,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -96,18 +72,14 @@ pub struct ApplyArgs {
     pub quiet: bool,
 }
 
-use innermouth::teeth::place::TeethAnchoring;
-
 pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
     let preset = Preset::from_name(&a.preset)?;
     let mut render = preset.render_config();
-    if let Some(s) = &a.search {
-        render.synthesis.search = innermouth::synthesis::SearchMode::from_name(s)?;
+    if let Some(s) = a.filter.search()? {
+        render.synthesis.search = s;
     }
-    if a.teeth_shading {
-        render.teeth_shading = Some(innermouth::pipeline::render::TeethShading::default());
-    }
-    if a.no_deflicker {
+    render.teeth_shading = a.filter.teeth_shading();
+    if a.filter.no_deflicker {
         render.deflicker = None;
     }
     let style = TongueStyle {
@@ -121,10 +93,7 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         teeth: a.teeth,
         reference_frame: a.reference_frame,
         rest_incisal_display: preset.rest_incisal_display(),
-        teeth_anchoring: match &a.teeth_anchor {
-            Some(n) => TeethAnchoring::from_name(n)?,
-            None => preset.teeth_anchoring(),
-        },
+        teeth_anchoring: a.filter.teeth_anchoring(preset.teeth_anchoring())?,
         lips: a.lips,
         exclude_person: a.exclude_person,
         tongue: a.tongue,
@@ -133,9 +102,7 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         model: a.model,
         render,
         tracker: TrackerConfig {
-            smoothing: a
-                .smooth
-                .then(innermouth::face::smooth::OneEuroParams::default),
+            smoothing: a.filter.smoothing(),
             ..TrackerConfig::default()
         },
         tongue_style: style,

@@ -47,26 +47,9 @@ pub struct EvalArgs {
     /// The output folder: eval.json, eval.md, sheet.png.
     #[arg(long)]
     pub out: PathBuf,
-    /// Smooth the filter's landmarks over time (One-Euro), as `apply --smooth`.
-    #[arg(long)]
-    pub smooth: bool,
-    /// Where the teeth's skull anchors come from: `closed` (the lip line of
-    /// the clip's closed-mouth frames, the paper's) or `photo` (nose -> upper
-    /// teeth and chin -> lower teeth as measured in the teeth photo: for a
-    /// photo of the same face at the same head pose, such as the photo an
-    /// animation was made from) [default: closed]
-    #[arg(long, value_name = "closed|photo")]
-    pub teeth_anchor: Option<String>,
-    /// Darken the filter's teeth in narrow openings, as `apply --teeth-shading`.
-    #[arg(long)]
-    pub teeth_shading: bool,
-    /// Every frame of the default method alone, as `apply --no-deflicker`.
-    #[arg(long)]
-    pub no_deflicker: bool,
-    /// The filter methods' lip-database patch search, as `apply --search`
-    /// (default: each preset's).
-    #[arg(long)]
-    pub search: Option<String>,
+    /// The filter methods' settings, as `apply`'s.
+    #[command(flatten)]
+    pub filter: crate::args::FilterArgs,
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -120,24 +103,15 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         sheet_rows: a.sheet_rows,
         model: a.model,
         filter_tracker: innermouth::face::TrackerConfig {
-            smoothing: a
-                .smooth
-                .then(innermouth::face::smooth::OneEuroParams::default),
+            smoothing: a.filter.smoothing(),
             ..innermouth::face::TrackerConfig::default()
         },
-        teeth_shading: a
-            .teeth_shading
-            .then(innermouth::pipeline::render::TeethShading::default),
-        teeth_anchoring: match &a.teeth_anchor {
-            Some(n) => innermouth::teeth::place::TeethAnchoring::from_name(n)?,
-            None => innermouth::pipeline::render::DEFAULT_TEETH_ANCHORING,
-        },
-        deflicker: !a.no_deflicker,
-        search: a
-            .search
-            .as_deref()
-            .map(innermouth::synthesis::SearchMode::from_name)
-            .transpose()?,
+        teeth_shading: a.filter.teeth_shading(),
+        teeth_anchoring: a
+            .filter
+            .teeth_anchoring(innermouth::pipeline::render::DEFAULT_TEETH_ANCHORING)?,
+        deflicker: !a.filter.no_deflicker,
+        search: a.filter.search()?,
         cancel: Some(crate::cancel::flag()),
     };
     let started = std::time::Instant::now();
