@@ -80,7 +80,7 @@
 //! | 64 / 32 / 1                  | 169 / 181 | 3.7 / 3.3 % | 39 / 42 | 3.8 / 3.8 % | 150 / 134 |
 //! | 96 / 24 / 1                  | 218 / 193 | 2.8 / 2.4 % | 50 / 37 | 2.6 / 2.5 % | 102 / 76 |
 //! | 96 / 24 / 2                  | 214 / 195 | 2.2 / 2.0 % | 42 / 48 | 2.2 / 2.2 % | 108 / 120 |
-//! | 128 / 24 / 1 (default)       | 226 / 207 | 2.2 / 1.9 % | 54 / 54 | 1.9 / 1.9 % | 337 / 326 |
+//! | 128 / 24 / 1 (default then)  | 226 / 207 | 2.2 / 1.9 % | 54 / 54 | 1.9 / 1.9 % | 337 / 326 |
 //! | 128 / 32 / 1                 | 262 / 250 | 2.1 / 1.8 % | 64 / 62 | 1.8 / 1.8 % | 204 / 197 |
 //! | 64 / 32 / 0                  | 191 / 155 | 7.8 / 7.4 % | 40 / 37 | 7.0 / 6.8 % | 79 / 76 |
 //! | unlimited (exact)            | 14 s / 11 s | 0 % | 3.4 s / 3.1 s | 0 % | |
@@ -120,6 +120,21 @@
 //! 1.74 % at 160). Keeping the codes and the ids in separate arrays (a leaf
 //! scan then reads 16 bytes per member instead of 20) changed nothing
 //! measurable (three alternating pairs of runs, within the +-10 % noise).
+//!
+//! **Leaves against re-ranks** (same 10 frames, warm, mouth mask; three
+//! rounds alternating the settings, `reps=5`, wall ms per frame in the
+//! same minutes): 128 leaves / 24 re-ranks (the default before) 40.2, 38.7,
+//! 35.7 ms at 2.07 %; 120 / 32 34.6, 34.3, 32.9 at 1.99 %; 112 / 40 34.0,
+//! 33.6, 33.1 at 2.03 %; **120 / 40 (the default)** 38.6, 35.5, 32.2 at
+//! 1.89 % (CPU of both threads 0.95x the old default's). A single sweep in
+//! a quieter minute: 128 / 24 31.6 ms, 120 / 32 28.7 ms, 128 / 32 31.4 ms
+//! at 1.87 %, 128 / 48 35.0 ms at 1.72 %, 96 / 24 with 2 iterations 30.8
+//! ms at 2.35 %; 16 re-ranks cost the gap more than the leaves they free
+//! (128 / 16: 2.45 %). More re-ranks of the leaves' best-bounded members
+//! buy more than more leaves: the members a leaf scan bounds well are
+//! mostly found by the first leaves. So the 2 % gap is now met, at about
+//! 30 ms per frame in a quiet minute and up to 38 in a busy one: the 30 ms
+//! budget is met only in the quiet minutes.
 //!
 //! What remains is spread out (source-line profile of a mouth run: the
 //! descent's node loads and heap operations 15-20 %, the leaf prefetches 5
@@ -172,11 +187,13 @@ type Axes = [[f32; CODE_DIMS]; BLOCK_DIMS];
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct IndexParams {
     /// Leaves visited per patch at most; 0 means no limit (with
-    /// `max_exact == 0`: the exact search). Default: 128 (48 is about 2x
+    /// `max_exact == 0`: the exact search). Default: 120 (48 is about 2x
     /// faster at 2.5x the SSD gap; see the module docs).
     pub max_leaves: usize,
     /// Exact distances per patch at most (candidates in increasing order
-    /// of their lower bound); 0 means no limit. Default: 24.
+    /// of their lower bound); 0 means no limit. Default: 40 (module docs:
+    /// with 120 leaves, a smaller gap than 128 leaves and 24 re-ranks at
+    /// less time).
     pub max_exact: usize,
     /// Propagation iterations after the index search (neighbours' sources,
     /// random offsets, crop jumps; [`super::propagation`]). Default: 1.
@@ -186,8 +203,8 @@ pub struct IndexParams {
 impl Default for IndexParams {
     fn default() -> Self {
         IndexParams {
-            max_leaves: 128,
-            max_exact: 24,
+            max_leaves: 120,
+            max_exact: 40,
             iterations: 1,
         }
     }

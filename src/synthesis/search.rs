@@ -67,6 +67,7 @@ impl SearchMode {
             "indexed" => SearchMode::Indexed(IndexParams::default()),
             "quick" => SearchMode::Indexed(IndexParams {
                 max_leaves: 48,
+                max_exact: 24,
                 ..IndexParams::default()
             }),
             "propagation" => {
