@@ -7,9 +7,10 @@
 //! random database of the same size is used. The brute force and the exact
 //! search run on a subset and are printed extrapolated to the whole database
 //! (both are linear in the number of crops). The propagation search (the
-//! default) runs on the whole database, cold and warm, over the full crop and
-//! under the default mouth keep mask (outside a 65 x 45 px ellipse kept);
-//! so does the indexed search (the default), its index built once before.
+//! filter's default) runs on the whole database, cold and warm, over the full
+//! crop and under the default mouth keep mask (outside a 65 x 45 px ellipse
+//! kept); so does the indexed search (the library's default, within 2 % of
+//! exact), its index built once before.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -152,7 +153,7 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
-    // The indexed search (the default): the index is built once per
+    // The indexed search (the library's default): the index is built once per
     // database, outside the timing (its build time is printed).
     let t = std::time::Instant::now();
     let ix = db.patch_index();

@@ -132,9 +132,14 @@
 //! ms at 2.35 %; 16 re-ranks cost the gap more than the leaves they free
 //! (128 / 16: 2.45 %). More re-ranks of the leaves' best-bounded members
 //! buy more than more leaves: the members a leaf scan bounds well are
-//! mostly found by the first leaves. So the 2 % gap is now met, at about
-//! 30 ms per frame in a quiet minute and up to 38 in a busy one: the 30 ms
-//! budget is met only in the quiet minutes.
+//! mostly found by the first leaves. So the 2 % gap is now met on the mean
+//! of the 10 frames (per frame 1.32 to 2.43 %: four of the ten are above
+//! 2 %, which takes about 160 leaves), at about 30 ms per frame in a quiet
+//! minute and up to 38 in a busy one. Criterion (`cargo bench --bench
+//! synthesis`, one run): the mouth mask warm 28.7 ms [28.0, 29.3], cold
+//! 32.3 ms; the full crop 119 / 138 ms; in the same run the propagation
+//! search 13.7 / 17.0 ms (mouth) and the brute force 48.9 s per frame
+//! (4 crops timed, x 553), 1700x the indexed search's warm mouth frame.
 //!
 //! What remains is spread out (source-line profile of a mouth run: the
 //! descent's node loads and heap operations 15-20 %, the leaf prefetches 5
