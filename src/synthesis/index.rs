@@ -138,8 +138,8 @@
 //! minute and up to 38 in a busy one. Criterion (`cargo bench --bench
 //! synthesis`, one run): the mouth mask warm 28.7 ms [28.0, 29.3], cold
 //! 32.3 ms; the full crop 119 / 138 ms; in the same run the propagation
-//! search 13.7 / 17.0 ms (mouth) and the brute force 48.9 s per frame
-//! (4 crops timed, x 553), 1700x the indexed search's warm mouth frame.
+//! search 13.7 / 17.0 ms (mouth) and the brute force 48.9 s per full-crop
+//! frame (4 crops timed, x 553): 410x the indexed search's warm full crop.
 //!
 //! What remains is spread out (source-line profile of a mouth run: the
 //! descent's node loads and heap operations 15-20 %, the leaf prefetches 5
