@@ -62,13 +62,13 @@ pub const ELLIPSE_SCALE: f32 = 1.35;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Preset {
     /// The paper's settings (METHOD 4.4, 4.5): the near-exact indexed patch
-    /// search, patches averaged in their overlaps, every frame alone (no temporal term, no boundary
-    /// smoothing), the whole blend ellipse re-synthesised, the upper teeth
-    /// hidden behind the closed lips.
+    /// search, patches averaged in their overlaps, every frame alone (no
+    /// temporal term, no boundary smoothing), the whole blend ellipse
+    /// re-synthesised, the upper teeth hidden behind the closed lips.
     Paper,
     /// The improved default: the propagation search ([`default_search`]),
-    /// minimum-error seams, the temporal term,
-    /// boundary smoothing, a re-synthesised ellipse inside the blend one
+    /// minimum-error seams, the temporal term, boundary smoothing, a
+    /// re-synthesised ellipse inside the blend one
     /// (so the Poisson boundary lies in the frame's own pixels) and the
     /// upper incisors' rest display.
     #[default]
@@ -170,26 +170,29 @@ const CAVITY_REACH: i32 = 4;
 /// near-exact indexed default.
 ///
 /// How close each patch comes to its exact best match does not show in the
-/// filter's output, because the temporal term then keeps the previous
-/// frame's source wherever it costs up to 25 % more, and the deflicker and
-/// the Poisson blend follow. Measured with `innermouth eval` (the 5 HDTF
-/// and 3 video-retalking clips, 40 frames each, leave-one-person-out),
-/// means of the default method, inner-polygon PSNR / temporal error /
-/// sharpness ratio:
+/// filter's output. Measured with `innermouth eval` (the 5 HDTF and 3
+/// video-retalking clips, 40 frames each, leave-one-person-out), means of
+/// the default method, inner-polygon PSNR / temporal error / sharpness
+/// ratio:
 ///
 /// | search (patch SSD above exact) | 1312-entry database | 2281 entries |
 /// |---|---:|---:|
-/// | indexed (about 2 %) | 16.62 / 29.41 / 0.206 | 16.64 / 29.40 / 0.196 |
+/// | indexed, 128 leaves / 24 re-ranks (2.07 %) | 16.62 / 29.41 / 0.206 | 16.64 / 29.40 / 0.196 |
+/// | indexed, 120 / 40 (1.89 %) | 16.62 / 29.38 / 0.205 | |
 /// | quick (about 5 %) | 16.61 / 29.38 / 0.204 | |
 /// | propagation (40-60 %) | 16.71 / 28.86 / 0.184 | 16.73 / 28.87 / 0.164 |
 ///
-/// Contact sheets of the indexed and propagation outputs could not be told
-/// apart. The propagation search takes about half the time (`apply` on
-/// hdtf_rd_radio2, 200 frames, 2281 crops: 16 ms of synthesis per frame
-/// and 32 frames/s against 35 ms and 20 frames/s), needs no index (none of
-/// its memory or build time) and is what makes `apply` reach 25 frames/s.
-/// `--search indexed` stays for near-exact matches; the paper preset uses
-/// it.
+/// Without the temporal term the propagation search scores the same
+/// (16.71 / 28.80). What the patches are matched to is itself an estimate
+/// (teeth from a photo, a shaded cavity), and the deflicker and the
+/// Poisson blend follow. Contact sheets of the indexed and propagation
+/// outputs could not be told apart; the propagation search's teeth are a
+/// little softer, as the sharpness ratio says. It takes about half the
+/// time (`apply` on hdtf_rd_radio2, 200 frames, 2281 crops: 16 ms of
+/// synthesis per frame and 32 frames/s against 35 ms and 20 frames/s),
+/// needs no index (none of its memory or build time) and is what makes
+/// `apply` reach 25 frames/s. `--search indexed` stays for near-exact
+/// matches; the paper preset uses it.
 #[must_use]
 pub fn default_search() -> SearchMode {
     SearchMode::Propagation(PropagationParams::default())
