@@ -4,8 +4,9 @@
 //!   the filter is shown on;
 //! * [`apply`]: the filter (tongue plan, then per frame [`render`]: layers,
 //!   re-synthesis, Poisson), with [`tongue_source`] for the tongue layers;
-//! * [`deflicker`]: temporal smoothing of the re-synthesised mouth, in
-//!   [`render`];
+//! * [`deflicker`]: temporal smoothing of the re-synthesised mouth, and
+//!   [`lipcolour`]: the input's lip colour kept through re-synthesis, both
+//!   in [`render`];
 //! * [`debug`]: per-frame PNGs of the layers and landmarks (`apply --debug`);
 //! * [`filter`]: the per-frame step shared by `apply` and the evaluation;
 //! * [`empty`]: a real video with its inner mouth emptied (the protocol's
@@ -26,6 +27,7 @@ pub mod deflicker;
 pub mod empty;
 pub mod filter;
 pub mod landmarks;
+pub mod lipcolour;
 pub mod render;
 pub mod sheet;
 pub mod tongue_source;

@@ -110,6 +110,7 @@ impl Preset {
                 cavity: Cavity::Flat(CAVITY_COLOUR),
                 teeth_shading: None,
                 deflicker: None,
+                lip_colour: false,
                 ..RenderConfig::default()
             },
         }
@@ -225,6 +226,9 @@ pub struct RenderConfig {
     /// Temporal smoothing of the re-synthesised region (None: every frame
     /// alone). Default: [`Deflicker::default`] (measured: [`super::deflicker`]).
     pub deflicker: Option<Deflicker>,
+    /// Keep the input's lip colour through re-synthesis
+    /// ([`super::lipcolour`]). Default: true.
+    pub lip_colour: bool,
 }
 
 /// Teeth darkened by the light a narrower opening lets in: the teeth photo
@@ -308,6 +312,7 @@ impl Default for RenderConfig {
             },
             teeth_shading: None,
             deflicker: Some(Deflicker::default()),
+            lip_colour: true,
         }
     }
 }
@@ -349,6 +354,8 @@ pub struct FrameRenderer {
     cavity_blender: PoissonBlender,
     crop: RgbImage,
     synth: RgbImage,
+    /// The input crop before compositing (for the lip colour).
+    input_crop: RgbImage,
     cavity: RgbImage,
     grey: RgbImage,
     depth: Vec<u32>,
@@ -452,6 +459,7 @@ impl FrameRenderer {
             cavity_blender: PoissonBlender::new(config_poisson, None)?,
             crop: RgbImage::new(1, 1),
             synth: RgbImage::new(1, 1),
+            input_crop: RgbImage::new(1, 1),
             cavity: RgbImage::new(1, 1),
             grey: RgbImage::new(1, 1),
             depth: Vec::new(),
@@ -576,6 +584,9 @@ impl FrameRenderer {
         let t0 = std::time::Instant::now();
         let crop = self.crop_of(lm);
         crop.extract_into(frame, &mut self.crop);
+        if self.config.lip_colour {
+            self.input_crop.clone_from(&self.crop);
+        }
         let lmc = crop.landmarks_in_crop(lm);
         let (cw, ch) = self.crop.dimensions();
         // 1. The inner mouth in depth order, clipped by the inner-lip polygon.
@@ -616,6 +627,16 @@ impl FrameRenderer {
                 image::Luma([255 - inside.get_pixel(x, y).0[0]])
             });
             r.resynthesize_into(&self.crop, Some(&keep), &mut self.synth)?;
+            if self.config.lip_colour {
+                let outer = mask::polygon(cw, ch, &lmc.outer_lip());
+                super::lipcolour::match_lip_colour(
+                    &self.input_crop,
+                    &mut self.synth,
+                    &outer,
+                    &inner,
+                    &inside,
+                );
+            }
         } else {
             self.synth.clone_from(&self.crop);
         }
