@@ -14,28 +14,31 @@
 //! ring (inside the outer-lip polygon, outside the inner-lip polygon dilated
 //! by [`INNER_MARGIN`] px, whose teeth and cavity are the filter's own) is
 //! added to the re-synthesised lips. The weight is 1 on the ring and fades
-//! to 0 over `5 x` [`FEATHER`] px into the skin (the ring grown by three
-//! times the feather, then blurred twice by a box of that half-width); it is 0
-//! inside the inner-lip polygon and outside the re-synthesised region. One shift per frame keeps the re-synthesised
+//! to 0 over [`REACH`] px into the skin (a smoothstep of the chamfer
+//! distance to the ring); it is 0 inside the inner-lip polygon and outside
+//! the re-synthesised region. The work is done in a window around the lips,
+//! with chamfer distances (two passes) rather than disc morphology over the
+//! whole crop: 0.65 ms per 241x201 crop on the loaded 2-core machine
+//! (about 2 % of a frame). One shift per frame keeps the re-synthesised
 //! texture and follows the input's colour from frame to frame.
 //!
 //! ## Measured
 //! `innermouth eval` (the 5 HDTF and 3 video-retalking clips, 40 frames,
 //! 1312-entry lip database), default method: mouth-ellipse PSNR 22.80 dB
-//! without, 22.91 with, no clip worse (+0.00 to +0.43); inner-polygon PSNR
-//! 16.71 -> 16.72 and temporal error 28.86 -> 28.85 (real footage's lips
+//! without, 22.90 with, no clip worse (+0.00 to +0.38); inner-polygon PSNR
+//! 16.71 -> 16.72 and temporal error 28.86 -> 28.84 (real footage's lips
 //! are close to the database's already). On the SadTalker clip the lips
 //! keep their orange-red where they had turned pink (every 25th frame
 //! looked at, no seam at the feather). The paper preset does without it.
 
-use crate::raster::{mask, GrayImage, RgbImage};
+use crate::raster::{GrayImage, RgbImage};
 
 /// Pixels the inner-lip polygon is dilated by before the lip ring is taken:
 /// beyond the shaded cavity's fill, which reaches 4 px past the polygon.
 pub const INNER_MARGIN: i32 = 5;
 
-/// Half-width of the box blur (applied twice) that feathers the weight, px.
-pub const FEATHER: i32 = 2;
+/// Distance from the lip ring at which the shift has faded to 0, px.
+pub const REACH: f32 = 8.0;
 
 /// Fewest ring pixels for a shift to be measured.
 const MIN_RING: usize = 20;
@@ -51,86 +54,118 @@ pub fn match_lip_colour(
     inner: &GrayImage,
     region: &GrayImage,
 ) -> Option<[f32; 3]> {
-    let (w, h) = synth.dimensions();
-    let inner_d = mask::morph(inner, INNER_MARGIN);
-    let mut ring = GrayImage::new(w, h);
-    let mut n = 0usize;
-    let mut sum = [0f64; 3];
-    for ((((r, o), i), a), b) in ring
-        .pixels_mut()
-        .zip(outer.pixels())
-        .zip(inner_d.pixels())
-        .zip(input.pixels())
-        .zip(synth.pixels())
-    {
-        if o.0[0] >= 128 && i.0[0] < 128 {
-            r.0[0] = 255;
-            n += 1;
-            for ((v, &x), &y) in sum.iter_mut().zip(&a.0).zip(&b.0) {
-                *v += f64::from(x) - f64::from(y);
-            }
+    let (fw, fh) = (synth.width() as usize, synth.height() as usize);
+    // The window: the outer lip's box grown by the fade's reach (every
+    // pixel the shift can touch), so the per-frame work is the mouth's.
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (i, p) in outer.as_raw().iter().enumerate() {
+        if *p >= 128 {
+            let (x, y) = (i % fw, i / fw);
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
         }
     }
+    if x0 > x1 {
+        return None;
+    }
+    let m = REACH as usize + 1;
+    let (x0, y0) = (x0.saturating_sub(m), y0.saturating_sub(m));
+    let (x1, y1) = ((x1 + m).min(fw - 1), (y1 + m).min(fh - 1));
+    let (w, h) = (x1 - x0 + 1, y1 - y0 + 1);
+    let at = |x: usize, y: usize| (y0 + y) * fw + x0 + x;
+    let (o, i, g) = (outer.as_raw(), inner.as_raw(), region.as_raw());
+    // The ring: in the outer lip, more than INNER_MARGIN px from the inner.
+    let to_inner = chamfer(w, h, |x, y| i[at(x, y)] >= 128);
+    let ring: Vec<bool> = (0..w * h)
+        .map(|k| o[at(k % w, k / w)] >= 128 && to_inner[k] > 3 * INNER_MARGIN as u32)
+        .collect();
+    let n = ring.iter().filter(|&&r| r).count();
     if n < MIN_RING {
         return None;
     }
+    let (a, b) = (input.as_raw(), synth.as_raw());
+    let mut sum = [0f64; 3];
+    for (k, _) in ring.iter().enumerate().filter(|(_, &r)| r) {
+        let p = 3 * at(k % w, k / w);
+        for c in 0..3 {
+            sum[c] += f64::from(a[p + c]) - f64::from(b[p + c]);
+        }
+    }
     let shift = sum.map(|v| (v / n as f64) as f32);
-    // The ring grown by more than the blur's reach (the two boxes reach
-    // 2 x FEATHER px along each axis, 2.8 x FEATHER diagonally), then
-    // blurred: 1 on the whole ring, fading to 0 over 5 x FEATHER px beyond.
-    let grown: Vec<f32> = mask::morph(&ring, 3 * FEATHER)
-        .pixels()
-        .map(|p| f32::from(p.0[0]) / 255.0)
-        .collect();
-    let mut weight = box_blur(&grown, w as usize, h as usize, FEATHER);
-    weight = box_blur(&weight, w as usize, h as usize, FEATHER);
-    for (((p, &wt), i), g) in synth
-        .pixels_mut()
-        .zip(&weight)
-        .zip(inner.pixels())
-        .zip(region.pixels())
-    {
-        let k = if i.0[0] >= 128 {
-            0.0
-        } else {
-            wt * f32::from(g.0[0]) / 255.0
-        };
-        if k > 0.0 {
-            for (v, &d) in p.0.iter_mut().zip(&shift) {
-                *v = (f32::from(*v) + k * d).round().clamp(0.0, 255.0) as u8;
-            }
+    // The weight: 1 on the ring, a smoothstep down to 0 at REACH px from it.
+    let to_ring = chamfer(w, h, |x, y| ring[y * w + x]);
+    let out = synth.as_mut();
+    for (k, &dr) in to_ring.iter().enumerate() {
+        let q = at(k % w, k / w);
+        if i[q] >= 128 || g[q] == 0 {
+            continue;
+        }
+        let d = dr as f32 / 3.0;
+        if d >= REACH {
+            continue;
+        }
+        let t = 1.0 - d / REACH;
+        let wt = t * t * (3.0 - 2.0 * t) * f32::from(g[q]) / 255.0;
+        for (v, &sc) in out[3 * q..3 * q + 3].iter_mut().zip(&shift) {
+            *v = (f32::from(*v) + wt * sc).round().clamp(0.0, 255.0) as u8;
         }
     }
     Some(shift)
 }
 
-/// Separable box blur of `v` (`w x h`) with half-width `r`, borders clamped
-/// to the image (the mean over the part of the box inside it).
-fn box_blur(v: &[f32], w: usize, h: usize, r: i32) -> Vec<f32> {
-    let r = r.max(0) as usize;
-    let mut tmp = vec![0f32; v.len()];
+/// Chamfer distance (3-4 metric: 3 per px straight, 4 diagonally) of every
+/// pixel of a `w x h` window to the nearest pixel where `on` holds; 0 on
+/// those. Beyond the window nothing is on (the window is chosen larger
+/// than any distance that matters).
+fn chamfer(w: usize, h: usize, on: impl Fn(usize, usize) -> bool) -> Vec<u32> {
+    const FAR: u32 = u32::MAX / 4;
+    let mut d: Vec<u32> = (0..w * h)
+        .map(|k| if on(k % w, k / w) { 0 } else { FAR })
+        .collect();
     for y in 0..h {
-        let row = &v[y * w..(y + 1) * w];
         for x in 0..w {
-            let (a, b) = (x.saturating_sub(r), (x + r).min(w - 1));
-            tmp[y * w + x] = row[a..=b].iter().sum::<f32>() / (b - a + 1) as f32;
+            let k = y * w + x;
+            let mut v = d[k];
+            if x > 0 {
+                v = v.min(d[k - 1] + 3);
+            }
+            if y > 0 {
+                v = v.min(d[k - w] + 3);
+                if x > 0 {
+                    v = v.min(d[k - w - 1] + 4);
+                }
+                if x + 1 < w {
+                    v = v.min(d[k - w + 1] + 4);
+                }
+            }
+            d[k] = v;
         }
     }
-    let mut out = vec![0f32; v.len()];
-    for x in 0..w {
-        for y in 0..h {
-            let (a, b) = (y.saturating_sub(r), (y + r).min(h - 1));
-            let s: f32 = (a..=b).map(|yy| tmp[yy * w + x]).sum();
-            out[y * w + x] = s / (b - a + 1) as f32;
+    for y in (0..h).rev() {
+        for x in (0..w).rev() {
+            let k = y * w + x;
+            let mut v = d[k];
+            if x + 1 < w {
+                v = v.min(d[k + 1] + 3);
+            }
+            if y + 1 < h {
+                v = v.min(d[k + w] + 3);
+                if x + 1 < w {
+                    v = v.min(d[k + w + 1] + 4);
+                }
+                if x > 0 {
+                    v = v.min(d[k + w - 1] + 4);
+                }
+            }
+            d[k] = v;
         }
     }
-    out
+    d
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::raster::Point;
+    use crate::raster::{mask, Point};
     use image::{Luma, Rgb};
 
     fn ellipse_pts(cx: f32, cy: f32, rx: f32, ry: f32) -> Vec<Point> {
@@ -191,7 +226,7 @@ mod tests {
             assert!(m.abs() < 2.0, "channel {c}: mean difference {m}");
         }
         // The teeth, and the skin beyond the feather, are untouched.
-        let near = mask::morph(&outer, 5 * FEATHER + 1);
+        let near = mask::morph(&outer, REACH as i32 + 2);
         for (x, y, p) in synth.enumerate_pixels() {
             let far = near.get_pixel(x, y).0[0] < 128;
             if inner.get_pixel(x, y).0[0] >= 128 || far {
