@@ -18,8 +18,9 @@
 //! distance to the ring); it is 0 inside the inner-lip polygon and outside
 //! the re-synthesised region. The work is done in a window around the lips,
 //! with chamfer distances (two passes) rather than disc morphology over the
-//! whole crop: 0.65 ms per 241x201 crop on the loaded 2-core machine
-//! (about 2 % of a frame). One shift per frame keeps the re-synthesised
+//! whole crop: 0.30 ms per 241x201 crop, against 12.2 ms for the first
+//! version's disc dilations over the whole crop (same minutes, release
+//! build). One shift per frame keeps the re-synthesised
 //! texture and follows the input's colour from frame to frame.
 //!
 //! ## Measured
