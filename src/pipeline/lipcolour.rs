@@ -32,7 +32,7 @@
 //! keep their orange-red where they had turned pink (every 25th frame
 //! looked at, no seam at the feather). The paper preset does without it.
 
-use crate::raster::{GrayImage, RgbImage};
+use crate::raster::{mask, GrayImage, RgbImage};
 
 /// Pixels the inner-lip polygon is dilated by before the lip ring is taken:
 /// beyond the shaded cavity's fill, which reaches 4 px past the polygon.
@@ -113,60 +113,19 @@ pub fn match_lip_colour(
     Some(shift)
 }
 
-/// Chamfer distance (3-4 metric: 3 per px straight, 4 diagonally) of every
-/// pixel of a `w x h` window to the nearest pixel where `on` holds; 0 on
-/// those. Beyond the window nothing is on (the window is chosen larger
-/// than any distance that matters).
+/// The chamfer distance of every pixel of a `w x h` window to the nearest
+/// one where `on` holds (nothing beyond the window counts: the window is
+/// larger than any distance that matters).
 fn chamfer(w: usize, h: usize, on: impl Fn(usize, usize) -> bool) -> Vec<u32> {
-    const FAR: u32 = u32::MAX / 4;
-    let mut d: Vec<u32> = (0..w * h)
-        .map(|k| if on(k % w, k / w) { 0 } else { FAR })
-        .collect();
-    for y in 0..h {
-        for x in 0..w {
-            let k = y * w + x;
-            let mut v = d[k];
-            if x > 0 {
-                v = v.min(d[k - 1] + 3);
-            }
-            if y > 0 {
-                v = v.min(d[k - w] + 3);
-                if x > 0 {
-                    v = v.min(d[k - w - 1] + 4);
-                }
-                if x + 1 < w {
-                    v = v.min(d[k - w + 1] + 4);
-                }
-            }
-            d[k] = v;
-        }
-    }
-    for y in (0..h).rev() {
-        for x in (0..w).rev() {
-            let k = y * w + x;
-            let mut v = d[k];
-            if x + 1 < w {
-                v = v.min(d[k + 1] + 3);
-            }
-            if y + 1 < h {
-                v = v.min(d[k + w] + 3);
-                if x + 1 < w {
-                    v = v.min(d[k + w + 1] + 4);
-                }
-                if x > 0 {
-                    v = v.min(d[k + w - 1] + 4);
-                }
-            }
-            d[k] = v;
-        }
-    }
+    let mut d = Vec::new();
+    mask::chamfer_distance_into(w, h, |k| on(k % w, k / w), false, &mut d);
     d
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::raster::{mask, Point};
+    use crate::raster::Point;
     use image::{Luma, Rgb};
 
     fn ellipse_pts(cx: f32, cy: f32, rx: f32, ry: f32) -> Vec<Point> {

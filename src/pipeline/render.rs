@@ -379,52 +379,6 @@ fn over(dst: &mut RgbImage, layer: &RgbaImage, clip: &GrayImage, light: f32) {
     }
 }
 
-/// Chamfer (3-4) distance of every pixel of `region` (>= 128) to the nearest
-/// pixel outside it, into `depth` (row-major, 0 outside); returns the
-/// largest. Pixels beyond the image's edge count as outside.
-fn chamfer_depth(region: &GrayImage, depth: &mut Vec<u32>) -> u32 {
-    let (w, h) = (region.width() as usize, region.height() as usize);
-    const FAR: u32 = u32::MAX / 4;
-    depth.clear();
-    depth.extend(region.pixels().map(|p| if p.0[0] >= 128 { FAR } else { 0 }));
-    let at = |d: &Vec<u32>, x: isize, y: isize| -> u32 {
-        if x < 0 || y < 0 || x as usize >= w || y as usize >= h {
-            0
-        } else {
-            d[y as usize * w + x as usize]
-        }
-    };
-    for y in 0..h as isize {
-        for x in 0..w as isize {
-            let i = y as usize * w + x as usize;
-            if depth[i] == 0 {
-                continue;
-            }
-            let v = (at(depth, x - 1, y) + 3)
-                .min(at(depth, x, y - 1) + 3)
-                .min(at(depth, x - 1, y - 1) + 4)
-                .min(at(depth, x + 1, y - 1) + 4);
-            depth[i] = depth[i].min(v);
-        }
-    }
-    let mut deepest = 0;
-    for y in (0..h as isize).rev() {
-        for x in (0..w as isize).rev() {
-            let i = y as usize * w + x as usize;
-            if depth[i] == 0 {
-                continue;
-            }
-            let v = (at(depth, x + 1, y) + 3)
-                .min(at(depth, x, y + 1) + 3)
-                .min(at(depth, x + 1, y + 1) + 4)
-                .min(at(depth, x - 1, y + 1) + 4);
-            depth[i] = depth[i].min(v);
-            deepest = deepest.max(depth[i]);
-        }
-    }
-    deepest
-}
-
 /// Blends the flat colour `c` over `dst` with `clip` as its alpha.
 fn fill_under(dst: &mut RgbImage, c: Rgb<u8>, clip: &GrayImage) {
     for (d, m) in dst.pixels_mut().zip(clip.pixels()) {
@@ -515,8 +469,16 @@ impl FrameRenderer {
         self.cavity_blender.reset();
         self.cavity_blender
             .blend_into(&mut self.cavity, &self.grey, (0, 0), &region)?;
-        chamfer_depth(&region, &mut self.depth);
-        // Chamfer units are 3 per px.
+        // Each pixel's chamfer distance to the region's outside (the
+        // image's edge counting as outside), 3 units per px.
+        let raw = region.as_raw();
+        mask::chamfer_distance_into(
+            w as usize,
+            h as usize,
+            |k| raw[k] < 128,
+            true,
+            &mut self.depth,
+        );
         let full = 3.0 * CAVITY_FULL_DEPTH;
         // The whole region is replaced, not only the inner-lip polygon: the
         // landmarks of a poor animation's dark mouth (or of an emptied
@@ -584,7 +546,7 @@ impl FrameRenderer {
         let t0 = std::time::Instant::now();
         let crop = self.crop_of(lm);
         crop.extract_into(frame, &mut self.crop);
-        if self.config.lip_colour {
+        if self.config.lip_colour && self.resynth.is_some() {
             self.input_crop.clone_from(&self.crop);
         }
         let lmc = crop.landmarks_in_crop(lm);

@@ -126,6 +126,58 @@ pub fn morph(mask: &GrayImage, radius: i32) -> GrayImage {
     out
 }
 
+/// Chamfer (3-4 metric: 3 per px straight, 4 diagonally) distance of every
+/// pixel of a `w x h` row-major grid to the nearest seed (`seed(k)` true
+/// for index `k`), into `d` (0 on the seeds). `border_is_seed`: whether the
+/// pixels just beyond the grid's edge count as seeds (distances to a
+/// region's outside, where the image's edge is outside) or as nothing
+/// (distances within a window chosen larger than any that matters).
+pub fn chamfer_distance_into(
+    w: usize,
+    h: usize,
+    seed: impl Fn(usize) -> bool,
+    border_is_seed: bool,
+    d: &mut Vec<u32>,
+) {
+    const FAR: u32 = u32::MAX / 4;
+    let beyond = if border_is_seed { 0 } else { FAR };
+    d.clear();
+    d.extend((0..w * h).map(|k| if seed(k) { 0 } else { FAR }));
+    let at = |d: &Vec<u32>, x: isize, y: isize| -> u32 {
+        if x < 0 || y < 0 || x as usize >= w || y as usize >= h {
+            beyond
+        } else {
+            d[y as usize * w + x as usize]
+        }
+    };
+    for y in 0..h as isize {
+        for x in 0..w as isize {
+            let i = y as usize * w + x as usize;
+            if d[i] == 0 {
+                continue;
+            }
+            let v = (at(d, x - 1, y) + 3)
+                .min(at(d, x, y - 1) + 3)
+                .min(at(d, x - 1, y - 1) + 4)
+                .min(at(d, x + 1, y - 1) + 4);
+            d[i] = d[i].min(v);
+        }
+    }
+    for y in (0..h as isize).rev() {
+        for x in (0..w as isize).rev() {
+            let i = y as usize * w + x as usize;
+            if d[i] == 0 {
+                continue;
+            }
+            let v = (at(d, x + 1, y) + 3)
+                .min(at(d, x, y + 1) + 3)
+                .min(at(d, x + 1, y + 1) + 4)
+                .min(at(d, x - 1, y + 1) + 4);
+            d[i] = d[i].min(v);
+        }
+    }
+}
+
 /// Number of pixels with value >= 128.
 #[must_use]
 pub fn count(mask: &GrayImage) -> usize {
@@ -135,6 +187,29 @@ pub fn count(mask: &GrayImage) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn chamfer_distances_from_a_seed_and_from_the_border() {
+        let (w, h) = (9usize, 7usize);
+        let mut d = Vec::new();
+        // One seed: the exact 3-4 distance 3 (max - min) + 4 min.
+        chamfer_distance_into(w, h, |k| k == 3 * w + 4, false, &mut d);
+        for y in 0..h {
+            for x in 0..w {
+                let (dx, dy) = ((x as i64 - 4).unsigned_abs(), (y as i64 - 3).unsigned_abs());
+                let want = 3 * (dx.max(dy) - dx.min(dy)) + 4 * dx.min(dy);
+                assert_eq!(u64::from(d[y * w + x]), want, "({x}, {y})");
+            }
+        }
+        // No seed inside, the border a seed: 3 per px to the nearest edge.
+        chamfer_distance_into(w, h, |_| false, true, &mut d);
+        for y in 0..h {
+            for x in 0..w {
+                let m = x.min(y).min(w - 1 - x).min(h - 1 - y) + 1;
+                assert_eq!(d[y * w + x] as usize, 3 * m, "({x}, {y})");
+            }
+        }
+    }
 
     #[test]
     fn square_polygon_has_its_area_and_soft_edges() {

@@ -78,7 +78,9 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
     if let Some(s) = a.filter.search()? {
         render.synthesis.search = s;
     }
-    render.teeth_shading = a.filter.teeth_shading();
+    if let Some(s) = a.filter.teeth_shading() {
+        render.teeth_shading = Some(s);
+    }
     if a.filter.no_deflicker {
         render.deflicker = None;
     }
