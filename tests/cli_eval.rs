@@ -192,11 +192,14 @@ fn frames_without_a_face_are_skipped_and_counted() {
         f.save(frames.join(format!("f{i}.png"))).unwrap();
     }
     let out = dir.path().join("eval");
+    let dump = dir.path().join("dump");
     Command::cargo_bin("innermouth")
         .unwrap()
         .args(["eval", "--quiet", "--methods", "emptied,harmonic"])
         .args(["--lips", "unused.imdb", "--sheet-rows", "1", "--out"])
         .arg(&out)
+        .arg("--dump")
+        .arg(&dump)
         .arg(&frames)
         .assert()
         .success();
@@ -208,4 +211,35 @@ fn frames_without_a_face_are_skipped_and_counted() {
     let h = &c["methods"]["harmonic"];
     assert!(h["temporal_error"].as_f64().unwrap().is_finite(), "{h}");
     assert!(h["psnr"].as_f64().unwrap() > c["methods"]["emptied"]["psnr"].as_f64().unwrap());
+
+    // The dump holds the frames that were scored: the faceless frame 0 is
+    // not there, and the harmonic fill's PSNR over the dumped hole, from
+    // the dumped images, is the reported one.
+    let clip_dir = dump.join("00_frames");
+    let png = |i: usize, what: &str| clip_dir.join(format!("{i:05}_{what}.png"));
+    assert!(!png(0, "real").exists());
+    let mut psnrs = Vec::new();
+    for i in 1..6 {
+        let rgb = |what: &str| image::open(png(i, what)).unwrap().to_rgb8();
+        let (real, emptied, harmonic) = (rgb("real"), rgb("emptied"), rgb("harmonic"));
+        let hole = image::open(png(i, "hole")).unwrap().to_luma8();
+        assert_eq!(real.dimensions(), hole.dimensions());
+        let mut inside = 0;
+        for (x, y, m) in hole.enumerate_pixels() {
+            if m.0[0] >= 128 {
+                inside += 1;
+                assert_eq!(*emptied.get_pixel(x, y), innermouth::eval::EMPTY_COLOUR);
+            } else {
+                assert_eq!(emptied.get_pixel(x, y), real.get_pixel(x, y));
+                assert_eq!(harmonic.get_pixel(x, y), real.get_pixel(x, y));
+            }
+        }
+        assert!(inside > 50, "frame {i}: {inside} hole px");
+        psnrs.push(innermouth::eval::metrics::psnr(&harmonic, &real, &hole));
+    }
+    let mean = psnrs.iter().sum::<f64>() / psnrs.len() as f64;
+    assert!(
+        (mean - h["psnr"].as_f64().unwrap()).abs() < 1e-9,
+        "{mean} vs {h}"
+    );
 }

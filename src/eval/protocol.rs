@@ -230,6 +230,12 @@ pub struct EvalJob {
     /// The filter methods' lip-database patch search (as `apply --search`;
     /// None: the preset's).
     pub search: Option<crate::synthesis::SearchMode>,
+    /// Where to write every evaluated frame's mouth box as PNG (None: not
+    /// written): `CLIP/NNNNN_real.png`, `_emptied.png`, `_hole.png` (the
+    /// compared inner-mouth region, 255 inside) and one `_METHOD.png` per
+    /// method, so that other tools can be scored on the same frames
+    /// (`scripts/telea_vs_opencv.py` scores OpenCV's inpainting).
+    pub dump: Option<PathBuf>,
     /// Stops the job between frames when set.
     pub cancel: Option<CancelFlag>,
 }
@@ -931,6 +937,25 @@ fn run_clip(
     let mut acc: Vec<Accumulator> = job.methods.iter().map(|_| Accumulator::new()).collect();
     let (mut frames, mut skipped, mut passed, mut teeth_frames) = (0u64, 0u64, 0u64, 0u64);
     let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
+    let dump_dir = match &job.dump {
+        Some(d) => {
+            // Numbered in the job's order: two clips may share a file name.
+            let name = clip
+                .video
+                .file_stem()
+                .map_or_else(|| "clip".to_string(), |n| n.to_string_lossy().into_owned());
+            let dir = d.join(format!("{ci:02}_{name}"));
+            std::fs::create_dir_all(&dir).map_err(|e| Error::io("creating", &dir, e))?;
+            Some(dir)
+        }
+        None => None,
+    };
+    let dump = |index: usize, what: &str, img: &RgbImage| -> Result<()> {
+        match &dump_dir {
+            Some(d) => write_png(d.join(format!("{index:05}_{what}.png")), img),
+            None => Ok(()),
+        }
+    };
     let mut g = RgbImage::new(sc.width, sc.height);
     let mut e = RgbImage::new(sc.width, sc.height);
     let mut work = RgbImage::new(sc.width, sc.height);
@@ -972,6 +997,11 @@ fn run_clip(
         }
         let g_box = bx.crop(&g);
         let e_box = bx.crop(&e);
+        if let Some(d) = &dump_dir {
+            dump(index, "real", &g_box)?;
+            dump(index, "emptied", &e_box)?;
+            write_png(d.join(format!("{index:05}_hole.png")), &inner)?;
+        }
         let lm_filter = if needs_filter {
             match job.landmarks {
                 LandmarkSource::Real => Some(lm),
@@ -1032,6 +1062,10 @@ fn run_clip(
                     bx.crop(&work)
                 }
             };
+            if *m != Method::Emptied {
+                // (The emptied method's output is the `_emptied.png` above.)
+                dump(index, m.name(), &o_box)?;
+            }
             a.psnr.push(psnr(&o_box, &g_box, &inner));
             a.ssim.push(ssim(&o_box, &g_box, &inner));
             a.psnr_e.push(psnr(&o_box, &g_box, &ellipse));

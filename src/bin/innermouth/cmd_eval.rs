@@ -47,6 +47,11 @@ pub struct EvalArgs {
     /// The output folder: eval.json, eval.md, sheet.png.
     #[arg(long)]
     pub out: PathBuf,
+    /// Also write every evaluated frame's mouth box as PNG into this folder
+    /// (real, emptied, the compared hole, each method's output), to score
+    /// other tools on the same frames.
+    #[arg(long, value_name = "DIR")]
+    pub dump: Option<PathBuf>,
     /// The filter methods' settings, as `apply`'s.
     #[command(flatten)]
     pub filter: crate::args::FilterArgs,
@@ -112,6 +117,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             .teeth_anchoring(innermouth::pipeline::render::DEFAULT_TEETH_ANCHORING)?,
         deflicker: !a.filter.no_deflicker,
         search: a.filter.search()?,
+        dump: a.dump.clone(),
         cancel: Some(crate::cancel::flag()),
     };
     let started = std::time::Instant::now();
