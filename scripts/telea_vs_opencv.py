@@ -48,6 +48,9 @@ def main():
             for f in os.listdir(d)
             if (m := re.match(r"(\d+)_hole\.png$", f))
         )
+        if not frames:
+            print(f"{d}: no scored frames")
+            continue
         if not os.path.exists(os.path.join(d, f"{frames[0]:05d}_telea.png")):
             print(f"{d}: no _telea.png frames (run the evaluation with --methods telea)")
             return 1
@@ -66,7 +69,7 @@ def main():
             for n, o in outs.items():
                 if m.any():
                     scores[n][0].append(psnr(o, real, m))
-                    if i - 1 in prev and m.any():
+                    if i - 1 in prev:
                         po, pg = prev[i - 1][n], prev[i - 1]["real"]
                         dt = (o.astype(float) - po) - (real.astype(float) - pg)
                         scores[n][1].append(np.abs(dt)[m].mean())
