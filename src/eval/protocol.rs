@@ -950,11 +950,10 @@ fn run_clip(
         }
         None => None,
     };
-    let dump = |index: usize, what: &str, img: &RgbImage| -> Result<()> {
-        match &dump_dir {
-            Some(d) => write_png(d.join(format!("{index:05}_{what}.png")), img),
-            None => Ok(()),
-        }
+    let dump_path = |index: usize, what: &str| {
+        dump_dir
+            .as_ref()
+            .map(|d| d.join(format!("{index:05}_{what}.png")))
     };
     let mut g = RgbImage::new(sc.width, sc.height);
     let mut e = RgbImage::new(sc.width, sc.height);
@@ -997,10 +996,14 @@ fn run_clip(
         }
         let g_box = bx.crop(&g);
         let e_box = bx.crop(&e);
-        if let Some(d) = &dump_dir {
-            dump(index, "real", &g_box)?;
-            dump(index, "emptied", &e_box)?;
-            write_png(d.join(format!("{index:05}_hole.png")), &inner)?;
+        if let (Some(real), Some(emptied), Some(hole)) = (
+            dump_path(index, "real"),
+            dump_path(index, "emptied"),
+            dump_path(index, "hole"),
+        ) {
+            write_png(real, &g_box)?;
+            write_png(emptied, &e_box)?;
+            write_png(hole, &inner)?;
         }
         let lm_filter = if needs_filter {
             match job.landmarks {
@@ -1062,9 +1065,9 @@ fn run_clip(
                     bx.crop(&work)
                 }
             };
-            if *m != Method::Emptied {
-                // (The emptied method's output is the `_emptied.png` above.)
-                dump(index, m.name(), &o_box)?;
+            // (The emptied method's output is the `_emptied.png` above.)
+            if let Some(p) = dump_path(index, m.name()).filter(|_| *m != Method::Emptied) {
+                write_png(p, &o_box)?;
             }
             a.psnr.push(psnr(&o_box, &g_box, &inner));
             a.ssim.push(ssim(&o_box, &g_box, &inner));
