@@ -31,7 +31,10 @@ fn build_sheet_and_place_through_the_binary() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("51 images"), "{err}");
-    assert!(err.contains("upper teeth only"), "{err}");
+    assert!(
+        err.contains("the lower row is made from the upper one"),
+        "{err}"
+    );
     let back = innermouth::teeth::TeethDb::open(&db).unwrap();
     // The 256x256 clip's face is about half the working scale.
     assert!(

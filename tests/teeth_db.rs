@@ -384,9 +384,11 @@ fn a_lit_tongue_is_not_taken_for_lower_teeth() {
     let lab = innermouth::teeth::lab::LabConverter::default();
     let mean_a = |layer: &innermouth::raster::RgbaImage| {
         let (mut sum, mut n) = (0.0, 0usize);
-        for (p, q) in layer.pixels().zip(db.source_crop.pixels()) {
+        // The layer's own colours: whole rows reach beyond the photo's
+        // teeth, with the teeth's texture.
+        for p in layer.pixels() {
             if p.0[3] >= 128 {
-                sum += lab.lab(q.0)[1];
+                sum += lab.lab([p.0[0], p.0[1], p.0[2]])[1];
                 n += 1;
             }
         }

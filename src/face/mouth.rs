@@ -166,10 +166,100 @@ pub fn empty_inner_mouth(frame: &mut RgbImage, lm: &Landmarks) -> GrayImage {
     m
 }
 
+/// Nearest and farthest distance from the outer lip at which
+/// [`skin_around_mouth`] samples, relative to the inter-eye distance: past
+/// the lip's soft edge, short of the nostrils, the jaw line and the cheek's
+/// shadow.
+pub const SKIN_RING: (f32, f32) = (0.07, 0.17);
+
+/// The skin colour around the mouth of the face `lm` in `img` (same
+/// coordinates): the per-channel median of samples taken outward from each
+/// outer-lip landmark (away from the mouth's centre) between [`SKIN_RING`]
+/// times the inter-eye distance. The median keeps a mole, a beard's dark
+/// hairs or a highlight from steering it. `None` when no sample lies in the
+/// image.
+///
+/// It is what the inserted teeth are lit from ([`crate::pipeline::lighting`]):
+/// measured the same way in the teeth photo and in a frame, the two
+/// medians give the light of the footage against the photo's.
+#[must_use]
+pub fn skin_around_mouth(img: &RgbImage, lm: &Landmarks) -> Option<[f32; 3]> {
+    let lip = lm.outer_lip();
+    let n = lip.len() as f32;
+    let c = Point::new(
+        lip.iter().map(|p| p.x).sum::<f32>() / n,
+        lip.iter().map(|p| p.y).sum::<f32>() / n,
+    );
+    let eye = lm.inter_eye_distance().max(1.0);
+    let (w, h) = img.dimensions();
+    let mut ch: [Vec<u8>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+    const STEPS: usize = 6;
+    for p in &lip {
+        let (dx, dy) = (p.x - c.x, p.y - c.y);
+        let len = (dx * dx + dy * dy).sqrt();
+        if len < 1e-3 {
+            continue;
+        }
+        let (ux, uy) = (dx / len, dy / len);
+        for k in 0..STEPS {
+            let t = SKIN_RING.0 + (SKIN_RING.1 - SKIN_RING.0) * k as f32 / (STEPS - 1) as f32;
+            let (x, y) = (p.x + ux * t * eye, p.y + uy * t * eye);
+            if x < 0.0 || y < 0.0 || x > (w - 1) as f32 || y > (h - 1) as f32 {
+                continue;
+            }
+            let q = img.get_pixel(x.round() as u32, y.round() as u32).0;
+            for i in 0..3 {
+                ch[i].push(q[i]);
+            }
+        }
+    }
+    if ch[0].is_empty() {
+        return None;
+    }
+    let mut out = [0f32; 3];
+    for (o, v) in out.iter_mut().zip(ch.iter_mut()) {
+        v.sort_unstable();
+        *o = f32::from(v[v.len() / 2]);
+    }
+    Some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::face::LANDMARK_COUNT;
+
+    #[test]
+    fn the_skin_around_the_mouth_ignores_the_lips_and_a_mole() {
+        // Eyes 110 px apart, an elliptic outer lip about (205, 280).
+        let mut lm = synthetic_face();
+        for i in 0..12 {
+            let a = i as f32 / 12.0 * std::f32::consts::TAU;
+            lm.0[48 + i] = Point::new(205.0 - 45.0 * a.cos(), 280.0 - 20.0 * a.sin());
+        }
+        // Skin (180, 140, 120) everywhere, red lips inside the outer lip,
+        // one dark mole in the ring.
+        let mut img = RgbImage::from_pixel(400, 400, Rgb([180, 140, 120]));
+        let lips = mask::polygon(400, 400, &lm.outer_lip());
+        for (p, m) in img.pixels_mut().zip(lips.pixels()) {
+            if m.0[0] > 0 {
+                *p = Rgb([200, 60, 70]);
+            }
+        }
+        let p = lm.get(48);
+        for y in 0..6 {
+            for x in 0..8 {
+                img.put_pixel(p.x as u32 - 16 + x, p.y as u32 - 3 + y, Rgb([30, 20, 20]));
+            }
+        }
+        assert_eq!(skin_around_mouth(&img, &lm), Some([180.0, 140.0, 120.0]));
+        // A face outside the image has no skin to measure.
+        let mut far = lm;
+        for q in far.0.iter_mut() {
+            *q = Point::new(q.x + 5000.0, q.y);
+        }
+        assert_eq!(skin_around_mouth(&img, &far), None);
+    }
 
     fn synthetic_face() -> Landmarks {
         let mut pts = [Point::default(); LANDMARK_COUNT];

@@ -12,9 +12,10 @@
 //! `openings[i]`. Keeping the layers apart lets placement move the upper
 //! teeth with the skull and the lower teeth with the jaw.
 //!
-//! A photo without visible lower teeth gives a database without them
-//! (transparent lower layers, [`TeethDbMeta::has_lower`] false) rather than
-//! invented ones.
+//! The layers are whole rows ([`super::rows`]): up to the gum line, out to
+//! the mouth corners, and a lower row made from the photo's upper row when
+//! the photo shows none ([`TeethDbMeta::has_lower`] false: the photo's
+//! own lower teeth were not seen; the build report says so).
 
 use image::{Luma, Rgba};
 use serde::{Deserialize, Serialize};
@@ -25,6 +26,7 @@ use crate::face::{idx, Landmarks, MouthCrop, MouthGeometry};
 use crate::raster::warp::{warp_rect_into, Similarity};
 use crate::raster::{mask, GrayImage, Point, RgbImage, RgbaImage};
 
+use super::rows;
 use super::segment::{segment_mouth, MouthSegmentation, SegmentParams};
 
 /// Number of database images N (METHOD 4.1: openings 0..50 px in 1 px steps).
@@ -126,6 +128,12 @@ pub struct TeethDbMeta {
     /// written before they were recorded.
     #[serde(default)]
     pub photo_nose_chin: Option<(Point, Point)>,
+    /// The photo's skin colour around the mouth (RGB,
+    /// [`crate::face::mouth::skin_around_mouth`]): the teeth are lit by the
+    /// footage's skin against it. `None` for a database written before it
+    /// was recorded (the teeth keep the photo's light).
+    #[serde(default)]
+    pub photo_skin: Option<[f32; 3]>,
     /// Where the database came from (the photo's file name).
     pub source: String,
 }
@@ -390,12 +398,15 @@ impl TeethDb {
         };
         if seg.lower_edge.is_none() {
             report.warnings.push(
-                "no lower teeth visible in the photo: the database has upper teeth only".into(),
+                "no lower teeth visible in the photo: the lower row is the photo's upper row \
+                 mirrored, narrowed and darkened"
+                    .into(),
             );
         }
-        let db = Self::from_segmentation(
+        let mut db = Self::from_segmentation(
             &crop_img, &lmc, &seg, config, source, factor, photo_eye, upper_edge,
         );
+        db.meta.photo_skin = crate::face::mouth::skin_around_mouth(&img, &lm);
         Ok((db, report))
     }
 
@@ -411,19 +422,31 @@ impl TeethDb {
         upper_edge: Point,
     ) -> TeethDb {
         let clip = mask::polygon(crop_img.width(), crop_img.height(), &lmc.inner_lip());
-        let upper = soft_layer(crop_img, &seg.upper, &clip);
-        let lower_base = seg
-            .lower_edge
-            .map(|_| soft_layer(crop_img, &seg.lower, &clip));
+        let s = config.scale();
+        let upper =
+            rows::whole_upper_row(&soft_layer(crop_img, &seg.upper, &clip), upper_edge.x, s);
+        // The lower row as the photo shows it, or made from the upper one
+        // (its edge on the upper row's edge, as in a closed bite).
+        let (lower_base, lower_base_edge) = match seg.lower_edge {
+            Some(e) => (
+                rows::whole_lower_row(&soft_layer(crop_img, &seg.lower, &clip), e.x, s),
+                e,
+            ),
+            None => (
+                rows::lower_from_upper(&upper, upper_edge.x, upper_edge.y, s),
+                upper_edge,
+            ),
+        };
         let openings: Vec<f32> = (0..config.images).map(|i| config.opening(i)).collect();
         let images = openings
             .iter()
             .map(|&d| {
                 let lower_edge = Point::new(upper_edge.x, upper_edge.y + d);
-                let lower = match (&lower_base, seg.lower_edge) {
-                    (Some(l), Some(e)) => translated(l, lower_edge.x - e.x, lower_edge.y - e.y),
-                    _ => RgbaImage::new(crop_img.width(), crop_img.height()),
-                };
+                let lower = translated(
+                    &lower_base,
+                    lower_edge.x - lower_base_edge.x,
+                    lower_edge.y - lower_base_edge.y,
+                );
                 TeethImage {
                     opening: d,
                     upper_edge,
@@ -454,6 +477,7 @@ impl TeethDb {
                     lmc.get(crate::face::idx::NOSE_TIP),
                     lmc.get(crate::face::idx::CHIN),
                 )),
+                photo_skin: None,
                 source: source.to_string(),
             },
             images,

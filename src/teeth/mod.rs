@@ -43,6 +43,7 @@ pub mod accuracy;
 pub mod db;
 pub mod lab;
 pub mod place;
+pub mod rows;
 pub mod segment;
 pub mod sheet;
 pub mod store;

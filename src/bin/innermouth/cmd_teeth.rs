@@ -176,7 +176,11 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
             m.resample_factor,
             report.upper_area,
             report.lower_area,
-            if m.has_lower { "" } else { " (none: upper teeth only)" },
+            if m.has_lower {
+                ""
+            } else {
+                " (none: the lower row is made from the upper one)"
+            },
             m.upper_edge.x,
             m.upper_edge.y,
             m.lower_edge

@@ -1,0 +1,513 @@
+//! Whole rows of teeth from the part a photo shows.
+//!
+//! A smiling photo shows the teeth only between its lips: the upper teeth
+//! from under the upper lip down to their edge, the front ones only, and
+//! often no lower teeth at all. A frame whose mouth opens wider or taller
+//! than the photo's would then show a dark hole around a narrow sliver of
+//! teeth. So the database's layers are whole rows:
+//!
+//! * **up to the gum line**: every column of teeth is extended from the
+//!   photo's topmost visible pixel to a crown height of [`CROWN_HEIGHT`]
+//!   above its edge, with the column's own texture mirrored upward
+//!   (skipping the top pixel, tinted by the lip or gum it borders; a pixel
+//!   much redder than the column's median enamel takes that median),
+//!   darkened toward the gum;
+//! * **out to the mouth corners**: beyond the photo's outermost teeth
+//!   columns the last [`TOOTH_WIDTH`] of texture is mirrored outward, tooth
+//!   after tooth, each one darker by [`RECEDE`] (back teeth lie deeper in
+//!   the mouth's shadow) and shorter, along the photo's edge curve (a
+//!   quadratic fit of the incisal edge, so the arch rises toward the back),
+//!   until [`ROW_REACH`] from the teeth centre;
+//! * **a lower row when the photo shows none**, made from the photo's own
+//!   upper row ([`lower_from_upper`]): mirrored about its edge, narrower by
+//!   [`LOWER_WIDTH`] and darker by [`LOWER_LIGHT`] (the lower incisors are
+//!   narrower and lie in the upper lip's and teeth's shade). It is the same
+//!   person's enamel, colour and grain, which another person's photo would
+//!   not be.
+//!
+//! Gaps inside the photo's rows (a lip highlight, an interdental shadow
+//! the segmentation left out) take the nearest teeth column. All lengths
+//! are px at the working scale ([`crate::face::mouth::WORKING_INTER_EYE`]
+//! between the eyes) and scale with the database's face size. The frame's
+//! inner lips clip the rows when they are placed, so only what the frame's
+//! opening shows is seen.
+
+use crate::raster::RgbaImage;
+
+/// Crown height of the upper teeth at the working scale, px: a central
+/// incisor's crown is about 10.5 mm tall and the eyes about 63 mm apart,
+/// i.e. 18 px at 110 px between the eyes; 20 px leaves room for the gum.
+pub const CROWN_HEIGHT: f32 = 20.0;
+/// Crown height of the lower teeth at the working scale, px (about 9 mm).
+pub const LOWER_CROWN_HEIGHT: f32 = 16.0;
+/// Width of one back tooth as seen from the front, px at the working scale
+/// (premolars are about 7 mm wide, foreshortened by the arch).
+pub const TOOTH_WIDTH: f32 = 10.0;
+/// Light kept per tooth width beyond the photo's teeth.
+pub const RECEDE: f32 = 0.8;
+/// Half-width of a whole row from the teeth centre, px at the working scale:
+/// wider than the widest smile's inner lips (about 55 px) so that the lips,
+/// not the row's end, bound what is seen.
+pub const ROW_REACH: f32 = 66.0;
+/// Darkening toward the gum line: the light at the crown's top.
+pub const GUM_LIGHT: f32 = 0.88;
+/// Width of a lower row made from the upper one, relative to it.
+pub const LOWER_WIDTH: f32 = 0.86;
+/// Light of a lower row made from the upper one, relative to it.
+pub const LOWER_LIGHT: f32 = 0.82;
+
+/// Fewest enamel columns, in tooth widths, a row is made whole from.
+pub const MIN_COLUMNS: f32 = 1.5;
+
+/// Alpha from which a layer pixel counts as teeth.
+const SOLID: u8 = 128;
+
+/// One column of a layer: its lowest and highest teeth pixel.
+#[derive(Debug, Clone, Copy)]
+struct Column {
+    bottom: u32,
+    top: u32,
+}
+
+/// The layer's teeth columns: those with at least two solid pixels whose
+/// mean colour looks like the row's enamel (see [`enamel_like`]).
+fn columns(layer: &RgbaImage) -> Vec<Option<Column>> {
+    let (w, h) = layer.dimensions();
+    let raw: Vec<Option<(Column, [f32; 2])>> = (0..w)
+        .map(|x| {
+            let on: Vec<u32> = (0..h)
+                .filter(|&y| layer.get_pixel(x, y).0[3] >= SOLID)
+                .collect();
+            match (on.first(), on.last()) {
+                (Some(&top), Some(&bottom)) if bottom > top => {
+                    let mut c = [0f32; 3];
+                    for &y in &on {
+                        let p = layer.get_pixel(x, y).0;
+                        for k in 0..3 {
+                            c[k] += f32::from(p[k]);
+                        }
+                    }
+                    let n = on.len() as f32;
+                    let (r, g, b) = (c[0] / n, c[1] / n, c[2] / n);
+                    let lum = 0.299 * r + 0.587 * g + 0.114 * b;
+                    let red = redness([r as u8, g as u8, b as u8, 255]);
+                    Some((Column { bottom, top }, [lum, red]))
+                }
+                _ => None,
+            }
+        })
+        .collect();
+    let stats: Vec<[f32; 2]> = raw.iter().flatten().map(|c| c.1).collect();
+    raw.into_iter()
+        .map(|c| c.filter(|c| enamel_like(c.1, &stats)).map(|c| c.0))
+        .collect()
+}
+
+/// Whether a column of mean luminance and redness `v` is enamel among the
+/// row's columns `all`: not much darker than the row's median (an
+/// interdental shadow, the cavity seen between teeth) and not much redder
+/// (a lip or gum pixel the segmentation let in), so that no such column
+/// is copied along the row.
+fn enamel_like(v: [f32; 2], all: &[[f32; 2]]) -> bool {
+    let median = |k: usize| {
+        let mut s: Vec<f32> = all.iter().map(|c| c[k]).collect();
+        s.sort_by(f32::total_cmp);
+        s[s.len() / 2]
+    };
+    v[0] >= 0.8 * median(0) && v[1] <= median(1) + 0.12
+}
+
+/// Least-squares `y = a + b u + c u^2` (u = x - centre) through the
+/// columns' bottoms, with `c` held between `-max_curve` and 0 (an upper
+/// row's edge rises toward the corners). Falls back to a flat line.
+fn edge_curve(cols: &[Option<Column>], centre: f32, max_curve: f32) -> (f32, f32, f32) {
+    let pts: Vec<(f64, f64)> = cols
+        .iter()
+        .enumerate()
+        .filter_map(|(x, c)| c.map(|c| (f64::from(x as f32 - centre), f64::from(c.bottom))))
+        .collect();
+    if pts.is_empty() {
+        return (0.0, 0.0, 0.0);
+    }
+    let mean = pts.iter().map(|p| p.1).sum::<f64>() / pts.len() as f64;
+    if pts.len() < 6 {
+        return (mean as f32, 0.0, 0.0);
+    }
+    // Normal equations of the 3x3 least-squares problem.
+    let mut m = [[0f64; 4]; 3];
+    for &(u, y) in &pts {
+        let v = [1.0, u, u * u];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += v[i] * v[j];
+            }
+            m[i][3] += v[i] * y;
+        }
+    }
+    let Some(s) = solve3(m) else {
+        return (mean as f32, 0.0, 0.0);
+    };
+    let c = (s[2] as f32).clamp(-max_curve, 0.0);
+    if (c - s[2] as f32).abs() < 1e-9 {
+        return (s[0] as f32, s[1] as f32, c);
+    }
+    // The curvature was clamped: refit a and b with c fixed.
+    let mut m2 = [[0f64; 3]; 2];
+    for &(u, y) in &pts {
+        let r = y - f64::from(c) * u * u;
+        m2[0][0] += 1.0;
+        m2[0][1] += u;
+        m2[1][1] += u * u;
+        m2[0][2] += r;
+        m2[1][2] += u * r;
+    }
+    m2[1][0] = m2[0][1];
+    let det = m2[0][0] * m2[1][1] - m2[0][1] * m2[1][0];
+    if det.abs() < 1e-9 {
+        return (mean as f32, 0.0, c);
+    }
+    let a = (m2[0][2] * m2[1][1] - m2[0][1] * m2[1][2]) / det;
+    let b = (m2[0][0] * m2[1][2] - m2[1][0] * m2[0][2]) / det;
+    (a as f32, b as f32, c)
+}
+
+fn solve3(mut m: [[f64; 4]; 3]) -> Option<[f64; 3]> {
+    for i in 0..3 {
+        let p = (i..3).max_by(|&a, &b| m[a][i].abs().total_cmp(&m[b][i].abs()))?;
+        if m[p][i].abs() < 1e-12 {
+            return None;
+        }
+        m.swap(i, p);
+        for r in 0..3 {
+            if r != i {
+                let f = m[r][i] / m[i][i];
+                for c in i..4 {
+                    m[r][c] -= f * m[i][c];
+                }
+            }
+        }
+    }
+    Some([m[0][3] / m[0][0], m[1][3] / m[1][1], m[2][3] / m[2][2]])
+}
+
+/// The upper row of `layer` (an upper-teeth layer, straight alpha) made
+/// whole, as the module docs describe; `centre_x` is the teeth centre and
+/// `scale` the database's size relative to the working scale. A layer
+/// without teeth comes back unchanged.
+#[must_use]
+pub fn whole_upper_row(layer: &RgbaImage, centre_x: f32, scale: f32) -> RgbaImage {
+    whole_row(layer, centre_x, scale, CROWN_HEIGHT)
+}
+
+/// The lower row of `layer` (a lower-teeth layer) made whole: the upper
+/// row's construction on the layer turned upside down.
+#[must_use]
+pub fn whole_lower_row(layer: &RgbaImage, centre_x: f32, scale: f32) -> RgbaImage {
+    let flipped = image::imageops::flip_vertical(layer);
+    image::imageops::flip_vertical(&whole_row(&flipped, centre_x, scale, LOWER_CROWN_HEIGHT))
+}
+
+/// A lower row made from a whole upper row whose edge centre is at
+/// `edge_y`: mirrored about the edge (so its upper edge lies on `edge_y`),
+/// narrowed by [`LOWER_WIDTH`] about `centre_x`, darkened by
+/// [`LOWER_LIGHT`] and cut to [`LOWER_CROWN_HEIGHT`].
+#[must_use]
+pub fn lower_from_upper(upper: &RgbaImage, centre_x: f32, edge_y: f32, scale: f32) -> RgbaImage {
+    let (w, h) = upper.dimensions();
+    let mut out = RgbaImage::new(w, h);
+    let crown = LOWER_CROWN_HEIGHT * scale;
+    for y in 0..h {
+        // Mirror about the edge line: y' = 2 e - y (the edge row itself
+        // maps onto the upper row's edge pixel).
+        let sy = (2.0 * edge_y - y as f32).round();
+        let depth = y as f32 - edge_y;
+        if sy < 0.0 || sy >= h as f32 || depth < -1.0 || depth > crown {
+            continue;
+        }
+        let fade = if depth > crown - 2.0 {
+            ((crown - depth) / 2.0).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        for x in 0..w {
+            let sx = (centre_x + (x as f32 - centre_x) / LOWER_WIDTH).round();
+            if sx < 0.0 || sx >= w as f32 {
+                continue;
+            }
+            let p = upper.get_pixel(sx as u32, sy as u32).0;
+            if p[3] == 0 {
+                continue;
+            }
+            let l = |v: u8| (v as f32 * LOWER_LIGHT).round() as u8;
+            out.put_pixel(
+                x,
+                y,
+                image::Rgba([l(p[0]), l(p[1]), l(p[2]), (p[3] as f32 * fade) as u8]),
+            );
+        }
+    }
+    out
+}
+
+fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaImage {
+    let (w, h) = layer.dimensions();
+    let cols = columns(layer);
+    let present: Vec<u32> = (0..w).filter(|&x| cols[x as usize].is_some()).collect();
+    let s = scale.max(1e-3);
+    let tooth = (TOOTH_WIDTH * s).max(2.0);
+    // Too little enamel to copy from: a row of it would be a few columns
+    // repeated.
+    if (present.len() as f32) < MIN_COLUMNS * tooth {
+        return layer.clone();
+    }
+    let (Some(&xl), Some(&xr)) = (present.first(), present.last()) else {
+        return layer.clone();
+    };
+    // The arch: the edge rises at most 4 px 40 px from the centre at the
+    // working scale, the curvature of a broad smile.
+    let (a, b, c) = edge_curve(&cols, centre_x, 1.0 / (400.0 * s));
+    let fit = |x: f32| {
+        let u = x - centre_x;
+        a + b * u + c * u * u
+    };
+    // A column's own edge where it is close to the fit (the scallops of
+    // real teeth), the fit elsewhere.
+    let tol = 4.0 * s;
+    let edge_of = |x: u32| -> f32 {
+        match cols[x as usize] {
+            Some(col) if (col.bottom as f32 - fit(x as f32)).abs() <= tol => col.bottom as f32,
+            _ => fit(x as f32),
+        }
+    };
+    let nearest_present = |x: u32| -> u32 {
+        let i = present.partition_point(|&p| p < x);
+        match (i.checked_sub(1).map(|j| present[j]), present.get(i)) {
+            (Some(l), Some(&r)) => {
+                if x - l <= r - x {
+                    l
+                } else {
+                    r
+                }
+            }
+            (Some(l), None) => l,
+            (None, Some(&r)) => r,
+            (None, None) => x,
+        }
+    };
+    let reach = ROW_REACH * s;
+    let medians: Vec<[u8; 4]> = (0..w).map(|x| column_median(layer, x)).collect();
+    let crown_px = crown * s;
+    let mut out = RgbaImage::new(w, h);
+    let x_from = (centre_x - reach).floor().max(0.0) as u32;
+    let x_to = ((centre_x + reach).ceil() as u32).min(w - 1);
+    for x in x_from..=x_to {
+        // The source column and how far beyond the photo's teeth this is.
+        let (sx, beyond) = if x < xl {
+            let d = (xl - x) as f32;
+            (reflect(xl, x, tooth, true).min(xr), d)
+        } else if x > xr {
+            let d = (x - xr) as f32;
+            (reflect(xr, x, tooth, false).max(xl), d)
+        } else {
+            (nearest_present(x), 0.0)
+        };
+        let sx = nearest_present(sx);
+        let Some(src) = cols[sx as usize] else {
+            continue;
+        };
+        let light_col = RECEDE.powf(beyond / tooth);
+        let e = if beyond > 0.0 {
+            fit(x as f32)
+        } else {
+            edge_of(x)
+        };
+        let e_src = edge_of(sx);
+        let height = crown_px * (1.0 - 0.25 * (beyond / reach.max(1.0)).min(1.0));
+        // Alpha fading out over half a tooth at the row's ends.
+        let end_fade = ((reach - (x as f32 - centre_x).abs()) / (0.5 * tooth)).clamp(0.0, 1.0);
+        let y_top = (e - height).floor().max(0.0) as i64;
+        let y_bot = (e.round() as i64).min(h as i64 - 1);
+        for y in y_top..=y_bot {
+            if y < 0 {
+                continue;
+            }
+            let k = e - y as f32; // height above the edge
+            let mut sy = (e_src - k).round();
+            let mut gum = 1.0;
+            // Above what the photo shows, and its top pixel, which borders
+            // the gum or lip: the column mirrored about the pixel below.
+            let first = (src.top + 1).min(src.bottom) as f32;
+            if sy < first {
+                sy = (2.0 * first - sy).min(src.bottom as f32);
+                gum = 1.0 - (1.0 - GUM_LIGHT) * (k / height.max(1.0)).min(1.0);
+            }
+            let sy = sy.clamp(0.0, h as f32 - 1.0) as u32;
+            let mut p = layer.get_pixel(sx, sy).0;
+            // A gum- or lip-red pixel inside a teeth column: its enamel.
+            if redness(p) > redness(medians[sx as usize]) + PIXEL_REDNESS {
+                p = medians[sx as usize];
+            }
+            if p[3] < SOLID {
+                // A hole inside the column: take the nearest solid pixel.
+                if let Some(q) = (0..h)
+                    .filter(|&yy| layer.get_pixel(sx, yy).0[3] >= SOLID)
+                    .min_by_key(|&yy| yy.abs_diff(sy))
+                {
+                    p = layer.get_pixel(sx, q).0;
+                } else {
+                    continue;
+                }
+            }
+            let light = light_col * gum;
+            let top_fade = ((y as f32 - (e - height)) / 2.0).clamp(0.0, 1.0);
+            // The incisal edge keeps its own soft alpha inside the photo.
+            let edge_alpha = if y == y_bot && beyond == 0.0 {
+                layer.get_pixel(x, y as u32).0[3].max(160) as f32 / 255.0
+            } else {
+                1.0
+            };
+            let alpha = 255.0 * top_fade * end_fade * edge_alpha;
+            let l = |v: u8| (v as f32 * light).round().clamp(0.0, 255.0) as u8;
+            out.put_pixel(
+                x,
+                y as u32,
+                image::Rgba([l(p[0]), l(p[1]), l(p[2]), alpha.round() as u8]),
+            );
+        }
+    }
+    // The photo's own teeth pixels stay as they are wherever the row did
+    // not reach them (a tooth longer than the crown, a stray edge pixel).
+    for (o, p) in out.pixels_mut().zip(layer.pixels()) {
+        if o.0[3] < p.0[3] {
+            *o = *p;
+        }
+    }
+    out
+}
+
+/// `(r - (g + b) / 2) / luminance` of a pixel: about 0 for enamel, 0.3 and
+/// more for lips and gums.
+fn redness(p: [u8; 4]) -> f32 {
+    let (r, g, b) = (f32::from(p[0]), f32::from(p[1]), f32::from(p[2]));
+    (r - 0.5 * (g + b)) / (0.299 * r + 0.587 * g + 0.114 * b).max(1.0)
+}
+
+/// How much redder than its column's median enamel a copied pixel may be.
+const PIXEL_REDNESS: f32 = 0.1;
+
+/// The median colour of a column's solid pixels (alpha 255; clear when it
+/// has none), by luminance.
+fn column_median(layer: &RgbaImage, x: u32) -> [u8; 4] {
+    let mut px: Vec<[u8; 4]> = (0..layer.height())
+        .map(|y| layer.get_pixel(x, y).0)
+        .filter(|p| p[3] >= SOLID)
+        .collect();
+    if px.is_empty() {
+        return [0; 4];
+    }
+    px.sort_by_key(|p| 299 * u32::from(p[0]) + 587 * u32::from(p[1]) + 114 * u32::from(p[2]));
+    let m = px[px.len() / 2];
+    [m[0], m[1], m[2], 255]
+}
+
+/// The source column for column `x` beyond the photo's outermost teeth
+/// column `end` (left of it when `left`): the last `tooth` px of texture,
+/// mirrored back and forth.
+fn reflect(end: u32, x: u32, tooth: f32, left: bool) -> u32 {
+    let d = if left { end - x } else { x - end } as f32;
+    let period = 2.0 * tooth;
+    let m = d % period;
+    let off = if m < tooth { m } else { period - m };
+    let off = off.round() as u32;
+    if left {
+        end + off
+    } else {
+        end.saturating_sub(off)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::Rgba;
+
+    /// A narrow block of "teeth": columns 100..=140, rows 90..=100, with a
+    /// stripe pattern so copied texture can be traced.
+    fn photo_layer() -> RgbaImage {
+        let mut l = RgbaImage::new(241, 201);
+        for y in 90..=100 {
+            for x in 100..=140 {
+                let v = if x % 4 == 0 { 200 } else { 240 };
+                l.put_pixel(x, y, Rgba([v, v, v - 20, 255]));
+            }
+        }
+        l
+    }
+
+    fn solid(l: &RgbaImage, x: u32, y: u32) -> bool {
+        l.get_pixel(x, y).0[3] >= SOLID
+    }
+
+    #[test]
+    fn a_row_reaches_the_gum_line_and_the_corners() {
+        let l = photo_layer();
+        let row = whole_upper_row(&l, 120.0, 1.0);
+        // The photo's pixels are kept.
+        for (x, y) in [(100, 90), (120, 95), (140, 100)] {
+            assert_eq!(row.get_pixel(x, y), l.get_pixel(x, y));
+        }
+        // Up to the crown height above the edge (row 100).
+        assert!(solid(&row, 120, 100 - 17));
+        assert!(!solid(&row, 120, 100 - 22));
+        // Out to the reach, darker the further out.
+        assert!(solid(&row, 60, 98) && solid(&row, 180, 98));
+        assert!(!solid(&row, 120 - 68, 98) && !solid(&row, 120 + 68, 98));
+        let lum = |x: u32| row.get_pixel(x, 96).0[0] as f32 + row.get_pixel(x + 1, 96).0[0] as f32;
+        assert!(
+            lum(90) < lum(120) && lum(70) < lum(90),
+            "{} {} {}",
+            lum(70),
+            lum(90),
+            lum(120)
+        );
+    }
+
+    #[test]
+    fn an_empty_layer_is_left_alone() {
+        let l = RgbaImage::new(50, 40);
+        assert_eq!(whole_upper_row(&l, 25.0, 1.0), l);
+        assert_eq!(whole_lower_row(&l, 25.0, 1.0), l);
+    }
+
+    #[test]
+    fn a_lower_row_is_the_upper_turned_down() {
+        let upper = whole_upper_row(&photo_layer(), 120.0, 1.0);
+        let lower = lower_from_upper(&upper, 120.0, 100.0, 1.0);
+        // Below the edge, not above it, and not deeper than its crown.
+        assert!(solid(&lower, 120, 104));
+        assert!(!solid(&lower, 120, 96));
+        assert!(!solid(&lower, 120, 100 + LOWER_CROWN_HEIGHT as u32 + 2));
+        // Narrower and darker.
+        let width = |l: &RgbaImage, y: u32| (0..241).filter(|&x| solid(l, x, y)).count();
+        assert!(width(&lower, 104) < width(&upper, 96));
+        assert!(lower.get_pixel(120, 104).0[0] < upper.get_pixel(120, 96).0[0]);
+    }
+
+    #[test]
+    fn the_edge_fit_recovers_a_parabola() {
+        let mut cols = vec![None; 101];
+        for (x, c) in cols.iter_mut().enumerate() {
+            let u = x as f32 - 50.0;
+            let b = (80.0 - 0.002 * u * u).round() as u32;
+            *c = Some(Column {
+                bottom: b,
+                top: b - 5,
+            });
+        }
+        let (a, b, c) = edge_curve(&cols, 50.0, 0.01);
+        assert!((a - 80.0).abs() < 0.6 && b.abs() < 0.01 && (c + 0.002).abs() < 5e-4);
+        // A curvature beyond the limit is held at it.
+        let (_, _, c) = edge_curve(&cols, 50.0, 0.001);
+        assert!((c + 0.001).abs() < 1e-6);
+    }
+}
