@@ -32,6 +32,8 @@ pub struct MouthFilter<'a> {
     plan: Option<TonguePlan>,
     tongue: TongueSource,
     layers: MouthLayers,
+    /// The footage's light against the teeth photo's.
+    light: super::lighting::FootageLight,
     /// The crop before re-synthesis and after it, of the last frame
     /// rendered (for debugging output).
     stages: Option<(RgbImage, RgbImage)>,
@@ -48,6 +50,11 @@ impl<'a> MouthFilter<'a> {
         plan: Option<TonguePlan>,
         tongue: TongueSource,
     ) -> Self {
+        let mut placer = placer;
+        if let Some(p) = &mut placer {
+            p.set_opening_display(renderer.config().opening_display);
+        }
+        let photo_skin = placer.as_ref().and_then(|p| p.db().meta.photo_skin);
         MouthFilter {
             renderer,
             placer,
@@ -59,7 +66,9 @@ impl<'a> MouthFilter<'a> {
                 lower_teeth: None,
                 tongue_over_lower_teeth: false,
                 teeth_light: 1.0,
+                light: [1.0; 3],
             },
+            light: super::lighting::FootageLight::new(photo_skin),
             stages: None,
         }
     }
@@ -67,6 +76,7 @@ impl<'a> MouthFilter<'a> {
     /// Forgets temporal state (after a frame without a face or a cut).
     pub fn reset(&mut self) {
         self.renderer.reset();
+        self.light.reset();
     }
 
     /// The renderer (its crop geometry, settings).
@@ -142,6 +152,9 @@ impl<'a> MouthFilter<'a> {
                 self.layers.lower_teeth = None;
             }
         }
+        self.layers.light = self
+            .light
+            .update(crate::face::mouth::skin_around_mouth(frame, lm));
         self.stages = Some(self.renderer.render(frame, lm, &self.layers)?);
         Ok(outcome)
     }

@@ -7,6 +7,10 @@
 //! * [`deflicker`]: temporal smoothing of the re-synthesised mouth, and
 //!   [`lipcolour`]: the input's lip colour kept through re-synthesis, both
 //!   in [`render`];
+//! * [`colourspace`]: re-synthesis in colour statistics the footage and the
+//!   lip database share;
+//! * [`lighting`]: the footage's light on the inserted teeth and tongue,
+//!   from the skin around the mouth in the frame against the teeth photo's;
 //! * [`debug`]: per-frame PNGs of the layers and landmarks (`apply --debug`);
 //! * [`filter`]: the per-frame step shared by `apply` and the evaluation;
 //! * [`empty`]: a real video with its inner mouth emptied (the protocol's
@@ -22,11 +26,13 @@
 
 pub mod animate;
 pub mod apply;
+pub mod colourspace;
 pub mod debug;
 pub mod deflicker;
 pub mod empty;
 pub mod filter;
 pub mod landmarks;
+pub mod lighting;
 pub mod lipcolour;
 pub mod render;
 pub mod sheet;

@@ -10,6 +10,7 @@
 
 use std::sync::Arc;
 
+use super::colourspace;
 use super::deflicker::Deflicker;
 use crate::error::Result;
 use crate::face::mouth::mouth_ellipse;
@@ -111,6 +112,10 @@ impl Preset {
                 teeth_shading: None,
                 deflicker: None,
                 lip_colour: false,
+                inner_shade: false,
+                teeth_kept: 0.0,
+                colour_normalised: false,
+                opening_display: 0.0,
                 ..RenderConfig::default()
             },
         }
@@ -155,12 +160,39 @@ pub enum Cavity {
 }
 
 /// Darkening of the default [`Cavity::Shaded`].
-pub const CAVITY_DARKENING: f32 = 0.2;
+pub const CAVITY_DARKENING: f32 = 0.6;
 
 /// Depth inside the mouth, px at the working scale, at which the shaded
 /// cavity reaches its full darkening: a slit stays lip-coloured, a wide-open
 /// mouth gets a dark back.
 pub const CAVITY_FULL_DEPTH: f32 = 15.0;
+
+/// Darkening of the inserted teeth and tongue at the mouth corners: the
+/// back teeth lie deeper in the mouth, in the cheeks' shadow.
+pub const CORNER_SHADE: f32 = 0.35;
+
+/// Darkening right under the inner lip (the lips' shadow and the ambient
+/// light the mouth's walls block), fading with the distance into the
+/// opening over [`LIP_SHADE_REACH`].
+pub const LIP_SHADE: f32 = 0.12;
+
+/// Distance into the opening over which the lips' shade falls by 1/e, px
+/// at the working scale.
+pub const LIP_SHADE_REACH: f32 = 3.0;
+
+/// Inner-lip openings (px at the working scale) below which a frame's
+/// mouth counts as closed and the frame is left as it is, and from which
+/// it is fully re-generated; in between the two are mixed. A closed mouth
+/// shows no inner mouth to add, and re-synthesising its lips could only
+/// change them.
+pub const CLOSED_MOUTH: (f32, f32) = (1.0, 2.5);
+
+/// Share of the inserted teeth kept over the re-synthesised mouth: the lip
+/// database is of other people's mouths and seldom has anything as white
+/// and sharp as the photo's teeth, so re-synthesis turns them into lip
+/// highlights; it still makes the lips, the cavity and the teeth's borders
+/// one texture.
+pub const TEETH_KEPT: f32 = 1.0;
 
 /// Pixels the shaded cavity's fill region reaches beyond the inner-lip
 /// polygon, so its boundary values are lip, not the polygon's edge.
@@ -229,6 +261,20 @@ pub struct RenderConfig {
     /// Keep the input's lip colour through re-synthesis
     /// ([`super::lipcolour`]). Default: true.
     pub lip_colour: bool,
+    /// Shade the inserted teeth and tongue toward the mouth corners and
+    /// under the lips ([`CORNER_SHADE`], [`LIP_SHADE`]). Default: true.
+    pub inner_shade: bool,
+    /// Share of the inserted teeth kept over the re-synthesised mouth, 0..1.
+    /// Default: [`TEETH_KEPT`].
+    pub teeth_kept: f32,
+    /// Re-synthesise in the lip database's colour statistics
+    /// ([`super::colourspace`]). Default: true.
+    pub colour_normalised: bool,
+    /// Least reach of the upper teeth into an open mouth, as a fraction of
+    /// the opening. Default:
+    /// [`OPENING_DISPLAY`](crate::teeth::place::OPENING_DISPLAY); the paper
+    /// preset's is 0 (the skull's prediction alone).
+    pub opening_display: f32,
 }
 
 /// Teeth darkened by the light a narrower opening lets in: the teeth photo
@@ -313,6 +359,10 @@ impl Default for RenderConfig {
             teeth_shading: None,
             deflicker: Some(Deflicker::default()),
             lip_colour: true,
+            inner_shade: true,
+            teeth_kept: TEETH_KEPT,
+            colour_normalised: true,
+            opening_display: crate::teeth::place::OPENING_DISPLAY,
         }
     }
 }
@@ -331,6 +381,9 @@ pub struct MouthLayers {
     /// Light on the teeth layers, 0..1 (1: their own colours; see
     /// [`TeethShading`]).
     pub teeth_light: f32,
+    /// The footage's light on the teeth and tongue, per RGB channel
+    /// (1: the photo's; see [`super::lighting`]).
+    pub light: [f32; 3],
 }
 
 /// Time spent in each step of the render, summed over the frames rendered.
@@ -359,23 +412,80 @@ pub struct FrameRenderer {
     cavity: RgbImage,
     grey: RgbImage,
     depth: Vec<u32>,
+    /// The inner shade of the current frame ([`inner_shade_into`]).
+    shade: Vec<f32>,
+    /// The teeth's alpha drawn in the current frame's composite.
+    teeth_cover: Vec<u8>,
     /// The previous frame's re-synthesised crop (for [`Deflicker`]).
     previous: Option<RgbImage>,
+    /// The lip database's colour statistics over a typical mouth region.
+    lip_stats: Option<colourspace::ChannelStats>,
+    /// The crop in the lip database's colours.
+    normalised: RgbImage,
 }
 
 /// `layer` over `dst` where `clip` allows, its colours scaled by `light`
-/// (0..1).
-fn over(dst: &mut RgbImage, layer: &RgbaImage, clip: &GrayImage, light: f32) {
-    let l = (light.clamp(0.0, 1.0) * 256.0).round() as u32;
-    for ((d, s), c) in dst.pixels_mut().zip(layer.pixels()).zip(clip.pixels()) {
+/// per channel and by `shade` per pixel (when given, one value per pixel);
+/// the alpha drawn is raised into `coverage` (when given).
+fn over(
+    dst: &mut RgbImage,
+    layer: &RgbaImage,
+    clip: &GrayImage,
+    light: [f32; 3],
+    shade: Option<&[f32]>,
+    mut coverage: Option<&mut [u8]>,
+) {
+    let pixels = dst.pixels_mut().zip(layer.pixels()).zip(clip.pixels());
+    for (i, ((d, s), c)) in pixels.enumerate() {
         let a = s.0[3] as u32 * c.0[0] as u32 / 255;
         if a == 0 {
             continue;
         }
+        let sh = shade.map_or(1.0, |m| m[i]);
         for k in 0..3 {
-            let v = (s.0[k] as u32 * l + 128) >> 8;
+            let v = (f32::from(s.0[k]) * light[k] * sh)
+                .round()
+                .clamp(0.0, 255.0) as u32;
             d.0[k] = ((d.0[k] as u32 * (255 - a) + v * a + 127) / 255) as u8;
         }
+        if let Some(cov) = coverage.as_deref_mut() {
+            cov[i] = cov[i].max(a as u8);
+        }
+    }
+}
+
+/// The shade the lips and the mouth's sides cast on what lies inside the
+/// inner lips, per pixel of a `w` x `h` crop whose inner-lip polygon is
+/// `inner` (a soft mask) with mouth corners `corners` (crop px), at `scale`
+/// times the working scale: `(1 - CORNER_SHADE t^2) (1 - LIP_SHADE
+/// exp(-d / LIP_SHADE_REACH))`, `t` the distance from the mouth's centre
+/// line over the half-width between the corners (0..1) and `d` the
+/// distance into the opening from the inner lip. A narrow opening is all
+/// near its lips, so it is darker as a whole, as real teeth in a slit are.
+fn inner_shade_into(
+    inner: &GrayImage,
+    corners: (Point, Point),
+    scale: f32,
+    depth: &mut Vec<u32>,
+    out: &mut Vec<f32>,
+) {
+    let (w, h) = inner.dimensions();
+    let raw = inner.as_raw();
+    mask::chamfer_distance_into(w as usize, h as usize, |k| raw[k] < 128, true, depth);
+    out.clear();
+    out.resize((w * h) as usize, 1.0);
+    let cx = 0.5 * (corners.0.x + corners.1.x);
+    let half = (0.5 * (corners.1.x - corners.0.x).abs()).max(1.0);
+    let reach = LIP_SHADE_REACH * scale.max(1e-3);
+    for (i, o) in out.iter_mut().enumerate() {
+        if raw[i] == 0 {
+            continue;
+        }
+        let x = (i as u32 % w) as f32;
+        let t = ((x - cx).abs() / half).min(1.0);
+        // Chamfer units are 3 per px.
+        let d = depth[i] as f32 / 3.0;
+        *o = (1.0 - CORNER_SHADE * t * t) * (1.0 - LIP_SHADE * (-d / reach).exp());
     }
 }
 
@@ -392,6 +502,53 @@ fn fill_under(dst: &mut RgbImage, c: Rgb<u8>, clip: &GrayImage) {
     }
 }
 
+/// How much of the re-generated mouth a frame whose inner-lip opening is
+/// `opening` (px at the working scale) gets: 0 below [`CLOSED_MOUTH`]'s
+/// first value, 1 from its second, smooth in between.
+#[must_use]
+pub fn open_weight(opening: f32) -> f32 {
+    let (a, b) = CLOSED_MOUTH;
+    if !opening.is_finite() {
+        return 1.0;
+    }
+    let t = ((opening - a) / (b - a)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// The composited teeth put back over the re-synthesised crop `synth`:
+/// each pixel moves toward `composited` by `keep` times the teeth's alpha
+/// there (`cover`, one value per pixel).
+fn keep_teeth(synth: &mut RgbImage, composited: &RgbImage, cover: &[u8], keep: f32) {
+    let k = (keep.clamp(0.0, 1.0) * 256.0).round() as u32;
+    for ((s, c), &a) in synth.pixels_mut().zip(composited.pixels()).zip(cover) {
+        if a == 0 {
+            continue;
+        }
+        let w = (u32::from(a) * k) >> 8;
+        for ch in 0..3 {
+            let (sv, cv) = (u32::from(s.0[ch]), u32::from(c.0[ch]));
+            s.0[ch] = ((sv * (255 - w) + cv * w + 127) / 255) as u8;
+        }
+    }
+}
+
+/// `frame` moved back toward `before` (the same frame's pixels at `at`
+/// before the blend) so that only `weight` of the change stays.
+fn mix_back(frame: &mut RgbImage, before: &RgbImage, at: (u32, u32), weight: f32) {
+    let w = weight.clamp(0.0, 1.0);
+    for (x, y, b) in before.enumerate_pixels() {
+        let (fx, fy) = (at.0 + x, at.1 + y);
+        if fx >= frame.width() || fy >= frame.height() {
+            continue;
+        }
+        let p = frame.get_pixel_mut(fx, fy);
+        for k in 0..3 {
+            let (o, n) = (f32::from(b.0[k]), f32::from(p.0[k]));
+            p.0[k] = (o + w * (n - o)).round().clamp(0.0, 255.0) as u8;
+        }
+    }
+}
+
 impl FrameRenderer {
     /// A renderer; `lips` is the lip database (None: no re-synthesis, the
     /// composited crop is blended as it is).
@@ -399,6 +556,18 @@ impl FrameRenderer {
         if let Some(d) = &config.deflicker {
             d.validate()?;
         }
+        let lip_stats = lips.as_ref().and_then(|db| {
+            let (w, h) = (db.width() as u32, db.height() as u32);
+            let (fw, fh) = (w as f32, h as f32);
+            let typical = mask::ellipse(
+                w,
+                h,
+                Point::new((fw - 1.0) / 2.0, (fh - 1.0) / 2.0),
+                PREBUILT_MOUTH.0 * fw,
+                PREBUILT_MOUTH.1 * fh,
+            );
+            colourspace::database_stats(db, &typical)
+        });
         let resynth = match lips {
             Some(db) => Some(Resynthesizer::new(db, config.synthesis)?),
             None => None,
@@ -417,7 +586,11 @@ impl FrameRenderer {
             cavity: RgbImage::new(1, 1),
             grey: RgbImage::new(1, 1),
             depth: Vec::new(),
+            shade: Vec::new(),
+            teeth_cover: Vec::new(),
             previous: None,
+            lip_stats,
+            normalised: RgbImage::new(1, 1),
         })
     }
 
@@ -546,10 +719,19 @@ impl FrameRenderer {
         let t0 = std::time::Instant::now();
         let crop = self.crop_of(lm);
         crop.extract_into(frame, &mut self.crop);
+        let lmc = crop.landmarks_in_crop(lm);
+        let scale = self.config.geometry.inter_eye / crate::face::mouth::WORKING_INTER_EYE;
+        let open = open_weight(lmc.inner_opening() / scale.max(1e-3));
+        if open == 0.0 {
+            // A closed mouth: the frame stays as it is, and the next open
+            // one starts afresh.
+            self.reset();
+            self.times.composite += t0.elapsed();
+            return Ok((self.crop.clone(), self.crop.clone()));
+        }
         if self.config.lip_colour && self.resynth.is_some() {
             self.input_crop.clone_from(&self.crop);
         }
-        let lmc = crop.landmarks_in_crop(lm);
         let (cw, ch) = self.crop.dimensions();
         // 1. The inner mouth in depth order, clipped by the inner-lip polygon.
         let inner = mask::polygon(cw, ch, &lmc.inner_lip());
@@ -557,22 +739,68 @@ impl FrameRenderer {
             Cavity::Flat(c) => fill_under(&mut self.crop, c, &inner),
             Cavity::Shaded { darkening } => self.shaded_cavity(&inner, darkening)?,
         }
-        let draw = |img: &mut RgbImage, l: &Option<RgbaImage>, light: f32| {
+        let shaded = self.config.inner_shade;
+        if shaded {
+            inner_shade_into(
+                &inner,
+                (
+                    lmc.get(crate::face::idx::MOUTH_CORNER_L),
+                    lmc.get(crate::face::idx::MOUTH_CORNER_R),
+                ),
+                scale,
+                &mut self.depth,
+                &mut self.shade,
+            );
+        }
+        self.teeth_cover.clear();
+        self.teeth_cover.resize((cw * ch) as usize, 0);
+        let shade = shaded.then_some(self.shade.as_slice());
+        let teeth_light = layers.light.map(|v| v * layers.teeth_light);
+        let draw = |img: &mut RgbImage,
+                    l: &Option<RgbaImage>,
+                    light: [f32; 3],
+                    cover: Option<&mut [u8]>| {
             if let Some(l) = l {
                 if l.dimensions() == (cw, ch) {
-                    over(img, l, &inner, light);
+                    over(img, l, &inner, light, shade, cover);
                 }
             }
         };
-        let tl = layers.teeth_light;
+        let cover = &mut self.teeth_cover;
         if layers.tongue_over_lower_teeth {
-            draw(&mut self.crop, &layers.upper_teeth, tl);
-            draw(&mut self.crop, &layers.lower_teeth, tl);
-            draw(&mut self.crop, &layers.tongue, 1.0);
+            draw(
+                &mut self.crop,
+                &layers.upper_teeth,
+                teeth_light,
+                Some(cover),
+            );
+            draw(
+                &mut self.crop,
+                &layers.lower_teeth,
+                teeth_light,
+                Some(cover),
+            );
+            draw(&mut self.crop, &layers.tongue, layers.light, None);
+            // The tongue covers the lower teeth it lies over.
+            if let Some(t) = &layers.tongue {
+                for (c, p) in cover.iter_mut().zip(t.pixels()) {
+                    *c = ((u32::from(*c) * (255 - u32::from(p.0[3]))) / 255) as u8;
+                }
+            }
         } else {
-            draw(&mut self.crop, &layers.tongue, 1.0);
-            draw(&mut self.crop, &layers.upper_teeth, tl);
-            draw(&mut self.crop, &layers.lower_teeth, tl);
+            draw(&mut self.crop, &layers.tongue, layers.light, None);
+            draw(
+                &mut self.crop,
+                &layers.upper_teeth,
+                teeth_light,
+                Some(cover),
+            );
+            draw(
+                &mut self.crop,
+                &layers.lower_teeth,
+                teeth_light,
+                Some(cover),
+            );
         }
         let composited = self.crop.clone();
         let t1 = std::time::Instant::now();
@@ -588,7 +816,24 @@ impl FrameRenderer {
             let keep = GrayImage::from_fn(cw, ch, |x, y| {
                 image::Luma([255 - inside.get_pixel(x, y).0[0]])
             });
-            r.resynthesize_into(&self.crop, Some(&keep), &mut self.synth)?;
+            // In the database's colours ([`super::colourspace`]).
+            let map = self
+                .lip_stats
+                .filter(|_| self.config.colour_normalised)
+                .and_then(|d| colourspace::stats_in(&self.crop, &inside).map(|f| (f, d)))
+                .map(|(f, d)| colourspace::transfer(&f, &d));
+            let source = match &map {
+                Some(m) => {
+                    self.normalised.clone_from(&self.crop);
+                    colourspace::apply_map(&mut self.normalised, m);
+                    &self.normalised
+                }
+                None => &self.crop,
+            };
+            r.resynthesize_into(source, Some(&keep), &mut self.synth)?;
+            if let Some(m) = &map {
+                colourspace::apply_map(&mut self.synth, &colourspace::inverse(m));
+            }
             if self.config.lip_colour {
                 let outer = mask::polygon(cw, ch, &lmc.outer_lip());
                 super::lipcolour::match_lip_colour(
@@ -598,6 +843,10 @@ impl FrameRenderer {
                     &inner,
                     &inside,
                 );
+            }
+            let keep = self.config.teeth_kept;
+            if keep > 0.0 {
+                keep_teeth(&mut self.synth, &composited, &self.teeth_cover, keep);
             }
         } else {
             self.synth.clone_from(&self.crop);
@@ -641,8 +890,17 @@ impl FrameRenderer {
             let (u, v) = ((q.x - ec.x) / erx, (q.y - ec.y) / ery);
             m.0[0] = if u * u + v * v <= 1.0 { 255 } else { 0 };
         }
-        self.blender
-            .blend_into(frame, &source, (bx0, by0), &region)?;
+        if open < 1.0 {
+            // Nearly closed: the input's pixels mixed back in.
+            let at = (bx0.max(0) as u32, by0.max(0) as u32);
+            let before = image::imageops::crop_imm(&*frame, at.0, at.1, bw, bh).to_image();
+            self.blender
+                .blend_into(frame, &source, (bx0, by0), &region)?;
+            mix_back(frame, &before, at, open);
+        } else {
+            self.blender
+                .blend_into(frame, &source, (bx0, by0), &region)?;
+        }
         self.times.blend += t2.elapsed();
         Ok((composited, self.synth.clone()))
     }
@@ -671,11 +929,11 @@ mod tests {
         layer.put_pixel(1, 0, image::Rgba([200, 100, 50, 0]));
         let clip = GrayImage::from_pixel(2, 1, image::Luma([255]));
         let mut full = dst.clone();
-        over(&mut full, &layer, &clip, 1.0);
+        over(&mut full, &layer, &clip, [1.0; 3], None, None);
         assert_eq!(*full.get_pixel(0, 0), Rgb([200, 100, 50]));
         assert_eq!(*full.get_pixel(1, 0), Rgb([10, 20, 30]));
         let mut half = dst.clone();
-        over(&mut half, &layer, &clip, 0.5);
+        over(&mut half, &layer, &clip, [0.5; 3], None, None);
         assert_eq!(*half.get_pixel(0, 0), Rgb([100, 50, 25]));
     }
 }

@@ -372,7 +372,22 @@ pub struct TeethPlacer<'a> {
     db: &'a TeethDb,
     anchors: SkullAnchors,
     clip: GrayImage,
+    opening_display: f32,
 }
+
+/// How far into an open mouth the upper teeth's edge reaches at least, as a
+/// fraction of the inner-lip opening at the mouth's centre (the default
+/// preset's; the paper's skull prediction alone is 0).
+///
+/// The skull predicts the edge from the nose, and a clip whose closed
+/// frames' lip line is off by a few px hides the upper teeth behind the
+/// upper lip in every frame (hdtf_rd_radio2 showed no teeth at all). Real
+/// speech shows them: on the 5 HDTF and 3 video-retalking clips
+/// (`examples/teeth_edges_dump.rs`, 1204 frames, emptied frames'
+/// landmarks, openings of 3 px and more), where the segmentation finds
+/// upper teeth their edge lies at a median 0.68 of the opening below the
+/// inner upper lip, and at 0.33 or more in three frames out of four.
+pub const OPENING_DISPLAY: f32 = 0.25;
 
 impl<'a> TeethPlacer<'a> {
     /// The teeth database it places.
@@ -397,7 +412,15 @@ impl<'a> TeethPlacer<'a> {
             db,
             anchors,
             clip: GrayImage::new(db.meta.width, db.meta.height),
+            opening_display: 0.0,
         }
+    }
+
+    /// Shows the upper teeth at least `fraction` of the inner-lip opening
+    /// below the inner upper lip (see [`OPENING_DISPLAY`]; 0: where the
+    /// skull puts them).
+    pub fn set_opening_display(&mut self, fraction: f32) {
+        self.opening_display = fraction.clamp(0.0, 1.0);
     }
 
     /// The anchors in use.
@@ -444,7 +467,17 @@ impl<'a> TeethPlacer<'a> {
                 *layer = RgbaImage::new(g.width, g.height);
             }
         }
-        let edges = self.anchors.predict(lm, crop);
+        let mut edges = self.anchors.predict(lm, crop);
+        let l = crop.landmarks_in_crop(lm);
+        if self.opening_display > 0.0 {
+            let top = l.get(idx::INNER_UPPER_MID).y;
+            let gap = l.get(idx::INNER_LOWER_MID).y - top;
+            let least = top + self.opening_display * gap;
+            if gap > 0.0 && edges.upper.y < least {
+                edges.upper.y = least;
+                edges.opening = (edges.lower.y - edges.upper.y).max(0.0);
+            }
+        }
         let index = self.db.nearest(edges.opening);
         let im = &self.db.images[index];
         translate_into(
@@ -459,7 +492,6 @@ impl<'a> TeethPlacer<'a> {
             edges.lower.x - im.lower_edge.x,
             edges.lower.y - im.lower_edge.y,
         );
-        let l = crop.landmarks_in_crop(lm);
         mask::fill_polygon_into(&mut self.clip, &l.inner_lip());
         for layer in [&mut *upper, &mut *lower] {
             for (p, c) in layer.pixels_mut().zip(self.clip.pixels()) {

@@ -1,0 +1,149 @@
+//! The footage's light on the inserted teeth and tongue.
+//!
+//! The teeth come from one photo, taken under its own light: a studio
+//! portrait is brighter and warmer than a dim interview, a generator's
+//! output may carry a blue cast. Pasted as they are, the photo's teeth
+//! glow in a dark face or stay warm in a cold one. Both the photo and every
+//! frame show skin around the mouth, so the skin is the light meter: the
+//! ratio of the frame's skin colour to the photo's
+//! ([`crate::face::mouth::skin_around_mouth`], a median per channel) is
+//! the footage's light relative to the photo's, and the teeth and tongue
+//! are multiplied by it (a von Kries adaptation, per channel).
+//!
+//! The ratio is split into a brightness gain (of the luma) and a colour
+//! cast (each channel's share of the luma against the photo's), held to
+//! [`GAIN_RANGE`] and [`CAST_RANGE`]: the photo may be of another person,
+//! whose skin is darker or lighter than the footage's for reasons other
+//! than light, and teeth must not turn black or blue for that. It is
+//! smoothed over time ([`SMOOTHING`]) so that landmark jitter moving the
+//! samples does not make the teeth flicker.
+
+/// Share of the new frame's ratio in the smoothed one (an exponential
+/// moving average: at 25 frames/s the light settles within about a third
+/// of a second).
+pub const SMOOTHING: f32 = 0.15;
+
+/// Bounds of the brightness gain, frame skin luma over photo skin luma.
+pub const GAIN_RANGE: (f32, f32) = (0.35, 1.3);
+
+/// Bounds of each channel's colour cast.
+pub const CAST_RANGE: (f32, f32) = (0.7, 1.4);
+
+/// Rec. 601 luma of an RGB triple.
+#[must_use]
+pub fn luma(c: [f32; 3]) -> f32 {
+    0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]
+}
+
+/// The per-channel light of a frame whose skin is `frame` on teeth from a
+/// photo whose skin is `photo` (see the module docs).
+#[must_use]
+pub fn light_ratio(photo: [f32; 3], frame: [f32; 3]) -> [f32; 3] {
+    let (yp, yf) = (luma(photo).max(1.0), luma(frame).max(1.0));
+    let gain = (yf / yp).clamp(GAIN_RANGE.0, GAIN_RANGE.1);
+    let mut out = [0f32; 3];
+    for k in 0..3 {
+        let cast =
+            ((frame[k].max(1.0) / yf) / (photo[k].max(1.0) / yp)).clamp(CAST_RANGE.0, CAST_RANGE.1);
+        out[k] = gain * cast;
+    }
+    out
+}
+
+/// The footage's light over a clip, smoothed frame to frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FootageLight {
+    photo: Option<[f32; 3]>,
+    current: Option<[f32; 3]>,
+}
+
+impl FootageLight {
+    /// Light relative to a photo whose skin around the mouth is `photo`
+    /// (None: unknown, e.g. a database written before it was recorded; the
+    /// light is then always 1).
+    #[must_use]
+    pub fn new(photo: Option<[f32; 3]>) -> Self {
+        FootageLight {
+            photo,
+            current: None,
+        }
+    }
+
+    /// The light for a frame whose skin around the mouth is `frame` (None:
+    /// not measured; the last light is kept).
+    pub fn update(&mut self, frame: Option<[f32; 3]>) -> [f32; 3] {
+        if let (Some(p), Some(f)) = (self.photo, frame) {
+            let r = light_ratio(p, f);
+            self.current = Some(match self.current {
+                None => r,
+                Some(c) => {
+                    let mut o = c;
+                    for k in 0..3 {
+                        o[k] += SMOOTHING * (r[k] - c[k]);
+                    }
+                    o
+                }
+            });
+        }
+        self.current.unwrap_or([1.0; 3])
+    }
+
+    /// Forgets the smoothed light (after a cut).
+    pub fn reset(&mut self) {
+        self.current = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_same_skin_gives_no_change() {
+        let r = light_ratio([180.0, 140.0, 120.0], [180.0, 140.0, 120.0]);
+        for v in r {
+            assert!((v - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn a_darker_bluer_frame_darkens_and_cools_the_teeth() {
+        // The frame's skin: the photo's at 70 % and shifted to blue.
+        let photo = [180.0, 140.0, 120.0];
+        let frame = [0.7 * 150.0, 0.7 * 140.0, 0.7 * 150.0];
+        let r = light_ratio(photo, frame);
+        let teeth = [230.0f32, 225.0, 210.0];
+        let lit: Vec<f32> = teeth.iter().zip(r).map(|(t, g)| t * g).collect();
+        assert!(luma([lit[0], lit[1], lit[2]]) < luma(teeth));
+        assert!(lit[2] > lit[0], "blue over red: {lit:?}");
+        // Exactly the per-channel ratio while within the bounds.
+        for k in 0..3 {
+            assert!((r[k] - frame[k] / photo[k]).abs() < 1e-4, "{r:?}");
+        }
+    }
+
+    #[test]
+    fn extreme_ratios_are_held_to_their_bounds() {
+        let r = light_ratio([200.0, 200.0, 200.0], [20.0, 20.0, 200.0]);
+        let y = luma(r.map(|v| v * 100.0)) / 100.0;
+        assert!(y >= GAIN_RANGE.0 * CAST_RANGE.0 - 1e-4, "{r:?}");
+        for v in r {
+            assert!(v <= GAIN_RANGE.1 * CAST_RANGE.1 + 1e-4);
+        }
+    }
+
+    #[test]
+    fn the_light_settles_smoothly_and_holds_without_a_measure() {
+        let mut l = FootageLight::new(Some([100.0, 100.0, 100.0]));
+        assert_eq!(l.update(Some([100.0, 100.0, 100.0])), [1.0; 3]);
+        let a = l.update(Some([80.0, 80.0, 80.0]))[0];
+        assert!(a < 1.0 && a > 0.8, "{a}");
+        let b = l.update(None)[0];
+        assert_eq!(a, b);
+        for _ in 0..60 {
+            l.update(Some([80.0, 80.0, 80.0]));
+        }
+        assert!((l.update(Some([80.0, 80.0, 80.0]))[0] - 0.8).abs() < 1e-3);
+        assert_eq!(FootageLight::new(None).update(Some([1.0; 3])), [1.0; 3]);
+    }
+}
