@@ -243,3 +243,66 @@ fn frames_without_a_face_are_skipped_and_counted() {
         "{mean} vs {h}"
     );
 }
+
+#[test]
+fn the_hole_covers_the_real_teeth_and_stays_in_the_lips() {
+    let Some(clip) = common::shared("data/talking/hdtf_wda_ocasiocortez.mp4") else {
+        return;
+    };
+    use innermouth::eval::protocol::{emptied_region, segment_inner_mouth};
+    use innermouth::face::{DlibLandmarks, FaceTracker, MouthCrop, MouthGeometry, TrackerConfig};
+    use innermouth::raster::{mask, Point};
+    use innermouth::teeth::MouthClass;
+    use innermouth::video::{self, FrameRate};
+    let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
+    let mut src = video::open(&clip, FrameRate::new(25, 1)).unwrap();
+    let mut frame = image::RgbImage::new(1, 1);
+    let (mut checked, mut outside_polygon) = (0, 0);
+    for i in 0..36 {
+        assert!(src.read_frame(&mut frame).unwrap());
+        let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
+        if i % 6 != 0 {
+            continue;
+        }
+        let lm = lm.expect("a face");
+        let (w, h) = frame.dimensions();
+        let seg = segment_inner_mouth(&frame, &lm);
+        let hole = emptied_region(w, h, &lm, &seg);
+        let outer = mask::polygon(w, h, &lm.outer_lip());
+        let polygon =
+            innermouth::eval::inner_mouth_mask(w, h, &lm, innermouth::eval::EMPTY_DILATION);
+        let to_frame = MouthCrop::new(&lm, MouthGeometry::default()).to_frame();
+        let on = |m: &image::GrayImage, x: u32, y: u32| m.get_pixel(x, y).0[0] >= 128;
+        for (k, c) in seg.class.iter().enumerate() {
+            if *c != MouthClass::Teeth {
+                continue;
+            }
+            let (u, v) = (k as u32 % seg.width, k as u32 / seg.width);
+            let p = to_frame.apply(Point::new(u as f32, v as f32));
+            let (x, y) = (p.x.round() as u32, p.y.round() as u32);
+            if !on(&outer, x, y) {
+                continue;
+            }
+            assert!(
+                on(&hole, x, y),
+                "frame {i}: real teeth at ({x}, {y}) outside the hole"
+            );
+            checked += 1;
+            outside_polygon += usize::from(!on(&polygon, x, y));
+        }
+        // Never beyond the outer lip, but for its anti-aliased edge.
+        let lips = mask::morph(&outer, innermouth::eval::EMPTY_DILATION);
+        for (x, y, v) in hole.enumerate_pixels() {
+            assert!(
+                v.0[0] < 128 || on(&lips, x, y),
+                "frame {i}: hole at ({x}, {y})"
+            );
+        }
+    }
+    assert!(checked > 500, "{checked} teeth px checked");
+    // The dilated inner-lip polygon alone would leave some of them out.
+    assert!(
+        outside_polygon > 20,
+        "{outside_polygon} of {checked} teeth px"
+    );
+}

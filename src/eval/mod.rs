@@ -1,10 +1,11 @@
 //! Measuring the filter against real footage.
 //!
 //! The protocol (see `innermouth eval`) takes a real talking video, empties
-//! its inner mouth as a poor animation shows it ([`empty_inner_mouth`]),
-//! re-generates it, and compares the result with the real frames in the
-//! inner-mouth polygon and in the mouth ellipse, with the measures of
-//! [`metrics`]. [`protocol`] runs it; [`inpaint`] has the classical fills
+//! its inner mouth as a poor animation shows it (the inner-lip polygon and
+//! the real inner mouth the teeth segmentation finds,
+//! [`protocol::emptied_region`]), re-generates it, and compares the result
+//! with the real frames in that hole and in the mouth ellipse, with the
+//! measures of [`metrics`]. [`protocol`] runs it; [`inpaint`] has the classical fills
 //! it compares the filter with.
 
 pub mod inpaint;

@@ -15,32 +15,39 @@
 //!    evaluated ones when the clip has more) and one box around the mouth for the whole clip (every measure is
 //!    restricted to a mouth region, so the metrics run on that box: same
 //!    numbers, a fraction of the work).
-//! 2. **Measure** (second pass, streaming): G's inner mouth is emptied (the
-//!    inner-lip polygon, landmarks 60-67, dilated by [`EMPTY_DILATION`] px,
-//!    filled with [`EMPTY_COLOUR`]) into E, every method re-generates it
-//!    side by side into an output O, and O is compared with G:
-//!    * PSNR and SSIM in the dilated inner-mouth polygon and in the mouth
-//!      ellipse (around the outer lip, landmarks 48-59);
-//!    * sharpness: variance of the Laplacian inside the polygon eroded by
-//!      [`SHARPNESS_EROSION`] px, summed over the clip, as a ratio to the
-//!      real frames' (1 is right, a blur is far below 1);
+//! 2. **Measure** (second pass, streaming): G's real inner mouth is
+//!    segmented ([`segment_inner_mouth`]: the teeth module's mean shift in
+//!    G's mouth crop, searched up to [`HOLE_SEARCH_REACH`] of the way from
+//!    the inner lip to the outer lip) and emptied into E: the hole
+//!    ([`emptied_region`]) is the inner-lip polygon (landmarks 60-67)
+//!    dilated by [`EMPTY_DILATION`] px, together with the teeth, tongue and
+//!    cavity the segmentation finds inside the outer lip (landmarks 48-59)
+//!    dilated by [`HOLE_EDGE_DILATION`] px, filled with [`EMPTY_COLOUR`]
+//!    (the polygon alone left real teeth at the hole's border, which every
+//!    method then inherited). Every method re-generates it side by side
+//!    into an output O, and O is compared with G:
+//!    * PSNR and SSIM in the hole and in the mouth ellipse (around the
+//!      outer lip);
+//!    * sharpness: variance of the Laplacian inside the inner-lip polygon
+//!      eroded by [`SHARPNESS_EROSION`] px, summed over the clip, as a
+//!      ratio to the real frames' (1 is right, a blur is far below 1);
 //!    * temporal error: mean over consecutive frames of
-//!      `|(O_t - O_t-1) - (G_t - G_t-1)|` in the dilated polygon, with the
-//!      raw mean motion `|O_t - O_t-1|` and `|G_t - G_t-1|` beside it;
-//!    * teeth-edge error: where the real frame shows teeth (the teeth
-//!      module's mean-shift segmentation of G's mouth crop), column by
-//!      column the vertical distance between O's and G's upper teeth edge
-//!      (the incisal edge, the lowest upper-teeth pixel) and lower teeth
-//!      edge, in frame px; a column where O shows no teeth counts from the
-//!      lip line (the polygon's top, resp. bottom), so a method showing no
-//!      teeth is penalised rather than skipped. `None` (JSON `null`) when
-//!      the real frames never show teeth.
+//!      `|(O_t - O_t-1) - (G_t - G_t-1)|` in the hole, with the raw mean
+//!      motion `|O_t - O_t-1|` and `|G_t - G_t-1|` beside it;
+//!    * teeth-edge error: where the real frame shows teeth (G's
+//!      segmentation above; O is segmented alike, with G's landmarks),
+//!      column by column the vertical distance between O's and G's upper
+//!      teeth edge (the incisal edge, the lowest upper-teeth pixel) and
+//!      lower teeth edge, in frame px; a column where O shows no teeth
+//!      counts from the top (resp. bottom) of the searched polygon, so a
+//!      method showing no teeth is penalised rather than skipped. `None`
+//!      (JSON `null`) when the real frames never show teeth.
 //!
-//! The masks come from the landmarks of the real frame. The filter methods
-//! get the landmarks of the emptied frame E (tracked on E, as the filter
-//! would see an animation; [`LandmarkSource::Real`] gives them G's instead).
-//! The fills (`harmonic`, `telea`) get the exact emptied region as their
-//! hole, which favours them. No timing file exists for real footage, so the
+//! The masks come from the real frame (its landmarks and segmentation).
+//! The filter methods get the landmarks of the emptied frame E (tracked on
+//! E, as the filter would see an animation; [`LandmarkSource::Real`] gives
+//! them G's instead). The fills (`harmonic`, `telea`) get the exact hole,
+//! which favours them. No timing file exists for real footage, so the
 //! filter methods insert teeth and re-synthesise, without a tongue layer.
 //! The lip database is used leave-one-person-out: entries of the clip's
 //! person are excluded. Without a teeth photo one of the clip's own frames
@@ -75,15 +82,33 @@ use crate::pipeline::render::{FrameRenderer, Preset};
 use crate::pipeline::tongue_source::TongueSource;
 use crate::pipeline::{check_cancel, CancelFlag, Progress};
 use crate::raster::{write_png, GrayImage, Point, RgbImage};
-use crate::teeth::accuracy::segment_frame;
+use crate::teeth::db::teeth_centre;
 use crate::teeth::place::AnchorSource;
-use crate::teeth::{self, place, MouthClass, MouthSegmentation, SkullAnchors, TeethDb};
-use crate::teeth::{TeethDbConfig, TeethPlacer};
+use crate::teeth::segment::segment_mouth;
+use crate::teeth::{self, place, MouthClass, MouthSegmentation, SegmentParams, SkullAnchors};
+use crate::teeth::{TeethDb, TeethDbConfig, TeethPlacer};
 use crate::video::{self, FrameRate};
 
 /// Erosion of the inner-lip polygon for the sharpness measure, px (keeps
 /// the lip edge, which every method copies from the frame, out of it).
 pub const SHARPNESS_EROSION: i32 = 3;
+
+/// Dilation of the real inner mouth found by the segmentation when it
+/// joins the emptied region, px: its anti-aliased edge, half lip and half
+/// enamel, goes too.
+pub const HOLE_EDGE_DILATION: i32 = 2;
+
+/// How far beyond the inner lip the segmentation of the real inner mouth
+/// looks: each inner-lip landmark moved this fraction of the way to its
+/// outer-lip partner ([`OUTER_PARTNER`]). Real teeth often show past the
+/// inner-lip landmarks (dlib puts the lower inner lip on the lower teeth's
+/// edge when they touch it); the rest of the lip band, between that
+/// polygon and the outer lip, stays the segmentation's sample of lip
+/// colour.
+pub const HOLE_SEARCH_REACH: f32 = 0.6;
+
+/// The outer-lip landmark facing each inner-lip landmark 60-67.
+pub const OUTER_PARTNER: [usize; 8] = [48, 50, 51, 52, 54, 56, 57, 58];
 
 /// Frames with the widest openings tried as the teeth photo; the one whose
 /// segmentation finds the most teeth (showing both rows, if any does) is
@@ -232,7 +257,7 @@ pub struct EvalJob {
     pub search: Option<crate::synthesis::SearchMode>,
     /// Where to write every evaluated frame's mouth box as PNG (None: not
     /// written): `CLIP/NNNNN_real.png`, `_emptied.png`, `_hole.png` (the
-    /// compared inner-mouth region, 255 inside) and one `_METHOD.png` per
+    /// emptied and compared region, [`emptied_region`], 255 inside) and one `_METHOD.png` per
     /// method, so that other tools can be scored on the same frames
     /// (`scripts/telea_vs_opencv.py` scores OpenCV's inpainting).
     pub dump: Option<PathBuf>,
@@ -244,21 +269,22 @@ pub struct EvalJob {
 /// as JSON `null`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MethodScores {
-    /// Mean PSNR in the dilated inner-mouth polygon, dB.
+    /// Mean PSNR in the hole ([`emptied_region`]), dB.
     pub psnr: f64,
-    /// Mean SSIM in the dilated inner-mouth polygon.
+    /// Mean SSIM in the hole.
     pub ssim: f64,
     /// Mean PSNR in the mouth ellipse, dB.
     pub psnr_ellipse: f64,
     /// Mean SSIM in the mouth ellipse.
     pub ssim_ellipse: f64,
-    /// Laplacian variance in the eroded polygon, relative to the real frames'.
+    /// Laplacian variance in the eroded inner-lip polygon, relative to the
+    /// real frames'.
     pub sharpness_ratio: f64,
-    /// Mean `|(O_t - O_t-1) - (G_t - G_t-1)|` in the polygon, 8-bit levels.
+    /// Mean `|(O_t - O_t-1) - (G_t - G_t-1)|` in the hole, 8-bit levels.
     pub temporal_error: f64,
-    /// Mean `|O_t - O_t-1|` in the polygon.
+    /// Mean `|O_t - O_t-1|` in the hole.
     pub motion: f64,
-    /// Mean `|G_t - G_t-1|` in the polygon (the same for every method).
+    /// Mean `|G_t - G_t-1|` in the hole (the same for every method).
     pub real_motion: f64,
     /// Mean teeth-edge error, frame px (`None`: no teeth in the real frames).
     pub teeth_edge_px: Option<f64>,
@@ -466,6 +492,91 @@ pub fn teeth_edge_error(real: &MouthSegmentation, out: &MouthSegmentation) -> Op
         }
     }
     (n > 0).then_some((sum, n))
+}
+
+/// The polygon the real inner mouth is searched in: the inner lip
+/// (landmarks 60-67 of `lm`) grown [`HOLE_SEARCH_REACH`] of the way
+/// towards the outer lip.
+#[must_use]
+pub fn mouth_search_polygon(lm: &Landmarks) -> [Point; 8] {
+    let inner = lm.inner_lip();
+    let mut out = inner;
+    for ((o, p), &k) in out.iter_mut().zip(inner).zip(&OUTER_PARTNER) {
+        let q = lm.get(k);
+        *o = Point::new(
+            p.x + HOLE_SEARCH_REACH * (q.x - p.x),
+            p.y + HOLE_SEARCH_REACH * (q.y - p.y),
+        );
+    }
+    out
+}
+
+/// The teeth module's mean-shift segmentation of the real inner mouth of
+/// `frame` (face `lm`), in its mouth crop at the working scale
+/// ([`MouthGeometry::default`]), over [`mouth_search_polygon`] instead of
+/// the inner-lip polygon alone. It gives both the real inner mouth the
+/// emptied region covers ([`emptied_region`]) and the teeth edges of the
+/// teeth-edge measure.
+#[must_use]
+pub fn segment_inner_mouth(frame: &RgbImage, lm: &Landmarks) -> MouthSegmentation {
+    let crop = MouthCrop::new(lm, MouthGeometry::default());
+    let img = crop.extract(frame);
+    let l = crop.landmarks_in_crop(lm);
+    segment_mouth(
+        &img,
+        &mouth_search_polygon(&l),
+        &l.outer_lip(),
+        teeth_centre(&l).x,
+        &SegmentParams::default(),
+    )
+}
+
+/// Whether a segmentation class is the inner mouth (not lips, gums or the
+/// outside).
+fn inner_mouth_class(c: MouthClass) -> bool {
+    matches!(
+        c,
+        MouthClass::Teeth | MouthClass::Tongue | MouthClass::Cavity
+    )
+}
+
+/// The region the protocol empties and compares in, as a `width x height`
+/// 0/255 mask for the face `lm` (in the mask's coordinates): the inner-lip
+/// polygon dilated by [`EMPTY_DILATION`], together with the real inner
+/// mouth as `real` (its [`segment_inner_mouth`]) finds it (teeth, tongue,
+/// cavity) inside the outer lip (landmarks 48-59), carried from the crop
+/// into the mask through the crop's similarity and dilated by
+/// [`HOLE_EDGE_DILATION`].
+#[must_use]
+pub fn emptied_region(
+    width: u32,
+    height: u32,
+    lm: &Landmarks,
+    real: &MouthSegmentation,
+) -> GrayImage {
+    let mut hole = inner_mouth_mask(width, height, lm, EMPTY_DILATION);
+    let to_crop = MouthCrop::new(lm, MouthGeometry::default()).to_crop;
+    let outer = crate::raster::mask::polygon(width, height, &lm.outer_lip());
+    let mut seen = GrayImage::new(width, height);
+    let (cw, ch) = (i64::from(real.width), i64::from(real.height));
+    for (x, y, v) in outer.enumerate_pixels() {
+        if v.0[0] < 128 {
+            continue;
+        }
+        let p = to_crop.apply(Point::new(x as f32, y as f32));
+        let (u, w) = (p.x.round() as i64, p.y.round() as i64);
+        if (0..cw).contains(&u)
+            && (0..ch).contains(&w)
+            && inner_mouth_class(real.class[(w * cw + u) as usize])
+        {
+            seen.put_pixel(x, y, image::Luma([255]));
+        }
+    }
+    let seen = crate::raster::mask::morph(&seen, HOLE_EDGE_DILATION);
+    for (h, s) in hole.iter_mut().zip(seen.iter()) {
+        *h = (*h).max(*s);
+    }
+    hole
 }
 
 #[derive(Default)]
@@ -984,26 +1095,29 @@ fn run_clip(
         };
         frames += 1;
         let lb = bx.landmarks(&lm);
-        let inner = inner_mouth_mask(bx.w, bx.h, &lb, EMPTY_DILATION);
+        // The real inner mouth, segmented in every frame: it shapes the
+        // hole, and its teeth edges are the teeth-edge measure's.
+        let seg = segment_inner_mouth(&g, &lm);
+        let hole = emptied_region(bx.w, bx.h, &lb, &seg);
         let ellipse = mouth_ellipse_mask(bx.w, bx.h, &lb);
         let eroded = inner_mouth_mask(bx.w, bx.h, &lb, -SHARPNESS_EROSION);
         // E: the inner mouth emptied (the mask lies inside the box).
         e.clone_from(&g);
-        for (x, y, v) in inner.enumerate_pixels() {
+        for (x, y, v) in hole.enumerate_pixels() {
             if v.0[0] >= 128 {
                 e.put_pixel(x + bx.x, y + bx.y, EMPTY_COLOUR);
             }
         }
         let g_box = bx.crop(&g);
         let e_box = bx.crop(&e);
-        if let (Some(real), Some(emptied), Some(hole)) = (
+        if let (Some(real), Some(emptied), Some(hole_png)) = (
             dump_path(index, "real"),
             dump_path(index, "emptied"),
             dump_path(index, "hole"),
         ) {
             write_png(real, &g_box)?;
             write_png(emptied, &e_box)?;
-            write_png(hole, &inner)?;
+            write_png(hole_png, &hole)?;
         }
         let lm_filter = if needs_filter {
             match job.landmarks {
@@ -1018,12 +1132,8 @@ fn run_clip(
         }
         let real_sharp = laplacian_variance(&g_box, &eroded);
         let teeth_now = job.teeth_every <= 1 || index % job.teeth_every as usize == 0;
-        let real_seg = if teeth_now {
-            let (_, s) = segment_frame(&g, &lm, MouthGeometry::default());
-            (s.upper_edge.is_some() || s.lower_edge.is_some()).then_some(s)
-        } else {
-            None
-        };
+        let real_seg =
+            (teeth_now && (seg.upper_edge.is_some() || seg.lower_edge.is_some())).then_some(&seg);
         teeth_frames += u64::from(real_seg.is_some());
         let frame_per_crop = 1.0
             / MouthCrop::new(&lm, MouthGeometry::default())
@@ -1044,12 +1154,12 @@ fn run_clip(
                 Method::Emptied => e_box.clone(),
                 Method::Harmonic => {
                     let mut o = e_box.clone();
-                    harmonic_fill(&mut o, &inner)?;
+                    harmonic_fill(&mut o, &hole)?;
                     o
                 }
                 Method::Telea => {
                     let mut o = e_box.clone();
-                    telea(&mut o, &inner, TELEA_RADIUS)?;
+                    telea(&mut o, &hole, TELEA_RADIUS)?;
                     o
                 }
                 Method::Paper | Method::Default | Method::Composite => {
@@ -1069,8 +1179,8 @@ fn run_clip(
             if let Some(p) = dump_path(index, m.name()).filter(|_| *m != Method::Emptied) {
                 write_png(p, &o_box)?;
             }
-            a.psnr.push(psnr(&o_box, &g_box, &inner));
-            a.ssim.push(ssim(&o_box, &g_box, &inner));
+            a.psnr.push(psnr(&o_box, &g_box, &hole));
+            a.ssim.push(ssim(&o_box, &g_box, &hole));
             a.psnr_e.push(psnr(&o_box, &g_box, &ellipse));
             a.ssim_e.push(ssim(&o_box, &g_box, &ellipse));
             let s = laplacian_variance(&o_box, &eroded);
@@ -1078,12 +1188,12 @@ fn run_clip(
                 a.sharp_out += s;
                 a.sharp_real += real_sharp;
             }
-            a.temporal.push(&o_box, &g_box, &inner);
-            if let Some(rs) = &real_seg {
+            a.temporal.push(&o_box, &g_box, &hole);
+            if let Some(rs) = real_seg {
                 // O in full-frame coordinates for the segmentation's crop.
                 work.clone_from(&g);
                 image::imageops::replace(&mut work, &o_box, i64::from(bx.x), i64::from(bx.y));
-                let (_, os) = segment_frame(&work, &lm, MouthGeometry::default());
+                let os = segment_inner_mouth(&work, &lm);
                 if let Some((sum, n)) = teeth_edge_error(rs, &os) {
                     a.teeth_sum += sum * f64::from(frame_per_crop);
                     a.teeth_n += n;
