@@ -68,6 +68,7 @@ fn eval_measures_every_method_on_a_real_clip() {
             "sharpness_ratio",
             "temporal_error",
             "teeth_edge_px",
+            "c2st_accuracy",
         ] {
             let x = v[key]
                 .as_f64()
@@ -88,11 +89,28 @@ fn eval_measures_every_method_on_a_real_clip() {
     assert!(methods["emptied"]["sharpness_ratio"].as_f64().unwrap() < 0.01);
     assert!(p("harmonic") > p("emptied"));
     assert!(p("telea") > p("emptied"));
+    // A flat dark hole is told from a real mouth almost always.
+    let c2st = methods["emptied"]["c2st_accuracy"].as_f64().unwrap();
+    assert!(c2st > 0.9, "emptied c2st {c2st}");
+    // The means over the clips: one clip, so its own scores.
+    for m in METHODS {
+        let mean = &json["means"][m];
+        assert_eq!(mean["clips"], 1, "{mean}");
+        for key in ["psnr", "temporal_error", "c2st_accuracy"] {
+            let (a, b) = (
+                mean[key].as_f64().unwrap(),
+                methods[m][key].as_f64().unwrap(),
+            );
+            assert!((a - b).abs() < 1e-9, "{m}.{key}: mean {a}, clip {b}");
+        }
+    }
     let md = std::fs::read_to_string(out.join("eval.md")).unwrap();
     assert!(
         md.contains("| hdtf_wda_markey.mp4 | 20 | default |"),
         "{md}"
     );
+    assert!(md.contains("Mean over clips"), "{md}");
+    assert!(md.contains("| default | 1 |"), "{md}");
     // The skull anchors come from the closed-mouth frames of the clip's
     // first 250 frames (all its 200), as `apply` finds them, not only of
     // the 20 evaluated.

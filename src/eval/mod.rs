@@ -5,9 +5,11 @@
 //! the real inner mouth the teeth segmentation finds,
 //! [`protocol::emptied_region`]), re-generates it, and compares the result
 //! with the real frames in that hole and in the mouth ellipse, with the
-//! measures of [`metrics`]. [`protocol`] runs it; [`inpaint`] has the classical fills
-//! it compares the filter with.
+//! measures of [`metrics`] and the realism test of [`c2st`]. [`protocol`]
+//! runs it; [`inpaint`] has the classical fills it compares the filter
+//! with.
 
+pub mod c2st;
 pub mod inpaint;
 pub mod metrics;
 pub mod protocol;

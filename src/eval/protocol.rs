@@ -41,7 +41,13 @@
 //!      lower teeth edge, in frame px; a column where O shows no teeth
 //!      counts from the top (resp. bottom) of the searched polygon, so a
 //!      method showing no teeth is penalised rather than skipped. `None`
-//!      (JSON `null`) when the real frames never show teeth.
+//!      (JSON `null`) when the real frames never show teeth;
+//!    * realism: the accuracy of a classifier two-sample test telling
+//!      G's inner-mouth crops from O's ([`super::c2st`]: 0.5 means
+//!      indistinguishable, 1.0 always told apart).
+//!
+//! The report gives every measure per clip and method, and each method's
+//! mean over the clips (of the clips where the measure is defined).
 //!
 //! The masks come from the real frame (its landmarks and segmentation).
 //! The filter methods get the landmarks of the emptied frame E (tracked on
@@ -67,6 +73,7 @@ use std::sync::Arc;
 use serde::ser::{SerializeMap, SerializeStruct};
 use serde::{Serialize, Serializer};
 
+use super::c2st::{c2st_accuracy, MouthPatch};
 use super::inpaint::{harmonic_fill, telea, TELEA_RADIUS};
 use super::metrics::{laplacian_variance, psnr, ssim, TemporalError};
 use crate::db::Database;
@@ -288,6 +295,9 @@ pub struct MethodScores {
     pub real_motion: f64,
     /// Mean teeth-edge error, frame px (`None`: no teeth in the real frames).
     pub teeth_edge_px: Option<f64>,
+    /// Held-out accuracy of the classifier telling the real inner mouths
+    /// from the method's ([`super::c2st`]; 0.5: indistinguishable).
+    pub c2st_accuracy: f64,
 }
 
 /// The result of one clip.
@@ -313,9 +323,9 @@ pub struct ClipReport {
     pub methods: Vec<(Method, MethodScores)>,
 }
 
-struct MethodMap<'a>(&'a [(Method, MethodScores)]);
+struct MethodMap<'a, T>(&'a [(Method, T)]);
 
-impl Serialize for MethodMap<'_> {
+impl<T: Serialize> Serialize for MethodMap<'_, T> {
     fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
         let mut m = s.serialize_map(Some(self.0.len()))?;
         for (k, v) in self.0 {
@@ -344,6 +354,57 @@ impl Serialize for ClipReport {
     }
 }
 
+/// A method's measures averaged over the clips, each over the clips where
+/// it is defined (`NaN`, JSON `null`: in none).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MethodMeans {
+    /// Clips evaluated.
+    pub clips: usize,
+    /// Mean of [`MethodScores::psnr`], dB.
+    pub psnr: f64,
+    /// Mean of [`MethodScores::ssim`].
+    pub ssim: f64,
+    /// Mean of [`MethodScores::psnr_ellipse`], dB.
+    pub psnr_ellipse: f64,
+    /// Mean of [`MethodScores::ssim_ellipse`].
+    pub ssim_ellipse: f64,
+    /// Mean of [`MethodScores::sharpness_ratio`].
+    pub sharpness_ratio: f64,
+    /// Mean of [`MethodScores::temporal_error`].
+    pub temporal_error: f64,
+    /// Mean of [`MethodScores::teeth_edge_px`] over the clips with real
+    /// teeth (`None`: no clip has).
+    pub teeth_edge_px: Option<f64>,
+    /// Mean of [`MethodScores::c2st_accuracy`].
+    pub c2st_accuracy: f64,
+}
+
+impl MethodMeans {
+    /// The means of `scores` (one per clip).
+    #[must_use]
+    pub fn of(scores: &[MethodScores]) -> Self {
+        let mean = |f: &dyn Fn(&MethodScores) -> f64| {
+            let mut m = Mean::default();
+            for s in scores {
+                m.push(f(s));
+            }
+            m.get()
+        };
+        let teeth = mean(&|s| s.teeth_edge_px.unwrap_or(f64::NAN));
+        MethodMeans {
+            clips: scores.len(),
+            psnr: mean(&|s| s.psnr),
+            ssim: mean(&|s| s.ssim),
+            psnr_ellipse: mean(&|s| s.psnr_ellipse),
+            ssim_ellipse: mean(&|s| s.ssim_ellipse),
+            sharpness_ratio: mean(&|s| s.sharpness_ratio),
+            temporal_error: mean(&|s| s.temporal_error),
+            teeth_edge_px: teeth.is_finite().then_some(teeth),
+            c2st_accuracy: mean(&|s| s.c2st_accuracy),
+        }
+    }
+}
+
 /// The whole run.
 #[derive(Debug, Clone)]
 pub struct EvalReport {
@@ -361,18 +422,39 @@ pub struct EvalReport {
 #[derive(Serialize)]
 struct JsonReport<'a> {
     clips: &'a [ClipReport],
+    means: MethodMap<'a, MethodMeans>,
     methods: Vec<&'static str>,
     settings: &'a str,
 }
 
 impl EvalReport {
-    /// `eval.json`: `{"clips": [{"clip", "frames", "methods": {NAME:
-    /// {"psnr", "ssim", "psnr_ellipse", "sharpness_ratio",
-    /// "temporal_error", "teeth_edge_px", ...}}, ...}], ...}`.
+    /// Each method's means over the clips, in the job's order.
+    #[must_use]
+    pub fn means(&self) -> Vec<(Method, MethodMeans)> {
+        self.methods
+            .iter()
+            .map(|m| {
+                let scores: Vec<MethodScores> = self
+                    .clips
+                    .iter()
+                    .filter_map(|c| c.methods.iter().find(|(k, _)| k == m).map(|(_, v)| *v))
+                    .collect();
+                (*m, MethodMeans::of(&scores))
+            })
+            .collect()
+    }
+
+    /// `eval.json`: `{"clips": [{"clip", "frames", "tongue_frames",
+    /// "methods": {NAME: {"psnr", "ssim", "psnr_ellipse",
+    /// "sharpness_ratio", "temporal_error", "teeth_edge_px",
+    /// "c2st_accuracy", ...}}, ...}], "means": {NAME: {"clips", "psnr",
+    /// ..., "c2st_accuracy"}}, ...}`.
     #[must_use]
     pub fn to_json(&self) -> String {
+        let means = self.means();
         let r = JsonReport {
             clips: &self.clips,
+            means: MethodMap(&means),
             methods: self.methods.iter().map(|m| m.name()).collect(),
             settings: &self.settings,
         };
@@ -395,14 +477,17 @@ impl EvalReport {
         let _ = writeln!(
             s,
             "| clip | frames | method | PSNR in (dB) | SSIM in | PSNR ellipse (dB) | SSIM ellipse \
-             | sharpness ratio | temporal error | motion out / real | teeth edge (px) |"
+             | sharpness ratio | temporal error | motion out / real | teeth edge (px) | c2st |"
         );
-        let _ = writeln!(s, "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        let _ = writeln!(
+            s,
+            "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        );
         for c in &self.clips {
             for (m, v) in &c.methods {
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} | {} |",
                     c.clip,
                     c.frames,
                     m.name(),
@@ -415,8 +500,32 @@ impl EvalReport {
                     f(v.motion, 2),
                     f(v.real_motion, 2),
                     v.teeth_edge_px.map_or("-".into(), |t| f(t, 1)),
+                    f(v.c2st_accuracy, 2),
                 );
             }
+        }
+        let _ = writeln!(
+            s,
+            "\nMean over clips (each measure over the clips where it is defined):\n"
+        );
+        let _ = writeln!(
+            s,
+            "| method | clips | PSNR in (dB) | temporal error | sharpness ratio | teeth edge (px) \
+             | c2st |"
+        );
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|");
+        for (m, v) in self.means() {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} |",
+                m.name(),
+                v.clips,
+                f(v.psnr, 2),
+                f(v.temporal_error, 2),
+                f(v.sharpness_ratio, 2),
+                v.teeth_edge_px.map_or("-".into(), |t| f(t, 1)),
+                f(v.c2st_accuracy, 2),
+            );
         }
         let _ = writeln!(s);
         let _ = writeln!(
@@ -611,6 +720,8 @@ struct Accumulator {
     temporal: TemporalError,
     teeth_sum: f64,
     teeth_n: usize,
+    /// The C2ST features of the output, one per measured frame.
+    c2st: Vec<Vec<f32>>,
 }
 
 impl Accumulator {
@@ -625,10 +736,12 @@ impl Accumulator {
             temporal: TemporalError::new(),
             teeth_sum: 0.0,
             teeth_n: 0,
+            c2st: Vec::new(),
         }
     }
 
-    fn scores(&self) -> MethodScores {
+    /// The scores, `real` the real frames' C2ST features.
+    fn scores(&self, real: &[Vec<f32>]) -> MethodScores {
         let (te, mo, mg) = self.temporal.result();
         MethodScores {
             psnr: self.psnr.get(),
@@ -644,6 +757,7 @@ impl Accumulator {
             motion: mo,
             real_motion: mg,
             teeth_edge_px: (self.teeth_n > 0).then(|| self.teeth_sum / self.teeth_n as f64),
+            c2st_accuracy: c2st_accuracy(real, &self.c2st),
         }
     }
 }
@@ -1046,6 +1160,7 @@ fn run_clip(
     let samples = sheet_frames(&sc.lms, job.sheet_rows, teeth_photo);
     let mut rows: Vec<Vec<RgbImage>> = Vec::new();
     let mut acc: Vec<Accumulator> = job.methods.iter().map(|_| Accumulator::new()).collect();
+    let mut c2st_real: Vec<Vec<f32>> = Vec::new();
     let (mut frames, mut skipped, mut passed, mut teeth_frames) = (0u64, 0u64, 0u64, 0u64);
     let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
     let dump_dir = match &job.dump {
@@ -1139,6 +1254,8 @@ fn run_clip(
             / MouthCrop::new(&lm, MouthGeometry::default())
                 .to_crop
                 .scale();
+        let patch = MouthPatch::new(&lb);
+        c2st_real.push(patch.features(&g_box, &hole));
         let sample = samples.contains(&index);
         let mut row = Vec::new();
         if sample {
@@ -1189,6 +1306,7 @@ fn run_clip(
                 a.sharp_real += real_sharp;
             }
             a.temporal.push(&o_box, &g_box, &hole);
+            a.c2st.push(patch.features(&o_box, &hole));
             if let Some(rs) = real_seg {
                 // O in full-frame coordinates for the segmentation's crop.
                 work.clone_from(&g);
@@ -1226,7 +1344,7 @@ fn run_clip(
             .methods
             .iter()
             .zip(&acc)
-            .map(|(m, a)| (*m, a.scores()))
+            .map(|(m, a)| (*m, a.scores(&c2st_real)))
             .collect(),
     };
     Ok((report, rows))
