@@ -56,6 +56,8 @@ fn eval_measures_every_method_on_a_real_clip() {
     let c = &clips[0];
     assert_eq!(c["clip"], "hdtf_wda_markey.mp4");
     assert_eq!(c["frames"], 20);
+    // No timing: no tongue.
+    assert_eq!(c["tongue_frames"], 0);
     let methods = c["methods"].as_object().unwrap();
     let names: Vec<&str> = methods.keys().map(String::as_str).collect();
     for m in METHODS {
@@ -323,4 +325,70 @@ fn the_hole_covers_the_real_teeth_and_stays_in_the_lips() {
         outside_polygon > 20,
         "{outside_polygon} of {checked} teeth px"
     );
+}
+
+#[test]
+fn a_timing_file_puts_the_tongue_into_the_measured_frames() {
+    let (Some(clip), Some(timing), Some(other)) = (
+        common::shared("data/talking/sty_noem.mp4"),
+        common::shared("data/talking/sty_noem.phonemes.json"),
+        common::shared("data/talking/vr_face5_woman_glasses.mp4"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let lips = dir.path().join("lips.imdb");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["db", "lip", "build", "--quiet"])
+        .arg(&other)
+        .args(["--person", "woman", "--out"])
+        .arg(&lips)
+        .assert()
+        .success();
+    let out = dir.path().join("eval");
+    // The per-frame phoneme ids, their id table (sty_phindex.json) beside
+    // them.
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "--quiet", "--frames", "30", "--teeth-every", "10"])
+        .args(["--methods", "emptied,default", "--timing"])
+        .arg(&timing)
+        .arg("--lips")
+        .arg(&lips)
+        .arg(&clip)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap();
+    let c = &json["clips"][0];
+    assert_eq!(c["frames"], 30, "{c}");
+    // Kristi Noem's first words show the tongue for most of a second.
+    let tongue = c["tongue_frames"].as_u64().unwrap();
+    assert!((10..=30).contains(&tongue), "{tongue} tongue frames");
+    let notes = c["notes"].as_array().unwrap();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.as_str().unwrap().starts_with("tongue planned from")),
+        "{notes:?}"
+    );
+    let d = &c["methods"]["default"];
+    assert!(d["psnr"].as_f64().unwrap().is_finite(), "{d}");
+
+    // One timing file per clip, or none.
+    let err = Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "--quiet", "--lips", "l.imdb", "--out", "x"])
+        .arg("--timing")
+        .arg(&timing)
+        .arg("--timing")
+        .arg(&timing)
+        .arg(&clip)
+        .assert()
+        .failure();
+    let msg = String::from_utf8_lossy(&err.get_output().stderr).into_owned();
+    assert!(msg.contains("--timing"), "{msg}");
 }

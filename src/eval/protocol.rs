@@ -53,8 +53,12 @@
 //! The filter methods get the landmarks of the emptied frame E (tracked on
 //! E, as the filter would see an animation; [`LandmarkSource::Real`] gives
 //! them G's instead). The fills (`harmonic`, `telea`) get the exact hole,
-//! which favours them. No timing file exists for real footage, so the
-//! filter methods insert teeth and re-synthesise, without a tongue layer.
+//! which favours them. Without a timing file ([`EvalClip::timing`]) the
+//! filter methods insert teeth and re-synthesise, without a tongue layer;
+//! with one (the StyleTalk clips come with their per-frame phonemes) they
+//! plan the tongue from it as `apply` does, with the built-in procedural
+//! tongue, so the tongue is part of what is measured (the frames that
+//! showed one are counted).
 //! The lip database is used leave-one-person-out: entries of the clip's
 //! person are excluded. Without a teeth photo one of the clip's own frames
 //! stands in for the user's photo of the character: among the
@@ -94,6 +98,9 @@ use crate::teeth::place::AnchorSource;
 use crate::teeth::segment::segment_mouth;
 use crate::teeth::{self, place, MouthClass, MouthSegmentation, SegmentParams, SkullAnchors};
 use crate::teeth::{TeethDb, TeethDbConfig, TeethPlacer};
+use crate::timing::{self, Format};
+use crate::tongue::procedural::TongueStyle;
+use crate::tongue::TonguePlan;
 use crate::video::{self, FrameRate};
 
 /// Erosion of the inner-lip polygon for the sharpness measure, px (keeps
@@ -226,6 +233,9 @@ pub struct EvalClip {
     /// A teeth photo of the person (None: the clip's own frame with the
     /// widest inner-mouth opening).
     pub teeth: Option<PathBuf>,
+    /// The clip's timing file, any format [`timing::load`] detects (None:
+    /// no tongue).
+    pub timing: Option<PathBuf>,
 }
 
 /// What to run.
@@ -315,6 +325,8 @@ pub struct ClipReport {
     pub frames_without_emptied_face: u64,
     /// Frames whose teeth edges were measured (real teeth visible).
     pub teeth_frames: u64,
+    /// Frames where a filter method inserted a tongue (0 without timing).
+    pub tongue_frames: u64,
     /// Lip crops used (after leaving the person out).
     pub lip_crops: usize,
     /// Where the teeth came from, anchors, warnings.
@@ -337,7 +349,7 @@ impl<T: Serialize> Serialize for MethodMap<'_, T> {
 
 impl Serialize for ClipReport {
     fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
-        let mut st = s.serialize_struct("ClipReport", 9)?;
+        let mut st = s.serialize_struct("ClipReport", 10)?;
         st.serialize_field("clip", &self.clip)?;
         st.serialize_field("person", &self.person)?;
         st.serialize_field("frames", &self.frames)?;
@@ -347,6 +359,7 @@ impl Serialize for ClipReport {
             &self.frames_without_emptied_face,
         )?;
         st.serialize_field("teeth_frames", &self.teeth_frames)?;
+        st.serialize_field("tongue_frames", &self.tongue_frames)?;
         st.serialize_field("lip_crops", &self.lip_crops)?;
         st.serialize_field("notes", &self.notes)?;
         st.serialize_field("methods", &MethodMap(&self.methods))?;
@@ -542,13 +555,15 @@ impl EvalReport {
             let _ = writeln!(
                 s,
                 "\n{} (person {}): {} frames, {} skipped without a face, {} passed through \
-                 (no face in the emptied frame), {} with real teeth measured, {} lip crops.",
+                 (no face in the emptied frame), {} with real teeth measured, {} with a tongue \
+                 inserted, {} lip crops.",
                 c.clip,
                 c.person,
                 c.frames,
                 c.frames_without_face,
                 c.frames_without_emptied_face,
                 c.teeth_frames,
+                c.tongue_frames,
                 c.lip_crops
             );
             for n in &c.notes {
@@ -820,6 +835,10 @@ struct Scan {
     reference: Vec<Option<Landmarks>>,
     width: u32,
     height: u32,
+    /// The video's frame rate.
+    fps: f64,
+    /// The container's frame count, if it gives one.
+    container_frames: Option<u64>,
     /// The widest-opening frames (index, image, landmarks), widest first:
     /// after the evaluated frames when the clip has more.
     widest: Vec<(usize, RgbImage, Landmarks)>,
@@ -872,6 +891,8 @@ fn scan(
         reference,
         width: info.width,
         height: info.height,
+        fps: info.rate.fps(),
+        container_frames: info.frames.filter(|&f| f > 0),
         widest: widest.into_iter().map(|(f, _, i, l)| (f, i, l)).collect(),
     })
 }
@@ -961,6 +982,39 @@ fn teeth_db(
         failures.join("; ")
     ));
     Ok((None, None))
+}
+
+/// The tongue plan of the clip's timing file, as `apply` makes it: over the
+/// container's frames (the timeline's end if it gives none), for the
+/// built-in tongue's catalogue.
+fn tongue_plan(
+    timing_file: &Path,
+    scan: &Scan,
+    tongue: &TongueSource,
+    notes: &mut Vec<String>,
+) -> Result<TonguePlan> {
+    let timeline = timing::load(timing_file, Format::Auto, scan.fps)?;
+    let last = timeline
+        .syllables
+        .iter()
+        .map(|s| s.end_frame)
+        .max()
+        .unwrap_or(0);
+    let frames = scan
+        .container_frames
+        .map_or(last.max(1), |f| u32::try_from(f).unwrap_or(u32::MAX));
+    let plan = TonguePlan::new(&timeline, frames, &tongue.catalogue())?;
+    notes.push(format!(
+        "tongue planned from {} ({} syllables, {} groups)",
+        timing_file.display(),
+        timeline.syllables.len(),
+        plan.groups.len()
+    ));
+    notes.extend(plan.warnings.iter().cloned());
+    for s in &plan.substitutions {
+        notes.push(format!("tongue group {} replaced by {}", s.wanted, s.used));
+    }
+    Ok(plan)
 }
 
 /// Tile geometry of the contact sheet: the mouth at the working scale.
@@ -1119,6 +1173,15 @@ fn run_clip(
             notes.extend(job.teeth_anchoring.describe(&db.meta).map(String::from));
         }
     }
+    let plan = match &clip.timing {
+        Some(t) => Some(tongue_plan(
+            t,
+            &sc,
+            &TongueSource::builtin(TongueStyle::default())?,
+            &mut notes,
+        )?),
+        None => None,
+    };
     let mut filters: Vec<Option<FilterMethod<'_>>> = Vec::new();
     for m in &job.methods {
         filters.push(match m.preset() {
@@ -1148,10 +1211,9 @@ fn run_clip(
                     config.synthesis.search = s;
                 }
                 let renderer = FrameRenderer::new(config, lips)?;
-                let tongue =
-                    TongueSource::builtin(crate::tongue::procedural::TongueStyle::default())?;
+                let tongue = TongueSource::builtin(TongueStyle::default())?;
                 Some(FilterMethod {
-                    filter: MouthFilter::new(renderer, placer, None, tongue),
+                    filter: MouthFilter::new(renderer, placer, plan.clone(), tongue),
                 })
             }
             None => None,
@@ -1161,7 +1223,8 @@ fn run_clip(
     let mut rows: Vec<Vec<RgbImage>> = Vec::new();
     let mut acc: Vec<Accumulator> = job.methods.iter().map(|_| Accumulator::new()).collect();
     let mut c2st_real: Vec<Vec<f32>> = Vec::new();
-    let (mut frames, mut skipped, mut passed, mut teeth_frames) = (0u64, 0u64, 0u64, 0u64);
+    let (mut frames, mut skipped, mut passed) = (0u64, 0u64, 0u64);
+    let (mut teeth_frames, mut tongue_frames) = (0u64, 0u64);
     let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
     let dump_dir = match &job.dump {
         Some(d) => {
@@ -1257,6 +1320,7 @@ fn run_clip(
         let patch = MouthPatch::new(&lb);
         c2st_real.push(patch.features(&g_box, &hole));
         let sample = samples.contains(&index);
+        let mut tongue_now = false;
         let mut row = Vec::new();
         if sample {
             row.push(MouthCrop::new(&lb, TILE).extract(&g_box));
@@ -1284,7 +1348,8 @@ fn run_clip(
                     if let Some(f) = f {
                         match &lm_filter {
                             Some(l) => {
-                                f.filter.frame(&mut work, index as u64, l)?;
+                                let outcome = f.filter.frame(&mut work, index as u64, l)?;
+                                tongue_now |= outcome.tongue.is_some();
                             }
                             None => f.filter.reset(),
                         }
@@ -1321,6 +1386,7 @@ fn run_clip(
                 row.push(MouthCrop::new(&lb, TILE).extract(&o_box));
             }
         }
+        tongue_frames += u64::from(tongue_now);
         if sample {
             rows.push(row);
         }
@@ -1338,6 +1404,7 @@ fn run_clip(
         frames_without_face: skipped,
         frames_without_emptied_face: passed,
         teeth_frames,
+        tongue_frames,
         lip_crops: lip_count,
         notes,
         methods: job

@@ -28,6 +28,12 @@ pub struct EvalArgs {
     /// the most teeth stands in for the user's photo).
     #[arg(long)]
     pub teeth: Vec<PathBuf>,
+    /// A timing file per clip, in order (once per clip, or not at all):
+    /// the filter methods then insert the tongue it plans, as `apply
+    /// --timing` does (e.g. the per-frame phoneme ids of the StyleTalk
+    /// clips, with the id table beside them).
+    #[arg(long, value_name = "FILE")]
+    pub timing: Vec<PathBuf>,
     /// Use at most N frames of each clip (from the start).
     #[arg(long, value_name = "N")]
     pub frames: Option<u64>,
@@ -77,6 +83,12 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             a.teeth.len()
         );
     }
+    if !a.timing.is_empty() && a.timing.len() != n {
+        anyhow::bail!(
+            "{} --timing files for {n} clips (give one per clip, in order, or none)",
+            a.timing.len()
+        );
+    }
     if a.frames == Some(0) {
         anyhow::bail!("--frames 0: give at least 1 frame per clip");
     }
@@ -92,6 +104,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                     .unwrap_or_else(|| format!("person{i}"))
             }),
             teeth: a.teeth.get(i).cloned(),
+            timing: a.timing.get(i).cloned(),
         })
         .collect();
     let job = EvalJob {
