@@ -56,6 +56,8 @@ fn eval_measures_every_method_on_a_real_clip() {
     let c = &clips[0];
     assert_eq!(c["clip"], "hdtf_wda_markey.mp4");
     assert_eq!(c["frames"], 20);
+    // No timing: no tongue.
+    assert_eq!(c["tongue_frames"], 0);
     let methods = c["methods"].as_object().unwrap();
     let names: Vec<&str> = methods.keys().map(String::as_str).collect();
     for m in METHODS {
@@ -68,6 +70,7 @@ fn eval_measures_every_method_on_a_real_clip() {
             "sharpness_ratio",
             "temporal_error",
             "teeth_edge_px",
+            "c2st_accuracy",
         ] {
             let x = v[key]
                 .as_f64()
@@ -88,11 +91,28 @@ fn eval_measures_every_method_on_a_real_clip() {
     assert!(methods["emptied"]["sharpness_ratio"].as_f64().unwrap() < 0.01);
     assert!(p("harmonic") > p("emptied"));
     assert!(p("telea") > p("emptied"));
+    // A flat dark hole is told from a real mouth almost always.
+    let c2st = methods["emptied"]["c2st_accuracy"].as_f64().unwrap();
+    assert!(c2st > 0.9, "emptied c2st {c2st}");
+    // The means over the clips: one clip, so its own scores.
+    for m in METHODS {
+        let mean = &json["means"][m];
+        assert_eq!(mean["clips"], 1, "{mean}");
+        for key in ["psnr", "temporal_error", "c2st_accuracy"] {
+            let (a, b) = (
+                mean[key].as_f64().unwrap(),
+                methods[m][key].as_f64().unwrap(),
+            );
+            assert!((a - b).abs() < 1e-9, "{m}.{key}: mean {a}, clip {b}");
+        }
+    }
     let md = std::fs::read_to_string(out.join("eval.md")).unwrap();
     assert!(
         md.contains("| hdtf_wda_markey.mp4 | 20 | default |"),
         "{md}"
     );
+    assert!(md.contains("Mean over clips"), "{md}");
+    assert!(md.contains("| default | 1 |"), "{md}");
     // The skull anchors come from the closed-mouth frames of the clip's
     // first 250 frames (all its 200), as `apply` finds them, not only of
     // the 20 evaluated.
@@ -242,4 +262,133 @@ fn frames_without_a_face_are_skipped_and_counted() {
         (mean - h["psnr"].as_f64().unwrap()).abs() < 1e-9,
         "{mean} vs {h}"
     );
+}
+
+#[test]
+fn the_hole_covers_the_real_teeth_and_stays_in_the_lips() {
+    let Some(clip) = common::shared("data/talking/hdtf_wda_ocasiocortez.mp4") else {
+        return;
+    };
+    use innermouth::eval::protocol::{emptied_region, segment_inner_mouth};
+    use innermouth::face::{DlibLandmarks, FaceTracker, MouthCrop, MouthGeometry, TrackerConfig};
+    use innermouth::raster::{mask, Point};
+    use innermouth::teeth::MouthClass;
+    use innermouth::video::{self, FrameRate};
+    let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
+    let mut src = video::open(&clip, FrameRate::new(25, 1)).unwrap();
+    let mut frame = image::RgbImage::new(1, 1);
+    let (mut checked, mut outside_polygon) = (0, 0);
+    for i in 0..36 {
+        assert!(src.read_frame(&mut frame).unwrap());
+        let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
+        if i % 6 != 0 {
+            continue;
+        }
+        let lm = lm.expect("a face");
+        let (w, h) = frame.dimensions();
+        let seg = segment_inner_mouth(&frame, &lm);
+        let hole = emptied_region(w, h, &lm, &seg);
+        let outer = mask::polygon(w, h, &lm.outer_lip());
+        let polygon =
+            innermouth::eval::inner_mouth_mask(w, h, &lm, innermouth::eval::EMPTY_DILATION);
+        let to_frame = MouthCrop::new(&lm, MouthGeometry::default()).to_frame();
+        let on = |m: &image::GrayImage, x: u32, y: u32| m.get_pixel(x, y).0[0] >= 128;
+        for (k, c) in seg.class.iter().enumerate() {
+            if *c != MouthClass::Teeth {
+                continue;
+            }
+            let (u, v) = (k as u32 % seg.width, k as u32 / seg.width);
+            let p = to_frame.apply(Point::new(u as f32, v as f32));
+            let (x, y) = (p.x.round() as u32, p.y.round() as u32);
+            if !on(&outer, x, y) {
+                continue;
+            }
+            assert!(
+                on(&hole, x, y),
+                "frame {i}: real teeth at ({x}, {y}) outside the hole"
+            );
+            checked += 1;
+            outside_polygon += usize::from(!on(&polygon, x, y));
+        }
+        // Never beyond the outer lip, but for its anti-aliased edge.
+        let lips = mask::morph(&outer, innermouth::eval::EMPTY_DILATION);
+        for (x, y, v) in hole.enumerate_pixels() {
+            assert!(
+                v.0[0] < 128 || on(&lips, x, y),
+                "frame {i}: hole at ({x}, {y})"
+            );
+        }
+    }
+    assert!(checked > 500, "{checked} teeth px checked");
+    // The dilated inner-lip polygon alone would leave some of them out.
+    assert!(
+        outside_polygon > 20,
+        "{outside_polygon} of {checked} teeth px"
+    );
+}
+
+#[test]
+fn a_timing_file_puts_the_tongue_into_the_measured_frames() {
+    let (Some(clip), Some(timing), Some(other)) = (
+        common::shared("data/talking/sty_noem.mp4"),
+        common::shared("data/talking/sty_noem.phonemes.json"),
+        common::shared("data/talking/vr_face5_woman_glasses.mp4"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let lips = dir.path().join("lips.imdb");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["db", "lip", "build", "--quiet"])
+        .arg(&other)
+        .args(["--person", "woman", "--out"])
+        .arg(&lips)
+        .assert()
+        .success();
+    let out = dir.path().join("eval");
+    // The per-frame phoneme ids, their id table (sty_phindex.json) beside
+    // them.
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "--quiet", "--frames", "30", "--teeth-every", "10"])
+        .args(["--methods", "emptied,default", "--timing"])
+        .arg(&timing)
+        .arg("--lips")
+        .arg(&lips)
+        .arg(&clip)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap();
+    let c = &json["clips"][0];
+    assert_eq!(c["frames"], 30, "{c}");
+    // Kristi Noem's first words show the tongue for most of a second.
+    let tongue = c["tongue_frames"].as_u64().unwrap();
+    assert!((10..=30).contains(&tongue), "{tongue} tongue frames");
+    let notes = c["notes"].as_array().unwrap();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.as_str().unwrap().starts_with("tongue planned from")),
+        "{notes:?}"
+    );
+    let d = &c["methods"]["default"];
+    assert!(d["psnr"].as_f64().unwrap().is_finite(), "{d}");
+
+    // One timing file per clip, or none.
+    let err = Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["eval", "--quiet", "--lips", "l.imdb", "--out", "x"])
+        .arg("--timing")
+        .arg(&timing)
+        .arg("--timing")
+        .arg(&timing)
+        .arg(&clip)
+        .assert()
+        .failure();
+    let msg = String::from_utf8_lossy(&err.get_output().stderr).into_owned();
+    assert!(msg.contains("--timing"), "{msg}");
 }

@@ -1,12 +1,15 @@
 //! Measuring the filter against real footage.
 //!
 //! The protocol (see `innermouth eval`) takes a real talking video, empties
-//! its inner mouth as a poor animation shows it ([`empty_inner_mouth`]),
-//! re-generates it, and compares the result with the real frames in the
-//! inner-mouth polygon and in the mouth ellipse, with the measures of
-//! [`metrics`]. [`protocol`] runs it; [`inpaint`] has the classical fills
-//! it compares the filter with.
+//! its inner mouth as a poor animation shows it (the inner-lip polygon and
+//! the real inner mouth the teeth segmentation finds,
+//! [`protocol::emptied_region`]), re-generates it, and compares the result
+//! with the real frames in that hole and in the mouth ellipse, with the
+//! measures of [`metrics`] and the realism test of [`c2st`]. [`protocol`]
+//! runs it; [`inpaint`] has the classical fills it compares the filter
+//! with.
 
+pub mod c2st;
 pub mod inpaint;
 pub mod metrics;
 pub mod protocol;

@@ -15,33 +15,50 @@
 //!    evaluated ones when the clip has more) and one box around the mouth for the whole clip (every measure is
 //!    restricted to a mouth region, so the metrics run on that box: same
 //!    numbers, a fraction of the work).
-//! 2. **Measure** (second pass, streaming): G's inner mouth is emptied (the
-//!    inner-lip polygon, landmarks 60-67, dilated by [`EMPTY_DILATION`] px,
-//!    filled with [`EMPTY_COLOUR`]) into E, every method re-generates it
-//!    side by side into an output O, and O is compared with G:
-//!    * PSNR and SSIM in the dilated inner-mouth polygon and in the mouth
-//!      ellipse (around the outer lip, landmarks 48-59);
-//!    * sharpness: variance of the Laplacian inside the polygon eroded by
-//!      [`SHARPNESS_EROSION`] px, summed over the clip, as a ratio to the
-//!      real frames' (1 is right, a blur is far below 1);
+//! 2. **Measure** (second pass, streaming): G's real inner mouth is
+//!    segmented ([`segment_inner_mouth`]: the teeth module's mean shift in
+//!    G's mouth crop, searched up to [`HOLE_SEARCH_REACH`] of the way from
+//!    the inner lip to the outer lip) and emptied into E: the hole
+//!    ([`emptied_region`]) is the inner-lip polygon (landmarks 60-67)
+//!    dilated by [`EMPTY_DILATION`] px, together with the teeth, tongue and
+//!    cavity the segmentation finds inside the outer lip (landmarks 48-59)
+//!    dilated by [`HOLE_EDGE_DILATION`] px, filled with [`EMPTY_COLOUR`]
+//!    (the polygon alone left real teeth at the hole's border, which every
+//!    method then inherited). Every method re-generates it side by side
+//!    into an output O, and O is compared with G:
+//!    * PSNR and SSIM in the hole and in the mouth ellipse (around the
+//!      outer lip);
+//!    * sharpness: variance of the Laplacian inside the inner-lip polygon
+//!      eroded by [`SHARPNESS_EROSION`] px, summed over the clip, as a
+//!      ratio to the real frames' (1 is right, a blur is far below 1);
 //!    * temporal error: mean over consecutive frames of
-//!      `|(O_t - O_t-1) - (G_t - G_t-1)|` in the dilated polygon, with the
-//!      raw mean motion `|O_t - O_t-1|` and `|G_t - G_t-1|` beside it;
-//!    * teeth-edge error: where the real frame shows teeth (the teeth
-//!      module's mean-shift segmentation of G's mouth crop), column by
-//!      column the vertical distance between O's and G's upper teeth edge
-//!      (the incisal edge, the lowest upper-teeth pixel) and lower teeth
-//!      edge, in frame px; a column where O shows no teeth counts from the
-//!      lip line (the polygon's top, resp. bottom), so a method showing no
-//!      teeth is penalised rather than skipped. `None` (JSON `null`) when
-//!      the real frames never show teeth.
+//!      `|(O_t - O_t-1) - (G_t - G_t-1)|` in the hole, with the raw mean
+//!      motion `|O_t - O_t-1|` and `|G_t - G_t-1|` beside it;
+//!    * teeth-edge error: where the real frame shows teeth (G's
+//!      segmentation above; O is segmented alike, with G's landmarks),
+//!      column by column the vertical distance between O's and G's upper
+//!      teeth edge (the incisal edge, the lowest upper-teeth pixel) and
+//!      lower teeth edge, in frame px; a column where O shows no teeth
+//!      counts from the top (resp. bottom) of the searched polygon, so a
+//!      method showing no teeth is penalised rather than skipped. `None`
+//!      (JSON `null`) when the real frames never show teeth;
+//!    * realism: the accuracy of a classifier two-sample test telling
+//!      G's inner-mouth crops from O's ([`super::c2st`]: 0.5 means
+//!      indistinguishable, 1.0 always told apart).
 //!
-//! The masks come from the landmarks of the real frame. The filter methods
-//! get the landmarks of the emptied frame E (tracked on E, as the filter
-//! would see an animation; [`LandmarkSource::Real`] gives them G's instead).
-//! The fills (`harmonic`, `telea`) get the exact emptied region as their
-//! hole, which favours them. No timing file exists for real footage, so the
-//! filter methods insert teeth and re-synthesise, without a tongue layer.
+//! The report gives every measure per clip and method, and each method's
+//! mean over the clips (of the clips where the measure is defined).
+//!
+//! The masks come from the real frame (its landmarks and segmentation).
+//! The filter methods get the landmarks of the emptied frame E (tracked on
+//! E, as the filter would see an animation; [`LandmarkSource::Real`] gives
+//! them G's instead). The fills (`harmonic`, `telea`) get the exact hole,
+//! which favours them. Without a timing file ([`EvalClip::timing`]) the
+//! filter methods insert teeth and re-synthesise, without a tongue layer;
+//! with one (the StyleTalk clips come with their per-frame phonemes) they
+//! plan the tongue from it as `apply` does, with the built-in procedural
+//! tongue, so the tongue is part of what is measured (the frames that
+//! showed one are counted).
 //! The lip database is used leave-one-person-out: entries of the clip's
 //! person are excluded. Without a teeth photo one of the clip's own frames
 //! stands in for the user's photo of the character: among the
@@ -60,6 +77,7 @@ use std::sync::Arc;
 use serde::ser::{SerializeMap, SerializeStruct};
 use serde::{Serialize, Serializer};
 
+use super::c2st::{c2st_accuracy, MouthPatch};
 use super::inpaint::{harmonic_fill, telea, TELEA_RADIUS};
 use super::metrics::{laplacian_variance, psnr, ssim, TemporalError};
 use crate::db::Database;
@@ -75,15 +93,36 @@ use crate::pipeline::render::{FrameRenderer, Preset};
 use crate::pipeline::tongue_source::TongueSource;
 use crate::pipeline::{check_cancel, CancelFlag, Progress};
 use crate::raster::{write_png, GrayImage, Point, RgbImage};
-use crate::teeth::accuracy::segment_frame;
+use crate::teeth::db::teeth_centre;
 use crate::teeth::place::AnchorSource;
-use crate::teeth::{self, place, MouthClass, MouthSegmentation, SkullAnchors, TeethDb};
-use crate::teeth::{TeethDbConfig, TeethPlacer};
+use crate::teeth::segment::segment_mouth;
+use crate::teeth::{self, place, MouthClass, MouthSegmentation, SegmentParams, SkullAnchors};
+use crate::teeth::{TeethDb, TeethDbConfig, TeethPlacer};
+use crate::timing::{self, Format};
+use crate::tongue::procedural::TongueStyle;
+use crate::tongue::TonguePlan;
 use crate::video::{self, FrameRate};
 
 /// Erosion of the inner-lip polygon for the sharpness measure, px (keeps
 /// the lip edge, which every method copies from the frame, out of it).
 pub const SHARPNESS_EROSION: i32 = 3;
+
+/// Dilation of the real inner mouth found by the segmentation when it
+/// joins the emptied region, px: its anti-aliased edge, half lip and half
+/// enamel, goes too.
+pub const HOLE_EDGE_DILATION: i32 = 2;
+
+/// How far beyond the inner lip the segmentation of the real inner mouth
+/// looks: each inner-lip landmark moved this fraction of the way to its
+/// outer-lip partner ([`OUTER_PARTNER`]). Real teeth often show past the
+/// inner-lip landmarks (dlib puts the lower inner lip on the lower teeth's
+/// edge when they touch it); the rest of the lip band, between that
+/// polygon and the outer lip, stays the segmentation's sample of lip
+/// colour.
+pub const HOLE_SEARCH_REACH: f32 = 0.6;
+
+/// The outer-lip landmark facing each inner-lip landmark 60-67.
+pub const OUTER_PARTNER: [usize; 8] = [48, 50, 51, 52, 54, 56, 57, 58];
 
 /// Frames with the widest openings tried as the teeth photo; the one whose
 /// segmentation finds the most teeth (showing both rows, if any does) is
@@ -194,6 +233,9 @@ pub struct EvalClip {
     /// A teeth photo of the person (None: the clip's own frame with the
     /// widest inner-mouth opening).
     pub teeth: Option<PathBuf>,
+    /// The clip's timing file, any format [`timing::load`] detects (None:
+    /// no tongue).
+    pub timing: Option<PathBuf>,
 }
 
 /// What to run.
@@ -232,7 +274,7 @@ pub struct EvalJob {
     pub search: Option<crate::synthesis::SearchMode>,
     /// Where to write every evaluated frame's mouth box as PNG (None: not
     /// written): `CLIP/NNNNN_real.png`, `_emptied.png`, `_hole.png` (the
-    /// compared inner-mouth region, 255 inside) and one `_METHOD.png` per
+    /// emptied and compared region, [`emptied_region`], 255 inside) and one `_METHOD.png` per
     /// method, so that other tools can be scored on the same frames
     /// (`scripts/telea_vs_opencv.py` scores OpenCV's inpainting).
     pub dump: Option<PathBuf>,
@@ -244,24 +286,28 @@ pub struct EvalJob {
 /// as JSON `null`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MethodScores {
-    /// Mean PSNR in the dilated inner-mouth polygon, dB.
+    /// Mean PSNR in the hole ([`emptied_region`]), dB.
     pub psnr: f64,
-    /// Mean SSIM in the dilated inner-mouth polygon.
+    /// Mean SSIM in the hole.
     pub ssim: f64,
     /// Mean PSNR in the mouth ellipse, dB.
     pub psnr_ellipse: f64,
     /// Mean SSIM in the mouth ellipse.
     pub ssim_ellipse: f64,
-    /// Laplacian variance in the eroded polygon, relative to the real frames'.
+    /// Laplacian variance in the eroded inner-lip polygon, relative to the
+    /// real frames'.
     pub sharpness_ratio: f64,
-    /// Mean `|(O_t - O_t-1) - (G_t - G_t-1)|` in the polygon, 8-bit levels.
+    /// Mean `|(O_t - O_t-1) - (G_t - G_t-1)|` in the hole, 8-bit levels.
     pub temporal_error: f64,
-    /// Mean `|O_t - O_t-1|` in the polygon.
+    /// Mean `|O_t - O_t-1|` in the hole.
     pub motion: f64,
-    /// Mean `|G_t - G_t-1|` in the polygon (the same for every method).
+    /// Mean `|G_t - G_t-1|` in the hole (the same for every method).
     pub real_motion: f64,
     /// Mean teeth-edge error, frame px (`None`: no teeth in the real frames).
     pub teeth_edge_px: Option<f64>,
+    /// Held-out accuracy of the classifier telling the real inner mouths
+    /// from the method's ([`super::c2st`]; 0.5: indistinguishable).
+    pub c2st_accuracy: f64,
 }
 
 /// The result of one clip.
@@ -279,6 +325,8 @@ pub struct ClipReport {
     pub frames_without_emptied_face: u64,
     /// Frames whose teeth edges were measured (real teeth visible).
     pub teeth_frames: u64,
+    /// Frames where a filter method inserted a tongue (0 without timing).
+    pub tongue_frames: u64,
     /// Lip crops used (after leaving the person out).
     pub lip_crops: usize,
     /// Where the teeth came from, anchors, warnings.
@@ -287,9 +335,9 @@ pub struct ClipReport {
     pub methods: Vec<(Method, MethodScores)>,
 }
 
-struct MethodMap<'a>(&'a [(Method, MethodScores)]);
+struct MethodMap<'a, T>(&'a [(Method, T)]);
 
-impl Serialize for MethodMap<'_> {
+impl<T: Serialize> Serialize for MethodMap<'_, T> {
     fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
         let mut m = s.serialize_map(Some(self.0.len()))?;
         for (k, v) in self.0 {
@@ -301,7 +349,7 @@ impl Serialize for MethodMap<'_> {
 
 impl Serialize for ClipReport {
     fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
-        let mut st = s.serialize_struct("ClipReport", 9)?;
+        let mut st = s.serialize_struct("ClipReport", 10)?;
         st.serialize_field("clip", &self.clip)?;
         st.serialize_field("person", &self.person)?;
         st.serialize_field("frames", &self.frames)?;
@@ -311,10 +359,62 @@ impl Serialize for ClipReport {
             &self.frames_without_emptied_face,
         )?;
         st.serialize_field("teeth_frames", &self.teeth_frames)?;
+        st.serialize_field("tongue_frames", &self.tongue_frames)?;
         st.serialize_field("lip_crops", &self.lip_crops)?;
         st.serialize_field("notes", &self.notes)?;
         st.serialize_field("methods", &MethodMap(&self.methods))?;
         st.end()
+    }
+}
+
+/// A method's measures averaged over the clips, each over the clips where
+/// it is defined (`NaN`, JSON `null`: in none).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MethodMeans {
+    /// Clips evaluated.
+    pub clips: usize,
+    /// Mean of [`MethodScores::psnr`], dB.
+    pub psnr: f64,
+    /// Mean of [`MethodScores::ssim`].
+    pub ssim: f64,
+    /// Mean of [`MethodScores::psnr_ellipse`], dB.
+    pub psnr_ellipse: f64,
+    /// Mean of [`MethodScores::ssim_ellipse`].
+    pub ssim_ellipse: f64,
+    /// Mean of [`MethodScores::sharpness_ratio`].
+    pub sharpness_ratio: f64,
+    /// Mean of [`MethodScores::temporal_error`].
+    pub temporal_error: f64,
+    /// Mean of [`MethodScores::teeth_edge_px`] over the clips with real
+    /// teeth (`None`: no clip has).
+    pub teeth_edge_px: Option<f64>,
+    /// Mean of [`MethodScores::c2st_accuracy`].
+    pub c2st_accuracy: f64,
+}
+
+impl MethodMeans {
+    /// The means of `scores` (one per clip).
+    #[must_use]
+    pub fn of(scores: &[MethodScores]) -> Self {
+        let mean = |f: &dyn Fn(&MethodScores) -> f64| {
+            let mut m = Mean::default();
+            for s in scores {
+                m.push(f(s));
+            }
+            m.get()
+        };
+        let teeth = mean(&|s| s.teeth_edge_px.unwrap_or(f64::NAN));
+        MethodMeans {
+            clips: scores.len(),
+            psnr: mean(&|s| s.psnr),
+            ssim: mean(&|s| s.ssim),
+            psnr_ellipse: mean(&|s| s.psnr_ellipse),
+            ssim_ellipse: mean(&|s| s.ssim_ellipse),
+            sharpness_ratio: mean(&|s| s.sharpness_ratio),
+            temporal_error: mean(&|s| s.temporal_error),
+            teeth_edge_px: teeth.is_finite().then_some(teeth),
+            c2st_accuracy: mean(&|s| s.c2st_accuracy),
+        }
     }
 }
 
@@ -335,18 +435,39 @@ pub struct EvalReport {
 #[derive(Serialize)]
 struct JsonReport<'a> {
     clips: &'a [ClipReport],
+    means: MethodMap<'a, MethodMeans>,
     methods: Vec<&'static str>,
     settings: &'a str,
 }
 
 impl EvalReport {
-    /// `eval.json`: `{"clips": [{"clip", "frames", "methods": {NAME:
-    /// {"psnr", "ssim", "psnr_ellipse", "sharpness_ratio",
-    /// "temporal_error", "teeth_edge_px", ...}}, ...}], ...}`.
+    /// Each method's means over the clips, in the job's order.
+    #[must_use]
+    pub fn means(&self) -> Vec<(Method, MethodMeans)> {
+        self.methods
+            .iter()
+            .map(|m| {
+                let scores: Vec<MethodScores> = self
+                    .clips
+                    .iter()
+                    .filter_map(|c| c.methods.iter().find(|(k, _)| k == m).map(|(_, v)| *v))
+                    .collect();
+                (*m, MethodMeans::of(&scores))
+            })
+            .collect()
+    }
+
+    /// `eval.json`: `{"clips": [{"clip", "frames", "tongue_frames",
+    /// "methods": {NAME: {"psnr", "ssim", "psnr_ellipse",
+    /// "sharpness_ratio", "temporal_error", "teeth_edge_px",
+    /// "c2st_accuracy", ...}}, ...}], "means": {NAME: {"clips", "psnr",
+    /// ..., "c2st_accuracy"}}, ...}`.
     #[must_use]
     pub fn to_json(&self) -> String {
+        let means = self.means();
         let r = JsonReport {
             clips: &self.clips,
+            means: MethodMap(&means),
             methods: self.methods.iter().map(|m| m.name()).collect(),
             settings: &self.settings,
         };
@@ -369,14 +490,17 @@ impl EvalReport {
         let _ = writeln!(
             s,
             "| clip | frames | method | PSNR in (dB) | SSIM in | PSNR ellipse (dB) | SSIM ellipse \
-             | sharpness ratio | temporal error | motion out / real | teeth edge (px) |"
+             | sharpness ratio | temporal error | motion out / real | teeth edge (px) | c2st |"
         );
-        let _ = writeln!(s, "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        let _ = writeln!(
+            s,
+            "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        );
         for c in &self.clips {
             for (m, v) in &c.methods {
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} | {} |",
                     c.clip,
                     c.frames,
                     m.name(),
@@ -389,8 +513,32 @@ impl EvalReport {
                     f(v.motion, 2),
                     f(v.real_motion, 2),
                     v.teeth_edge_px.map_or("-".into(), |t| f(t, 1)),
+                    f(v.c2st_accuracy, 2),
                 );
             }
+        }
+        let _ = writeln!(
+            s,
+            "\nMean over clips (each measure over the clips where it is defined):\n"
+        );
+        let _ = writeln!(
+            s,
+            "| method | clips | PSNR in (dB) | temporal error | sharpness ratio | teeth edge (px) \
+             | c2st |"
+        );
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|");
+        for (m, v) in self.means() {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} |",
+                m.name(),
+                v.clips,
+                f(v.psnr, 2),
+                f(v.temporal_error, 2),
+                f(v.sharpness_ratio, 2),
+                v.teeth_edge_px.map_or("-".into(), |t| f(t, 1)),
+                f(v.c2st_accuracy, 2),
+            );
         }
         let _ = writeln!(s);
         let _ = writeln!(
@@ -407,13 +555,15 @@ impl EvalReport {
             let _ = writeln!(
                 s,
                 "\n{} (person {}): {} frames, {} skipped without a face, {} passed through \
-                 (no face in the emptied frame), {} with real teeth measured, {} lip crops.",
+                 (no face in the emptied frame), {} with real teeth measured, {} with a tongue \
+                 inserted, {} lip crops.",
                 c.clip,
                 c.person,
                 c.frames,
                 c.frames_without_face,
                 c.frames_without_emptied_face,
                 c.teeth_frames,
+                c.tongue_frames,
                 c.lip_crops
             );
             for n in &c.notes {
@@ -468,6 +618,91 @@ pub fn teeth_edge_error(real: &MouthSegmentation, out: &MouthSegmentation) -> Op
     (n > 0).then_some((sum, n))
 }
 
+/// The polygon the real inner mouth is searched in: the inner lip
+/// (landmarks 60-67 of `lm`) grown [`HOLE_SEARCH_REACH`] of the way
+/// towards the outer lip.
+#[must_use]
+pub fn mouth_search_polygon(lm: &Landmarks) -> [Point; 8] {
+    let inner = lm.inner_lip();
+    let mut out = inner;
+    for ((o, p), &k) in out.iter_mut().zip(inner).zip(&OUTER_PARTNER) {
+        let q = lm.get(k);
+        *o = Point::new(
+            p.x + HOLE_SEARCH_REACH * (q.x - p.x),
+            p.y + HOLE_SEARCH_REACH * (q.y - p.y),
+        );
+    }
+    out
+}
+
+/// The teeth module's mean-shift segmentation of the real inner mouth of
+/// `frame` (face `lm`), in its mouth crop at the working scale
+/// ([`MouthGeometry::default`]), over [`mouth_search_polygon`] instead of
+/// the inner-lip polygon alone. It gives both the real inner mouth the
+/// emptied region covers ([`emptied_region`]) and the teeth edges of the
+/// teeth-edge measure.
+#[must_use]
+pub fn segment_inner_mouth(frame: &RgbImage, lm: &Landmarks) -> MouthSegmentation {
+    let crop = MouthCrop::new(lm, MouthGeometry::default());
+    let img = crop.extract(frame);
+    let l = crop.landmarks_in_crop(lm);
+    segment_mouth(
+        &img,
+        &mouth_search_polygon(&l),
+        &l.outer_lip(),
+        teeth_centre(&l).x,
+        &SegmentParams::default(),
+    )
+}
+
+/// Whether a segmentation class is the inner mouth (not lips, gums or the
+/// outside).
+fn inner_mouth_class(c: MouthClass) -> bool {
+    matches!(
+        c,
+        MouthClass::Teeth | MouthClass::Tongue | MouthClass::Cavity
+    )
+}
+
+/// The region the protocol empties and compares in, as a `width x height`
+/// 0/255 mask for the face `lm` (in the mask's coordinates): the inner-lip
+/// polygon dilated by [`EMPTY_DILATION`], together with the real inner
+/// mouth as `real` (its [`segment_inner_mouth`]) finds it (teeth, tongue,
+/// cavity) inside the outer lip (landmarks 48-59), carried from the crop
+/// into the mask through the crop's similarity and dilated by
+/// [`HOLE_EDGE_DILATION`].
+#[must_use]
+pub fn emptied_region(
+    width: u32,
+    height: u32,
+    lm: &Landmarks,
+    real: &MouthSegmentation,
+) -> GrayImage {
+    let mut hole = inner_mouth_mask(width, height, lm, EMPTY_DILATION);
+    let to_crop = MouthCrop::new(lm, MouthGeometry::default()).to_crop;
+    let outer = crate::raster::mask::polygon(width, height, &lm.outer_lip());
+    let mut seen = GrayImage::new(width, height);
+    let (cw, ch) = (i64::from(real.width), i64::from(real.height));
+    for (x, y, v) in outer.enumerate_pixels() {
+        if v.0[0] < 128 {
+            continue;
+        }
+        let p = to_crop.apply(Point::new(x as f32, y as f32));
+        let (u, w) = (p.x.round() as i64, p.y.round() as i64);
+        if (0..cw).contains(&u)
+            && (0..ch).contains(&w)
+            && inner_mouth_class(real.class[(w * cw + u) as usize])
+        {
+            seen.put_pixel(x, y, image::Luma([255]));
+        }
+    }
+    let seen = crate::raster::mask::morph(&seen, HOLE_EDGE_DILATION);
+    for (h, s) in hole.iter_mut().zip(seen.iter()) {
+        *h = (*h).max(*s);
+    }
+    hole
+}
+
 #[derive(Default)]
 struct Mean {
     sum: f64,
@@ -500,6 +735,8 @@ struct Accumulator {
     temporal: TemporalError,
     teeth_sum: f64,
     teeth_n: usize,
+    /// The C2ST features of the output, one per measured frame.
+    c2st: Vec<Vec<f32>>,
 }
 
 impl Accumulator {
@@ -514,10 +751,12 @@ impl Accumulator {
             temporal: TemporalError::new(),
             teeth_sum: 0.0,
             teeth_n: 0,
+            c2st: Vec::new(),
         }
     }
 
-    fn scores(&self) -> MethodScores {
+    /// The scores, `real` the real frames' C2ST features.
+    fn scores(&self, real: &[Vec<f32>]) -> MethodScores {
         let (te, mo, mg) = self.temporal.result();
         MethodScores {
             psnr: self.psnr.get(),
@@ -533,6 +772,7 @@ impl Accumulator {
             motion: mo,
             real_motion: mg,
             teeth_edge_px: (self.teeth_n > 0).then(|| self.teeth_sum / self.teeth_n as f64),
+            c2st_accuracy: c2st_accuracy(real, &self.c2st),
         }
     }
 }
@@ -595,6 +835,10 @@ struct Scan {
     reference: Vec<Option<Landmarks>>,
     width: u32,
     height: u32,
+    /// The video's frame rate.
+    fps: f64,
+    /// The container's frame count, if it gives one.
+    container_frames: Option<u64>,
     /// The widest-opening frames (index, image, landmarks), widest first:
     /// after the evaluated frames when the clip has more.
     widest: Vec<(usize, RgbImage, Landmarks)>,
@@ -647,6 +891,8 @@ fn scan(
         reference,
         width: info.width,
         height: info.height,
+        fps: info.rate.fps(),
+        container_frames: info.frames.filter(|&f| f > 0),
         widest: widest.into_iter().map(|(f, _, i, l)| (f, i, l)).collect(),
     })
 }
@@ -736,6 +982,39 @@ fn teeth_db(
         failures.join("; ")
     ));
     Ok((None, None))
+}
+
+/// The tongue plan of the clip's timing file, as `apply` makes it: over the
+/// container's frames (the timeline's end if it gives none), for the
+/// built-in tongue's catalogue.
+fn tongue_plan(
+    timing_file: &Path,
+    scan: &Scan,
+    tongue: &TongueSource,
+    notes: &mut Vec<String>,
+) -> Result<TonguePlan> {
+    let timeline = timing::load(timing_file, Format::Auto, scan.fps)?;
+    let last = timeline
+        .syllables
+        .iter()
+        .map(|s| s.end_frame)
+        .max()
+        .unwrap_or(0);
+    let frames = scan
+        .container_frames
+        .map_or(last.max(1), |f| u32::try_from(f).unwrap_or(u32::MAX));
+    let plan = TonguePlan::new(&timeline, frames, &tongue.catalogue())?;
+    notes.push(format!(
+        "tongue planned from {} ({} syllables, {} groups)",
+        timing_file.display(),
+        timeline.syllables.len(),
+        plan.groups.len()
+    ));
+    notes.extend(plan.warnings.iter().cloned());
+    for s in &plan.substitutions {
+        notes.push(format!("tongue group {} replaced by {}", s.wanted, s.used));
+    }
+    Ok(plan)
 }
 
 /// Tile geometry of the contact sheet: the mouth at the working scale.
@@ -894,6 +1173,15 @@ fn run_clip(
             notes.extend(job.teeth_anchoring.describe(&db.meta).map(String::from));
         }
     }
+    let plan = match &clip.timing {
+        Some(t) => Some(tongue_plan(
+            t,
+            &sc,
+            &TongueSource::builtin(TongueStyle::default())?,
+            &mut notes,
+        )?),
+        None => None,
+    };
     let mut filters: Vec<Option<FilterMethod<'_>>> = Vec::new();
     for m in &job.methods {
         filters.push(match m.preset() {
@@ -923,10 +1211,9 @@ fn run_clip(
                     config.synthesis.search = s;
                 }
                 let renderer = FrameRenderer::new(config, lips)?;
-                let tongue =
-                    TongueSource::builtin(crate::tongue::procedural::TongueStyle::default())?;
+                let tongue = TongueSource::builtin(TongueStyle::default())?;
                 Some(FilterMethod {
-                    filter: MouthFilter::new(renderer, placer, None, tongue),
+                    filter: MouthFilter::new(renderer, placer, plan.clone(), tongue),
                 })
             }
             None => None,
@@ -935,7 +1222,9 @@ fn run_clip(
     let samples = sheet_frames(&sc.lms, job.sheet_rows, teeth_photo);
     let mut rows: Vec<Vec<RgbImage>> = Vec::new();
     let mut acc: Vec<Accumulator> = job.methods.iter().map(|_| Accumulator::new()).collect();
-    let (mut frames, mut skipped, mut passed, mut teeth_frames) = (0u64, 0u64, 0u64, 0u64);
+    let mut c2st_real: Vec<Vec<f32>> = Vec::new();
+    let (mut frames, mut skipped, mut passed) = (0u64, 0u64, 0u64);
+    let (mut teeth_frames, mut tongue_frames) = (0u64, 0u64);
     let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
     let dump_dir = match &job.dump {
         Some(d) => {
@@ -984,26 +1273,29 @@ fn run_clip(
         };
         frames += 1;
         let lb = bx.landmarks(&lm);
-        let inner = inner_mouth_mask(bx.w, bx.h, &lb, EMPTY_DILATION);
+        // The real inner mouth, segmented in every frame: it shapes the
+        // hole, and its teeth edges are the teeth-edge measure's.
+        let seg = segment_inner_mouth(&g, &lm);
+        let hole = emptied_region(bx.w, bx.h, &lb, &seg);
         let ellipse = mouth_ellipse_mask(bx.w, bx.h, &lb);
         let eroded = inner_mouth_mask(bx.w, bx.h, &lb, -SHARPNESS_EROSION);
         // E: the inner mouth emptied (the mask lies inside the box).
         e.clone_from(&g);
-        for (x, y, v) in inner.enumerate_pixels() {
+        for (x, y, v) in hole.enumerate_pixels() {
             if v.0[0] >= 128 {
                 e.put_pixel(x + bx.x, y + bx.y, EMPTY_COLOUR);
             }
         }
         let g_box = bx.crop(&g);
         let e_box = bx.crop(&e);
-        if let (Some(real), Some(emptied), Some(hole)) = (
+        if let (Some(real), Some(emptied), Some(hole_png)) = (
             dump_path(index, "real"),
             dump_path(index, "emptied"),
             dump_path(index, "hole"),
         ) {
             write_png(real, &g_box)?;
             write_png(emptied, &e_box)?;
-            write_png(hole, &inner)?;
+            write_png(hole_png, &hole)?;
         }
         let lm_filter = if needs_filter {
             match job.landmarks {
@@ -1018,18 +1310,17 @@ fn run_clip(
         }
         let real_sharp = laplacian_variance(&g_box, &eroded);
         let teeth_now = job.teeth_every <= 1 || index % job.teeth_every as usize == 0;
-        let real_seg = if teeth_now {
-            let (_, s) = segment_frame(&g, &lm, MouthGeometry::default());
-            (s.upper_edge.is_some() || s.lower_edge.is_some()).then_some(s)
-        } else {
-            None
-        };
+        let real_seg =
+            (teeth_now && (seg.upper_edge.is_some() || seg.lower_edge.is_some())).then_some(&seg);
         teeth_frames += u64::from(real_seg.is_some());
         let frame_per_crop = 1.0
             / MouthCrop::new(&lm, MouthGeometry::default())
                 .to_crop
                 .scale();
+        let patch = MouthPatch::new(&lb);
+        c2st_real.push(patch.features(&g_box, &hole));
         let sample = samples.contains(&index);
+        let mut tongue_now = false;
         let mut row = Vec::new();
         if sample {
             row.push(MouthCrop::new(&lb, TILE).extract(&g_box));
@@ -1044,12 +1335,12 @@ fn run_clip(
                 Method::Emptied => e_box.clone(),
                 Method::Harmonic => {
                     let mut o = e_box.clone();
-                    harmonic_fill(&mut o, &inner)?;
+                    harmonic_fill(&mut o, &hole)?;
                     o
                 }
                 Method::Telea => {
                     let mut o = e_box.clone();
-                    telea(&mut o, &inner, TELEA_RADIUS)?;
+                    telea(&mut o, &hole, TELEA_RADIUS)?;
                     o
                 }
                 Method::Paper | Method::Default | Method::Composite => {
@@ -1057,7 +1348,8 @@ fn run_clip(
                     if let Some(f) = f {
                         match &lm_filter {
                             Some(l) => {
-                                f.filter.frame(&mut work, index as u64, l)?;
+                                let outcome = f.filter.frame(&mut work, index as u64, l)?;
+                                tongue_now |= outcome.tongue.is_some();
                             }
                             None => f.filter.reset(),
                         }
@@ -1069,8 +1361,8 @@ fn run_clip(
             if let Some(p) = dump_path(index, m.name()).filter(|_| *m != Method::Emptied) {
                 write_png(p, &o_box)?;
             }
-            a.psnr.push(psnr(&o_box, &g_box, &inner));
-            a.ssim.push(ssim(&o_box, &g_box, &inner));
+            a.psnr.push(psnr(&o_box, &g_box, &hole));
+            a.ssim.push(ssim(&o_box, &g_box, &hole));
             a.psnr_e.push(psnr(&o_box, &g_box, &ellipse));
             a.ssim_e.push(ssim(&o_box, &g_box, &ellipse));
             let s = laplacian_variance(&o_box, &eroded);
@@ -1078,12 +1370,13 @@ fn run_clip(
                 a.sharp_out += s;
                 a.sharp_real += real_sharp;
             }
-            a.temporal.push(&o_box, &g_box, &inner);
-            if let Some(rs) = &real_seg {
+            a.temporal.push(&o_box, &g_box, &hole);
+            a.c2st.push(patch.features(&o_box, &hole));
+            if let Some(rs) = real_seg {
                 // O in full-frame coordinates for the segmentation's crop.
                 work.clone_from(&g);
                 image::imageops::replace(&mut work, &o_box, i64::from(bx.x), i64::from(bx.y));
-                let (_, os) = segment_frame(&work, &lm, MouthGeometry::default());
+                let os = segment_inner_mouth(&work, &lm);
                 if let Some((sum, n)) = teeth_edge_error(rs, &os) {
                     a.teeth_sum += sum * f64::from(frame_per_crop);
                     a.teeth_n += n;
@@ -1093,6 +1386,7 @@ fn run_clip(
                 row.push(MouthCrop::new(&lb, TILE).extract(&o_box));
             }
         }
+        tongue_frames += u64::from(tongue_now);
         if sample {
             rows.push(row);
         }
@@ -1110,13 +1404,14 @@ fn run_clip(
         frames_without_face: skipped,
         frames_without_emptied_face: passed,
         teeth_frames,
+        tongue_frames,
         lip_crops: lip_count,
         notes,
         methods: job
             .methods
             .iter()
             .zip(&acc)
-            .map(|(m, a)| (*m, a.scores()))
+            .map(|(m, a)| (*m, a.scores(&c2st_real)))
             .collect(),
     };
     Ok((report, rows))
