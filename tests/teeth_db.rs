@@ -47,6 +47,24 @@ fn alpha_mask(layer: &innermouth::raster::RgbaImage) -> GrayImage {
     })
 }
 
+/// The upper teeth the segmentation cuts from the photo's mouth crop (the
+/// database's layers are whole rows made from them).
+fn photo_cut(db: &TeethDb, photo: &Path, f: &mut DlibLandmarks) -> GrayImage {
+    let img = read_rgb(photo).unwrap();
+    let face = f.faces(&img)[0];
+    let crop = MouthCrop::new(&face.landmarks, db.geometry());
+    let lmc = crop.landmarks_in_crop(&face.landmarks);
+    let s = db.meta.inter_eye / innermouth::face::mouth::WORKING_INTER_EYE;
+    let seg = innermouth::teeth::segment::segment_mouth(
+        &db.source_crop,
+        &lmc.inner_lip(),
+        &lmc.outer_lip(),
+        (db.meta.width as f32 - 1.0) / 2.0,
+        &innermouth::teeth::SegmentParams::at_scale(s),
+    );
+    seg.upper
+}
+
 #[test]
 fn segmentation_matches_hand_drawn_upper_teeth() {
     let Some(mut f) = faces() else { return };
@@ -70,7 +88,7 @@ fn segmentation_matches_hand_drawn_upper_teeth() {
             .collect();
         let (db, _) = build_from_photo(&photo, &mut f, None).unwrap();
         let hand = mask::polygon(db.meta.width, db.meta.height, &pts);
-        let cut = alpha_mask(&db.images[0].upper);
+        let cut = photo_cut(&db, &photo, &mut f);
         let score = iou(&hand, &cut);
         // Precision: what was cut lies in the drawn teeth (2 px tolerance).
         let grown = mask::morph(&hand, 2);
@@ -131,20 +149,27 @@ fn every_photo_gives_51_clean_images() {
         // No lip, gum, skin or cavity inside the layer: the opaque pixels are
         // bright and low in redness, unlike the lip band.
         let up = &db.images[0].upper;
-        let (mut n, mut l, mut a) = (0f32, 0f32, 0f32);
-        for p in up.pixels().filter(|p| p.0[3] >= 200) {
-            let c = conv.lab([p.0[0], p.0[1], p.0[2]]);
-            n += 1.0;
-            l += c[0];
-            a += c[1];
-        }
-        let (l, a) = (l / n, a / n);
         let photo_img = read_rgb(&photo).unwrap();
         let face = f.faces(&photo_img)[0];
         let crop = MouthCrop::new(&face.landmarks, db.geometry());
         let lmc = crop.landmarks_in_crop(&face.landmarks);
         let (wd, ht) = (db.meta.width, db.meta.height);
         let inner = mask::polygon(wd, ht, &lmc.inner_lip());
+        // Within the photo's opening (beyond it the row's copies recede
+        // into shadow by design).
+        let (mut n, mut l, mut a) = (0f32, 0f32, 0f32);
+        for p in up
+            .pixels()
+            .zip(inner.pixels())
+            .filter(|(p, m)| p.0[3] >= 200 && m.0[0] >= 128)
+            .map(|(p, _)| p)
+        {
+            let c = conv.lab([p.0[0], p.0[1], p.0[2]]);
+            n += 1.0;
+            l += c[0];
+            a += c[1];
+        }
+        let (l, a) = (l / n, a / n);
         let band = mask::polygon(wd, ht, &lmc.outer_lip());
         let grown = mask::morph(&inner, 2);
         let (mut ln, mut ll, mut la) = (0f32, 0f32, 0f32);
@@ -170,13 +195,25 @@ fn every_photo_gives_51_clean_images() {
         // Soft alpha: a ramp exists at the border.
         let soft = up.pixels().filter(|p| p.0[3] > 0 && p.0[3] < 255).count();
         assert!(soft > 20, "{rel}: no soft border");
-        // Layers sit inside the photo's inner lips.
-        let outside = up
-            .pixels()
-            .zip(inner.pixels())
-            .filter(|(p, m)| p.0[3] > 0 && m.0[0] == 0)
-            .count();
-        assert_eq!(outside, 0, "{rel}: teeth outside the inner lips");
+        // Whole rows: wider than the photo's opening shows them.
+        let width =
+            |m: &dyn Fn(u32, u32) -> bool| (0..wd).filter(|&x| (0..ht).any(|y| m(x, y))).count();
+        let row = width(&|x, y| up.get_pixel(x, y).0[3] >= 128);
+        let shown = width(&|x, y| up.get_pixel(x, y).0[3] >= 128 && inner.get_pixel(x, y).0[0] > 0);
+        assert!(
+            row >= shown + 6,
+            "{rel}: a row {row} px wide, {shown} px in the photo's opening"
+        );
+        // And a lower row, from the photo's or made from the upper one.
+        assert!(
+            db.images[10]
+                .lower
+                .pixels()
+                .filter(|p| p.0[3] >= 128)
+                .count()
+                > 200,
+            "{rel}: no lower row"
+        );
     }
 }
 

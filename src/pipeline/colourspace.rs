@@ -108,12 +108,10 @@ pub fn database_stats(lips: &LipCrops, region: &GrayImage) -> Option<ChannelStat
 /// `(gain, offset)` with `v' = gain v + offset`.
 #[must_use]
 pub fn transfer(from: &ChannelStats, to: &ChannelStats) -> [(f32, f32); 3] {
-    let mut out = [(1.0, 0.0); 3];
-    for k in 0..3 {
+    std::array::from_fn(|k| {
         let g = (to.std[k] / from.std[k]).clamp(CONTRAST_RANGE.0, CONTRAST_RANGE.1);
-        out[k] = (g, to.mean[k] - g * from.mean[k]);
-    }
-    out
+        (g, to.mean[k] - g * from.mean[k])
+    })
 }
 
 /// The inverse of a [`transfer`] map.
@@ -125,9 +123,8 @@ pub fn inverse(map: &[(f32, f32); 3]) -> [(f32, f32); 3] {
 /// Applies `map` to every pixel of `img`.
 pub fn apply_map(img: &mut RgbImage, map: &[(f32, f32); 3]) {
     for p in img.pixels_mut() {
-        for k in 0..3 {
-            let (g, o) = map[k];
-            p.0[k] = (f32::from(p.0[k]) * g + o).round().clamp(0.0, 255.0) as u8;
+        for (v, &(g, o)) in p.0.iter_mut().zip(map) {
+            *v = (f32::from(*v) * g + o).round().clamp(0.0, 255.0) as u8;
         }
     }
 }

@@ -115,6 +115,7 @@ impl Preset {
                 inner_shade: false,
                 teeth_kept: 0.0,
                 colour_normalised: false,
+                grow_opening: false,
                 opening_display: 0.0,
                 ..RenderConfig::default()
             },
@@ -174,7 +175,7 @@ pub const CORNER_SHADE: f32 = 0.35;
 /// Darkening right under the inner lip (the lips' shadow and the ambient
 /// light the mouth's walls block), fading with the distance into the
 /// opening over [`LIP_SHADE_REACH`].
-pub const LIP_SHADE: f32 = 0.12;
+pub const LIP_SHADE: f32 = 0.25;
 
 /// Distance into the opening over which the lips' shade falls by 1/e, px
 /// at the working scale.
@@ -267,6 +268,9 @@ pub struct RenderConfig {
     /// Share of the inserted teeth kept over the re-synthesised mouth, 0..1.
     /// Default: [`TEETH_KEPT`].
     pub teeth_kept: f32,
+    /// Grow the inner-lip polygon over the input's inside-coloured pixels
+    /// ([`OPENING_TOLERANCE`]) before filling it. Default: true.
+    pub grow_opening: bool,
     /// Re-synthesise in the lip database's colour statistics
     /// ([`super::colourspace`]). Default: true.
     pub colour_normalised: bool,
@@ -362,6 +366,7 @@ impl Default for RenderConfig {
             inner_shade: true,
             teeth_kept: TEETH_KEPT,
             colour_normalised: true,
+            grow_opening: true,
             opening_display: crate::teeth::place::OPENING_DISPLAY,
         }
     }
@@ -442,11 +447,9 @@ fn over(
             continue;
         }
         let sh = shade.map_or(1.0, |m| m[i]);
-        for k in 0..3 {
-            let v = (f32::from(s.0[k]) * light[k] * sh)
-                .round()
-                .clamp(0.0, 255.0) as u32;
-            d.0[k] = ((d.0[k] as u32 * (255 - a) + v * a + 127) / 255) as u8;
+        for ((dv, &sv), l) in d.0.iter_mut().zip(&s.0[..3]).zip(light) {
+            let v = (f32::from(sv) * l * sh).round().clamp(0.0, 255.0) as u32;
+            *dv = ((*dv as u32 * (255 - a) + v * a + 127) / 255) as u8;
         }
         if let Some(cov) = coverage.as_deref_mut() {
             cov[i] = cov[i].max(a as u8);
@@ -500,6 +503,88 @@ fn fill_under(dst: &mut RgbImage, c: Rgb<u8>, clip: &GrayImage) {
             d.0[k] = ((d.0[k] as u32 * (255 - a) + c.0[k] as u32 * a + 127) / 255) as u8;
         }
     }
+}
+
+/// The share of the lip-to-inside colour difference within which a pixel
+/// between the inner and the outer lip still counts as the input's empty
+/// inside ([`opening_mask`]).
+pub const OPENING_TOLERANCE: f32 = 0.45;
+
+/// The input's opening in a crop: the inner-lip polygon, grown over the
+/// pixels connected to it, inside the outer lip, that have the colour of
+/// the inside rather than of the lips.
+///
+/// A poor animation's dark mouth, a generator's blurred one or a mouth
+/// emptied for the evaluation often reaches past the landmarks' inner lip
+/// (dlib puts the inner lip a few px inside the dark area's edge). The
+/// teeth and cavity clipped by the polygon then leave a ring of the
+/// input's flat dark between them and the lips, a thick outline no real
+/// mouth has. The inside's colour is the median inside the polygon, the
+/// lips' the median of the band between the two polygons; a pixel joins
+/// when it is closer to the inside's colour than [`OPENING_TOLERANCE`]
+/// of the two's difference, so a dark mouth grows over dark pixels only
+/// and a mouth whose inside looks like its lips does not grow.
+fn opening_mask(crop: &RgbImage, inner: &GrayImage, outer: &GrayImage) -> GrayImage {
+    let (w, h) = crop.dimensions();
+    let median = |m: &dyn Fn(usize) -> bool| -> Option<[f32; 3]> {
+        let mut ch: [Vec<u8>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        for (i, p) in crop.pixels().enumerate() {
+            if m(i) {
+                for (c, &v) in ch.iter_mut().zip(&p.0) {
+                    c.push(v);
+                }
+            }
+        }
+        if ch[0].len() < 8 {
+            return None;
+        }
+        let mut out = [0f32; 3];
+        for (o, v) in out.iter_mut().zip(ch.iter_mut()) {
+            v.sort_unstable();
+            *o = f32::from(v[v.len() / 2]);
+        }
+        Some(out)
+    };
+    let (ir, or) = (inner.as_raw(), outer.as_raw());
+    let mut grown = inner.clone();
+    let (Some(inside), Some(lips)) = (
+        median(&|i| ir[i] >= 128),
+        median(&|i| or[i] >= 128 && ir[i] < 128),
+    ) else {
+        return grown;
+    };
+    let dist =
+        |p: &[u8; 3], c: &[f32; 3]| -> f32 { (0..3).map(|k| (f32::from(p[k]) - c[k]).abs()).sum() };
+    let contrast = dist(&inside.map(|v| v.round() as u8), &lips);
+    if contrast < 30.0 {
+        return grown;
+    }
+    let tol = OPENING_TOLERANCE * contrast;
+    // Flood from the polygon over inside-coloured pixels within the outer lip.
+    let mut stack: Vec<(u32, u32)> = inner
+        .enumerate_pixels()
+        .filter(|(_, _, v)| v.0[0] >= 128)
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    while let Some((x, y)) = stack.pop() {
+        for (dx, dy) in [(-1i32, 0i32), (1, 0), (0, -1), (0, 1)] {
+            let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+            if nx < 0 || ny < 0 || nx >= w as i32 || ny >= h as i32 {
+                continue;
+            }
+            let (nx, ny) = (nx as u32, ny as u32);
+            let i = (ny * w + nx) as usize;
+            if grown.as_raw()[i] >= 128 || or[i] < 128 {
+                continue;
+            }
+            let p = crop.get_pixel(nx, ny).0;
+            if dist(&p, &inside) <= tol && dist(&p, &inside) < dist(&p, &lips) {
+                grown.put_pixel(nx, ny, image::Luma([255]));
+                stack.push((nx, ny));
+            }
+        }
+    }
+    grown
 }
 
 /// How much of the re-generated mouth a frame whose inner-lip opening is
@@ -733,8 +818,14 @@ impl FrameRenderer {
             self.input_crop.clone_from(&self.crop);
         }
         let (cw, ch) = self.crop.dimensions();
-        // 1. The inner mouth in depth order, clipped by the inner-lip polygon.
-        let inner = mask::polygon(cw, ch, &lmc.inner_lip());
+        // 1. The inner mouth in depth order, clipped by the input's opening.
+        let polygon = mask::polygon(cw, ch, &lmc.inner_lip());
+        let inner = if self.config.grow_opening {
+            let outer = mask::polygon(cw, ch, &lmc.outer_lip());
+            opening_mask(&self.crop, &polygon, &outer)
+        } else {
+            polygon
+        };
         match self.config.cavity {
             Cavity::Flat(c) => fill_under(&mut self.crop, c, &inner),
             Cavity::Shaded { darkening } => self.shaded_cavity(&inner, darkening)?,
@@ -920,6 +1011,56 @@ mod tests {
         let (a, b) = (s.light(24.0, 30.0), s.light(28.0, 30.0));
         assert!(s.floor < a && a < b && b < 1.0, "{a} {b}");
         assert!((b - (28.0f32 / 30.0).powf(s.exponent)).abs() < 1e-6);
+    }
+
+    /// A face with eyes 110 px apart and lips about (256, 300), the inner
+    /// lips `opening` px apart.
+    fn face(opening: f32) -> Landmarks {
+        let mut p = [Point::new(256.0, 250.0); crate::face::LANDMARK_COUNT];
+        p[36..42].fill(Point::new(201.0, 200.0));
+        p[42..48].fill(Point::new(311.0, 200.0));
+        for (k, q) in p.iter_mut().enumerate().take(17) {
+            *q = Point::new(
+                150.0 + 13.0 * k as f32,
+                380.0 - (k as f32 - 8.0).abs() * 8.0,
+            );
+        }
+        p[crate::face::idx::NOSE_TIP] = Point::new(256.0, 260.0);
+        for i in 0..12 {
+            let a = i as f32 / 12.0 * std::f32::consts::TAU;
+            p[48 + i] = Point::new(256.0 - 45.0 * a.cos(), 300.0 - 18.0 * a.sin());
+        }
+        for i in 0..8 {
+            let a = i as f32 / 8.0 * std::f32::consts::TAU;
+            p[60 + i] = Point::new(256.0 - 38.0 * a.cos(), 300.0 - opening / 2.0 * a.sin());
+        }
+        Landmarks(p)
+    }
+
+    #[test]
+    fn a_closed_mouth_is_left_as_it_is_and_an_open_one_is_filled() {
+        let mut r = FrameRenderer::new(RenderConfig::default(), None).unwrap();
+        let layers = MouthLayers {
+            tongue: None,
+            upper_teeth: None,
+            lower_teeth: None,
+            tongue_over_lower_teeth: false,
+            teeth_light: 1.0,
+            light: [1.0; 3],
+        };
+        let frame = RgbImage::from_fn(512, 512, |x, y| {
+            Rgb([(x % 200) as u8, (y % 180) as u8, ((x + y) % 90) as u8])
+        });
+        let mut closed = frame.clone();
+        r.render(&mut closed, &face(0.5), &layers).unwrap();
+        assert!(closed == frame, "a closed mouth was changed");
+        let mut open = frame.clone();
+        r.render(&mut open, &face(20.0), &layers).unwrap();
+        assert!(open != frame, "an open mouth was not filled");
+        assert_eq!(open_weight(0.0), 0.0);
+        assert_eq!(open_weight(10.0), 1.0);
+        let (a, b) = (open_weight(1.5), open_weight(2.0));
+        assert!(0.0 < a && a < b && b < 1.0);
     }
 
     #[test]

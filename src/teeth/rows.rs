@@ -50,7 +50,7 @@ pub const RECEDE: f32 = 0.8;
 /// not the row's end, bound what is seen.
 pub const ROW_REACH: f32 = 66.0;
 /// Darkening toward the gum line: the light at the crown's top.
-pub const GUM_LIGHT: f32 = 0.88;
+pub const GUM_LIGHT: f32 = 0.7;
 /// Width of a lower row made from the upper one, relative to it.
 pub const LOWER_WIDTH: f32 = 0.86;
 /// Light of a lower row made from the upper one, relative to it.
@@ -178,11 +178,12 @@ fn solve3(mut m: [[f64; 4]; 3]) -> Option<[f64; 3]> {
             return None;
         }
         m.swap(i, p);
-        for r in 0..3 {
+        let pivot = m[i];
+        for (r, row) in m.iter_mut().enumerate() {
             if r != i {
-                let f = m[r][i] / m[i][i];
-                for c in i..4 {
-                    m[r][c] -= f * m[i][c];
+                let f = row[i] / pivot[i];
+                for (v, pv) in row.iter_mut().zip(pivot).skip(i) {
+                    *v -= f * pv;
                 }
             }
         }
@@ -452,8 +453,9 @@ mod tests {
     fn a_row_reaches_the_gum_line_and_the_corners() {
         let l = photo_layer();
         let row = whole_upper_row(&l, 120.0, 1.0);
-        // The photo's pixels are kept.
-        for (x, y) in [(100, 90), (120, 95), (140, 100)] {
+        // The photo's pixels are kept (all but the top row, which borders
+        // the gum).
+        for (x, y) in [(100, 93), (120, 95), (140, 100)] {
             assert_eq!(row.get_pixel(x, y), l.get_pixel(x, y));
         }
         // Up to the crown height above the edge (row 100).
