@@ -120,11 +120,15 @@ pub fn inverse(map: &[(f32, f32); 3]) -> [(f32, f32); 3] {
     map.map(|(g, o)| (1.0 / g, -o / g))
 }
 
-/// Applies `map` to every pixel of `img`.
+/// Applies `map` to every pixel of `img` (through a table per channel).
 pub fn apply_map(img: &mut RgbImage, map: &[(f32, f32); 3]) {
+    let lut: [[u8; 256]; 3] = std::array::from_fn(|k| {
+        let (g, o) = map[k];
+        std::array::from_fn(|v| (v as f32 * g + o).round().clamp(0.0, 255.0) as u8)
+    });
     for p in img.pixels_mut() {
-        for (v, &(g, o)) in p.0.iter_mut().zip(map) {
-            *v = (f32::from(*v) * g + o).round().clamp(0.0, 255.0) as u8;
+        for (v, t) in p.0.iter_mut().zip(&lut) {
+            *v = t[usize::from(*v)];
         }
     }
 }

@@ -53,7 +53,7 @@ impl<'a> MouthFilter<'a> {
         let mut placer = placer;
         if let Some(p) = &mut placer {
             p.set_opening_display(renderer.config().opening_display);
-            p.set_clip_to_outer_lip(renderer.config().grow_opening);
+            p.set_unclipped(renderer.config().grow_opening);
         }
         let photo_skin = placer.as_ref().and_then(|p| p.db().meta.photo_skin);
         MouthFilter {

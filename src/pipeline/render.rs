@@ -820,8 +820,8 @@ impl FrameRenderer {
         let (cw, ch) = self.crop.dimensions();
         // 1. The inner mouth in depth order, clipped by the input's opening.
         let polygon = mask::polygon(cw, ch, &lmc.inner_lip());
+        let outer = mask::polygon(cw, ch, &lmc.outer_lip());
         let inner = if self.config.grow_opening {
-            let outer = mask::polygon(cw, ch, &lmc.outer_lip());
             opening_mask(&self.crop, &polygon, &outer)
         } else {
             polygon
@@ -926,7 +926,6 @@ impl FrameRenderer {
                 colourspace::apply_map(&mut self.synth, &colourspace::inverse(m));
             }
             if self.config.lip_colour {
-                let outer = mask::polygon(cw, ch, &lmc.outer_lip());
                 super::lipcolour::match_lip_colour(
                     &self.input_crop,
                     &mut self.synth,

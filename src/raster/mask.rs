@@ -11,24 +11,6 @@ use super::{GrayImage, Point};
 
 const SUB: usize = 4;
 
-fn inside_polygon(pts: &[Point], x: f32, y: f32) -> bool {
-    // Even-odd rule.
-    let mut inside = false;
-    let n = pts.len();
-    let mut j = n - 1;
-    for i in 0..n {
-        let (a, b) = (pts[i], pts[j]);
-        if (a.y > y) != (b.y > y) {
-            let t = (y - a.y) / (b.y - a.y);
-            if x < a.x + t * (b.x - a.x) {
-                inside = !inside;
-            }
-        }
-        j = i;
-    }
-    inside
-}
-
 /// Fills `mask` (0-255 coverage) with the polygon `pts`, replacing its content.
 pub fn fill_polygon_into(mask: &mut GrayImage, pts: &[Point]) {
     mask.pixels_mut().for_each(|p| p.0[0] = 0);
@@ -40,20 +22,47 @@ pub fn fill_polygon_into(mask: &mut GrayImage, pts: &[Point]) {
     let max_x = pts.iter().map(|p| p.x).fold(f32::MIN, f32::max).ceil() as i64 + 1;
     let min_y = pts.iter().map(|p| p.y).fold(f32::MAX, f32::min).floor() as i64 - 1;
     let max_y = pts.iter().map(|p| p.y).fold(f32::MIN, f32::max).ceil() as i64 + 1;
+    // Scanlines: per sub-sample row, the edges' crossings (the very
+    // expression `inside_polygon` evaluates), sorted; a sample is inside
+    // when an odd number of crossings lie to its right. The same coverage
+    // as testing every sample against every edge, at a fraction of the cost.
+    let (x0, x1) = (min_x.max(0), max_x.min(w - 1));
+    if x1 < x0 {
+        return;
+    }
+    let mut hits = vec![0u32; (x1 - x0 + 1) as usize];
+    let mut cross: Vec<f32> = Vec::with_capacity(pts.len());
     for y in min_y.max(0)..=max_y.min(h - 1) {
-        for x in min_x.max(0)..=max_x.min(w - 1) {
-            let mut hits = 0;
-            for sy in 0..SUB {
+        hits.fill(0);
+        for sy in 0..SUB {
+            let fy = y as f32 - 0.5 + (sy as f32 + 0.5) / SUB as f32;
+            cross.clear();
+            let mut j = pts.len() - 1;
+            for i in 0..pts.len() {
+                let (a, b) = (pts[i], pts[j]);
+                if (a.y > fy) != (b.y > fy) {
+                    let t = (fy - a.y) / (b.y - a.y);
+                    cross.push(a.x + t * (b.x - a.x));
+                }
+                j = i;
+            }
+            if cross.is_empty() {
+                continue;
+            }
+            cross.sort_by(f32::total_cmp);
+            for (k, x) in (x0..=x1).enumerate() {
                 for sx in 0..SUB {
                     let fx = x as f32 - 0.5 + (sx as f32 + 0.5) / SUB as f32;
-                    let fy = y as f32 - 0.5 + (sy as f32 + 0.5) / SUB as f32;
-                    hits += inside_polygon(pts, fx, fy) as u32;
+                    let right = cross.len() - cross.partition_point(|&c| c <= fx);
+                    hits[k] += (right % 2) as u32;
                 }
             }
+        }
+        for (k, x) in (x0..=x1).enumerate() {
             mask.put_pixel(
                 x as u32,
                 y as u32,
-                image::Luma([((hits * 255 + 8) / (SUB * SUB) as u32) as u8]),
+                image::Luma([((hits[k] * 255 + 8) / (SUB * SUB) as u32) as u8]),
             );
         }
     }
@@ -187,6 +196,59 @@ pub fn count(mask: &GrayImage) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    fn inside_polygon(pts: &[Point], x: f32, y: f32) -> bool {
+        // Even-odd rule.
+        let mut inside = false;
+        let n = pts.len();
+        let mut j = n - 1;
+        for i in 0..n {
+            let (a, b) = (pts[i], pts[j]);
+            if (a.y > y) != (b.y > y) {
+                let t = (y - a.y) / (b.y - a.y);
+                if x < a.x + t * (b.x - a.x) {
+                    inside = !inside;
+                }
+            }
+            j = i;
+        }
+        inside
+    }
+
+    /// The obvious fill: every sub-sample against every edge.
+    fn fill_reference(w: u32, h: u32, pts: &[Point]) -> GrayImage {
+        GrayImage::from_fn(w, h, |x, y| {
+            let mut hits = 0u32;
+            for sy in 0..SUB {
+                for sx in 0..SUB {
+                    let fx = x as f32 - 0.5 + (sx as f32 + 0.5) / SUB as f32;
+                    let fy = y as f32 - 0.5 + (sy as f32 + 0.5) / SUB as f32;
+                    hits += u32::from(inside_polygon(pts, fx, fy));
+                }
+            }
+            image::Luma([((hits * 255 + 8) / (SUB * SUB) as u32) as u8])
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn the_scanline_fill_equals_testing_every_sample(
+            raw in prop::collection::vec((-5.0f32..45.0, -5.0f32..35.0), 3..13),
+            snap in any::<bool>(),
+        ) {
+            // Snapped vertices put edges through sample rows and columns.
+            let pts: Vec<Point> = raw
+                .iter()
+                .map(|&(x, y)| if snap {
+                    Point::new((x * 8.0).round() / 8.0, (y * 8.0).round() / 8.0)
+                } else {
+                    Point::new(x, y)
+                })
+                .collect();
+            prop_assert_eq!(polygon(40, 30, &pts), fill_reference(40, 30, &pts));
+        }
+    }
 
     #[test]
     fn chamfer_distances_from_a_seed_and_from_the_border() {

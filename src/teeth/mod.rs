@@ -9,6 +9,9 @@
 //! * [`db`]: [`TeethDb`], 51 images of the upper and lower teeth as
 //!   separate soft-alpha RGBA layers at openings 0..50 px (sizes scale with
 //!   the animation's face size), built by [`build_from_photo`];
+//! * [`rows`]: the layers made whole rows (to the gum line, out to the
+//!   mouth corners, a lower row from the upper one when the photo shows
+//!   none), so that an opening wider than the photo's shows more teeth;
 //! * [`store`]: [`TeethDb::save`] / [`TeethDb::open`], the only place that
 //!   knows the file format;
 //! * [`place`]: [`SkullAnchors`] (nose tip -> upper teeth, chin -> lower

@@ -373,7 +373,7 @@ pub struct TeethPlacer<'a> {
     anchors: SkullAnchors,
     clip: GrayImage,
     opening_display: f32,
-    clip_outer: bool,
+    unclipped: bool,
 }
 
 /// How far into an open mouth the upper teeth's edge reaches at least, as a
@@ -414,15 +414,16 @@ impl<'a> TeethPlacer<'a> {
             anchors,
             clip: GrayImage::new(db.meta.width, db.meta.height),
             opening_display: 0.0,
-            clip_outer: false,
+            unclipped: false,
         }
     }
 
-    /// Clips the layers by the outer lip instead of the inner lip, for a
-    /// renderer that clips them by an opening of its own (one grown past
-    /// the inner-lip landmarks over the input's dark inside).
-    pub fn set_clip_to_outer_lip(&mut self, outer: bool) {
-        self.clip_outer = outer;
+    /// Leaves the layers unclipped (`true`) instead of clipping them by
+    /// the inner lips, for a renderer that clips them by an opening of its
+    /// own (one grown past the inner-lip landmarks over the input's dark
+    /// inside).
+    pub fn set_unclipped(&mut self, unclipped: bool) {
+        self.unclipped = unclipped;
     }
 
     /// Shows the upper teeth at least `fraction` of the inner-lip opening
@@ -501,14 +502,12 @@ impl<'a> TeethPlacer<'a> {
             edges.lower.x - im.lower_edge.x,
             edges.lower.y - im.lower_edge.y,
         );
-        if self.clip_outer {
-            mask::fill_polygon_into(&mut self.clip, &l.outer_lip());
-        } else {
+        if !self.unclipped {
             mask::fill_polygon_into(&mut self.clip, &l.inner_lip());
-        }
-        for layer in [&mut *upper, &mut *lower] {
-            for (p, c) in layer.pixels_mut().zip(self.clip.pixels()) {
-                p.0[3] = ((p.0[3] as u32 * c.0[0] as u32 + 127) / 255) as u8;
+            for layer in [&mut *upper, &mut *lower] {
+                for (p, c) in layer.pixels_mut().zip(self.clip.pixels()) {
+                    p.0[3] = ((p.0[3] as u32 * c.0[0] as u32 + 127) / 255) as u8;
+                }
             }
         }
         Ok(PlacedTeeth {
