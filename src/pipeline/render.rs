@@ -154,6 +154,7 @@ pub enum Cavity {
     /// `darkening` (0..1) at [`CAVITY_FULL_DEPTH`] px from the lips and beyond. A real
     /// mouth's inside is mostly mid-dark red, not black; measured with
     /// `innermouth eval`, this scores better than a flat dark cavity.
+    /// Deep inside it is dark: see [`CAVITY_DARKENING`].
     Shaded {
         /// Fraction of the brightness taken away at the deepest point.
         darkening: f32,
@@ -161,6 +162,14 @@ pub enum Cavity {
 }
 
 /// Darkening of the default [`Cavity::Shaded`].
+///
+/// At 0.2 (the first default, the best inner-mouth PSNR when the evaluation
+/// emptied the landmark polygon only) the inside of a wide-open mouth came
+/// out in the lips' own pink, so the contact sheets showed lips where real
+/// mouths show a dark back behind the teeth (hdtf_wda_ocasiocortez,
+/// hdtf_rd_radio2); 0.6 gives that dark back and keeps a slit's lip colour
+/// (the darkening grows with the depth, [`CAVITY_FULL_DEPTH`]). Chosen
+/// from the sheets: the PSNR prefers the lighter, lip-coloured hedge.
 pub const CAVITY_DARKENING: f32 = 0.6;
 
 /// Depth inside the mouth, px at the working scale, at which the shaded
