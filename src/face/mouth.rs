@@ -224,10 +224,110 @@ pub fn skin_around_mouth(img: &RgbImage, lm: &Landmarks) -> Option<[f32; 3]> {
     Some(out)
 }
 
+/// The colour of the whites of the eyes of the face `lm` in `img`: the
+/// median of the brightest quarter of the pixels inside the two eye
+/// contours (landmarks 36-41 and 42-47), which leaves out the iris, the
+/// pupil and the lashes. `None` when the eyes are too small or closed to
+/// hold [`MIN_SCLERA_PIXELS`] such pixels.
+///
+/// The sclera is near-white on everyone, so unlike the skin its colour in
+/// a frame against a photo's is the light's, whoever the photo shows
+/// ([`crate::pipeline::lighting`] takes the colour cast from it).
+#[must_use]
+pub fn sclera_colour(img: &RgbImage, lm: &Landmarks) -> Option<[f32; 3]> {
+    let (w, h) = img.dimensions();
+    let mut px: Vec<[u8; 3]> = Vec::new();
+    for eye in [36usize, 42] {
+        let pts: Vec<Point> = (eye..eye + 6).map(|i| lm.get(i)).collect();
+        let (x0, x1) = pts
+            .iter()
+            .fold((f32::MAX, f32::MIN), |a, p| (a.0.min(p.x), a.1.max(p.x)));
+        let (y0, y1) = pts
+            .iter()
+            .fold((f32::MAX, f32::MIN), |a, p| (a.0.min(p.y), a.1.max(p.y)));
+        if x1 < 0.0 || y1 < 0.0 || x0 > (w - 1) as f32 || y0 > (h - 1) as f32 {
+            continue;
+        }
+        let (bx0, by0) = (x0.floor().max(0.0) as u32, y0.floor().max(0.0) as u32);
+        let (bx1, by1) = ((x1.ceil() as u32).min(w - 1), (y1.ceil() as u32).min(h - 1));
+        // The contour in the box's coordinates, filled with full coverage.
+        let local: Vec<Point> = pts
+            .iter()
+            .map(|p| Point::new(p.x - bx0 as f32, p.y - by0 as f32))
+            .collect();
+        let m = mask::polygon(bx1 - bx0 + 1, by1 - by0 + 1, &local);
+        for (x, y, v) in m.enumerate_pixels() {
+            if v.0[0] == 255 {
+                px.push(img.get_pixel(bx0 + x, by0 + y).0);
+            }
+        }
+    }
+    let luma = |p: &[u8; 3]| 299 * u32::from(p[0]) + 587 * u32::from(p[1]) + 114 * u32::from(p[2]);
+    px.sort_by_key(luma);
+    let bright = &px[px.len() * 3 / 4..];
+    if bright.len() < MIN_SCLERA_PIXELS {
+        return None;
+    }
+    let mut out = [0f32; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut v: Vec<u8> = bright.iter().map(|p| p[k]).collect();
+        v.sort_unstable();
+        *o = f32::from(v[v.len() / 2]);
+    }
+    // Narrowed eyes (a smile, a squint) show lids, not whites: what is
+    // measured must be nearly grey.
+    let (hi, lo) = (
+        out.iter().copied().fold(0.0, f32::max),
+        out.iter().copied().fold(255.0, f32::min),
+    );
+    ((hi - lo) <= MAX_SCLERA_SPREAD * hi).then_some(out)
+}
+
+/// Fewest bright eye pixels [`sclera_colour`] measures from.
+pub const MIN_SCLERA_PIXELS: usize = 6;
+
+/// Largest spread between the channels of a measured eye white, relative
+/// to its brightest channel: whites are near-grey under any light short of
+/// a strong cast, eyelid skin is far redder (0.35 and more).
+pub const MAX_SCLERA_SPREAD: f32 = 0.25;
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::face::LANDMARK_COUNT;
+
+    #[test]
+    fn the_whites_of_the_eyes_leave_out_iris_and_lashes() {
+        let mut lm = synthetic_face();
+        // Two eyes 40 x 16 px about (150, 150) and (260, 150).
+        for (e, cx) in [(36usize, 150.0f32), (42, 260.0)] {
+            for i in 0..6 {
+                let a = i as f32 / 6.0 * std::f32::consts::TAU;
+                lm.0[e + i] = Point::new(cx - 20.0 * a.cos(), 150.0 - 8.0 * a.sin());
+            }
+        }
+        let mut img = RgbImage::from_pixel(400, 400, Rgb([180, 140, 120]));
+        for (x, y, p) in img.enumerate_pixels_mut() {
+            let (fx, fy) = (x as f32, y as f32);
+            for cx in [150.0f32, 260.0] {
+                let (u, v) = ((fx - cx) / 20.0, (fy - 150.0) / 8.0);
+                if u * u + v * v < 1.0 {
+                    // Bluish white, a dark iris in the middle third.
+                    *p = if (fx - cx).abs() < 7.0 {
+                        Rgb([60, 40, 30])
+                    } else {
+                        Rgb([200, 210, 235])
+                    };
+                }
+            }
+        }
+        assert_eq!(sclera_colour(&img, &lm), Some([200.0, 210.0, 235.0]));
+        // Closed eyes have no whites to measure.
+        for i in 36..48 {
+            lm.0[i] = Point::new(lm.0[i].x, 150.0);
+        }
+        assert_eq!(sclera_colour(&img, &lm), None);
+    }
 
     #[test]
     fn the_skin_around_the_mouth_ignores_the_lips_and_a_mole() {

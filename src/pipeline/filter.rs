@@ -55,7 +55,13 @@ impl<'a> MouthFilter<'a> {
             p.set_opening_display(renderer.config().opening_display);
             p.set_unclipped(renderer.config().grow_opening);
         }
-        let photo_skin = placer.as_ref().and_then(|p| p.db().meta.photo_skin);
+        let photo_light = placer.as_ref().and_then(|p| {
+            let m = &p.db().meta;
+            Some(super::lighting::LightProbe {
+                skin: m.photo_skin?,
+                sclera: m.photo_sclera,
+            })
+        });
         MouthFilter {
             renderer,
             placer,
@@ -69,7 +75,7 @@ impl<'a> MouthFilter<'a> {
                 teeth_light: 1.0,
                 light: [1.0; 3],
             },
-            light: super::lighting::FootageLight::new(photo_skin),
+            light: super::lighting::FootageLight::new(photo_light),
             stages: None,
         }
     }
@@ -155,7 +161,7 @@ impl<'a> MouthFilter<'a> {
         }
         self.layers.light = self
             .light
-            .update(crate::face::mouth::skin_around_mouth(frame, lm));
+            .update(super::lighting::LightProbe::measure(frame, lm));
         self.stages = Some(self.renderer.render(frame, lm, &self.layers)?);
         Ok(outcome)
     }

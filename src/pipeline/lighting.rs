@@ -12,9 +12,14 @@
 //!
 //! The ratio is split into a brightness gain (of the luma) and a colour
 //! cast (each channel's share of the luma against the photo's), held to
-//! [`GAIN_RANGE`] and [`CAST_RANGE`]: the photo may be of another person,
-//! whose skin is darker or lighter than the footage's for reasons other
-//! than light, and teeth must not turn black or blue for that. It is
+//! [`GAIN_RANGE`] and [`CAST_RANGE`]. The photo may be of another person,
+//! whose skin differs from the footage's for reasons other than light: a
+//! pale generated face against a ruddy portrait reads as a blue-green
+//! cast, and turned the portrait's white teeth grey-green on
+//! sadtalker_art2_RD_Radio31. So the cast comes from the whites of the
+//! eyes when both images show them
+//! ([`crate::face::mouth::sclera_colour`]), which are near-white on
+//! everyone, and half from the skin when they cannot be measured. It is
 //! smoothed over time ([`SMOOTHING`]) so that landmark jitter moving the
 //! samples does not make the teeth flicker.
 
@@ -39,41 +44,90 @@ pub fn luma(c: [f32; 3]) -> f32 {
 /// photo whose skin is `photo` (see the module docs).
 #[must_use]
 pub fn light_ratio(photo: [f32; 3], frame: [f32; 3]) -> [f32; 3] {
+    light_ratio_with_cast(photo, frame, photo, frame)
+}
+
+/// As [`light_ratio`], with the colour cast from `cast_photo` to
+/// `cast_frame` (the whites of the eyes) instead of the skin's.
+#[must_use]
+pub fn light_ratio_with_cast(
+    photo: [f32; 3],
+    frame: [f32; 3],
+    cast_photo: [f32; 3],
+    cast_frame: [f32; 3],
+) -> [f32; 3] {
     let (yp, yf) = (luma(photo).max(1.0), luma(frame).max(1.0));
     let gain = (yf / yp).clamp(GAIN_RANGE.0, GAIN_RANGE.1);
-    let mut out = [0f32; 3];
-    for k in 0..3 {
-        let cast =
-            ((frame[k].max(1.0) / yf) / (photo[k].max(1.0) / yp)).clamp(CAST_RANGE.0, CAST_RANGE.1);
-        out[k] = gain * cast;
+    let (cp, cf) = (luma(cast_photo).max(1.0), luma(cast_frame).max(1.0));
+    std::array::from_fn(|k| {
+        let cast = ((cast_frame[k].max(1.0) / cf) / (cast_photo[k].max(1.0) / cp))
+            .clamp(CAST_RANGE.0, CAST_RANGE.1);
+        gain * cast
+    })
+}
+
+/// What the light is measured from in one image: the skin around the
+/// mouth and, when visible, the whites of the eyes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightProbe {
+    /// The skin's colour ([`crate::face::mouth::skin_around_mouth`]).
+    pub skin: [f32; 3],
+    /// The whites of the eyes ([`crate::face::mouth::sclera_colour`]).
+    pub sclera: Option<[f32; 3]>,
+}
+
+impl LightProbe {
+    /// The probe of the face `lm` in `img` (None: no skin sample inside
+    /// the image).
+    #[must_use]
+    pub fn measure(img: &crate::raster::RgbImage, lm: &crate::face::Landmarks) -> Option<Self> {
+        Some(LightProbe {
+            skin: crate::face::mouth::skin_around_mouth(img, lm)?,
+            sclera: crate::face::mouth::sclera_colour(img, lm),
+        })
     }
-    out
+
+    /// The light of a frame measured by `frame` on teeth from a photo
+    /// measured by `self`: the cast from the whites of the eyes when both
+    /// show them, else half the skin's (its square root: a real cast is
+    /// then followed part of the way, another person's skin tone tints
+    /// the teeth only half as much).
+    #[must_use]
+    pub fn ratio_to(&self, frame: &LightProbe) -> [f32; 3] {
+        match (self.sclera, frame.sclera) {
+            (Some(a), Some(b)) => light_ratio_with_cast(self.skin, frame.skin, a, b),
+            _ => {
+                let full = light_ratio(self.skin, frame.skin);
+                let gain = light_ratio_with_cast(self.skin, frame.skin, [1.0; 3], [1.0; 3]);
+                std::array::from_fn(|k| gain[k] * (full[k] / gain[k]).sqrt())
+            }
+        }
+    }
 }
 
 /// The footage's light over a clip, smoothed frame to frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FootageLight {
-    photo: Option<[f32; 3]>,
+    photo: Option<LightProbe>,
     current: Option<[f32; 3]>,
 }
 
 impl FootageLight {
-    /// Light relative to a photo whose skin around the mouth is `photo`
-    /// (None: unknown, e.g. a database written before it was recorded; the
-    /// light is then always 1).
+    /// Light relative to a photo measured by `photo` (None: unknown, e.g. a
+    /// database written before it was recorded; the light is then always 1).
     #[must_use]
-    pub fn new(photo: Option<[f32; 3]>) -> Self {
+    pub fn new(photo: Option<LightProbe>) -> Self {
         FootageLight {
             photo,
             current: None,
         }
     }
 
-    /// The light for a frame whose skin around the mouth is `frame` (None:
-    /// not measured; the last light is kept).
-    pub fn update(&mut self, frame: Option<[f32; 3]>) -> [f32; 3] {
-        if let (Some(p), Some(f)) = (self.photo, frame) {
-            let r = light_ratio(p, f);
+    /// The light for a frame measured by `frame` (None: not measured; the
+    /// last light is kept).
+    pub fn update(&mut self, frame: Option<LightProbe>) -> [f32; 3] {
+        if let (Some(p), Some(f)) = (&self.photo, &frame) {
+            let r = p.ratio_to(f);
             self.current = Some(match self.current {
                 None => r,
                 Some(c) => {
@@ -132,18 +186,43 @@ mod tests {
         }
     }
 
+    fn skin(v: f32) -> Option<LightProbe> {
+        Some(LightProbe {
+            skin: [v; 3],
+            sclera: None,
+        })
+    }
+
     #[test]
     fn the_light_settles_smoothly_and_holds_without_a_measure() {
-        let mut l = FootageLight::new(Some([100.0, 100.0, 100.0]));
-        assert_eq!(l.update(Some([100.0, 100.0, 100.0])), [1.0; 3]);
-        let a = l.update(Some([80.0, 80.0, 80.0]))[0];
+        let mut l = FootageLight::new(skin(100.0));
+        assert_eq!(l.update(skin(100.0)), [1.0; 3]);
+        let a = l.update(skin(80.0))[0];
         assert!(a < 1.0 && a > 0.8, "{a}");
         let b = l.update(None)[0];
         assert_eq!(a, b);
         for _ in 0..60 {
-            l.update(Some([80.0, 80.0, 80.0]));
+            l.update(skin(80.0));
         }
-        assert!((l.update(Some([80.0, 80.0, 80.0]))[0] - 0.8).abs() < 1e-3);
-        assert_eq!(FootageLight::new(None).update(Some([1.0; 3])), [1.0; 3]);
+        assert!((l.update(skin(80.0))[0] - 0.8).abs() < 1e-3);
+        assert_eq!(FootageLight::new(None).update(skin(1.0)), [1.0; 3]);
+    }
+
+    #[test]
+    fn another_persons_skin_does_not_tint_the_teeth_when_the_eyes_show() {
+        // A ruddy portrait against a pale face under the same white light:
+        // the skin alone reads a cast, the whites of the eyes do not.
+        let photo = LightProbe {
+            skin: [190.0, 130.0, 110.0],
+            sclera: Some([220.0, 215.0, 210.0]),
+        };
+        let frame = LightProbe {
+            skin: [230.0, 205.0, 195.0],
+            sclera: Some([225.0, 220.0, 215.0]),
+        };
+        let r = photo.ratio_to(&frame);
+        assert!((r[0] - r[2]).abs() < 0.02, "{r:?}");
+        let skin_only = light_ratio(photo.skin, frame.skin);
+        assert!(skin_only[2] - skin_only[0] > 0.1, "{skin_only:?}");
     }
 }

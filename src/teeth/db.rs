@@ -134,6 +134,11 @@ pub struct TeethDbMeta {
     /// was recorded (the teeth keep the photo's light).
     #[serde(default)]
     pub photo_skin: Option<[f32; 3]>,
+    /// The whites of the photo's eyes (RGB,
+    /// [`crate::face::mouth::sclera_colour`]): the colour cast of the
+    /// footage's light against the photo's. `None` when not measured.
+    #[serde(default)]
+    pub photo_sclera: Option<[f32; 3]>,
     /// Where the database came from (the photo's file name).
     pub source: String,
 }
@@ -407,6 +412,7 @@ impl TeethDb {
             &crop_img, &lmc, &seg, config, source, factor, photo_eye, upper_edge,
         );
         db.meta.photo_skin = crate::face::mouth::skin_around_mouth(&img, &lm);
+        db.meta.photo_sclera = crate::face::mouth::sclera_colour(&img, &lm);
         Ok((db, report))
     }
 
@@ -478,6 +484,7 @@ impl TeethDb {
                     lmc.get(crate::face::idx::CHIN),
                 )),
                 photo_skin: None,
+                photo_sclera: None,
                 source: source.to_string(),
             },
             images,
