@@ -87,7 +87,7 @@ use crate::face::mouth::{
 };
 use crate::face::{DlibLandmarks, FaceTracker, Landmarks, MouthCrop, MouthGeometry, TrackerConfig};
 use crate::output::write_atomic;
-use crate::pipeline::apply::{lip_crops, REFERENCE_WINDOW};
+use crate::pipeline::apply::{lip_crops, plan_tongue, REFERENCE_WINDOW};
 use crate::pipeline::filter::MouthFilter;
 use crate::pipeline::render::{FrameRenderer, Preset};
 use crate::pipeline::tongue_source::TongueSource;
@@ -98,7 +98,7 @@ use crate::teeth::place::AnchorSource;
 use crate::teeth::segment::segment_mouth;
 use crate::teeth::{self, place, MouthClass, MouthSegmentation, SegmentParams, SkullAnchors};
 use crate::teeth::{TeethDb, TeethDbConfig, TeethPlacer};
-use crate::timing::{self, Format};
+use crate::timing::Format;
 use crate::tongue::procedural::TongueStyle;
 use crate::tongue::TonguePlan;
 use crate::video::{self, FrameRate};
@@ -233,7 +233,7 @@ pub struct EvalClip {
     /// A teeth photo of the person (None: the clip's own frame with the
     /// widest inner-mouth opening).
     pub teeth: Option<PathBuf>,
-    /// The clip's timing file, any format [`timing::load`] detects (None:
+    /// The clip's timing file, any format [`crate::timing::load`] detects (None:
     /// no tongue).
     pub timing: Option<PathBuf>,
 }
@@ -993,27 +993,16 @@ fn tongue_plan(
     tongue: &TongueSource,
     notes: &mut Vec<String>,
 ) -> Result<TonguePlan> {
-    let timeline = timing::load(timing_file, Format::Auto, scan.fps)?;
-    let last = timeline
-        .syllables
-        .iter()
-        .map(|s| s.end_frame)
-        .max()
-        .unwrap_or(0);
     let frames = scan
         .container_frames
-        .map_or(last.max(1), |f| u32::try_from(f).unwrap_or(u32::MAX));
-    let plan = TonguePlan::new(&timeline, frames, &tongue.catalogue())?;
+        .map_or(0, |f| u32::try_from(f).unwrap_or(u32::MAX));
+    let (plan, warnings) = plan_tongue(timing_file, Format::Auto, scan.fps, frames, tongue)?;
     notes.push(format!(
-        "tongue planned from {} ({} syllables, {} groups)",
+        "tongue planned from {} ({} groups)",
         timing_file.display(),
-        timeline.syllables.len(),
         plan.groups.len()
     ));
-    notes.extend(plan.warnings.iter().cloned());
-    for s in &plan.substitutions {
-        notes.push(format!("tongue group {} replaced by {}", s.wanted, s.used));
-    }
+    notes.extend(warnings);
     Ok(plan)
 }
 

@@ -229,6 +229,33 @@ fn renderer_for(job: &ApplyJob, stop: &AtomicBool) -> Result<FrameRenderer> {
     Ok(renderer)
 }
 
+/// The tongue plan of a clip from its timing file: the file in `format`
+/// at `fps`, planned over the container's `frames` (0: unknown, the
+/// timeline's own end), with what the user should be told (the plan's
+/// warnings, replaced groups). `apply` and the evaluation plan alike.
+pub fn plan_tongue(
+    timing_file: &std::path::Path,
+    format: Format,
+    fps: f64,
+    frames: u32,
+    tongue: &TongueSource,
+) -> Result<(TonguePlan, Vec<String>)> {
+    let timeline = timing::load(timing_file, format, fps)?;
+    let last = timeline
+        .syllables
+        .iter()
+        .map(|s| s.end_frame)
+        .max()
+        .unwrap_or(0);
+    let frames = if frames > 0 { frames } else { last.max(1) };
+    let plan = TonguePlan::new(&timeline, frames, &tongue.catalogue())?;
+    let mut notes = plan.warnings.clone();
+    for s in &plan.substitutions {
+        notes.push(format!("tongue group {} replaced by {}", s.wanted, s.used));
+    }
+    Ok((plan, notes))
+}
+
 /// The RGB crops of a lip database as a contiguous [`LipCrops`] view,
 /// leaving out the entries of `exclude_person`. Stops with
 /// [`Error::Cancelled`] between entries once `cancel` is set (a database
@@ -316,26 +343,8 @@ fn run_with(
     };
     let plan = match &job.timing {
         Some(t) => {
-            let timeline = timing::load(t, job.format, info.rate.fps())?;
-            let last = timeline
-                .syllables
-                .iter()
-                .map(|s| s.end_frame)
-                .max()
-                .unwrap_or(0);
-            // The container's frame count; the timeline's end if it has none.
-            let frames = if frames_hint > 0 {
-                frames_hint
-            } else {
-                last.max(1)
-            };
-            let plan = TonguePlan::new(&timeline, frames, &tongue.catalogue())?;
-            report.notes.extend(plan.warnings.iter().cloned());
-            for s in &plan.substitutions {
-                report
-                    .notes
-                    .push(format!("tongue group {} replaced by {}", s.wanted, s.used));
-            }
+            let (plan, notes) = plan_tongue(t, job.format, info.rate.fps(), frames_hint, &tongue)?;
+            report.notes.extend(notes);
             Some(plan)
         }
         None => None,

@@ -278,7 +278,11 @@ pub struct RenderConfig {
     /// Default: [`TEETH_KEPT`].
     pub teeth_kept: f32,
     /// Grow the inner-lip polygon over the input's inside-coloured pixels
-    /// ([`OPENING_TOLERANCE`]) before filling it. Default: true.
+    /// ([`OPENING_TOLERANCE`]) before filling it: a poor animation's dark
+    /// mouth, a generator's blurred one or a mouth emptied for the
+    /// evaluation often reaches past the landmarks' inner lip, and teeth
+    /// clipped by the polygon leave a ring of the input's flat dark around
+    /// them, a thick outline no real mouth has. Default: true.
     pub grow_opening: bool,
     /// Re-synthesise in the lip database's colour statistics
     /// ([`super::colourspace`]). Default: true.
@@ -516,7 +520,7 @@ fn fill_under(dst: &mut RgbImage, c: Rgb<u8>, clip: &GrayImage) {
 
 /// The share of the lip-to-inside colour difference within which a pixel
 /// between the inner and the outer lip still counts as the input's empty
-/// inside ([`opening_mask`]).
+/// inside (see [`RenderConfig::grow_opening`]).
 pub const OPENING_TOLERANCE: f32 = 0.45;
 
 /// The input's opening in a crop: the inner-lip polygon, grown over the
@@ -867,19 +871,12 @@ impl FrameRenderer {
             }
         };
         let cover = &mut self.teeth_cover;
+        let teeth = |img: &mut RgbImage, cover: &mut [u8]| {
+            draw(img, &layers.upper_teeth, teeth_light, Some(&mut *cover));
+            draw(img, &layers.lower_teeth, teeth_light, Some(cover));
+        };
         if layers.tongue_over_lower_teeth {
-            draw(
-                &mut self.crop,
-                &layers.upper_teeth,
-                teeth_light,
-                Some(cover),
-            );
-            draw(
-                &mut self.crop,
-                &layers.lower_teeth,
-                teeth_light,
-                Some(cover),
-            );
+            teeth(&mut self.crop, cover);
             draw(&mut self.crop, &layers.tongue, layers.light, None);
             // The tongue covers the lower teeth it lies over.
             if let Some(t) = &layers.tongue {
@@ -889,18 +886,7 @@ impl FrameRenderer {
             }
         } else {
             draw(&mut self.crop, &layers.tongue, layers.light, None);
-            draw(
-                &mut self.crop,
-                &layers.upper_teeth,
-                teeth_light,
-                Some(cover),
-            );
-            draw(
-                &mut self.crop,
-                &layers.lower_teeth,
-                teeth_light,
-                Some(cover),
-            );
+            teeth(&mut self.crop, cover);
         }
         let composited = self.crop.clone();
         let t1 = std::time::Instant::now();
