@@ -70,6 +70,7 @@ fn eval_measures_every_method_on_a_real_clip() {
             "sharpness_ratio",
             "temporal_error",
             "teeth_edge_px",
+            "teeth_edge_median_px",
             "c2st_accuracy",
         ] {
             let x = v[key]

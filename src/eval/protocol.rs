@@ -40,8 +40,11 @@
 //!      teeth edge (the incisal edge, the lowest upper-teeth pixel) and
 //!      lower teeth edge, in frame px; a column where O shows no teeth
 //!      counts from the top (resp. bottom) of the searched polygon, so a
-//!      method showing no teeth is penalised rather than skipped. `None`
-//!      (JSON `null`) when the real frames never show teeth;
+//!      method showing no teeth is penalised rather than skipped; the mean
+//!      over all columns of all measured frames (`teeth_edge_px`) and the
+//!      median over the frames of each frame's mean
+//!      (`teeth_edge_median_px`). `None` (JSON `null`) when the real frames
+//!      never show teeth;
 //!    * realism: the accuracy of a classifier two-sample test telling
 //!      G's inner-mouth crops from O's ([`super::c2st`]: 0.5 means
 //!      indistinguishable, 1.0 always told apart).
@@ -305,6 +308,10 @@ pub struct MethodScores {
     pub real_motion: f64,
     /// Mean teeth-edge error, frame px (`None`: no teeth in the real frames).
     pub teeth_edge_px: Option<f64>,
+    /// Median over the measured frames of each frame's mean teeth-edge
+    /// error, frame px (`None`: no teeth in the real frames): a few frames
+    /// with the teeth far off weigh less than in the mean.
+    pub teeth_edge_median_px: Option<f64>,
     /// Held-out accuracy of the classifier telling the real inner mouths
     /// from the method's ([`super::c2st`]; 0.5: indistinguishable).
     pub c2st_accuracy: f64,
@@ -388,6 +395,9 @@ pub struct MethodMeans {
     /// Mean of [`MethodScores::teeth_edge_px`] over the clips with real
     /// teeth (`None`: no clip has).
     pub teeth_edge_px: Option<f64>,
+    /// Mean of [`MethodScores::teeth_edge_median_px`] over the clips with
+    /// real teeth (`None`: no clip has).
+    pub teeth_edge_median_px: Option<f64>,
     /// Mean of [`MethodScores::c2st_accuracy`].
     pub c2st_accuracy: f64,
 }
@@ -404,6 +414,7 @@ impl MethodMeans {
             m.get()
         };
         let teeth = mean(&|s| s.teeth_edge_px.unwrap_or(f64::NAN));
+        let teeth_median = mean(&|s| s.teeth_edge_median_px.unwrap_or(f64::NAN));
         MethodMeans {
             clips: scores.len(),
             psnr: mean(&|s| s.psnr),
@@ -413,6 +424,7 @@ impl MethodMeans {
             sharpness_ratio: mean(&|s| s.sharpness_ratio),
             temporal_error: mean(&|s| s.temporal_error),
             teeth_edge_px: teeth.is_finite().then_some(teeth),
+            teeth_edge_median_px: teeth_median.is_finite().then_some(teeth_median),
             c2st_accuracy: mean(&|s| s.c2st_accuracy),
         }
     }
@@ -524,19 +536,20 @@ impl EvalReport {
         let _ = writeln!(
             s,
             "| method | clips | PSNR in (dB) | temporal error | sharpness ratio | teeth edge (px) \
-             | c2st |"
+             | teeth edge median (px) | c2st |"
         );
-        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|");
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|");
         for (m, v) in self.means() {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
                 m.name(),
                 v.clips,
                 f(v.psnr, 2),
                 f(v.temporal_error, 2),
                 f(v.sharpness_ratio, 2),
                 v.teeth_edge_px.map_or("-".into(), |t| f(t, 1)),
+                v.teeth_edge_median_px.map_or("-".into(), |t| f(t, 1)),
                 f(v.c2st_accuracy, 2),
             );
         }
@@ -735,6 +748,8 @@ struct Accumulator {
     temporal: TemporalError,
     teeth_sum: f64,
     teeth_n: usize,
+    /// Each measured frame's mean teeth-edge error, frame px.
+    teeth_frames: Vec<f64>,
     /// The C2ST features of the output, one per measured frame.
     c2st: Vec<Vec<f32>>,
 }
@@ -751,6 +766,7 @@ impl Accumulator {
             temporal: TemporalError::new(),
             teeth_sum: 0.0,
             teeth_n: 0,
+            teeth_frames: Vec::new(),
             c2st: Vec::new(),
         }
     }
@@ -772,9 +788,26 @@ impl Accumulator {
             motion: mo,
             real_motion: mg,
             teeth_edge_px: (self.teeth_n > 0).then(|| self.teeth_sum / self.teeth_n as f64),
+            teeth_edge_median_px: median(&self.teeth_frames),
             c2st_accuracy: c2st_accuracy(real, &self.c2st),
         }
     }
+}
+
+/// The median of `v` (the mean of the middle two for an even count; None
+/// when empty).
+fn median(v: &[f64]) -> Option<f64> {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if s.is_empty() {
+        return None;
+    }
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    Some(if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    })
 }
 
 /// The rectangle the clip's measures run in (frame px).
@@ -1369,6 +1402,8 @@ fn run_clip(
                 if let Some((sum, n)) = teeth_edge_error(rs, &os) {
                     a.teeth_sum += sum * f64::from(frame_per_crop);
                     a.teeth_n += n;
+                    a.teeth_frames
+                        .push(sum * f64::from(frame_per_crop) / n as f64);
                 }
             }
             if sample {
@@ -1409,6 +1444,14 @@ fn run_clip(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_median_of_odd_and_even_counts_and_none_of_nothing() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), Some(2.5));
+        assert_eq!(median(&[f64::NAN, 5.0]), Some(5.0));
+        assert_eq!(median(&[]), None);
+    }
     use crate::eval::metrics::tests::noise;
 
     #[test]
