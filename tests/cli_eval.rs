@@ -30,6 +30,20 @@ fn eval_json(
     serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap()
 }
 
+/// A small lip database of another person (`video`), in `dir`.
+fn other_lips(dir: &std::path::Path, video: &std::path::Path) -> std::path::PathBuf {
+    let lips = dir.join("lips.imdb");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["db", "lip", "build", "--quiet"])
+        .arg(video)
+        .args(["--person", "woman", "--out"])
+        .arg(&lips)
+        .assert()
+        .success();
+    lips
+}
+
 #[test]
 fn eval_measures_every_method_on_a_real_clip() {
     let (Some(clip), Some(other)) = (
@@ -39,16 +53,7 @@ fn eval_measures_every_method_on_a_real_clip() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    // A small lip database of another person.
-    let lips = dir.path().join("lips.imdb");
-    Command::cargo_bin("innermouth")
-        .unwrap()
-        .args(["db", "lip", "build", "--quiet"])
-        .arg(&other)
-        .args(["--person", "woman", "--out"])
-        .arg(&lips)
-        .assert()
-        .success();
+    let lips = other_lips(dir.path(), &other);
     let out = dir.path().join("eval");
     let json = eval_json(&clip, &lips, &[], &out);
     let clips = json["clips"].as_array().unwrap();
@@ -338,15 +343,7 @@ fn a_timing_file_puts_the_tongue_into_the_measured_frames() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let lips = dir.path().join("lips.imdb");
-    Command::cargo_bin("innermouth")
-        .unwrap()
-        .args(["db", "lip", "build", "--quiet"])
-        .arg(&other)
-        .args(["--person", "woman", "--out"])
-        .arg(&lips)
-        .assert()
-        .success();
+    let lips = other_lips(dir.path(), &other);
     let out = dir.path().join("eval");
     // The per-frame phoneme ids, their id table (sty_phindex.json) beside
     // them.

@@ -67,14 +67,7 @@ impl<'a> MouthFilter<'a> {
             placer,
             plan,
             tongue,
-            layers: MouthLayers {
-                tongue: None,
-                upper_teeth: None,
-                lower_teeth: None,
-                tongue_over_lower_teeth: false,
-                teeth_light: 1.0,
-                light: [1.0; 3],
-            },
+            layers: MouthLayers::default(),
             light: super::lighting::FootageLight::new(photo_light),
             stages: None,
         }

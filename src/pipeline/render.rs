@@ -404,6 +404,20 @@ pub struct MouthLayers {
     pub light: [f32; 3],
 }
 
+impl Default for MouthLayers {
+    /// No tongue, no teeth, full light.
+    fn default() -> Self {
+        MouthLayers {
+            tongue: None,
+            upper_teeth: None,
+            lower_teeth: None,
+            tongue_over_lower_teeth: false,
+            teeth_light: 1.0,
+            light: [1.0; 3],
+        }
+    }
+}
+
 /// Time spent in each step of the render, summed over the frames rendered.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RenderTimes {
@@ -1034,14 +1048,7 @@ mod tests {
     #[test]
     fn a_closed_mouth_is_left_as_it_is_and_an_open_one_is_filled() {
         let mut r = FrameRenderer::new(RenderConfig::default(), None).unwrap();
-        let layers = MouthLayers {
-            tongue: None,
-            upper_teeth: None,
-            lower_teeth: None,
-            tongue_over_lower_teeth: false,
-            teeth_light: 1.0,
-            light: [1.0; 3],
-        };
+        let layers = MouthLayers::default();
         let frame = RgbImage::from_fn(512, 512, |x, y| {
             Rgb([(x % 200) as u8, (y % 180) as u8, ((x + y) % 90) as u8])
         });
