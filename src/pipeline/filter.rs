@@ -105,7 +105,19 @@ impl<'a> MouthFilter<'a> {
         lm: &Landmarks,
     ) -> Result<FrameOutcome> {
         let mut outcome = FrameOutcome::default();
-        let g = self.renderer.crop_of(lm).geometry;
+        let crop = self.renderer.crop_of(lm);
+        let g = crop.geometry;
+        let scale = g.inter_eye / crate::face::mouth::WORKING_INTER_EYE;
+        let opening = crop.landmarks_in_crop(lm).inner_opening() / scale.max(1e-3);
+        if super::render::open_weight(opening) == 0.0 {
+            // A closed mouth is left as it is: nothing is inserted.
+            self.renderer.reset();
+            self.stages = None;
+            self.layers.tongue = None;
+            self.layers.upper_teeth = None;
+            self.layers.lower_teeth = None;
+            return Ok(outcome);
+        }
         let tongue_image = self.plan.as_ref().and_then(|p| {
             let ft = p.at_frame(u32::try_from(index).ok()?)?;
             Some((p.groups[ft.group].entry.clone(), ft.image))
