@@ -51,12 +51,7 @@ pub fn run(job: &AnimateJob, progress: &mut dyn FnMut(Progress)) -> Result<Anima
     })?;
     let timeline = timing::load(&job.timing, job.format, job.rate.fps())?;
     let spans = phone_spans(&timeline);
-    let last = timeline
-        .syllables
-        .iter()
-        .map(|s| s.end_frame)
-        .max()
-        .unwrap_or(0);
+    let last = timeline.end_frame();
     let frames = job
         .frames
         .unwrap_or(last + (job.rate.fps() / 2.0).ceil() as u32);

@@ -241,13 +241,11 @@ pub fn plan_tongue(
     tongue: &TongueSource,
 ) -> Result<(TonguePlan, Vec<String>)> {
     let timeline = timing::load(timing_file, format, fps)?;
-    let last = timeline
-        .syllables
-        .iter()
-        .map(|s| s.end_frame)
-        .max()
-        .unwrap_or(0);
-    let frames = if frames > 0 { frames } else { last.max(1) };
+    let frames = if frames > 0 {
+        frames
+    } else {
+        timeline.end_frame().max(1)
+    };
     let plan = TonguePlan::new(&timeline, frames, &tongue.catalogue())?;
     let mut notes = plan.warnings.clone();
     for s in &plan.substitutions {

@@ -105,11 +105,8 @@ impl<'a> MouthFilter<'a> {
         lm: &Landmarks,
     ) -> Result<FrameOutcome> {
         let mut outcome = FrameOutcome::default();
-        let crop = self.renderer.crop_of(lm);
-        let g = crop.geometry;
-        let scale = g.inter_eye / crate::face::mouth::WORKING_INTER_EYE;
-        let opening = crop.landmarks_in_crop(lm).inner_opening() / scale.max(1e-3);
-        if super::render::open_weight(opening) == 0.0 {
+        let g = self.renderer.crop_of(lm).geometry;
+        if super::render::open_weight(crate::teeth::place::normalized_opening(lm)) == 0.0 {
             // A closed mouth is left as it is: nothing is inserted.
             self.renderer.reset();
             self.stages = None;

@@ -40,6 +40,24 @@ pub fn luma(c: [f32; 3]) -> f32 {
     0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]
 }
 
+/// The brightness gain of a frame whose skin is `frame` over a photo whose
+/// skin is `photo`: their lumas' ratio, held to [`GAIN_RANGE`].
+#[must_use]
+pub fn brightness_gain(photo: [f32; 3], frame: [f32; 3]) -> f32 {
+    (luma(frame).max(1.0) / luma(photo).max(1.0)).clamp(GAIN_RANGE.0, GAIN_RANGE.1)
+}
+
+/// The colour cast from `photo` to `frame` (two measures of the same
+/// surface): each channel's share of the luma against the photo's, held
+/// to [`CAST_RANGE`].
+#[must_use]
+pub fn colour_cast(photo: [f32; 3], frame: [f32; 3]) -> [f32; 3] {
+    let (yp, yf) = (luma(photo).max(1.0), luma(frame).max(1.0));
+    std::array::from_fn(|k| {
+        ((frame[k].max(1.0) / yf) / (photo[k].max(1.0) / yp)).clamp(CAST_RANGE.0, CAST_RANGE.1)
+    })
+}
+
 /// The per-channel light of a frame whose skin is `frame` on teeth from a
 /// photo whose skin is `photo` (see the module docs).
 #[must_use]
@@ -56,14 +74,8 @@ pub fn light_ratio_with_cast(
     cast_photo: [f32; 3],
     cast_frame: [f32; 3],
 ) -> [f32; 3] {
-    let (yp, yf) = (luma(photo).max(1.0), luma(frame).max(1.0));
-    let gain = (yf / yp).clamp(GAIN_RANGE.0, GAIN_RANGE.1);
-    let (cp, cf) = (luma(cast_photo).max(1.0), luma(cast_frame).max(1.0));
-    std::array::from_fn(|k| {
-        let cast = ((cast_frame[k].max(1.0) / cf) / (cast_photo[k].max(1.0) / cp))
-            .clamp(CAST_RANGE.0, CAST_RANGE.1);
-        gain * cast
-    })
+    let gain = brightness_gain(photo, frame);
+    colour_cast(cast_photo, cast_frame).map(|c| gain * c)
 }
 
 /// What the light is measured from in one image: the skin around the
@@ -97,9 +109,8 @@ impl LightProbe {
         match (self.sclera, frame.sclera) {
             (Some(a), Some(b)) => light_ratio_with_cast(self.skin, frame.skin, a, b),
             _ => {
-                let full = light_ratio(self.skin, frame.skin);
-                let gain = light_ratio_with_cast(self.skin, frame.skin, [1.0; 3], [1.0; 3]);
-                std::array::from_fn(|k| gain[k] * (full[k] / gain[k]).sqrt())
+                let gain = brightness_gain(self.skin, frame.skin);
+                colour_cast(self.skin, frame.skin).map(|c| gain * c.sqrt())
             }
         }
     }

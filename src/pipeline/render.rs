@@ -833,7 +833,7 @@ impl FrameRenderer {
         crop.extract_into(frame, &mut self.crop);
         let lmc = crop.landmarks_in_crop(lm);
         let scale = self.config.geometry.inter_eye / crate::face::mouth::WORKING_INTER_EYE;
-        let open = open_weight(lmc.inner_opening() / scale.max(1e-3));
+        let open = open_weight(crate::teeth::place::normalized_opening(lm));
         if open == 0.0 {
             // A closed mouth: the frame stays as it is, and the next open
             // one starts afresh.

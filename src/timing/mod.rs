@@ -85,6 +85,18 @@ pub struct Timeline {
     pub format: Format,
 }
 
+impl Timeline {
+    /// One past the last syllable's last frame (0 without syllables).
+    #[must_use]
+    pub fn end_frame(&self) -> u32 {
+        self.syllables
+            .iter()
+            .map(|s| s.end_frame)
+            .max()
+            .unwrap_or(0)
+    }
+}
+
 /// Timing file formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
