@@ -115,27 +115,8 @@ impl<'a> MouthFilter<'a> {
             self.layers.lower_teeth = None;
             return Ok(outcome);
         }
-        let tongue_image = self.plan.as_ref().and_then(|p| {
-            let ft = p.at_frame(u32::try_from(index).ok()?)?;
-            Some((p.groups[ft.group].entry.clone(), ft.image))
-        });
-        self.layers.tongue_over_lower_teeth = false;
-        let mut shown = false;
-        if let Some((group, image)) = &tongue_image {
-            let layer = self
-                .layers
-                .tongue
-                .get_or_insert_with(|| RgbaImage::new(g.width, g.height));
-            if self.tongue.layer_into(group, *image, layer)? {
-                // The tongue tip goes in front of the lower teeth for /th/.
-                self.layers.tongue_over_lower_teeth = group.contains("(th");
-                outcome.tongue = Some((group.clone(), *image));
-                shown = true;
-            }
-        }
-        if !shown {
-            self.layers.tongue = None;
-        }
+        // The teeth first: their edges place the built-in tongue.
+        let mut edges = None;
         match &mut self.placer {
             Some(p) => {
                 let crop = self.renderer.crop_of(lm);
@@ -147,7 +128,7 @@ impl<'a> MouthFilter<'a> {
                     .layers
                     .lower_teeth
                     .get_or_insert_with(|| RgbaImage::new(g.width, g.height));
-                p.place_into(lm, &crop, upper, lower)?;
+                edges = Some(p.place_into(lm, &crop, upper, lower)?.edges);
                 self.layers.teeth_light = self.renderer.config().teeth_shading.map_or(1.0, |s| {
                     s.light(
                         crate::teeth::place::normalized_opening(lm),
@@ -161,10 +142,59 @@ impl<'a> MouthFilter<'a> {
                 self.layers.lower_teeth = None;
             }
         }
+        let tongue_image = self.plan.as_ref().and_then(|p| {
+            let ft = p.at_frame(u32::try_from(index).ok()?)?;
+            Some((p.groups[ft.group].entry.clone(), ft.image))
+        });
+        self.layers.tongue_over_lower_teeth = false;
+        let mut shown = false;
+        if let Some((group, image)) = &tongue_image {
+            let placement =
+                self.renderer.config().tongue_placed.then(|| {
+                    tongue_placement(&self.renderer.crop_of(lm).landmarks_in_crop(lm), edges)
+                });
+            if self.renderer.config().tongue_lit && self.layers.tongue_reference.is_none() {
+                self.layers.tongue_reference = Some(self.tongue.reference_colour()?);
+            }
+            let layer = self
+                .layers
+                .tongue
+                .get_or_insert_with(|| RgbaImage::new(g.width, g.height));
+            if self
+                .tongue
+                .placed_layer_into(group, *image, placement.as_ref(), layer)?
+            {
+                // The tongue tip goes in front of the lower teeth for /th/.
+                self.layers.tongue_over_lower_teeth = group.contains("(th");
+                outcome.tongue = Some((group.clone(), *image));
+                shown = true;
+            }
+        }
+        if !shown {
+            self.layers.tongue = None;
+        }
         self.layers.light = self
             .light
             .update(super::lighting::LightProbe::measure(frame, lm));
         self.stages = Some(self.renderer.render(frame, lm, &self.layers)?);
         Ok(outcome)
     }
+}
+
+/// Where the built-in tongue goes in a frame whose crop landmarks are `l`:
+/// between the placed teeth's edges, or between the inner lips when there
+/// are no teeth.
+fn tongue_placement(
+    l: &Landmarks,
+    edges: Option<crate::teeth::place::TeethEdges>,
+) -> crate::tongue::procedural::Placement {
+    use crate::face::idx;
+    let (upper, lower) = edges.map_or_else(
+        || (l.get(idx::INNER_UPPER_MID), l.get(idx::INNER_LOWER_MID)),
+        |e| (e.upper, e.lower),
+    );
+    let half_mouth = 0.5
+        * l.get(idx::MOUTH_CORNER_L)
+            .distance(l.get(idx::MOUTH_CORNER_R));
+    crate::tongue::procedural::Placement::between(upper, lower, half_mouth)
 }

@@ -117,6 +117,8 @@ impl Preset {
                 colour_normalised: false,
                 grow_opening: false,
                 opening_display: 0.0,
+                tongue_placed: false,
+                tongue_lit: false,
                 ..RenderConfig::default()
             },
         }
@@ -292,6 +294,14 @@ pub struct RenderConfig {
     /// [`OPENING_DISPLAY`](crate::teeth::place::OPENING_DISPLAY); the paper
     /// preset's is 0 (the skull's prediction alone).
     pub opening_display: f32,
+    /// Place the built-in tongue between the frame's teeth edges
+    /// ([`Placement`](crate::tongue::procedural::Placement)) rather than
+    /// where the canonical crop has it. Default: true.
+    pub tongue_placed: bool,
+    /// Relight the tongue from the footage's lips
+    /// ([`MouthLayers::tongue_reference`], [`TONGUE_OF_LIPS`]), and keep
+    /// it through re-synthesis as the teeth are. Default: true.
+    pub tongue_lit: bool,
 }
 
 /// Teeth darkened by the light a narrower opening lets in: the teeth photo
@@ -381,6 +391,8 @@ impl Default for RenderConfig {
             colour_normalised: true,
             grow_opening: true,
             opening_display: crate::teeth::place::OPENING_DISPLAY,
+            tongue_placed: true,
+            tongue_lit: true,
         }
     }
 }
@@ -402,6 +414,12 @@ pub struct MouthLayers {
     /// The footage's light on the teeth and tongue, per RGB channel
     /// (1: the photo's; see [`super::lighting`]).
     pub light: [f32; 3],
+    /// The tongue source's own mean colour in full light (sRGB; see
+    /// [`TongueSource::reference_colour`](super::tongue_source::TongueSource::reference_colour)).
+    /// With [`RenderConfig::tongue_lit`], the tongue is relit so that this
+    /// colour becomes the footage's lips' times [`TONGUE_OF_LIPS`]; None:
+    /// it takes [`Self::light`] as the teeth do.
+    pub tongue_reference: Option<[f32; 3]>,
 }
 
 impl Default for MouthLayers {
@@ -414,6 +432,7 @@ impl Default for MouthLayers {
             tongue_over_lower_teeth: false,
             teeth_light: 1.0,
             light: [1.0; 3],
+            tongue_reference: None,
         }
     }
 }
@@ -446,14 +465,65 @@ pub struct FrameRenderer {
     depth: Vec<u32>,
     /// The inner shade of the current frame ([`inner_shade_into`]).
     shade: Vec<f32>,
-    /// The teeth's alpha drawn in the current frame's composite.
+    /// The teeth's alpha drawn in the current frame's composite (and the
+    /// tongue's, when it is kept).
     teeth_cover: Vec<u8>,
+    /// The tongue's alpha drawn in the current frame's composite.
+    tongue_cover: Vec<u8>,
+    /// The tongue's light of the previous frame ([`TONGUE_LIGHT_SMOOTHING`]).
+    tongue_light: Option<[f32; 3]>,
     /// The previous frame's re-synthesised crop (for [`Deflicker`]).
     previous: Option<RgbImage>,
     /// The lip database's colour statistics over a typical mouth region.
     lip_stats: Option<colourspace::ChannelStats>,
     /// The crop in the lip database's colours.
     normalised: RgbImage,
+}
+
+/// A real tongue's colour over its lips', per sRGB channel.
+///
+/// Measured by [`crate::tongue::learn`] on the real tongue photos, where
+/// the tongue is bluer than its lips (its docs give the figures); the luma
+/// is then held under the lips' by [`TONGUE_MAX_OF_LIPS`].
+pub const TONGUE_OF_LIPS: [f32; 3] = crate::tongue::learn::LEARNED.of_lips;
+
+/// The most a tongue's luma may be of its lips': a tongue lies in the
+/// lips' shade and is never the brightest thing in the mouth's red.
+pub const TONGUE_MAX_OF_LIPS: f32 = 0.95;
+
+/// How fast the tongue's light follows the lips from frame to frame.
+pub const TONGUE_LIGHT_SMOOTHING: f32 = 0.3;
+
+/// The per-channel light that turns a tongue of mean colour `reference`
+/// into one lit like lips of mean colour `lips` (both sRGB):
+/// `lips * TONGUE_OF_LIPS`, its luma at most [`TONGUE_MAX_OF_LIPS`] of the
+/// lips'.
+#[must_use]
+pub fn tongue_light(lips: [f32; 3], reference: [f32; 3]) -> [f32; 3] {
+    let luma = |c: [f32; 3]| 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+    let mut target: [f32; 3] = std::array::from_fn(|k| lips[k] * TONGUE_OF_LIPS[k]);
+    let most = TONGUE_MAX_OF_LIPS * luma(lips);
+    let l = luma(target);
+    if l > most && l > 0.0 {
+        target = target.map(|v| v * most / l);
+    }
+    std::array::from_fn(|k| target[k] / reference[k].max(1.0))
+}
+
+/// Mean colour of `img` over the pixels whose index `inside` accepts
+/// (None: no such pixel).
+fn mean_where(img: &RgbImage, inside: impl Fn(usize) -> bool) -> Option<[f32; 3]> {
+    let mut sum = [0u64; 3];
+    let mut n = 0u64;
+    for (i, p) in img.pixels().enumerate() {
+        if inside(i) {
+            for (s, &v) in sum.iter_mut().zip(&p.0) {
+                *s += u64::from(v);
+            }
+            n += 1;
+        }
+    }
+    (n > 0).then(|| sum.map(|s| s as f32 / n as f32))
 }
 
 /// `layer` over `dst` where `clip` allows, its colours scaled by `light`
@@ -700,6 +770,8 @@ impl FrameRenderer {
             depth: Vec::new(),
             shade: Vec::new(),
             teeth_cover: Vec::new(),
+            tongue_cover: Vec::new(),
+            tongue_light: None,
             previous: None,
             lip_stats,
             normalised: RgbImage::new(1, 1),
@@ -719,6 +791,7 @@ impl FrameRenderer {
         }
         self.blender.reset();
         self.previous = None;
+        self.tongue_light = None;
     }
 
     /// Draws [`Cavity::Shaded`] into the crop under the soft `inner` mask.
@@ -884,14 +957,40 @@ impl FrameRenderer {
                 }
             }
         };
+        let lit = self.config.tongue_lit && layers.tongue.is_some();
+        let tongue_light = match layers.tongue_reference.filter(|_| lit) {
+            Some(reference) => {
+                let lips = mean_where(&self.crop, |i| {
+                    outer.as_raw()[i] >= 128 && inner.as_raw()[i] < 128
+                });
+                let light = lips.map_or(layers.light, |l| tongue_light(l, reference));
+                let smoothed = match self.tongue_light {
+                    Some(p) => {
+                        std::array::from_fn(|k| p[k] + TONGUE_LIGHT_SMOOTHING * (light[k] - p[k]))
+                    }
+                    None => light,
+                };
+                self.tongue_light = Some(smoothed);
+                smoothed
+            }
+            None => layers.light,
+        };
         let cover = &mut self.teeth_cover;
+        let tongue_cover = &mut self.tongue_cover;
+        tongue_cover.clear();
+        tongue_cover.resize((cw * ch) as usize, 0);
         let teeth = |img: &mut RgbImage, cover: &mut [u8]| {
             draw(img, &layers.upper_teeth, teeth_light, Some(&mut *cover));
             draw(img, &layers.lower_teeth, teeth_light, Some(cover));
         };
         if layers.tongue_over_lower_teeth {
             teeth(&mut self.crop, cover);
-            draw(&mut self.crop, &layers.tongue, layers.light, None);
+            draw(
+                &mut self.crop,
+                &layers.tongue,
+                tongue_light,
+                Some(tongue_cover),
+            );
             // The tongue covers the lower teeth it lies over.
             if let Some(t) = &layers.tongue {
                 for (c, p) in cover.iter_mut().zip(t.pixels()) {
@@ -899,8 +998,20 @@ impl FrameRenderer {
                 }
             }
         } else {
-            draw(&mut self.crop, &layers.tongue, layers.light, None);
+            draw(
+                &mut self.crop,
+                &layers.tongue,
+                tongue_light,
+                Some(tongue_cover),
+            );
             teeth(&mut self.crop, cover);
+        }
+        if lit {
+            // Re-synthesis keeps the tongue as it keeps the teeth: the lip
+            // database has no tongue to match it with, and paints it over.
+            for (c, &t) in cover.iter_mut().zip(tongue_cover.iter()) {
+                *c = (*c).max(t);
+            }
         }
         let composited = self.crop.clone();
         let t1 = std::time::Instant::now();
@@ -1008,6 +1119,30 @@ impl FrameRenderer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_tongue_is_lit_like_the_lips_and_never_brighter() {
+        let luma = |c: [f32; 3]| 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+        for lips in [
+            [120.0, 70.0, 75.0],
+            [200.0, 150.0, 150.0],
+            [60.0, 60.0, 110.0],
+        ] {
+            let reference = [150.0, 100.0, 105.0];
+            let l = tongue_light(lips, reference);
+            let lit: [f32; 3] = std::array::from_fn(|k| reference[k] * l[k]);
+            assert!(
+                luma(lit) <= TONGUE_MAX_OF_LIPS * luma(lips) + 1e-3,
+                "{lit:?} vs {lips:?}"
+            );
+            // Bluer than the lips, as real tongues are.
+            assert!(lit[2] / lit[0] > lips[2] / lips[0]);
+        }
+        // A bright tongue source in dim footage is darkened, a dark one in
+        // bright footage brightened.
+        assert!(tongue_light([80.0, 50.0, 50.0], [200.0, 150.0, 150.0])[0] < 1.0);
+        assert!(tongue_light([220.0, 160.0, 160.0], [80.0, 50.0, 50.0])[0] > 1.0);
+    }
 
     #[test]
     fn teeth_light_falls_with_the_opening_between_floor_and_one() {

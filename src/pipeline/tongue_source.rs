@@ -13,7 +13,7 @@ use crate::db::{Database, LayerKind};
 use crate::error::{Error, Result};
 use crate::phonetics::{Catalogue, GroupKey};
 use crate::raster::RgbaImage;
-use crate::tongue::procedural::{self, Group, Pose, TongueStyle, FRAMES_PER_GROUP};
+use crate::tongue::procedural::{self, Group, Placement, Pose, TongueStyle, FRAMES_PER_GROUP};
 
 /// A source of tongue layers, keyed by group name and image index.
 #[derive(Debug)]
@@ -108,9 +108,68 @@ impl TongueSource {
         }
     }
 
+    /// The mean colour (sRGB) of this source's tongue facing the camera
+    /// in full light: the built-in's /e/ pose, or the mean over a
+    /// database's images. The renderer relights the tongue from it to the
+    /// footage's lips ([`super::render::MouthLayers::tongue_reference`]).
+    ///
+    /// # Errors
+    /// A database entry that cannot be read.
+    pub fn reference_colour(&mut self) -> Result<[f32; 3]> {
+        let mut sum = [0f64; 3];
+        let mut weight = 0f64;
+        let mut add = |img: &RgbaImage| {
+            for p in img.pixels() {
+                let a = f64::from(p.0[3]);
+                for (s, v) in sum.iter_mut().zip(&p.0[..3]) {
+                    *s += a * f64::from(*v);
+                }
+                weight += a;
+            }
+        };
+        match self {
+            TongueSource::Builtin { style, .. } => {
+                let mut pose = Pose::VOWEL_E;
+                pose.depth_shade = 0.0;
+                pose.recede = 0.0;
+                add(&procedural::render(&pose, style));
+            }
+            TongueSource::Database { db, groups, look } => {
+                // Every group's middle image, up to 32 of them.
+                let mut names: Vec<&String> = groups.keys().collect();
+                names.sort();
+                let step = names.len().div_ceil(32).max(1);
+                for name in names.into_iter().step_by(step) {
+                    let seq = &groups[name];
+                    let mut img = db.to_rgba(seq[seq.len() / 2])?;
+                    procedural::adjust_layer(&mut img, look.0, look.1);
+                    add(&img);
+                }
+            }
+        }
+        Ok(if weight > 0.0 {
+            sum.map(|s| (s / weight) as f32)
+        } else {
+            [0.0; 3]
+        })
+    }
+
     /// Writes the tongue layer of `group` image `image` into `out`
     /// (241x201 crop coordinates). Returns false when the source lacks it.
     pub fn layer_into(&mut self, group: &str, image: u32, out: &mut RgbaImage) -> Result<bool> {
+        self.placed_layer_into(group, image, None, out)
+    }
+
+    /// As [`Self::layer_into`], the built-in tongue placed by `placement`
+    /// (the frame's teeth; None: the canonical mouth). A database's images
+    /// were captured in place and are used as they are.
+    pub fn placed_layer_into(
+        &mut self,
+        group: &str,
+        image: u32,
+        placement: Option<&Placement>,
+        out: &mut RgbaImage,
+    ) -> Result<bool> {
         match self {
             TongueSource::Builtin { style, poses } => {
                 if !poses.contains_key(group) {
@@ -123,7 +182,12 @@ impl TongueSource {
                 let Some(pose) = seq.get(image as usize).or(seq.last()) else {
                     return Ok(false);
                 };
-                procedural::render_into(pose, style, out);
+                procedural::render_placed_into(
+                    pose,
+                    style,
+                    placement.unwrap_or(&Placement::CANONICAL),
+                    out,
+                );
                 Ok(true)
             }
             TongueSource::Database { db, groups, look } => {

@@ -13,6 +13,8 @@
 //!   frame f" and is written as JSON by `innermouth plan`.
 //! - [`procedural`]: the built-in tongue database, all 149 groups drawn
 //!   from a parametric tongue, for users without a tongue capture;
+//! - [`learn`]: the built-in tongue's colour, layout and grain, measured on
+//!   real tongue photos;
 //! - [`segment`]: tongue / teeth / lips / cavity segmentation of mouth
 //!   images, used to build a tongue database from a capture.
 //!
@@ -20,6 +22,7 @@
 //! sits in the pipeline's clip-level phase; the per-frame render only asks
 //! the plan.
 
+pub mod learn;
 pub mod plan;
 pub mod procedural;
 pub mod segment;

@@ -42,6 +42,7 @@ use std::path::Path;
 use crate::db::{DbSummary, DbWriter, Entry, LayerKind, CROP_HEIGHT, CROP_WIDTH};
 use crate::error::{Error, Result};
 use crate::raster::{Rgba, RgbaImage};
+use crate::tongue::learn::LEARNED;
 
 /// Frames of one rendered syllable group: about 2 s (METHOD 3.1) at 30 fps.
 pub const FRAMES_PER_GROUP: usize = 60;
@@ -355,7 +356,7 @@ impl Pose {
     };
     /// /e/: the dorsum in the middle of the mouth, tip behind the lower teeth.
     pub const VOWEL_E: Pose = Pose {
-        tip_y: 112.0,
+        tip_y: 100.0,
         half_width: 62.0,
         cap_height: 34.0,
         underside: 0.0,
@@ -424,17 +425,18 @@ impl Pose {
 /// The look of the rendered tongue: colours, brightness and texture.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TongueStyle {
-    /// sRGB colour of the dorsum. Default: (196, 118, 124), a healthy pink
-    /// sampled from the real tongue photos.
+    /// sRGB colour of the dorsum. Default: (153, 98, 103), the mean of the
+    /// four labelled tongue photos ([`crate::tongue::learn`]).
     pub dorsum: [u8; 3],
-    /// sRGB colour of the margins and tip (redder). Default: (204, 96, 106).
+    /// sRGB colour of the fungiform papillae (redder). Default: (165, 86, 94).
     pub margin: [u8; 3],
-    /// sRGB colour of the underside. Default: (176, 80, 102).
+    /// sRGB colour of the underside. Default: (150, 78, 96).
     pub underside: [u8; 3],
     /// Brightness multiplier of the whole tongue (METHOD 5 changes it to
     /// change the mouth's impression). Default: 1.0; valid 0..=3.
     pub brightness: f32,
-    /// Strength of the moist specular highlight, 0..=1. Default: 0.45.
+    /// Strength of the moist specular highlight, 0..=1. Default: 0.15 (the
+    /// tongues of the photos and of speech footage show little gloss).
     pub specular: f32,
     /// Strength of the papillae texture, 0..=1. Default: 1.0.
     pub papillae: f32,
@@ -447,11 +449,11 @@ pub struct TongueStyle {
 impl Default for TongueStyle {
     fn default() -> Self {
         TongueStyle {
-            dorsum: [196, 118, 124],
-            margin: [204, 96, 106],
-            underside: [176, 80, 102],
+            dorsum: [153, 98, 103],
+            margin: [165, 86, 94],
+            underside: [150, 78, 96],
             brightness: 1.0,
-            specular: 0.45,
+            specular: 0.15,
             papillae: 1.0,
             groove: 1.0,
             seed: 1,
@@ -624,13 +626,20 @@ fn mix3(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
     ]
 }
 
+/// The grain's amplitude for [`LEARNED`]'s grain: the two octaves of value
+/// noise have a standard deviation of about 0.12 in linear light, and
+/// linear light is about twice as contrasted as the sRGB luma the grain
+/// was measured in (checked by measuring the rendered tongue in
+/// `tests/tongue_look.rs`).
+const GRAIN_GAIN: f32 = 8.0;
+
 /// Horizontal centre of the tongue in the crop.
 const CENTRE_X: f32 = (CROP_WIDTH as f32 - 1.0) / 2.0;
 
 /// Exponent of the superellipse of the tip's outline (2 = ellipse).
 const CAP_EXPONENT: f32 = 2.1;
 /// Relative widening of the body per px below the cap.
-const BODY_FLARE: f32 = 0.0022;
+const BODY_FLARE: f32 = 0.005;
 
 /// Geometry of one pose: silhouette and height field.
 struct Shape {
@@ -718,6 +727,85 @@ impl Shape {
     }
 }
 
+/// Where a frame's teeth put the built-in tongue, in crop pixels.
+///
+/// The poses are drawn for a canonical mouth ([`Placement::CANONICAL`]):
+/// upper incisal edge at y = 80, lower at y = 140, the mouth as wide as the
+/// working scale's. A pose's height is where its tip sits *between the
+/// two edges* (the dental tip just above the upper edge, the /e/ dorsum a
+/// little above the middle, the hidden tongue well below the lower edge),
+/// so a frame's tongue is placed by mapping that fraction onto the frame's
+/// own edges: the tongue is then seen exactly where the teeth leave room
+/// for it, in a wide opening as in a narrow one. Its size follows the
+/// mouth's width ([`Placement::scale`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// Horizontal centre of the tongue.
+    pub centre_x: f32,
+    /// y of the upper teeth's edge at the centre.
+    pub upper_edge: f32,
+    /// y of the lower teeth's edge at the centre (at or below the upper).
+    pub lower_edge: f32,
+    /// Size of the tongue relative to the canonical one.
+    pub scale: f32,
+}
+
+impl Placement {
+    /// The mouth the poses are drawn for.
+    pub const CANONICAL: Placement = Placement {
+        centre_x: CENTRE_X,
+        upper_edge: 80.0,
+        lower_edge: 140.0,
+        scale: 1.0,
+    };
+
+    /// Half the distance between the mouth corners of the canonical mouth,
+    /// px: the built-in tongue's body is about 0.9 of the mouth's width.
+    pub const CANONICAL_HALF_MOUTH: f32 = 68.0;
+
+    /// The placement for a frame whose teeth edges are `upper` and `lower`
+    /// and whose mouth corners are `half_mouth` px from its centre line.
+    #[must_use]
+    pub fn between(
+        upper: crate::raster::Point,
+        lower: crate::raster::Point,
+        half_mouth: f32,
+    ) -> Self {
+        Placement {
+            centre_x: 0.5 * (upper.x + lower.x),
+            upper_edge: upper.y,
+            lower_edge: lower.y.max(upper.y),
+            scale: (half_mouth / Self::CANONICAL_HALF_MOUTH).clamp(0.25, 4.0),
+        }
+    }
+
+    /// The frame's y of the top of `pose`'s silhouette.
+    #[must_use]
+    pub fn tip_y(&self, pose: &Pose) -> f32 {
+        let c = Self::CANONICAL;
+        let f = (pose.tip_y - c.upper_edge) / (c.lower_edge - c.upper_edge);
+        let gap = self.lower_edge - self.upper_edge;
+        // Above the upper edge and below the lower one, the pose keeps its
+        // canonical distance from that edge (scaled): a tongue tip behind
+        // the upper teeth is as far behind them in a narrow opening.
+        if f < 0.0 {
+            self.upper_edge + (pose.tip_y - c.upper_edge) * self.scale
+        } else if f > 1.0 {
+            self.lower_edge + (pose.tip_y - c.lower_edge) * self.scale
+        } else {
+            self.upper_edge + f * gap
+        }
+    }
+
+    /// The canonical-crop point that `pose` shows at frame pixel `(x, y)`.
+    fn canonical_point(&self, pose: &Pose, tip_y: f32, x: f32, y: f32) -> (f32, f32) {
+        (
+            CENTRE_X + (x - self.centre_x) / self.scale,
+            pose.tip_y + (y - tip_y) / self.scale,
+        )
+    }
+}
+
 /// Renders one tongue pose as a 241x201 RGBA layer (straight alpha).
 #[must_use]
 pub fn render(pose: &Pose, style: &TongueStyle) -> RgbaImage {
@@ -729,17 +817,27 @@ pub fn render(pose: &Pose, style: &TongueStyle) -> RgbaImage {
 /// Renders into a caller-owned buffer (any size; the tongue is placed as in
 /// the 241x201 crop).
 pub fn render_into(pose: &Pose, style: &TongueStyle, img: &mut RgbaImage) {
+    render_placed_into(pose, style, &Placement::CANONICAL, img);
+}
+
+/// Renders `pose` placed by `placement` into a caller-owned buffer.
+pub fn render_placed_into(
+    pose: &Pose,
+    style: &TongueStyle,
+    placement: &Placement,
+    img: &mut RgbaImage,
+) {
     let shape = Shape { pose: *pose };
+    let tip_y = placement.tip_y(pose);
     let dorsum_c = lin3(style.dorsum);
     let margin_c = lin3(style.margin);
     let under_c = lin3(style.underside);
-    let coat_c = mix3(dorsum_c, [0.62, 0.42, 0.42], 0.5);
     let vein_c = lin3([96, 60, 112]);
     let light = normalize([0.0, -0.45, 1.0]);
     let half = normalize([light[0], light[1], light[2] + 1.0]);
     let seed = style.seed;
     for (x, y, px) in img.enumerate_pixels_mut() {
-        let (xf, yf) = (x as f32, y as f32);
+        let (xf, yf) = placement.canonical_point(pose, tip_y, x as f32, y as f32);
         let Some((cov, u, v)) = shape.sample(xf, yf) else {
             *px = Rgba([0, 0, 0, 0]);
             continue;
@@ -759,21 +857,22 @@ pub fn render_into(pose: &Pose, style: &TongueStyle, img: &mut RgbaImage) {
         let diffuse = dot(n, light).max(0.0);
         let dx = xf - CENTRE_X;
         let under = pose.underside;
-        // material colour
-        let edge = u.abs().powi(3);
-        let tipness = (1.0 - v / 40.0).clamp(0.0, 1.0);
-        let mut c = mix3(dorsum_c, margin_c, (edge + 0.5 * tipness).min(1.0));
-        // whitish coating in the middle of the dorsum, patchy
-        let coat = (1.0 - u.abs() * 1.6).clamp(0.0, 1.0)
-            * ((v - 15.0) / 40.0).clamp(0.0, 1.0)
-            * fbm(dx, v, 11.0, seed ^ 3);
-        c = mix3(c, coat_c, 0.45 * coat * style.papillae);
-        // papillae: fine filiform grain and fungiform red dots
-        let grain = value_noise(dx, v, 0.9, seed ^ 11) - 0.5;
-        let fung = fungiform(dx, v, 0.12 + 0.35 * (edge + tipness).min(1.0), seed);
-        let tex = style.papillae * (1.0 - under);
-        c = c.map(|k| k * (1.0 + 0.22 * grain * tex));
-        c = mix3(c, margin_c.map(|k| k * 1.1), 0.55 * fung * tex);
+        // material colour: the learned layout of real tongues (redder tip
+        // and margins, paler coated middle) and their fine grain
+        let along = v / (2.0 * pose.half_width).max(1.0);
+        let layout = LEARNED.layout_at(u, along);
+        let mut c: [f32; 3] = std::array::from_fn(|k| dorsum_c[k] * layout[k].powf(2.2));
+        let grain = (value_noise(dx, v, 0.9, seed ^ 11) - 0.5)
+            + 0.5 * (value_noise(dx, v, 2.2, seed ^ 13) - 0.5);
+        let fung = fungiform(
+            dx,
+            v,
+            0.08 + 0.2 * (u.abs().powi(3) + (1.0 - v / 40.0).clamp(0.0, 1.0)).min(1.0),
+            seed,
+        );
+        let tex = style.papillae * (1.0 - pose.underside);
+        c = c.map(|k| k * (1.0 + GRAIN_GAIN * LEARNED.grain * grain * tex));
+        c = mix3(c, margin_c, 0.25 * fung * tex);
         // underside: smooth, with two lingual veins either side of the middle
         let mut uc = under_c;
         let vein = {
@@ -993,6 +1092,57 @@ mod tests {
             },
         );
         assert!(mean(&bright, 100)[0] > mt[0] + 10.0);
+    }
+
+    #[test]
+    fn the_tongue_is_placed_between_the_frames_teeth() {
+        let top_row = |img: &RgbaImage| {
+            (0..img.height()).find(|&y| (0..img.width()).any(|x| img.get_pixel(x, y)[3] > 128))
+        };
+        let style = TongueStyle::default();
+        // The canonical placement is the plain render.
+        let mut a = RgbaImage::new(CROP_WIDTH, CROP_HEIGHT);
+        render_placed_into(&Pose::VOWEL_E, &style, &Placement::CANONICAL, &mut a);
+        assert_eq!(a, render(&Pose::VOWEL_E, &style));
+        // A wide opening lower in the crop: /e/ sits at the same fraction
+        // of the gap, and the dental tip at the upper edge.
+        let p = Placement {
+            centre_x: 100.0,
+            upper_edge: 90.0,
+            lower_edge: 130.0,
+            scale: 0.8,
+        };
+        let f = (Pose::VOWEL_E.tip_y - 80.0) / 60.0;
+        assert!((p.tip_y(&Pose::VOWEL_E) - (90.0 + 40.0 * f)).abs() < 1e-4);
+        assert!((p.tip_y(&Pose::DENTAL) - (90.0 - 2.0 * 0.8)).abs() < 1e-4);
+        assert!(
+            p.tip_y(&Pose::HIDDEN) > 130.0,
+            "hidden below the lower teeth"
+        );
+        let mut b = RgbaImage::new(CROP_WIDTH, CROP_HEIGHT);
+        render_placed_into(&Pose::VOWEL_E, &style, &p, &mut b);
+        let top = top_row(&b).unwrap() as f32;
+        assert!((top - p.tip_y(&Pose::VOWEL_E)).abs() <= 1.5, "{top}");
+        // Centred on the teeth and 0.8 as wide.
+        let row = |img: &RgbaImage, y: u32| {
+            let xs: Vec<u32> = (0..img.width())
+                .filter(|&x| img.get_pixel(x, y)[3] > 128)
+                .collect();
+            (xs[0] as f32, *xs.last().unwrap() as f32)
+        };
+        let (l, r) = row(&b, top as u32 + 30);
+        assert!((0.5 * (l + r) - 100.0).abs() <= 1.0, "{l} {r}");
+        let (cl, cr) = row(&a, top_row(&a).unwrap() + 37);
+        assert!(
+            ((r - l) / (cr - cl) - 0.8).abs() < 0.08,
+            "{l} {r} {cl} {cr}"
+        );
+        // Closed teeth (no gap): /e/ is at the upper edge, behind the teeth.
+        let shut = Placement {
+            lower_edge: 90.0,
+            ..p
+        };
+        assert!((shut.tip_y(&Pose::VOWEL_E) - 90.0).abs() < 1e-4);
     }
 
     #[test]
