@@ -195,7 +195,9 @@ proptest! {
 }
 
 /// The exact search gives the same matches on the portable path as on the
-/// AVX2 path (when the CPU has it).
+/// AVX2 path (when the CPU has it). The switch is one of the `internals`
+/// hooks, which the test command turns on.
+#[cfg(feature = "internals")]
 #[test]
 fn portable_path_equals_fast_path() {
     let Some(mut crops) = real_crops() else {

@@ -65,6 +65,13 @@ impl GroupKey {
         })
     }
 
+    /// Whether any of the group's patterns brings the tongue's tip between
+    /// the teeth ([`Pattern::tip_between_teeth`]).
+    #[must_use]
+    pub fn tip_between_teeth(&self) -> bool {
+        self.0.iter().any(|p| p.tip_between_teeth())
+    }
+
     /// The entry name (see the module docs), e.g. `D,A(te),D`.
     #[must_use]
     pub fn name(&self) -> String {
@@ -210,6 +217,25 @@ pub fn all_group_keys() -> Vec<GroupKey> {
 mod tests {
     use super::*;
     use std::collections::HashSet;
+
+    #[test]
+    fn the_tip_comes_between_the_teeth_in_the_dental_groups_only() {
+        let dental: Vec<String> = all_group_keys()
+            .iter()
+            .filter(|k| k.tip_between_teeth())
+            .map(GroupKey::name)
+            .collect();
+        assert!(dental
+            .iter()
+            .all(|n| n.contains("(the)") || n.contains("(tha)")));
+        // A(the) in 4 C,A,_ x 5 ends + 5 D,A,_ ends; B(tha) ends the
+        // others: 4 C,B + 4x4 C,A,B + 1 D,B + 4x1 D,A,B.
+        assert_eq!(dental.len(), 4 * 5 + 5 + 4 + 4 * 4 + 1 + 4);
+        assert!(GroupKey::parse("D,A(the),D").unwrap().tip_between_teeth());
+        assert!(!GroupKey::parse("D,A(te),B(ta)")
+            .unwrap()
+            .tip_between_teeth());
+    }
 
     #[test]
     fn one_hundred_forty_nine_unique_groups_of_the_four_forms() {

@@ -118,6 +118,14 @@ pub enum Pattern {
 }
 
 impl Pattern {
+    /// Whether the tongue's tip comes forward between the teeth, in front
+    /// of the lower teeth (the dental /θ/ of A and B): then it is drawn
+    /// over the lower teeth, and behind them otherwise.
+    #[must_use]
+    pub const fn tip_between_teeth(self) -> bool {
+        matches!(self, Pattern::AThE | Pattern::BThA)
+    }
+
     /// The 14 patterns in Table 3's order.
     pub const ALL: [Pattern; 14] = [
         Pattern::AE,

@@ -144,11 +144,12 @@ impl<'a> MouthFilter<'a> {
         }
         let tongue_image = self.plan.as_ref().and_then(|p| {
             let ft = p.at_frame(u32::try_from(index).ok()?)?;
-            Some((p.groups[ft.group].entry.clone(), ft.image))
+            let g = &p.groups[ft.group];
+            Some((g.entry.clone(), ft.image, g.used.tip_between_teeth()))
         });
         self.layers.tongue_over_lower_teeth = false;
         let mut shown = false;
-        if let Some((group, image)) = &tongue_image {
+        if let Some((group, image, tip_between_teeth)) = &tongue_image {
             let placement =
                 self.renderer.config().tongue_placed.then(|| {
                     tongue_placement(&self.renderer.crop_of(lm).landmarks_in_crop(lm), edges)
@@ -165,7 +166,7 @@ impl<'a> MouthFilter<'a> {
                 .placed_layer_into(group, *image, placement.as_ref(), layer)?
             {
                 // The tongue tip goes in front of the lower teeth for /th/.
-                self.layers.tongue_over_lower_teeth = group.contains("(th");
+                self.layers.tongue_over_lower_teeth = *tip_between_teeth;
                 outcome.tongue = Some((group.clone(), *image));
                 shown = true;
             }

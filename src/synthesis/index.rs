@@ -756,10 +756,16 @@ struct Pending {
 /// `Pending::offs` of a member (not a subtree).
 const MEMBER: u32 = u32::MAX;
 
+/// Leaves visited by the indexed search (with the `internals` feature).
+#[cfg(feature = "internals")]
 #[doc(hidden)]
 pub static STATS_LEAVES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+/// Exact SSDs computed by the indexed search (with `internals`).
+#[cfg(feature = "internals")]
 #[doc(hidden)]
 pub static STATS_EXACT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+/// Queries of the indexed search (with `internals`).
+#[cfg(feature = "internals")]
 #[doc(hidden)]
 pub static STATS_Q: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
@@ -1025,9 +1031,14 @@ fn query(
         kept.clear();
         scratch.top = BinaryHeap::from(kept);
     }
-    STATS_LEAVES.fetch_add(leaves, std::sync::atomic::Ordering::Relaxed);
-    STATS_EXACT.fetch_add(exact, std::sync::atomic::Ordering::Relaxed);
-    STATS_Q.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    #[cfg(feature = "internals")]
+    {
+        STATS_LEAVES.fetch_add(leaves, std::sync::atomic::Ordering::Relaxed);
+        STATS_EXACT.fetch_add(exact, std::sync::atomic::Ordering::Relaxed);
+        STATS_Q.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    #[cfg(not(feature = "internals"))]
+    let _ = exact;
     leaves
 }
 

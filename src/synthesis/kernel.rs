@@ -74,15 +74,24 @@ pub fn accumulate_sq_diff_dispatched(acc: &mut [u32], a: &[u8], b: &[u8]) {
     accumulate_sq_diff(acc, a, b);
 }
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
-static FORCE_PORTABLE: AtomicBool = AtomicBool::new(false);
+#[cfg(feature = "internals")]
+static FORCE_PORTABLE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// Makes [`run_fast`] use the portable path even when AVX2 is present (for
-/// tests and benchmarks of the fallback).
+/// the crate's tests of the fallback; with the `internals` feature).
+#[cfg(feature = "internals")]
 #[doc(hidden)]
 pub fn force_portable(on: bool) {
-    FORCE_PORTABLE.store(on, Ordering::Relaxed);
+    FORCE_PORTABLE.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether [`force_portable`] is on (never without `internals`).
+#[inline]
+fn portable_forced() -> bool {
+    #[cfg(feature = "internals")]
+    return FORCE_PORTABLE.load(std::sync::atomic::Ordering::Relaxed);
+    #[cfg(not(feature = "internals"))]
+    false
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -95,7 +104,7 @@ unsafe fn run_avx2<R>(f: impl FnOnce() -> R) -> R {
 #[inline]
 pub(crate) fn run_fast<R>(f: impl FnOnce() -> R) -> R {
     #[cfg(target_arch = "x86_64")]
-    if has_avx2() && !FORCE_PORTABLE.load(Ordering::Relaxed) {
+    if has_avx2() && !portable_forced() {
         // SAFETY: the CPU supports AVX2 (checked at run time just above).
         return unsafe { run_avx2(f) };
     }
@@ -125,7 +134,7 @@ pub(crate) fn patch_ssd_bounded(
         "patch inside crop"
     );
     #[cfg(target_arch = "x86_64")]
-    if has_avx2() && !FORCE_PORTABLE.load(Ordering::Relaxed) {
+    if has_avx2() && !portable_forced() {
         // SAFETY: the CPU supports AVX2 (checked just above) and the patch
         // lies inside `crop` (asserted above).
         return unsafe { patch_ssd_avx2(q, crop, start, stride, bound) };
