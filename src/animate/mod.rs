@@ -6,18 +6,24 @@
 //! an animation from one frontal photo and a phoneme track, so the whole
 //! method can be shown on its own setting without any other software:
 //!
-//! * each ARPAbet phoneme has a [`Viseme`]: jaw opening, lip rounding and
-//!   lip spreading ([`viseme_for`]), interpolated between phoneme centres
-//!   ([`viseme_track`]) so the mouth moves continuously;
+//! * each ARPAbet phoneme has a [`Viseme`]: the inner-lip opening and the
+//!   mouth width real speakers show for it ([`viseme_for`], measured by
+//!   [`measure`] on talking clips with per-frame phonemes), interpolated
+//!   between phoneme centres ([`viseme_track`]) so the mouth moves
+//!   continuously;
 //! * the photo's mouth is first closed to a neutral pose, then every frame's
-//!   landmarks are displaced from it in the face-aligned frame (down the
-//!   face for the jaw, along the eye line for rounding/spreading);
+//!   landmarks are displaced from it in the face-aligned frame: the opening
+//!   in inter-eye distances, shared as speakers share it between the upper
+//!   lip going up and the lower lip going down, with the chin and jaw line
+//!   following ([`LOWER_LIP_SHARE`], [`CHIN_SHARE`]); the corners move
+//!   along the eye line for the width;
 //! * the photo is warped to those landmarks with a thin-plate spline
 //!   ([`tps`]) and the inner-lip polygon is filled with a dark flat colour.
 //!
 //! This is deliberately the *poor* animation: teeth are not drawn and the
 //! tongue never moves. Making it better is the filter's job, not this one's.
 
+pub mod measure;
 pub mod tps;
 
 use crate::face::mouth::EMPTY_COLOUR;
@@ -25,31 +31,36 @@ use crate::face::Landmarks;
 use crate::raster::warp::sample_bilinear;
 use crate::raster::{mask, Point, RgbImage};
 
-/// Mouth shape parameters of one phoneme, each 0..1.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// The mouth of one phoneme, in the units [`measure`] measures real
+/// speakers in.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Viseme {
-    /// Jaw opening (1 = the widest /aa/).
+    /// Inner-lip opening (landmarks 62-66) in inter-eye distances.
     pub open: f32,
-    /// Lip rounding / protrusion (1 = /uw/, /w/).
-    pub round: f32,
-    /// Lip spreading (1 = /iy/).
-    pub spread: f32,
+    /// Mouth width (corners 48-54) relative to the closed mouth's (1 = as
+    /// wide; below 1 rounded, above spread).
+    pub width: f32,
+}
+
+impl Default for Viseme {
+    /// The closed mouth.
+    fn default() -> Self {
+        Viseme::CLOSED
+    }
 }
 
 impl Viseme {
-    const fn new(open: f32, round: f32, spread: f32) -> Self {
-        Viseme {
-            open,
-            round,
-            spread,
-        }
+    /// The closed, neutral mouth (silence).
+    pub const CLOSED: Viseme = Viseme::new(0.0, 1.0);
+
+    const fn new(open: f32, width: f32) -> Self {
+        Viseme { open, width }
     }
 
     fn lerp(a: Viseme, b: Viseme, t: f32) -> Viseme {
         Viseme {
             open: a.open + (b.open - a.open) * t,
-            round: a.round + (b.round - a.round) * t,
-            spread: a.spread + (b.spread - a.spread) * t,
+            width: a.width + (b.width - a.width) * t,
         }
     }
 }
@@ -58,9 +69,17 @@ impl Viseme {
 /// `None` for a label that is not ARPAbet. Silence (`sil`, `sp`, `spn`, ``)
 /// is a closed mouth.
 ///
-/// Values follow the usual viseme groupings: bilabials close the lips,
-/// labiodentals nearly close them, open vowels open the jaw most, rounded
-/// vowels and /w/ round the lips, front close vowels spread them.
+/// The values are the medians [`measure::PhonemeOpenings::of_clips`] gives
+/// over the four StyleTalk clips of `shared/data/talking` (808 phoneme
+/// runs, each taken at the middle third of its frames, labels aligned to
+/// the picture): opening and width at the phoneme's centre, where
+/// [`viseme_track`] reaches it. A phoneme with fewer than
+/// [`measure::MIN_RUNS`] runs takes its class's medians (OY, UH, ZH); Y, the
+/// only palatal, keeps its own four. The test `visemes_measured` checks
+/// the table against the measurement. What the data shows, and a hand-set
+/// table did not: bilabials and labiodentals are nearly closed (0.02-0.04),
+/// and in running speech the other consonants open about as far as the
+/// vowels around them (0.07-0.15), the open vowels and /h/ most.
 #[must_use]
 pub fn viseme_for(phone: &str) -> Option<Viseme> {
     let p: String = phone
@@ -70,32 +89,46 @@ pub fn viseme_for(phone: &str) -> Option<Viseme> {
         .collect::<String>()
         .to_ascii_uppercase();
     Some(match p.as_str() {
-        "" | "SIL" | "SP" | "SPN" | "<SIL>" => Viseme::new(0.0, 0.0, 0.0),
-        "AA" => Viseme::new(1.0, 0.0, 0.2),
-        "AE" => Viseme::new(0.8, 0.0, 0.5),
-        "AH" => Viseme::new(0.6, 0.0, 0.2),
-        "AO" => Viseme::new(0.8, 0.5, 0.0),
-        "AW" => Viseme::new(0.8, 0.3, 0.1),
-        "AY" => Viseme::new(0.8, 0.0, 0.3),
-        "EH" => Viseme::new(0.6, 0.0, 0.5),
-        "ER" => Viseme::new(0.4, 0.4, 0.0),
-        "EY" => Viseme::new(0.5, 0.0, 0.6),
-        "IH" => Viseme::new(0.35, 0.0, 0.6),
-        "IY" => Viseme::new(0.25, 0.0, 0.8),
-        "OW" => Viseme::new(0.55, 0.8, 0.0),
-        "OY" => Viseme::new(0.6, 0.6, 0.0),
-        "UH" => Viseme::new(0.35, 0.6, 0.0),
-        "UW" => Viseme::new(0.25, 1.0, 0.0),
-        "P" | "B" | "M" => Viseme::new(0.0, 0.0, 0.0),
-        "F" | "V" => Viseme::new(0.12, 0.0, 0.2),
-        "TH" | "DH" => Viseme::new(0.25, 0.0, 0.3),
-        "T" | "D" | "N" | "L" | "S" | "Z" => Viseme::new(0.2, 0.0, 0.3),
-        "SH" | "ZH" | "CH" | "JH" => Viseme::new(0.2, 0.5, 0.0),
-        "K" | "G" | "NG" => Viseme::new(0.3, 0.0, 0.2),
-        "HH" => Viseme::new(0.4, 0.0, 0.2),
-        "R" => Viseme::new(0.25, 0.4, 0.0),
-        "Y" => Viseme::new(0.2, 0.0, 0.5),
-        "W" => Viseme::new(0.15, 1.0, 0.0),
+        "" | "SIL" | "SP" | "SPN" | "<SIL>" => Viseme::CLOSED,
+        "AA" => Viseme::new(0.162, 1.016),
+        "AE" => Viseme::new(0.156, 1.073),
+        "AH" => Viseme::new(0.084, 1.004),
+        "AO" => Viseme::new(0.085, 0.928),
+        "AW" => Viseme::new(0.136, 1.006),
+        "AY" => Viseme::new(0.204, 1.060),
+        "B" => Viseme::new(0.036, 1.007),
+        "CH" => Viseme::new(0.060, 0.999),
+        "D" => Viseme::new(0.094, 1.023),
+        "DH" => Viseme::new(0.076, 1.045),
+        "EH" => Viseme::new(0.169, 1.042),
+        "ER" => Viseme::new(0.070, 1.001),
+        "EY" => Viseme::new(0.278, 1.057),
+        "F" => Viseme::new(0.033, 1.011),
+        "G" => Viseme::new(0.154, 1.014),
+        "HH" => Viseme::new(0.222, 1.043),
+        "IH" => Viseme::new(0.075, 1.034),
+        "IY" => Viseme::new(0.117, 1.010),
+        "JH" => Viseme::new(0.115, 0.986),
+        "K" => Viseme::new(0.118, 1.045),
+        "L" => Viseme::new(0.092, 0.996),
+        "M" => Viseme::new(0.036, 0.995),
+        "N" => Viseme::new(0.102, 1.023),
+        "NG" => Viseme::new(0.093, 1.046),
+        "OW" => Viseme::new(0.072, 0.959),
+        "OY" => Viseme::new(0.155, 1.043), // open vowels
+        "P" => Viseme::new(0.024, 0.975),
+        "R" => Viseme::new(0.081, 0.993),
+        "S" => Viseme::new(0.112, 1.028),
+        "SH" => Viseme::new(0.177, 1.024),
+        "T" => Viseme::new(0.106, 1.014),
+        "TH" => Viseme::new(0.070, 0.963),
+        "UH" => Viseme::new(0.086, 1.018), // close vowels
+        "UW" => Viseme::new(0.086, 1.001),
+        "V" => Viseme::new(0.042, 1.005),
+        "W" => Viseme::new(0.036, 0.946),
+        "Y" => Viseme::new(0.152, 1.010),
+        "Z" => Viseme::new(0.088, 1.020),
+        "ZH" => Viseme::new(0.116, 1.009), // post-alveolar sibilants
         _ => return None,
     })
 }
@@ -176,33 +209,41 @@ pub fn phone_spans(timeline: &crate::timing::Timeline) -> Vec<PhoneSpan> {
     out
 }
 
-/// Largest inner-lip gap (for `open = 1`) as a fraction of the inter-eye distance.
-pub const MAX_GAP: f32 = 0.32;
 /// The thin gap left between the lips of the neutral (closed) pose,
-/// fraction of the inter-eye distance.
+/// fraction of the inter-eye distance; a viseme opening below it leaves it.
 pub const NEUTRAL_GAP: f32 = 0.015;
-/// Mouth-corner travel for full rounding, fraction of the inter-eye distance.
-pub const ROUND_TRAVEL: f32 = 0.10;
-/// Mouth-corner travel for full spreading, fraction of the inter-eye distance.
-pub const SPREAD_TRAVEL: f32 = 0.06;
+/// The share of an opening the inner lower lip takes by going down (the
+/// rest is the upper lip going up): the median over the StyleTalk clips of
+/// each clip's [`measure::JawShares`] (0.44-0.84 per clip).
+pub const LOWER_LIP_SHARE: f32 = 0.63;
+/// How far the chin goes down per unit of opening: the median over the
+/// StyleTalk clips of each clip's [`measure::JawShares`] (0.01-0.92 per
+/// clip: dlib's chin point follows some speakers' jaws poorly).
+pub const CHIN_SHARE: f32 = 0.52;
 
-/// How much landmark `i` follows the jaw when it opens (0 = not at all).
-fn jaw_weight(i: usize) -> f32 {
+/// How landmark `i` follows an opening: (its share of the lower-lip drop,
+/// its share of the upper-lip rise). The lips move as a whole with their
+/// inner edge, the corners a little; the jaw line follows the chin, less
+/// towards the ears (the jaw turns about them).
+fn opening_weights(i: usize) -> (f32, f32) {
+    let chin = CHIN_SHARE / LOWER_LIP_SHARE;
     match i {
-        65..=67 => 1.0,
-        56..=58 => 1.0,
-        55 | 59 => 0.8,
-        8 => 0.75,
-        7 | 9 => 0.7,
-        6 | 10 => 0.55,
-        5 | 11 => 0.35,
-        4 | 12 => 0.15,
-        _ => 0.0,
+        65..=67 | 56..=58 => (1.0, 0.0),
+        55 | 59 => (0.8, 0.0),
+        61..=63 | 50..=52 => (0.0, 1.0),
+        49 | 53 => (0.0, 0.7),
+        48 | 54 | 60 | 64 => (0.25, 0.0),
+        8 => (chin, 0.0),
+        7 | 9 => (0.9 * chin, 0.0),
+        6 | 10 => (0.7 * chin, 0.0),
+        5 | 11 => (0.45 * chin, 0.0),
+        4 | 12 => (0.2 * chin, 0.0),
+        _ => (0.0, 0.0),
     }
 }
 
-/// How far landmark `i` moves along the eye line when the lips round
-/// (towards the centre) or spread (away), relative to a corner.
+/// How far landmark `i` moves along the eye line when the mouth narrows
+/// or widens, relative to a corner.
 fn lateral_weight(i: usize) -> f32 {
     match i {
         48 | 54 | 60 | 64 => 1.0,
@@ -256,7 +297,7 @@ impl Animator {
                 66 | 57 => cols[1],
                 65 | 56 | 55 => cols[2],
                 _ => {
-                    let w = jaw_weight(i) * closing;
+                    let w = opening_weights(i).0 * closing;
                     Point::new(-down.x * w, -down.y * w)
                 }
             };
@@ -289,21 +330,24 @@ impl Animator {
         self.photo.dimensions()
     }
 
-    /// The landmarks of the frame showing viseme `v`.
+    /// The landmarks of the frame showing viseme `v`: the inner-lip
+    /// opening `v.open` inter-eye distances (at least the neutral's
+    /// [`NEUTRAL_GAP`]), the mouth `v.width` times the neutral's width.
     #[must_use]
     pub fn target_landmarks(&self, v: Viseme) -> Landmarks {
-        let gap = v.open.clamp(0.0, 1.0) * MAX_GAP * self.eye;
-        let lateral = (v.spread.clamp(0.0, 1.0) * SPREAD_TRAVEL
-            - v.round.clamp(0.0, 1.0) * ROUND_TRAVEL)
-            * self.eye;
+        let gap = (v.open - NEUTRAL_GAP).clamp(0.0, 1.0) * self.eye;
+        let (down_by, up_by) = (LOWER_LIP_SHARE * gap, (1.0 - LOWER_LIP_SHARE) * gap);
+        let half_width = self.neutral.get(48).distance(self.neutral.get(54)) / 2.0;
+        let lateral = (v.width.clamp(0.5, 1.5) - 1.0) * half_width;
         let centre = self.neutral.get(48).midpoint(self.neutral.get(54));
         let mut out = self.neutral;
         for (i, p) in out.0.iter_mut().enumerate() {
-            let jw = jaw_weight(i) * gap;
+            let (wd, wu) = opening_weights(i);
+            let d = wd * down_by - wu * up_by;
             let side = ((p.x - centre.x) * self.along.x + (p.y - centre.y) * self.along.y).signum();
             let lw = lateral_weight(i) * lateral * side;
-            p.x += self.down.x * jw + self.along.x * lw;
-            p.y += self.down.y * jw + self.along.y * lw;
+            p.x += self.down.x * d + self.along.x * lw;
+            p.y += self.down.y * d + self.along.y * lw;
         }
         out
     }
@@ -383,9 +427,45 @@ mod tests {
         ];
         let t = viseme_track(&spans, 40);
         assert_eq!(t.len(), 40);
-        assert_eq!(t[15].open, 1.0); // centre of /aa/
+        let aa = viseme_for("AA").unwrap();
+        assert_eq!(t[15], aa); // centre of /aa/
         assert!(t[5].open < t[12].open && t[12].open < t[15].open);
-        assert!(t[18].open < 1.0 && t[18].open > 0.0);
-        assert_eq!(t[39].open, 0.0);
+        assert!(t[18].open < aa.open && t[18].open > viseme_for("M").unwrap().open);
+        assert_eq!(t[39], Viseme::CLOSED);
+    }
+
+    #[test]
+    fn the_opening_is_the_visemes_and_the_jaw_follows() {
+        // A level face, eyes 60 px apart, mouth open 6 px.
+        let mut p = [Point::new(100.0, 140.0); crate::face::LANDMARK_COUNT];
+        p[36..42].fill(Point::new(70.0, 60.0));
+        p[42..48].fill(Point::new(130.0, 60.0));
+        for (k, q) in p[48..60].iter_mut().enumerate() {
+            let a = std::f32::consts::PI + std::f32::consts::TAU * k as f32 / 12.0;
+            *q = Point::new(100.0 + 25.0 * a.cos(), 140.0 + 10.0 * a.sin());
+        }
+        for (k, q) in p[60..68].iter_mut().enumerate() {
+            let a = std::f32::consts::PI + std::f32::consts::TAU * k as f32 / 8.0;
+            *q = Point::new(100.0 + 18.0 * a.cos(), 140.0 + 3.0 * a.sin());
+        }
+        for (k, q) in p[0..17].iter_mut().enumerate() {
+            let a = std::f32::consts::PI * k as f32 / 16.0;
+            *q = Point::new(100.0 - 60.0 * a.cos(), 120.0 + 60.0 * a.sin());
+        }
+        let lm = Landmarks(p);
+        let anim = Animator::new(RgbImage::new(200, 220), lm);
+        let closed = anim.target_landmarks(Viseme::CLOSED);
+        assert!((closed.inner_opening() / 60.0 - NEUTRAL_GAP).abs() < 1e-3);
+        let v = Viseme::new(0.2, 0.9);
+        let open = anim.target_landmarks(v);
+        assert!((open.inner_opening() / 60.0 - 0.2).abs() < 1e-3);
+        let width = |l: &Landmarks| l.get(48).distance(l.get(54));
+        assert!((width(&open) / width(&closed) - 0.9).abs() < 1e-3);
+        let drop = |i: usize| open.get(i).y - closed.get(i).y;
+        let gap = (0.2 - NEUTRAL_GAP) * 60.0;
+        assert!((drop(66) - LOWER_LIP_SHARE * gap).abs() < 1e-3);
+        assert!((drop(8) - CHIN_SHARE * gap).abs() < 1e-3);
+        assert!(drop(62) < 0.0, "the upper lip goes up");
+        assert!(drop(8) > drop(4) && drop(4) > 0.0 && drop(0) == 0.0);
     }
 }
