@@ -1200,6 +1200,73 @@ mod tests {
     }
 
     #[test]
+    fn a_bright_tongue_comes_out_lit_like_the_lips_and_under_them() {
+        let lm = face(24.0);
+        let (w, h) = (512, 512);
+        let outer = mask::polygon(w, h, &lm.outer_lip());
+        let inner = mask::polygon(w, h, &lm.inner_lip());
+        let frame = RgbImage::from_fn(w, h, |x, y| {
+            if inner.get_pixel(x, y).0[0] >= 128 {
+                Rgb([30, 12, 14])
+            } else if outer.get_pixel(x, y).0[0] >= 128 {
+                Rgb([150, 80, 82])
+            } else {
+                Rgb([200, 160, 140])
+            }
+        });
+        let luma = |c: [f64; 3]| 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+        let mean = |img: &RgbImage, m: &GrayImage| {
+            let mut s = [0f64; 3];
+            let mut n = 0.0;
+            for (p, q) in img.pixels().zip(m.pixels()) {
+                if q.0[0] >= 128 {
+                    for (a, &v) in s.iter_mut().zip(&p.0) {
+                        *a += f64::from(v);
+                    }
+                    n += 1.0;
+                }
+            }
+            s.map(|v| v / n)
+        };
+        // A glowing tongue over the whole lower half of the crop.
+        let g = MouthGeometry::default();
+        let mut tongue = RgbaImage::new(g.width, g.height);
+        for (_, y, p) in tongue.enumerate_pixels_mut() {
+            if y > g.height / 2 - 10 {
+                *p = image::Rgba([240, 205, 205, 255]);
+            }
+        }
+        let layers = MouthLayers {
+            tongue: Some(tongue),
+            tongue_reference: Some([240.0, 205.0, 205.0]),
+            ..MouthLayers::default()
+        };
+        let render = |config: RenderConfig| {
+            let mut r = FrameRenderer::new(config, None).unwrap();
+            let mut out = frame.clone();
+            r.render(&mut out, &lm, &layers).unwrap();
+            mean(&out, &inner)
+        };
+        let lit = render(RenderConfig::default());
+        let lips = luma([150.0, 80.0, 82.0]);
+        assert!(luma(lit) <= lips, "tongue {lit:?} brighter than the lips");
+        assert!(
+            luma(lit) > luma([30.0, 12.0, 14.0]) + 20.0,
+            "tongue {lit:?} not seen"
+        );
+        assert!(
+            lit[2] / lit[0] > 82.0 / 150.0,
+            "tongue {lit:?} not bluer than the lips"
+        );
+        // Unlit (the paper preset's way), the same layer glows.
+        let unlit = render(RenderConfig {
+            tongue_lit: false,
+            ..RenderConfig::default()
+        });
+        assert!(luma(unlit) > lips, "{unlit:?}");
+    }
+
+    #[test]
     fn a_lit_layer_is_scaled_and_a_full_light_one_is_unchanged() {
         let dst = RgbImage::from_pixel(2, 1, Rgb([10, 20, 30]));
         let mut layer = RgbaImage::from_pixel(2, 1, image::Rgba([200, 100, 50, 255]));
