@@ -369,12 +369,30 @@ impl<W: Write + Seek> DbWriter<W> {
 #[derive(Debug)]
 pub struct Database {
     path: PathBuf,
-    map: memmap2::Mmap,
+    map: Bytes,
     description: String,
     entries: Vec<Entry>,
     placements: Vec<Placement>,
     /// Per image: 0 = not checked yet, 1 = checksum good, 2 = bad.
     checked: Vec<AtomicU8>,
+}
+
+/// A database's bytes: the file mapped, or bytes held in memory
+/// ([`Database::from_bytes`]).
+#[derive(Debug)]
+enum Bytes {
+    Mapped(memmap2::Mmap),
+    Held(Vec<u8>),
+}
+
+impl std::ops::Deref for Bytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            Bytes::Mapped(m) => m,
+            Bytes::Held(v) => v,
+        }
+    }
 }
 
 const UNCHECKED: u8 = 0;
@@ -410,6 +428,25 @@ impl Database {
         // read through the map are bounds-checked and checksummed before use.
         let map =
             unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io("mapping", &path, e))?;
+        Self::parse(path, Bytes::Mapped(map))
+    }
+
+    /// A database from bytes held in memory, checked as [`Database::open`]
+    /// checks a file; `path` names it in errors. For databases that are not
+    /// files (received over a network, embedded) and for the fuzz target.
+    pub fn from_bytes(path: impl AsRef<Path>, bytes: Vec<u8>) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        if bytes.len() < format::HEADER_LEN {
+            Header::decode(&path, &bytes)?;
+            return Err(Error::DbFormat {
+                path,
+                what: format!("truncated: {} bytes", bytes.len()),
+            });
+        }
+        Self::parse(path, Bytes::Held(bytes))
+    }
+
+    fn parse(path: PathBuf, map: Bytes) -> Result<Self> {
         let header = Header::decode(&path, &map)?;
         let meta_bytes =
             &map[header.meta_offset as usize..(header.meta_offset + header.meta_len) as usize];
