@@ -90,6 +90,34 @@ fn video_err(path: &Path, what: impl Into<String>, message: impl Into<String>) -
     }
 }
 
+/// Why a child that printed nothing failed: its exit code, or the signal
+/// that stopped it (a file-size limit, a full disk's SIGXFSZ, a kill).
+fn exit_reason(status: std::process::ExitStatus) -> String {
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        if let Some(sig) = status.signal() {
+            let name = match sig {
+                9 => " (SIGKILL: killed, for example out of memory)",
+                25 => " (SIGXFSZ: the file grew past the size limit or the disk is full)",
+                _ => "",
+            };
+            return format!("ffmpeg was stopped by signal {sig}{name}");
+        }
+    }
+    format!("ffmpeg exited with {status}")
+}
+
+/// Whether a stream's display rotation (its display matrix, or the older
+/// `rotate` tag) is a quarter or three-quarter turn.
+fn quarter_turned(stream: &serde_json::Value) -> bool {
+    let rotation = stream["side_data_list"]
+        .as_array()
+        .and_then(|l| l.iter().find_map(|d| d["rotation"].as_f64()))
+        .or_else(|| stream["tags"]["rotate"].as_str()?.parse::<f64>().ok());
+    rotation.is_some_and(|r| (r.abs().round() as i64 / 90) % 2 == 1)
+}
+
 /// Reads size, frame rate, frame count and audio codec with `ffprobe`.
 pub fn probe(path: &Path) -> Result<VideoInfo> {
     if !path.exists() {
@@ -133,6 +161,14 @@ pub fn probe(path: &Path) -> Result<VideoInfo> {
     if width == 0 || height == 0 {
         return Err(video_err(path, "video stream has no frame size", stderr));
     }
+    // A phone video stores its frames sideways with a display rotation;
+    // ffmpeg turns them upright as it decodes, so the frames we read are
+    // the displayed size.
+    let (width, height) = if quarter_turned(video) {
+        (height, width)
+    } else {
+        (width, height)
+    };
     let r = video["r_frame_rate"].as_str().and_then(FrameRate::parse);
     let avg = video["avg_frame_rate"].as_str().and_then(FrameRate::parse);
     // Constant-rate files have both equal; prefer the average when they
@@ -446,8 +482,11 @@ impl FrameSink for FfmpegSink {
             .child
             .wait()
             .map_err(|e| Error::io("waiting for ffmpeg on", &self.path, e))?;
-        let msg = self.stderr.finish();
+        let mut msg = self.stderr.finish();
         if !status.success() {
+            if msg.trim().is_empty() {
+                msg = exit_reason(status);
+            }
             return Err(video_err(
                 &self.path,
                 format!("encoding failed after {} frames", self.written),
