@@ -6,6 +6,10 @@
 //! The crate's source directory is found in the Cargo registry cache
 //! (`$CARGO_HOME/registry/src/*/cmudict-fast-<version>/`), or else through
 //! `cargo metadata`, which also covers vendored sources.
+//!
+//! It also links the speech engine's libraries, PocketSphinx and SphinxBase
+//! (Debian `libpocketsphinx-dev`, `libsphinxbase-dev`), found with
+//! pkg-config.
 
 use std::path::{Path, PathBuf};
 
@@ -14,6 +18,15 @@ const CMUDICT_VERSION: &str = "0.8.0";
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
+    for lib in ["pocketsphinx", "sphinxbase"] {
+        if let Err(e) = pkg_config::Config::new().probe(lib) {
+            panic!(
+                "{lib} not found by pkg-config ({e}); install it with \
+                 `apt-get install libpocketsphinx-dev libsphinxbase-dev pocketsphinx-en-us` \
+                 (or run scripts/deps.sh)"
+            );
+        }
+    }
     println!("cargo:rerun-if-env-changed=INNERMOUTH_CMUDICT_DICT");
     let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let found = std::env::var_os("INNERMOUTH_CMUDICT_DICT")

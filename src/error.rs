@@ -112,6 +112,34 @@ pub enum Error {
         /// What is wrong, with the values concerned.
         what: String,
     },
+    /// The speech model (PocketSphinx's US English model) is missing or
+    /// damaged.
+    #[error(
+        "speech model {path}: {what}; install it with `apt-get install pocketsphinx-en-us`, \
+         or set INNERMOUTH_SPEECH_MODEL to a directory holding en-us/ and en-us-phone.lm.bin"
+    )]
+    SpeechModel {
+        /// The model path tried.
+        path: PathBuf,
+        /// What is wrong with it.
+        what: String,
+    },
+    /// The speech engine failed on an utterance.
+    #[error("speech engine: {what}")]
+    Speech {
+        /// What went wrong.
+        what: String,
+    },
+    /// An audio track could not be read.
+    #[error("audio {path}: {what}: {message}")]
+    Audio {
+        /// The file concerned.
+        path: PathBuf,
+        /// What went wrong, in our words.
+        what: String,
+        /// ffmpeg's own message (last lines of its stderr), possibly empty.
+        message: String,
+    },
     /// A tongue plan could not be made.
     #[error("tongue plan: {what}")]
     Plan {

@@ -6,7 +6,8 @@
 //! at build or run time. Setting `INNERMOUTH_CMUDICT` to a dictionary file
 //! at run time overrides it. The text is parsed once, on first use.
 //!
-//! Words are looked up in lower case; the first pronunciation is used.
+//! Words are looked up in lower case; timing files use the first
+//! pronunciation, the speech aligner tries them all ([`lookup_all`]).
 
 use std::sync::OnceLock;
 
@@ -62,6 +63,26 @@ pub fn lookup(word: &str) -> Result<Option<Vec<Phoneme>>> {
     Ok(ph)
 }
 
+/// Every pronunciation of `word` in the dictionary's order (empty if the
+/// dictionary lacks it). Fails only if no dictionary is available.
+pub fn lookup_all(word: &str) -> Result<Vec<Vec<Phoneme>>> {
+    let d = dict()?;
+    let key = word.trim().to_lowercase();
+    let Some(rules) = d.get(&key) else {
+        return Ok(Vec::new());
+    };
+    Ok(rules
+        .iter()
+        .filter_map(|rule| {
+            rule.pronunciation()
+                .iter()
+                .map(|s| Phoneme::from_arpabet(&s.to_string()))
+                .collect::<Option<Vec<Phoneme>>>()
+        })
+        .filter(|p| !p.is_empty())
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -74,5 +95,7 @@ mod tests {
         assert_eq!(lookup("p").unwrap(), Some(vec![P, IY]));
         assert_eq!(lookup("yellow").unwrap(), Some(vec![Y, EH, L, OW]));
         assert_eq!(lookup("qxzvw").unwrap(), None);
+        assert!(lookup_all("the").unwrap().len() >= 2);
+        assert!(lookup_all("qxzvw").unwrap().is_empty());
     }
 }

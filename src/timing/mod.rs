@@ -23,6 +23,7 @@
 //! | Papagayo `.pgo` | [`papagayo`] | phonemes at frames of its own fps | Preston Blair or CMU phoneme set |
 //! | per-frame phoneme ids + id table (StyleTalk) | [`phoneme_ids`] | one id per video frame | table from options, a sibling `phindex.json`, or built in |
 //! | GRID `.align`, timed words, plain transcript | [`words`] | words | CMUdict, onset maximisation |
+//! | the audio itself | [`speech`] | phones in 10 ms frames | PocketSphinx's acoustic model, the crate's own search |
 //!
 //! Every parser works on text (`parse(text, path, ..)`) so it can be
 //! fuzzed without files, and returns [`Error::TimingParse`] naming the file,
@@ -40,6 +41,7 @@ pub mod papagayo;
 pub mod phoneme_ids;
 pub mod rhubarb;
 pub mod sentence;
+pub mod speech;
 pub mod textgrid;
 pub mod words;
 
@@ -123,6 +125,9 @@ pub enum Format {
     Words,
     /// A plain transcript without times, spread evenly over the clip.
     Transcript,
+    /// Found in the audio by the speech engine ([`speech`]); never read
+    /// from a text file.
+    Speech,
 }
 
 impl Format {
@@ -139,6 +144,7 @@ impl Format {
         ("grid-align", Format::GridAlign),
         ("words", Format::Words),
         ("transcript", Format::Transcript),
+        ("speech", Format::Speech),
     ];
 
     /// The command-line name (`rhubarb-tsv`).
@@ -226,6 +232,12 @@ pub fn parse_text(text: &str, path: &Path, format: Format, opts: &LoadOptions) -
     };
     match format {
         Format::Auto => unreachable_auto(path),
+        Format::Speech => Err(Error::Timing {
+            path: path.to_path_buf(),
+            what: "speech timing is found in audio, not read from text: use `--timing auto` \
+                   or `innermouth timing`"
+                .into(),
+        }),
         Format::Sentence => sentence::parse(text, path, opts.fps),
         Format::TextGrid => textgrid::parse(text, path, opts.fps),
         Format::RhubarbTsv => rhubarb::parse_tsv(text, path, opts.fps),

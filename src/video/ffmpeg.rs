@@ -26,7 +26,7 @@ const STDERR_KEEP: usize = 2000;
 /// only this process: it decides whether to stop, and removes its partial
 /// outputs. A decoder killed by the terminal's signal would otherwise look
 /// like the end of the video, and a half-encoded output like a finished one.
-fn spawn(program: &'static str, cmd: &mut Command) -> Result<Child> {
+pub(super) fn spawn(program: &'static str, cmd: &mut Command) -> Result<Child> {
     use std::os::unix::process::CommandExt;
     cmd.process_group(0)
         .spawn()
@@ -34,13 +34,13 @@ fn spawn(program: &'static str, cmd: &mut Command) -> Result<Child> {
 }
 
 /// Collects a child's stderr on a thread, keeping its tail.
-struct StderrTail {
+pub(super) struct StderrTail {
     text: Arc<Mutex<String>>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl StderrTail {
-    fn start(child: &mut Child) -> Self {
+    pub(super) fn start(child: &mut Child) -> Self {
         let text = Arc::new(Mutex::new(String::new()));
         let thread = child.stderr.take().map(|mut err| {
             let text = Arc::clone(&text);
@@ -64,7 +64,7 @@ impl StderrTail {
     }
 
     /// Waits for the stream to close and returns the tail, trimmed.
-    fn finish(&mut self) -> String {
+    pub(super) fn finish(&mut self) -> String {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }

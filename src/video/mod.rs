@@ -14,6 +14,7 @@
 //! output is written under a temporary name and renamed when complete
 //! ([`crate::output`]).
 
+pub mod audio;
 pub mod ffmpeg;
 pub mod frame_dir;
 

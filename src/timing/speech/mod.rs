@@ -1,0 +1,685 @@
+//! Timing from the speech itself: phones (and words, given a transcript)
+//! with their times, found in the audio.
+//!
+//! # Design
+//!
+//! PocketSphinx's US English acoustic model ([`acoustic`], through
+//! hand-written bindings in `ffi`) scores every 10 ms frame; the search is
+//! the crate's own Viterbi ([`viterbi`]), for two reasons measured on the
+//! references in `../shared/data/speech`: PocketSphinx's forced alignment
+//! fails outright on some clips and places phones poorly where it
+//! succeeds, and its phone loop is weak.
+//!
+//! - **With a transcript** ([`Engine::align`]): forced alignment of the
+//!   transcript's words through a graph of context-dependent phones, every
+//!   CMUdict pronunciation of a word as an alternative, optional silence
+//!   between words. Words CMUdict lacks are spelled by rules ([`g2p`]) and
+//!   named in a warning. The audio is also recognised without the
+//!   transcript; where the aligned words score far worse than the free
+//!   phones for a stretch, the transcript does not match the speech there:
+//!   that stretch takes the recognised phones, and a warning names its
+//!   words and times. Nothing fails outright on a wrong transcript.
+//! - **Without a transcript** ([`Engine::recognise`]): a loop over every
+//!   phone with the model's phone bigram (`en-us-phone.lm.bin`).
+//!
+//! The result, [`SpeechTiming`], is in 10 ms frames; [`SpeechTiming::timeline`]
+//! turns it into the [`Timeline`] every later stage reads, and [`write`]
+//! writes it as a Praat TextGrid or JSON. [`score`] measures it against
+//! reference alignments.
+
+pub mod acoustic;
+mod ffi;
+pub mod g2p;
+pub mod model;
+pub mod score;
+pub mod viterbi;
+pub mod write;
+
+use std::path::Path;
+
+use acoustic::{AcousticModel, SenoneScores};
+use model::{WordPosition, STATES};
+use viterbi::{Graph, Node, Search, START};
+
+use super::{timeline_from_phones, Format, PhoneSpan, Timeline};
+use crate::error::{Error, Result};
+use crate::phonetics::Phoneme;
+
+/// Frames per second of [`SpeechTiming`] (10 ms frames).
+pub const FRAMES_PER_SECOND: f64 = 100.0;
+
+/// A phone with its span in 10 ms frames (`start..end`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PhoneInterval {
+    /// The phone, `None` for silence.
+    pub phone: Option<Phoneme>,
+    /// First frame.
+    pub start: u32,
+    /// One past the last frame.
+    pub end: u32,
+    /// Index into [`SpeechTiming::words`], when the phone belongs to a word.
+    pub word: Option<usize>,
+}
+
+/// A word with its span in 10 ms frames.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct WordInterval {
+    /// The word as the transcript wrote it.
+    pub word: String,
+    /// First frame.
+    pub start: u32,
+    /// One past the last frame.
+    pub end: u32,
+}
+
+/// How a [`SpeechTiming`] was made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Forced alignment of a transcript.
+    Aligned,
+    /// Phone recognition.
+    Recognised,
+}
+
+/// Phones (and words) found in an utterance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeechTiming {
+    /// Length of the audio in 10 ms frames.
+    pub frames: u32,
+    /// Phones and silences in order, covering `0..frames` without gaps.
+    pub phones: Vec<PhoneInterval>,
+    /// The transcript's words that were placed (empty when recognised).
+    pub words: Vec<WordInterval>,
+    /// How it was made.
+    pub mode: Mode,
+    /// Soft problems: words spelled by rule, stretches where the
+    /// transcript did not match, an empty recording.
+    pub warnings: Vec<String>,
+}
+
+impl SpeechTiming {
+    /// Seconds of audio.
+    #[must_use]
+    pub fn seconds(&self) -> f64 {
+        f64::from(self.frames) / FRAMES_PER_SECOND
+    }
+
+    /// The phone of every 10 ms frame.
+    #[must_use]
+    pub fn frame_phones(&self) -> Vec<Option<Phoneme>> {
+        let mut out = vec![None; self.frames as usize];
+        for p in &self.phones {
+            for f in p.start..p.end.min(self.frames) {
+                out[f as usize] = p.phone;
+            }
+        }
+        out
+    }
+
+    /// Whether any phone (not silence) was found.
+    #[must_use]
+    pub fn has_speech(&self) -> bool {
+        self.phones.iter().any(|p| p.phone.is_some())
+    }
+
+    /// The [`Timeline`] for a video at `fps`, syllabified within words
+    /// (or within stretches between silences when recognised); `source`
+    /// names the audio in messages.
+    #[must_use]
+    pub fn timeline(&self, fps: f64, source: &Path) -> Timeline {
+        let scale = fps / FRAMES_PER_SECOND;
+        let spans: Vec<PhoneSpan> = self
+            .phones
+            .iter()
+            .map(|p| PhoneSpan {
+                phone: p.phone,
+                start: f64::from(p.start) * scale,
+                end: f64::from(p.end) * scale,
+                word: p.word,
+            })
+            .collect();
+        timeline_from_phones(&spans, fps, source, Format::Speech, self.warnings.clone())
+    }
+}
+
+/// A transcript: the words spoken, in order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Transcript {
+    /// The words, punctuation stripped.
+    pub words: Vec<String>,
+}
+
+impl Transcript {
+    /// Splits `text` into words (whitespace; punctuation other than an
+    /// apostrophe inside a word is dropped). Refuses a transcript without
+    /// words; `source` names it in the message.
+    pub fn parse(text: &str, source: &str) -> Result<Transcript> {
+        let words: Vec<String> = text
+            .split(|c: char| c.is_whitespace() || c == '-' || c == '—')
+            .map(|w| {
+                w.trim_matches(|c: char| !c.is_alphanumeric())
+                    .chars()
+                    .filter(|c| c.is_alphanumeric() || *c == '\'')
+                    .collect::<String>()
+            })
+            .filter(|w| !w.is_empty())
+            .collect();
+        if words.is_empty() {
+            return Err(Error::Invalid {
+                what: "transcript",
+                value: format!("{source} (no words)"),
+                expected: "the words spoken, e.g. \"I take a yellow book and\"".into(),
+            });
+        }
+        Ok(Transcript { words })
+    }
+
+    /// A transcript from `arg`: the text of the file it names if it names
+    /// one, else `arg` itself.
+    pub fn from_arg(arg: &str) -> Result<Transcript> {
+        let p = Path::new(arg);
+        if p.is_file() {
+            let bytes = std::fs::read(p).map_err(|e| Error::io("reading", p, e))?;
+            let text = super::decode_text(&bytes, p)?;
+            return Transcript::parse(&text, &p.display().to_string());
+        }
+        Transcript::parse(arg, "the transcript given")
+    }
+}
+
+/// Search settings of the [`Engine`], tuned on the references in
+/// `../shared/data/speech` and `talking/sty_*`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineSettings {
+    /// Beam of the forced alignment, nats.
+    pub align_beam: f32,
+    /// Weight of the acoustic scores against transitions.
+    pub acoustic_scale: f32,
+    /// Log-probability of an optional silence between words.
+    pub silence_lp: f32,
+    /// Weight of the phone bigram in recognition.
+    pub bigram_weight: f32,
+    /// Log-probability added for every recognised phone (negative: fewer,
+    /// longer phones).
+    pub phone_insertion: f32,
+    /// A word whose aligned frames cost this many nats per frame more than
+    /// the recognised phones' does not match the speech.
+    pub mismatch_nats: f32,
+}
+
+impl Default for EngineSettings {
+    fn default() -> Self {
+        EngineSettings {
+            align_beam: 200.0,
+            acoustic_scale: 1.0,
+            silence_lp: -2.0,
+            bigram_weight: 3.0,
+            phone_insertion: -4.0,
+            mismatch_nats: 6.0,
+        }
+    }
+}
+
+/// What a graph unit stands for.
+#[derive(Debug, Clone, Copy)]
+struct Unit {
+    phone: Option<Phoneme>,
+    word: Option<usize>,
+}
+
+/// The speech engine: the acoustic model, the phone bigram and settings.
+#[derive(Debug)]
+pub struct Engine {
+    model: AcousticModel,
+    bigram: Vec<Vec<f32>>,
+    /// The search settings.
+    pub settings: EngineSettings,
+}
+
+/// Progress callback: (frames scored, total frames).
+pub type Progress<'a> = &'a mut dyn FnMut(usize, usize);
+
+impl Engine {
+    /// Loads the model from [`AcousticModel::default_dir`].
+    pub fn new() -> Result<Engine> {
+        Engine::with_model_dir(&AcousticModel::default_dir())
+    }
+
+    /// Loads the model from `dir`.
+    pub fn with_model_dir(dir: &Path) -> Result<Engine> {
+        let model = AcousticModel::load(dir)?;
+        let bigram = model.phone_bigram()?;
+        Ok(Engine {
+            model,
+            bigram,
+            settings: EngineSettings::default(),
+        })
+    }
+
+    fn base_of(&self, p: Option<Phoneme>) -> u16 {
+        let sil = self.model.def.base("SIL").unwrap_or(0);
+        p.and_then(|p| self.model.def.base(p.arpabet()))
+            .unwrap_or(sil)
+    }
+
+    /// Adds one phone HMM entered from `entries`; returns its exits.
+    fn add_hmm(
+        &self,
+        g: &mut Graph,
+        units: &mut Vec<Unit>,
+        unit: Unit,
+        model: model::PhoneModel,
+        entries: &[(u32, f32)],
+    ) -> Vec<(u32, f32)> {
+        let u = units.len() as u32;
+        units.push(unit);
+        let tm = self.model.def.transitions(model.tmat);
+        let first = g.nodes.len() as u32;
+        for s in 0..STATES {
+            let mut preds = Vec::new();
+            if s == 0 {
+                preds.extend_from_slice(entries);
+            }
+            for from in 0..s {
+                let lp = tm[from][s];
+                if lp.is_finite() {
+                    preds.push((first + from as u32, lp));
+                }
+            }
+            g.nodes.push(Node {
+                column: u32::from(model.senones[s]),
+                self_lp: tm[s][s],
+                preds,
+                unit: u,
+            });
+        }
+        (0..STATES)
+            .filter(|&s| tm[s][STATES].is_finite())
+            .map(|s| (first + s as u32, tm[s][STATES]))
+            .collect()
+    }
+
+    fn silence_model(&self) -> model::PhoneModel {
+        self.model.def.ci[self.base_of(None) as usize]
+    }
+
+    /// The phone loop; units are base phone indices.
+    fn loop_graph(&self) -> (Graph, Vec<Unit>) {
+        let def = &self.model.def;
+        let n = def.bases.len();
+        let sil = self.base_of(None) as usize;
+        let mut g = Graph {
+            looped: true,
+            ..Graph::default()
+        };
+        let mut units = Vec::new();
+        let mut exits = Vec::new();
+        for b in 0..n {
+            let phone = Phoneme::from_arpabet(&def.bases[b]);
+            let _ = self.add_hmm(
+                &mut g,
+                &mut units,
+                Unit { phone, word: None },
+                def.ci[b],
+                &[],
+            );
+            let tm = def.transitions(def.ci[b].tmat);
+            exits.push(
+                (0..STATES)
+                    .filter(|&s| tm[s][STATES].is_finite())
+                    .map(|s| ((b * STATES + s) as u32, tm[s][STATES]))
+                    .collect::<Vec<_>>(),
+            );
+        }
+        let lm = |i: usize, j: usize| {
+            let row = if def.bases[i].starts_with('+') {
+                sil
+            } else {
+                i
+            };
+            let col = if def.bases[j].starts_with('+') {
+                sil
+            } else {
+                j
+            };
+            self.bigram[row][col]
+        };
+        let (w, pip) = (self.settings.bigram_weight, self.settings.phone_insertion);
+        for j in 0..n {
+            let entry = (j * STATES) as u32;
+            let preds = &mut g.nodes[entry as usize].preds;
+            preds.push((START, w * lm(sil, j) + pip));
+            for (i, ex) in exits.iter().enumerate() {
+                for &(node, lp) in ex {
+                    preds.push((node, lp + w * lm(i, j) + pip));
+                }
+            }
+        }
+        for (i, ex) in exits.iter().enumerate() {
+            for &(node, lp) in ex {
+                g.finals.push((node, lp + w * lm(i, sil)));
+            }
+        }
+        (g, units)
+    }
+
+    fn ci_senones(&self) -> Vec<u16> {
+        self.model.def.ci.iter().flat_map(|m| m.senones).collect()
+    }
+
+    fn score(
+        &mut self,
+        audio: &[i16],
+        senones: &[u16],
+        progress: Progress,
+    ) -> Result<SenoneScores> {
+        self.model.score(audio, senones, progress)
+    }
+
+    fn column_graph(g: &mut Graph, scores: &SenoneScores) {
+        for n in &mut g.nodes {
+            n.column = scores.column(n.column as u16).unwrap_or(0);
+        }
+    }
+
+    fn intervals(units: &[Unit], path: &[u32]) -> Vec<PhoneInterval> {
+        let mut out: Vec<PhoneInterval> = Vec::new();
+        let mut last_unit = u32::MAX;
+        for (t, &u) in path.iter().enumerate() {
+            let unit = units[u as usize];
+            let t = t as u32;
+            match out.last_mut() {
+                Some(p) if u == last_unit || (p.phone.is_none() && unit.phone.is_none()) => {
+                    p.end = t + 1;
+                    if p.word.is_none() {
+                        p.word = unit.word;
+                    }
+                }
+                _ => out.push(PhoneInterval {
+                    phone: unit.phone,
+                    start: t,
+                    end: t + 1,
+                    word: unit.word,
+                }),
+            }
+            last_unit = u;
+        }
+        out
+    }
+
+    /// Phone recognition of `audio` (16 kHz mono).
+    pub fn recognise(&mut self, audio: &[i16], progress: Progress) -> Result<SpeechTiming> {
+        let senones = self.ci_senones();
+        let scores = self.score(audio, &senones, progress)?;
+        let (mut timing, _) = self.recognise_scored(&scores);
+        if !timing.has_speech() {
+            timing
+                .warnings
+                .push("no speech was found in the audio (silence only)".into());
+        }
+        Ok(timing)
+    }
+
+    /// Recognition on scored frames, with the cost of every frame on the
+    /// recognised path.
+    fn recognise_scored(&self, scores: &SenoneScores) -> (SpeechTiming, Vec<f32>) {
+        let (mut g, units) = self.loop_graph();
+        Self::column_graph(&mut g, scores);
+        let search = Search {
+            beam: f32::INFINITY,
+            acoustic_scale: self.settings.acoustic_scale,
+        };
+        let frames = scores.frames as u32;
+        let Some(path) = viterbi::best_path(&g, scores, search) else {
+            let timing = SpeechTiming {
+                frames,
+                phones: vec![],
+                words: vec![],
+                mode: Mode::Recognised,
+                warnings: vec!["the audio is too short to hold speech".into()],
+            };
+            return (timing, vec![0.0; scores.frames]);
+        };
+        let mut phones = Self::intervals(&units, &path.units);
+        for p in &mut phones {
+            p.word = None;
+        }
+        let timing = SpeechTiming {
+            frames,
+            phones,
+            words: vec![],
+            mode: Mode::Recognised,
+            warnings: vec![],
+        };
+        (timing, path.frame_cost)
+    }
+
+    /// Forced alignment of `transcript` to `audio` (16 kHz mono), with
+    /// recognition where it does not match (module docs).
+    pub fn align(
+        &mut self,
+        audio: &[i16],
+        transcript: &Transcript,
+        progress: Progress,
+    ) -> Result<SpeechTiming> {
+        let mut warnings = Vec::new();
+        // Pronunciations.
+        let mut prons: Vec<Vec<Vec<Phoneme>>> = Vec::new();
+        let mut spelled = Vec::new();
+        for w in &transcript.words {
+            let mut p = super::cmudict::lookup_all(w)?;
+            if p.is_empty() {
+                let s = g2p::spell(w);
+                if !s.is_empty() {
+                    spelled.push(format!(
+                        "{w} ({})",
+                        s.iter().map(|p| p.arpabet()).collect::<Vec<_>>().join(" ")
+                    ));
+                    p.push(s);
+                }
+            }
+            prons.push(p);
+        }
+        if !spelled.is_empty() {
+            warnings.push(format!(
+                "{} word(s) not in CMUdict, pronounced by spelling rules: {}",
+                spelled.len(),
+                spelled.join(", ")
+            ));
+        }
+        // The graph.
+        let def = &self.model.def;
+        let sil_base = self.base_of(None);
+        let mut g = Graph::default();
+        let mut units = Vec::new();
+        let sil_unit = Unit {
+            phone: None,
+            word: None,
+        };
+        let sil_model = self.silence_model();
+        let start = [(START, 0.0)];
+        let lead = self.add_hmm(&mut g, &mut units, sil_unit, sil_model, &start);
+        let mut exits: Vec<(u32, f32)> = start.to_vec();
+        exits.extend(lead.iter().map(|&(n, lp)| (n, lp)));
+        let placed: Vec<usize> = (0..prons.len()).filter(|&k| !prons[k].is_empty()).collect();
+        let edge_phone = |k: Option<&usize>, last: bool| -> u16 {
+            k.and_then(|&k| prons[k].first())
+                .and_then(|p| if last { p.last() } else { p.first() })
+                .map_or(sil_base, |p| self.base_of(Some(*p)))
+        };
+        for (pi, &k) in placed.iter().enumerate() {
+            let left = if pi == 0 {
+                sil_base
+            } else {
+                edge_phone(placed.get(pi - 1), true)
+            };
+            let right = edge_phone(placed.get(pi + 1), false);
+            let mut word_exits = Vec::new();
+            for pron in &prons[k] {
+                let mut ent = exits.clone();
+                for (i, &p) in pron.iter().enumerate() {
+                    let l = if i == 0 {
+                        left
+                    } else {
+                        self.base_of(Some(pron[i - 1]))
+                    };
+                    let r = if i + 1 == pron.len() {
+                        right
+                    } else {
+                        self.base_of(Some(pron[i + 1]))
+                    };
+                    let m = def.phone(self.base_of(Some(p)), l, r, WordPosition::of(i, pron.len()));
+                    let unit = Unit {
+                        phone: Some(p),
+                        word: Some(k),
+                    };
+                    ent = self.add_hmm(&mut g, &mut units, unit, m, &ent);
+                }
+                word_exits.extend(ent);
+            }
+            let sil_entries: Vec<(u32, f32)> = word_exits
+                .iter()
+                .map(|&(n, lp)| (n, lp + self.settings.silence_lp))
+                .collect();
+            let sil = self.add_hmm(&mut g, &mut units, sil_unit, sil_model, &sil_entries);
+            exits = word_exits;
+            exits.extend(sil);
+        }
+        g.finals = exits.iter().filter(|(n, _)| *n != START).copied().collect();
+        // Score once for both searches.
+        let mut senones: Vec<u16> = g.nodes.iter().map(|n| n.column as u16).collect();
+        senones.extend(self.ci_senones());
+        senones.sort_unstable();
+        senones.dedup();
+        let scores = self.score(audio, &senones, progress)?;
+        let (recognised, rec_cost) = self.recognise_scored(&scores);
+        let frames = scores.frames as u32;
+        Self::column_graph(&mut g, &scores);
+        let search = Search {
+            beam: self.settings.align_beam,
+            acoustic_scale: self.settings.acoustic_scale,
+        };
+        let Some(path) = viterbi::best_path(&g, &scores, search) else {
+            warnings.push("the audio is too short to hold the transcript".into());
+            return Ok(SpeechTiming {
+                warnings,
+                ..recognised
+            });
+        };
+        let mut phones = Self::intervals(&units, &path.units);
+        // Words and their spans.
+        let mut words: Vec<WordInterval> = Vec::new();
+        let mut word_index = vec![None; transcript.words.len()];
+        for p in &phones {
+            if let Some(k) = p.word {
+                match word_index[k] {
+                    Some(w) => {
+                        let wi: &mut WordInterval = &mut words[w];
+                        wi.end = p.end;
+                    }
+                    None => {
+                        word_index[k] = Some(words.len());
+                        words.push(WordInterval {
+                            word: transcript.words[k].clone(),
+                            start: p.start,
+                            end: p.end,
+                        });
+                    }
+                }
+            }
+        }
+        for p in &mut phones {
+            p.word = p.word.and_then(|k| word_index[k]);
+        }
+        let missing: Vec<&str> = (0..transcript.words.len())
+            .filter(|&k| word_index[k].is_none() && !prons[k].is_empty())
+            .map(|k| transcript.words[k].as_str())
+            .collect();
+        if !path.complete || !missing.is_empty() {
+            warnings.push(format!(
+                "the transcript is longer than the speech: {} word(s) could not be placed{}",
+                missing.len(),
+                if missing.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", preview(&missing))
+                }
+            ));
+        }
+        // Mismatch: words much worse than the free phones.
+        let mut bad = vec![false; words.len()];
+        for (w, wi) in words.iter().enumerate() {
+            let (s, e) = (wi.start as usize, (wi.end as usize).min(rec_cost.len()));
+            if e <= s {
+                continue;
+            }
+            let a: f32 = path.frame_cost[s..e].iter().sum();
+            let r: f32 = rec_cost[s..e].iter().sum();
+            bad[w] = (a - r) / (e - s) as f32 > self.settings.mismatch_nats;
+        }
+        if !path.complete {
+            if let Some(b) = bad.last_mut() {
+                *b = true;
+            }
+        }
+        let mut w = 0;
+        while w < words.len() {
+            if !bad[w] {
+                w += 1;
+                continue;
+            }
+            let first = w;
+            while w < words.len() && bad[w] {
+                w += 1;
+            }
+            let (s, e) = (words[first].start, words[w - 1].end);
+            let names: Vec<&str> = words[first..w].iter().map(|x| x.word.as_str()).collect();
+            warnings.push(format!(
+                "the transcript does not match the speech at {:.2}-{:.2} s ({}): phones recognised there instead",
+                f64::from(s) / FRAMES_PER_SECOND,
+                f64::from(e) / FRAMES_PER_SECOND,
+                preview(&names)
+            ));
+            phones = splice(&phones, &recognised.phones, s, e);
+        }
+        if !phones.iter().any(|p| p.phone.is_some()) {
+            warnings.push("no speech was found in the audio (silence only)".into());
+        }
+        Ok(SpeechTiming {
+            frames,
+            phones,
+            words,
+            mode: Mode::Aligned,
+            warnings,
+        })
+    }
+}
+
+/// The first few items, quoted.
+fn preview(items: &[&str]) -> String {
+    let shown: Vec<String> = items.iter().take(8).map(|w| format!("'{w}'")).collect();
+    if items.len() > 8 {
+        format!("{} ... ({} in all)", shown.join(" "), items.len())
+    } else {
+        shown.join(" ")
+    }
+}
+
+/// `phones` with frames `s..e` replaced by those of `other`.
+fn splice(phones: &[PhoneInterval], other: &[PhoneInterval], s: u32, e: u32) -> Vec<PhoneInterval> {
+    let mut out = Vec::new();
+    let clip = |p: &PhoneInterval, lo: u32, hi: u32, word: bool| {
+        let (a, b) = (p.start.max(lo), p.end.min(hi));
+        (a < b).then(|| PhoneInterval {
+            phone: p.phone,
+            start: a,
+            end: b,
+            word: if word { p.word } else { None },
+        })
+    };
+    out.extend(phones.iter().filter_map(|p| clip(p, 0, s, true)));
+    out.extend(other.iter().filter_map(|p| clip(p, s, e, false)));
+    out.extend(phones.iter().filter_map(|p| clip(p, e, u32::MAX, true)));
+    out
+}
