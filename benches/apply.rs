@@ -69,6 +69,7 @@ fn job(video: PathBuf, teeth: PathBuf, lips: PathBuf, out: PathBuf, preset: Pres
         video,
         timing: None,
         format: Format::Auto,
+        transcript: None,
         teeth: Some(teeth),
         reference_frame: None,
         rest_incisal_display: preset.rest_incisal_display(),

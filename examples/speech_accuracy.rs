@@ -29,6 +29,9 @@ fn main() -> innermouth::Result<()> {
     env("SPEECH_BIGRAM_WEIGHT", &mut s.bigram_weight);
     env("SPEECH_PHONE_INSERTION", &mut s.phone_insertion);
     env("SPEECH_MISMATCH_NATS", &mut s.mismatch_nats);
+    if let Ok(v) = std::env::var("SPEECH_DELAY_FRAMES") {
+        s.delay_frames = v.parse().expect("SPEECH_DELAY_FRAMES");
+    }
     eprintln!("{:?}", engine.settings);
     let mut names: Vec<PathBuf> = std::fs::read_dir(shared.join("speech"))
         .map_err(|e| innermouth::Error::io("listing", shared.join("speech"), e))?
@@ -78,6 +81,20 @@ fn main() -> innermouth::Result<()> {
                 audio.seconds() / ta,
                 al.warnings.len()
             );
+            if std::env::var_os("SPEECH_SHIFTS").is_some() {
+                let h = al.frame_phones();
+                let mut sh = String::new();
+                for k in -6i32..=6 {
+                    let shifted: Vec<_> = (0..h.len() as i32)
+                        .map(|t| h.get((t + k).max(0) as usize).copied().flatten())
+                        .collect();
+                    sh += &format!(" {k}:{:.3}", agreement(&reference.frames, &shifted).phone);
+                }
+                eprintln!("  shifts{sh}");
+                let mut conf: Vec<_> = aa.phone_confusion.iter().collect();
+                conf.sort_by(|a, b| b.1.cmp(a.1));
+                eprintln!("  confusions {:?}", &conf[..conf.len().min(8)]);
+            }
             for w in &al.warnings {
                 eprintln!("  {w}");
             }

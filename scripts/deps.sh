@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Installs the Debian packages innermouth needs when they are missing:
-# ffmpeg (video), libdlib-data (the 68-point landmark model), and any extra
+# ffmpeg (video), libdlib-data (the 68-point landmark model), PocketSphinx
+# with its US English model and pkg-config (the speech timing), and any extra
 # package names given as arguments.
 set -euo pipefail
-want=(ffmpeg libdlib-data "$@")
+want=(ffmpeg libdlib-data libpocketsphinx-dev libsphinxbase-dev pocketsphinx-en-us pkg-config "$@")
 missing=()
 for p in "${want[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

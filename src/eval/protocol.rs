@@ -237,8 +237,12 @@ pub struct EvalClip {
     /// widest inner-mouth opening).
     pub teeth: Option<PathBuf>,
     /// The clip's timing file, any format [`crate::timing::load`] detects (None:
-    /// no tongue).
+    /// no tongue; [`crate::timing::speech::AUTO`]: found in the clip's own
+    /// audio track).
     pub timing: Option<PathBuf>,
+    /// The words spoken, or a file holding them, guiding a timing found in
+    /// the audio.
+    pub transcript: Option<String>,
 }
 
 /// What to run.
@@ -1021,22 +1025,43 @@ fn teeth_db(
 /// container's frames (the timeline's end if it gives none), for the
 /// built-in tongue's catalogue.
 fn tongue_plan(
+    clip: &EvalClip,
     timing_file: &Path,
     scan: &Scan,
     tongue: &TongueSource,
     notes: &mut Vec<String>,
-) -> Result<TonguePlan> {
+) -> Result<Option<TonguePlan>> {
     let frames = scan
         .container_frames
         .map_or(0, |f| u32::try_from(f).unwrap_or(u32::MAX));
-    let (plan, warnings) = plan_tongue(timing_file, Format::Auto, scan.fps, frames, tongue)?;
+    let (plan, warnings) = if crate::timing::speech::is_auto(timing_file) {
+        let transcript = clip
+            .transcript
+            .as_deref()
+            .map(crate::timing::speech::Transcript::from_arg)
+            .transpose()?;
+        let auto = crate::timing::speech::timeline_from_audio(
+            &clip.video,
+            transcript.as_ref(),
+            scan.fps,
+            frames,
+            &mut |_, _| {},
+        )?;
+        notes.extend(auto.notes);
+        let Some(tl) = auto.timeline else {
+            return Ok(None);
+        };
+        crate::pipeline::apply::plan_timeline(&tl, scan.fps, frames, tongue)?
+    } else {
+        plan_tongue(timing_file, Format::Auto, scan.fps, frames, tongue)?
+    };
     notes.push(format!(
         "tongue planned from {} ({} groups)",
         timing_file.display(),
         plan.groups.len()
     ));
     notes.extend(warnings);
-    Ok(plan)
+    Ok(Some(plan))
 }
 
 /// Tile geometry of the contact sheet: the mouth at the working scale.
@@ -1196,12 +1221,13 @@ fn run_clip(
         }
     }
     let plan = match &clip.timing {
-        Some(t) => Some(tongue_plan(
+        Some(t) => tongue_plan(
+            clip,
             t,
             &sc,
             &TongueSource::builtin(TongueStyle::default())?,
             &mut notes,
-        )?),
+        )?,
         None => None,
     };
     let mut filters: Vec<Option<FilterMethod<'_>>> = Vec::new();

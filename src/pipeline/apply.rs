@@ -42,10 +42,14 @@ use crate::video::{self, frame_dir, FrameRate, FrameSink};
 pub struct ApplyJob {
     /// The input animation.
     pub video: PathBuf,
-    /// The timing file (None: no tongue).
+    /// The timing file (None: no tongue; [`timing::speech::AUTO`]: found
+    /// in the video's own audio track).
     pub timing: Option<PathBuf>,
     /// Its format.
     pub format: Format,
+    /// The words spoken, or a file holding them: guides the timing found
+    /// in the audio (`timing` = `auto`); unused otherwise.
+    pub transcript: Option<String>,
     /// The teeth: a frontal photo showing them (PNG/JPEG) or a teeth
     /// database built from one (None: no teeth inserted).
     pub teeth: Option<PathBuf>,
@@ -241,13 +245,40 @@ pub fn plan_tongue(
     tongue: &TongueSource,
 ) -> Result<(TonguePlan, Vec<String>)> {
     let timeline = timing::load(timing_file, format, fps)?;
+    plan_timeline(&timeline, fps, frames, tongue)
+}
+
+/// The tongue plan of a [`Timeline`](crate::timing::Timeline), as
+/// [`plan_tongue`] makes it, with a note when the timing is longer than
+/// the video or ends well before it (both lengths given).
+pub fn plan_timeline(
+    timeline: &crate::timing::Timeline,
+    fps: f64,
+    frames: u32,
+    tongue: &TongueSource,
+) -> Result<(TonguePlan, Vec<String>)> {
+    let mut notes = Vec::new();
+    let end = timeline.end_frame();
+    if frames > 0 && (end > frames || f64::from(frames - end.min(frames)) / fps > 1.0) {
+        notes.push(format!(
+            "the timing {} lasts {:.2} s ({end} frames) and the video {:.2} s ({frames} frames){}",
+            timeline.source.display(),
+            f64::from(end) / fps,
+            f64::from(frames) / fps,
+            if end > frames {
+                ": syllables after the video's end are dropped"
+            } else {
+                ": the rest of the video has no tongue"
+            }
+        ));
+    }
     let frames = if frames > 0 {
         frames
     } else {
         timeline.end_frame().max(1)
     };
-    let plan = TonguePlan::new(&timeline, frames, &tongue.catalogue())?;
-    let mut notes = plan.warnings.clone();
+    let plan = TonguePlan::new(timeline, frames, &tongue.catalogue())?;
+    notes.extend(plan.warnings.iter().cloned());
     for s in &plan.substitutions {
         notes.push(format!("tongue group {} replaced by {}", s.wanted, s.used));
     }
@@ -297,7 +328,12 @@ pub fn lip_crops(
 /// Runs the filter.
 pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyReport> {
     let mut inputs = vec![job.video.clone()];
-    inputs.extend(job.timing.iter().cloned());
+    inputs.extend(
+        job.timing
+            .iter()
+            .filter(|t| !timing::speech::is_auto(t))
+            .cloned(),
+    );
     inputs.extend(job.lips.iter().cloned());
     inputs.extend(job.teeth.iter().cloned());
     inputs.extend(job.tongue.iter().cloned());
@@ -340,6 +376,29 @@ fn run_with(
         None => TongueSource::builtin(job.tongue_style.clone())?.with_look(1.0, job.tongue_hue),
     };
     let plan = match &job.timing {
+        Some(t) if timing::speech::is_auto(t) => {
+            let transcript = job
+                .transcript
+                .as_deref()
+                .map(timing::speech::Transcript::from_arg)
+                .transpose()?;
+            let auto = timing::speech::timeline_from_audio(
+                &job.video,
+                transcript.as_ref(),
+                info.rate.fps(),
+                frames_hint,
+                &mut |_, _| {},
+            )?;
+            report.notes.extend(auto.notes);
+            match auto.timeline {
+                Some(tl) => {
+                    let (plan, notes) = plan_timeline(&tl, info.rate.fps(), frames_hint, &tongue)?;
+                    report.notes.extend(notes);
+                    Some(plan)
+                }
+                None => None,
+            }
+        }
         Some(t) => {
             let (plan, notes) = plan_tongue(t, job.format, info.rate.fps(), frames_hint, &tongue)?;
             report.notes.extend(notes);

@@ -41,6 +41,10 @@ pub enum Command {
     /// The evaluation protocol: empty the inner mouth of real talking
     /// videos, re-generate it with each method, compare with the real frames.
     Eval(crate::cmd_eval::EvalArgs),
+    /// Phones and words with their times, found in the speech of a video
+    /// or audio file (forced alignment of --transcript, or phone
+    /// recognition), as a Praat TextGrid or JSON.
+    Timing(crate::cmd_timing::TimingArgs),
 }
 
 /// `innermouth landmarks`.

@@ -18,10 +18,15 @@ pub struct ApplyArgs {
     /// The speech animation to fix (any video ffmpeg reads).
     #[arg(long)]
     pub video: PathBuf,
-    /// The syllable timing (sentence text, TextGrid, Rhubarb, Papagayo, ...);
-    /// without it no tongue is inserted.
-    #[arg(long)]
+    /// The syllable timing (sentence text, TextGrid, Rhubarb, Papagayo, ...),
+    /// or `auto`: found in the video's own audio track (guided by
+    /// `--transcript`); without it no tongue is inserted.
+    #[arg(long, value_name = "FILE|auto")]
     pub timing: Option<PathBuf>,
+    /// The words spoken (the text, or a file holding it), for `--timing
+    /// auto`: forced alignment instead of phone recognition.
+    #[arg(long, value_name = "TEXT|FILE")]
+    pub transcript: Option<String>,
     /// Timing format.
     #[arg(long, default_value = "auto")]
     pub format: String,
@@ -91,6 +96,7 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
     let job = ApplyJob {
         video: a.video.clone(),
         timing: a.timing,
+        transcript: a.transcript,
         format: Format::from_name(&a.format)?,
         teeth: a.teeth,
         reference_frame: a.reference_frame,

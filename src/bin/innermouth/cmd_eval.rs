@@ -31,9 +31,15 @@ pub struct EvalArgs {
     /// A timing file per clip, in order (once per clip, or not at all):
     /// the filter methods then insert the tongue it plans, as `apply
     /// --timing` does (e.g. the per-frame phoneme ids of the StyleTalk
-    /// clips, with the id table beside them).
-    #[arg(long, value_name = "FILE")]
+    /// clips, with the id table beside them). `auto` (once for all
+    /// clips, or per clip): the timing is found in the clip's own audio
+    /// track, guided by `--transcript`.
+    #[arg(long, value_name = "FILE|auto")]
     pub timing: Vec<PathBuf>,
+    /// The words spoken in each clip, in order (the text or a file
+    /// holding it), for `--timing auto`.
+    #[arg(long, value_name = "TEXT|FILE")]
+    pub transcript: Vec<String>,
     /// Use at most N frames of each clip (from the start).
     #[arg(long, value_name = "N")]
     pub frames: Option<u64>,
@@ -83,7 +89,9 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             a.teeth.len()
         );
     }
-    if !a.timing.is_empty() && a.timing.len() != n {
+    let all_auto =
+        a.timing.len() == 1 && innermouth::timing::speech::is_auto(&a.timing[0]) && n > 1;
+    if !a.timing.is_empty() && a.timing.len() != n && !all_auto {
         anyhow::bail!(
             "{} --timing files for {n} clips (give one per clip, in order, or none)",
             a.timing.len()
@@ -104,7 +112,12 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                     .unwrap_or_else(|| format!("person{i}"))
             }),
             teeth: a.teeth.get(i).cloned(),
-            timing: a.timing.get(i).cloned(),
+            timing: if all_auto {
+                a.timing.first().cloned()
+            } else {
+                a.timing.get(i).cloned()
+            },
+            transcript: a.transcript.get(i).cloned(),
         })
         .collect();
     let job = EvalJob {

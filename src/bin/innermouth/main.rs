@@ -15,6 +15,7 @@ mod cmd_landmarks;
 mod cmd_plan;
 mod cmd_sheet;
 mod cmd_teeth;
+mod cmd_timing;
 mod progress;
 
 fn main() -> ExitCode {
@@ -56,5 +57,6 @@ fn run(cli: args::Cli) -> anyhow::Result<()> {
         args::Command::Db(a) => cmd_db::run(a),
         args::Command::Teeth(a) => cmd_teeth::run(a),
         args::Command::Eval(a) => cmd_eval::run(a),
+        args::Command::Timing(a) => cmd_timing::run(a),
     }
 }

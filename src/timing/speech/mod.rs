@@ -206,6 +206,11 @@ pub struct EngineSettings {
     /// A word whose aligned frames cost this many nats per frame more than
     /// the recognised phones' does not match the speech.
     pub mismatch_nats: f32,
+    /// Frames (10 ms) every time is moved later by: the model's HMM paths
+    /// put phone boundaries about 25 ms before where the reference
+    /// aligners put them (measured by shifting: agreement peaks at 2-3
+    /// frames on every reference clip).
+    pub delay_frames: u32,
 }
 
 impl Default for EngineSettings {
@@ -214,9 +219,10 @@ impl Default for EngineSettings {
             align_beam: 200.0,
             acoustic_scale: 1.0,
             silence_lp: -2.0,
-            bigram_weight: 3.0,
-            phone_insertion: -4.0,
+            bigram_weight: 1.0,
+            phone_insertion: 0.0,
             mismatch_nats: 6.0,
+            delay_frames: 3,
         }
     }
 }
@@ -412,7 +418,8 @@ impl Engine {
     pub fn recognise(&mut self, audio: &[i16], progress: Progress) -> Result<SpeechTiming> {
         let senones = self.ci_senones();
         let scores = self.score(audio, &senones, progress)?;
-        let (mut timing, _) = self.recognise_scored(&scores);
+        let (timing, _) = self.recognise_scored(&scores);
+        let mut timing = delayed(timing, self.settings.delay_frames);
         if !timing.has_speech() {
             timing
                 .warnings
@@ -562,10 +569,11 @@ impl Engine {
         };
         let Some(path) = viterbi::best_path(&g, &scores, search) else {
             warnings.push("the audio is too short to hold the transcript".into());
-            return Ok(SpeechTiming {
+            let timing = SpeechTiming {
                 warnings,
                 ..recognised
-            });
+            };
+            return Ok(delayed(timing, self.settings.delay_frames));
         };
         let mut phones = Self::intervals(&units, &path.units);
         // Words and their spans.
@@ -646,14 +654,36 @@ impl Engine {
         if !phones.iter().any(|p| p.phone.is_some()) {
             warnings.push("no speech was found in the audio (silence only)".into());
         }
-        Ok(SpeechTiming {
+        let timing = SpeechTiming {
             frames,
             phones,
             words,
             mode: Mode::Aligned,
             warnings,
-        })
+        };
+        Ok(delayed(timing, self.settings.delay_frames))
     }
+}
+
+/// `timing` with every time `d` frames later, within `0..frames`.
+fn delayed(mut timing: SpeechTiming, d: u32) -> SpeechTiming {
+    let n = timing.frames;
+    let mv = |t: u32| if t == 0 { 0 } else { (t + d).min(n) };
+    for p in &mut timing.phones {
+        p.start = mv(p.start);
+        p.end = if p.end >= n { n } else { mv(p.end) };
+    }
+    timing.phones.retain(|p| p.end > p.start);
+    if let Some(first) = timing.phones.first_mut() {
+        if first.start > 0 {
+            first.start = 0;
+        }
+    }
+    for w in &mut timing.words {
+        w.start = mv(w.start);
+        w.end = if w.end >= n { n } else { mv(w.end) };
+    }
+    timing
 }
 
 /// The first few items, quoted.
@@ -683,3 +713,99 @@ fn splice(phones: &[PhoneInterval], other: &[PhoneInterval], s: u32, e: u32) -> 
     out.extend(phones.iter().filter_map(|p| clip(p, e, u32::MAX, true)));
     out
 }
+
+/// The `--timing` value that asks for timing from the video's own audio.
+pub const AUTO: &str = "auto";
+
+/// Whether a `--timing` path asks for timing from the audio ([`AUTO`]).
+#[must_use]
+pub fn is_auto(timing: &Path) -> bool {
+    timing == Path::new(AUTO)
+}
+
+/// Timing from the audio track of `media`, as `--timing auto` makes it.
+#[derive(Debug, Clone)]
+pub struct AudioTimeline {
+    /// The timeline; `None` when the file has no audio track or only
+    /// silence (the notes say which): run without a tongue.
+    pub timeline: Option<Timeline>,
+    /// What the user should be told.
+    pub notes: Vec<String>,
+}
+
+/// Reads the audio of `media` and finds its timing for a video at `fps`
+/// with `video_frames` frames (0: unknown), aligned to `transcript` when
+/// given, recognised otherwise. `progress(done, total)` counts 10 ms
+/// frames.
+pub fn timeline_from_audio(
+    media: &Path,
+    transcript: Option<&Transcript>,
+    fps: f64,
+    video_frames: u32,
+    progress: Progress,
+) -> Result<AudioTimeline> {
+    let audio = crate::video::audio::read(media)?;
+    let mut notes = Vec::new();
+    if !audio.has_audio {
+        notes.push(format!(
+            "{} has no audio track: no timing can be found in it, so no tongue is inserted \
+             (give a timing file with --timing FILE)",
+            media.display()
+        ));
+        return Ok(AudioTimeline {
+            timeline: None,
+            notes,
+        });
+    }
+    if audio.peak() < SILENCE_PEAK {
+        notes.push(format!(
+            "the audio track of {} is silent ({:.1} s, peak {}): no tongue is inserted",
+            media.display(),
+            audio.seconds(),
+            audio.peak()
+        ));
+        return Ok(AudioTimeline {
+            timeline: None,
+            notes,
+        });
+    }
+    let mut engine = Engine::new()?;
+    let timing = match transcript {
+        Some(t) => engine.align(&audio.samples, t, progress)?,
+        None => engine.recognise(&audio.samples, progress)?,
+    };
+    notes.extend(
+        timing
+            .warnings
+            .iter()
+            .map(|w| format!("speech timing: {w}")),
+    );
+    if video_frames > 0 {
+        let video_s = f64::from(video_frames) / fps;
+        if (video_s - audio.seconds()).abs() > LENGTH_TOLERANCE_S {
+            notes.push(format!(
+                "the audio lasts {:.2} s and the video {video_s:.2} s: the timing follows the \
+                 audio from the first frame",
+                audio.seconds()
+            ));
+        }
+    }
+    if !timing.has_speech() {
+        return Ok(AudioTimeline {
+            timeline: None,
+            notes,
+        });
+    }
+    Ok(AudioTimeline {
+        timeline: Some(timing.timeline(fps, media)),
+        notes,
+    })
+}
+
+/// Audio whose peak sample stays below this (of 32767, about -50 dBFS)
+/// is taken as silence.
+pub const SILENCE_PEAK: u16 = 100;
+
+/// Audio and video lengths differing by more than this many seconds get a
+/// warning.
+pub const LENGTH_TOLERANCE_S: f64 = 0.2;
