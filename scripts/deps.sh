@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Installs the Debian packages innermouth needs when they are missing:
 # ffmpeg (video), libdlib-data (the 68-point landmark model), PocketSphinx
-# with its US English model and pkg-config (the speech timing), and any extra
+# with its US English model and pkg-config (the speech timing), espeak-ng
+# (speech for the timing tests and the demo), and any extra
 # package names given as arguments.
 set -euo pipefail
-want=(ffmpeg libdlib-data libpocketsphinx-dev libsphinxbase-dev pocketsphinx-en-us pkg-config "$@")
+want=(ffmpeg libdlib-data espeak-ng libpocketsphinx-dev libsphinxbase-dev pocketsphinx-en-us pkg-config "$@")
 missing=()
 for p in "${want[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -219,8 +219,8 @@ impl Default for EngineSettings {
             align_beam: 200.0,
             acoustic_scale: 1.0,
             silence_lp: -2.0,
-            bigram_weight: 1.0,
-            phone_insertion: 0.0,
+            bigram_weight: 0.5,
+            phone_insertion: 2.0,
             mismatch_nats: 6.0,
             delay_frames: 3,
         }
@@ -606,7 +606,8 @@ impl Engine {
             .collect();
         if !path.complete || !missing.is_empty() {
             warnings.push(format!(
-                "the transcript is longer than the speech: {} word(s) could not be placed{}",
+                "{} word(s) of the transcript could not be placed in the speech{}: the \
+                 transcript is longer than the speech or does not match it",
                 missing.len(),
                 if missing.is_empty() {
                     String::new()

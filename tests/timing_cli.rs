@@ -1,0 +1,144 @@
+//! `innermouth timing` through the real binary: speech made by espeak-ng
+//! (installed by scripts/deps.sh), a transcript, and the bad inputs.
+
+use std::path::Path;
+use std::process::Command;
+
+use assert_cmd::prelude::*;
+
+fn speak(text: &str, out: &Path) -> bool {
+    let ok = Command::new("espeak-ng")
+        .args(["-v", "en-us", "-s", "140", "-w"])
+        .arg(out)
+        .arg(text)
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        eprintln!("SKIPPED: espeak-ng is not installed (scripts/deps.sh installs it)");
+    }
+    ok
+}
+
+fn timing() -> Command {
+    Command::cargo_bin("innermouth").unwrap()
+}
+
+#[test]
+fn aligns_a_spoken_sentence_into_a_textgrid_and_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let wav = dir.path().join("book.wav");
+    if !speak("I take a yellow book and", &wav) {
+        return;
+    }
+    let tg = dir.path().join("book.TextGrid");
+    let out = timing()
+        .arg("timing")
+        .arg(&wav)
+        .args(["--transcript", "I take a yellow book and", "--out"])
+        .arg(&tg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&tg).unwrap();
+    for w in ["\"I\"", "\"take\"", "\"yellow\"", "\"book\"", "\"and\""] {
+        assert!(text.contains(w), "{w} in\n{text}");
+    }
+    assert!(text.contains("name = \"phones\"") && text.contains("\"Y\""));
+    let timeline = innermouth::timing::load(&tg, innermouth::timing::Format::Auto, 30.0).unwrap();
+    assert!(timeline.syllables.len() >= 6, "{:?}", timeline.syllables);
+    let json = dir.path().join("book.json");
+    let out = timing()
+        .arg("timing")
+        .arg(&wav)
+        .arg("--out")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["mode"], "recognised");
+    assert!(v["phones"].as_array().unwrap().len() > 5);
+}
+
+#[test]
+fn bad_inputs_get_clear_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let wav = dir.path().join("s.wav");
+    if !speak("I take a yellow book", &wav) {
+        return;
+    }
+    let out_path = dir.path().join("o.TextGrid");
+    // Words outside the dictionary are named.
+    let out = timing()
+        .arg("timing")
+        .arg(&wav)
+        .args(["--transcript", "I take a yellow zorblaxt", "--out"])
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("zorblaxt"), "{err}");
+    // An empty transcript.
+    let out = timing()
+        .arg("timing")
+        .arg(&wav)
+        .args(["--transcript", " ... ", "--out"])
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("transcript"));
+    // Unreadable audio names the file.
+    let junk = dir.path().join("junk.wav");
+    std::fs::write(&junk, b"not audio at all").unwrap();
+    let out = timing()
+        .arg("timing")
+        .arg(&junk)
+        .arg("--out")
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("junk.wav"));
+    // The output may not be the input.
+    let out = timing()
+        .arg("timing")
+        .arg(&wav)
+        .arg("--out")
+        .arg(&wav)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(std::fs::metadata(&wav).unwrap().len() > 1000, "input kept");
+}
+
+#[test]
+fn a_transcript_that_does_not_match_is_reported_with_its_stretch() {
+    let dir = tempfile::tempdir().unwrap();
+    let wav = dir.path().join("m.wav");
+    if !speak(
+        "I take a yellow book and read it slowly by the window every morning",
+        &wav,
+    ) {
+        return;
+    }
+    let out = timing()
+        .arg("timing")
+        .arg(&wav)
+        .args([
+            "--transcript",
+            "I take a yellow book and sing songs about purple elephants tonight",
+            "--out",
+        ])
+        .arg(dir.path().join("m.json"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("does not match the speech at"), "{err}");
+}
