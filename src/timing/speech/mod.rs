@@ -282,13 +282,14 @@ impl Engine {
         units.push(unit);
         let tm = self.model.def.transitions(model.tmat);
         let first = g.nodes.len() as u32;
+        #[allow(clippy::needless_range_loop)] // states index rows and columns of tm
         for s in 0..STATES {
             let mut preds = Vec::new();
             if s == 0 {
                 preds.extend_from_slice(entries);
             }
-            for from in 0..s {
-                let lp = tm[from][s];
+            for (from, row) in tm.iter().enumerate().take(s) {
+                let lp = row[s];
                 if lp.is_finite() {
                     preds.push((first + from as u32, lp));
                 }
@@ -702,7 +703,7 @@ fn splice(phones: &[PhoneInterval], other: &[PhoneInterval], s: u32, e: u32) -> 
     let mut out = Vec::new();
     let clip = |p: &PhoneInterval, lo: u32, hi: u32, word: bool| {
         let (a, b) = (p.start.max(lo), p.end.min(hi));
-        (a < b).then(|| PhoneInterval {
+        (a < b).then_some(PhoneInterval {
             phone: p.phone,
             start: a,
             end: b,

@@ -157,12 +157,12 @@ pub fn best_path(graph: &Graph, scores: &SenoneScores, search: Search) -> Option
         let floor = best - search.beam;
         let mut nlo = whi;
         let mut nhi = wlo;
-        for j in wlo..=whi {
-            if cur[j] >= floor {
+        for (j, v) in cur.iter_mut().enumerate().take(whi + 1).skip(wlo) {
+            if *v >= floor {
                 nlo = nlo.min(j);
                 nhi = nhi.max(j);
             } else {
-                cur[j] = neg;
+                *v = neg;
             }
         }
         std::mem::swap(&mut prev, &mut cur);
