@@ -621,7 +621,8 @@ impl Engine {
         let mut bad = vec![false; words.len()];
         for (w, wi) in words.iter().enumerate() {
             let (s, e) = (wi.start as usize, (wi.end as usize).min(rec_cost.len()));
-            if e <= s {
+            // Too short to judge: a 30 ms word scores badly by chance.
+            if e < s + MIN_JUDGED_FRAMES {
                 continue;
             }
             let a: f32 = path.frame_cost[s..e].iter().sum();
@@ -803,6 +804,10 @@ pub fn timeline_from_audio(
         notes,
     })
 }
+
+/// Words shorter than this many 10 ms frames are not judged for a
+/// mismatch with the speech.
+pub const MIN_JUDGED_FRAMES: usize = 8;
 
 /// Audio whose peak sample stays below this (of 32767, about -50 dBFS)
 /// is taken as silence.
