@@ -375,6 +375,21 @@ fn a_timing_file_puts_the_tongue_into_the_measured_frames() {
     );
     let d = &c["methods"]["default"];
     assert!(d["psnr"].as_f64().unwrap().is_finite(), "{d}");
+    // The tongue is measured: the real frames show one in some frames and
+    // not in all (her open vowels show it), the emptied mouth in none.
+    let real = c["real_tongue_frames"].as_u64().unwrap();
+    assert!((1..30).contains(&real), "{real} real tongue frames");
+    let e = &c["methods"]["emptied"]["tongue"];
+    assert_eq!(e["visible_frames"], 0, "{e}");
+    let acc = e["accuracy"].as_f64().unwrap();
+    assert!((acc - (30 - real) as f64 / 30.0).abs() < 1e-9, "{e}");
+    assert!(e["delta_e"].is_null(), "{e}");
+    let t = &d["tongue"];
+    assert_eq!(t["frames"], 30, "{t}");
+    assert!(t["accuracy"].as_f64().unwrap() >= 0.0, "{t}");
+    assert!(out.join("tongue_sheet.png").is_file());
+    let md = std::fs::read_to_string(out.join("eval.md")).unwrap();
+    assert!(md.contains("| tongue accuracy |"), "{md}");
 
     // One timing file per clip, or none.
     let err = Command::cargo_bin("innermouth")

@@ -5,7 +5,9 @@
 //! the real inner mouth the teeth segmentation finds,
 //! [`protocol::emptied_region`]), re-generates it, and compares the result
 //! with the real frames in that hole and in the mouth ellipse, with the
-//! measures of [`metrics`] and the realism test of [`c2st`]. [`protocol`]
+//! measures of [`metrics`] and the realism test of [`c2st`]; with the
+//! clip's phoneme timing, also where real and output show a tongue and how
+//! alike in colour ([`tongue`]). [`protocol`]
 //! runs it; [`inpaint`] has the classical fills it compares the filter
 //! with.
 
@@ -13,6 +15,7 @@ pub mod c2st;
 pub mod inpaint;
 pub mod metrics;
 pub mod protocol;
+pub mod tongue;
 
 pub use crate::face::mouth::{
     empty_inner_mouth, inner_mouth_mask, mouth_ellipse_mask, EMPTY_COLOUR, EMPTY_DILATION,

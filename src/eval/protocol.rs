@@ -83,6 +83,9 @@ use serde::{Serialize, Serializer};
 use super::c2st::{c2st_accuracy, MouthPatch};
 use super::inpaint::{harmonic_fill, telea, TELEA_RADIUS};
 use super::metrics::{laplacian_variance, psnr, ssim, TemporalError};
+use super::tongue::{
+    find_tongue, TongueAgreement, TongueTally, TONGUE_MIN_PIXELS, TONGUE_VISIBLE_FRACTION,
+};
 use crate::db::Database;
 use crate::error::{Error, Result};
 use crate::face::mouth::{
@@ -315,6 +318,10 @@ pub struct MethodScores {
     /// Held-out accuracy of the classifier telling the real inner mouths
     /// from the method's ([`super::c2st`]; 0.5: indistinguishable).
     pub c2st_accuracy: f64,
+    /// Where the output shows a tongue against where the real frames do,
+    /// and the colour difference where both do ([`super::tongue`]; `None`:
+    /// the clip has no timing).
+    pub tongue: Option<TongueAgreement>,
 }
 
 /// The result of one clip.
@@ -334,6 +341,9 @@ pub struct ClipReport {
     pub teeth_frames: u64,
     /// Frames where a filter method inserted a tongue (0 without timing).
     pub tongue_frames: u64,
+    /// Frames where the real frame shows a tongue ([`super::tongue`];
+    /// `None`: the clip has no timing, so the tongue is not measured).
+    pub real_tongue_frames: Option<u64>,
     /// Lip crops used (after leaving the person out).
     pub lip_crops: usize,
     /// Where the teeth came from, anchors, warnings.
@@ -356,7 +366,7 @@ impl<T: Serialize> Serialize for MethodMap<'_, T> {
 
 impl Serialize for ClipReport {
     fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
-        let mut st = s.serialize_struct("ClipReport", 10)?;
+        let mut st = s.serialize_struct("ClipReport", 11)?;
         st.serialize_field("clip", &self.clip)?;
         st.serialize_field("person", &self.person)?;
         st.serialize_field("frames", &self.frames)?;
@@ -367,6 +377,7 @@ impl Serialize for ClipReport {
         )?;
         st.serialize_field("teeth_frames", &self.teeth_frames)?;
         st.serialize_field("tongue_frames", &self.tongue_frames)?;
+        st.serialize_field("real_tongue_frames", &self.real_tongue_frames)?;
         st.serialize_field("lip_crops", &self.lip_crops)?;
         st.serialize_field("notes", &self.notes)?;
         st.serialize_field("methods", &MethodMap(&self.methods))?;
@@ -400,6 +411,19 @@ pub struct MethodMeans {
     pub teeth_edge_median_px: Option<f64>,
     /// Mean of [`MethodScores::c2st_accuracy`].
     pub c2st_accuracy: f64,
+    /// Clips whose tongue was measured (they have timing).
+    pub tongue_clips: usize,
+    /// Mean of the tongue's [`TongueAgreement::accuracy`] over those clips.
+    pub tongue_accuracy: f64,
+    /// Mean of [`TongueAgreement::precision`] (over the clips where the
+    /// output shows a tongue).
+    pub tongue_precision: f64,
+    /// Mean of [`TongueAgreement::recall`] (over the clips where the real
+    /// frames show one).
+    pub tongue_recall: f64,
+    /// Mean of [`TongueAgreement::delta_e`] (over the clips where both
+    /// show one).
+    pub tongue_delta_e: f64,
 }
 
 impl MethodMeans {
@@ -426,6 +450,11 @@ impl MethodMeans {
             teeth_edge_px: teeth.is_finite().then_some(teeth),
             teeth_edge_median_px: teeth_median.is_finite().then_some(teeth_median),
             c2st_accuracy: mean(&|s| s.c2st_accuracy),
+            tongue_clips: scores.iter().filter(|s| s.tongue.is_some()).count(),
+            tongue_accuracy: mean(&|s| s.tongue.map_or(f64::NAN, |t| t.accuracy)),
+            tongue_precision: mean(&|s| s.tongue.map_or(f64::NAN, |t| t.precision)),
+            tongue_recall: mean(&|s| s.tongue.map_or(f64::NAN, |t| t.recall)),
+            tongue_delta_e: mean(&|s| s.tongue.map_or(f64::NAN, |t| t.delta_e)),
         }
     }
 }
@@ -442,6 +471,11 @@ pub struct EvalReport {
     pub sheet: RgbImage,
     /// The job's settings, for the record.
     pub settings: String,
+    /// The clips with timing: per sampled frame the working-scale mouth
+    /// crops, real | each method, the tongue found tinted (green: visible,
+    /// yellow: too little to count) and the inner lip outlined; `None`
+    /// when no clip has timing.
+    pub tongue_sheet: Option<RgbImage>,
 }
 
 #[derive(Serialize)]
@@ -553,6 +587,9 @@ impl EvalReport {
                 f(v.c2st_accuracy, 2),
             );
         }
+        if self.clips.iter().any(|c| c.real_tongue_frames.is_some()) {
+            self.tongue_markdown(&mut s);
+        }
         let _ = writeln!(s);
         let _ = writeln!(
             s,
@@ -586,11 +623,83 @@ impl EvalReport {
         s
     }
 
-    /// Writes `eval.json`, `eval.md` and `sheet.png` into `dir` (created).
+    /// The tongue tables of [`Self::markdown`].
+    fn tongue_markdown(&self, s: &mut String) {
+        let f = |v: f64, d: usize| {
+            if v.is_finite() {
+                format!("{v:.d$}")
+            } else {
+                "-".into()
+            }
+        };
+        let _ = writeln!(
+            s,
+            "\nTongue visible (at least {:.0} % of the opening and {TONGUE_MIN_PIXELS} px at \
+             the working scale, the crate's tongue segmentation), per clip with timing: frames \
+             where the real frame shows one, where the output does, where both do; agreement \
+             of \"tongue visible\" (the real frames as truth) and the colour difference \
+             ΔE*ab of the mean tongue colours where both show one:\n",
+            TONGUE_VISIBLE_FRACTION * 100.0
+        );
+        let _ = writeln!(
+            s,
+            "| clip | frames | real tongue | method | output tongue | both | accuracy | \
+             precision | recall | ΔE |"
+        );
+        let _ = writeln!(s, "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|");
+        for c in &self.clips {
+            let Some(real) = c.real_tongue_frames else {
+                continue;
+            };
+            for (m, v) in &c.methods {
+                let Some(t) = v.tongue else { continue };
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    c.clip,
+                    t.frames,
+                    real,
+                    m.name(),
+                    t.visible_frames,
+                    t.both_frames,
+                    f(t.accuracy, 2),
+                    f(t.precision, 2),
+                    f(t.recall, 2),
+                    f(t.delta_e, 1),
+                );
+            }
+        }
+        let _ = writeln!(
+            s,
+            "\n| method | clips | tongue accuracy | precision | recall | ΔE |\n\
+             |---|---:|---:|---:|---:|---:|"
+        );
+        for (m, v) in self.means() {
+            if v.tongue_clips == 0 {
+                continue;
+            }
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} |",
+                m.name(),
+                v.tongue_clips,
+                f(v.tongue_accuracy, 2),
+                f(v.tongue_precision, 2),
+                f(v.tongue_recall, 2),
+                f(v.tongue_delta_e, 1),
+            );
+        }
+    }
+
+    /// Writes `eval.json`, `eval.md` and `sheet.png` into `dir` (created),
+    /// and `tongue_sheet.png` when the tongue was measured.
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io("creating", dir, e))?;
         write_atomic(dir.join("eval.json"), self.to_json().as_bytes())?;
         write_atomic(dir.join("eval.md"), self.markdown().as_bytes())?;
+        if let Some(t) = &self.tongue_sheet {
+            write_png(dir.join("tongue_sheet.png"), t)?;
+        }
         write_png(dir.join("sheet.png"), &self.sheet)
     }
 }
@@ -752,6 +861,8 @@ struct Accumulator {
     teeth_frames: Vec<f64>,
     /// The C2ST features of the output, one per measured frame.
     c2st: Vec<Vec<f32>>,
+    /// The tongue against the real one (None: not measured).
+    tongue: Option<TongueTally>,
 }
 
 impl Accumulator {
@@ -768,6 +879,7 @@ impl Accumulator {
             teeth_n: 0,
             teeth_frames: Vec::new(),
             c2st: Vec::new(),
+            tongue: None,
         }
     }
 
@@ -790,6 +902,7 @@ impl Accumulator {
             teeth_edge_px: (self.teeth_n > 0).then(|| self.teeth_sum / self.teeth_n as f64),
             teeth_edge_median_px: median(&self.teeth_frames),
             c2st_accuracy: c2st_accuracy(real, &self.c2st),
+            tongue: self.tongue.as_ref().map(TongueTally::result),
         }
     }
 }
@@ -1101,8 +1214,9 @@ pub fn run(job: &EvalJob, progress: &mut dyn FnMut(usize, Progress)) -> Result<E
     );
     let mut clips = Vec::new();
     let mut tiles: Vec<Vec<RgbImage>> = Vec::new();
+    let mut tongue_tiles: Vec<Vec<RgbImage>> = Vec::new();
     for (ci, clip) in job.clips.iter().enumerate() {
-        let (report, rows) = run_clip(
+        let run = run_clip(
             job,
             ci,
             clip,
@@ -1110,8 +1224,9 @@ pub fn run(job: &EvalJob, progress: &mut dyn FnMut(usize, Progress)) -> Result<E
             (&mut tracker, &mut filter_tracker),
             progress,
         )?;
-        clips.push(report);
-        tiles.extend(rows);
+        clips.push(run.report);
+        tiles.extend(run.rows);
+        tongue_tiles.extend(run.tongue_rows);
     }
     let settings = format!(
         "{} frames per clip, filter landmarks {}, teeth edges every {} frame(s), lip database {} \
@@ -1129,13 +1244,20 @@ pub fn run(job: &EvalJob, progress: &mut dyn FnMut(usize, Progress)) -> Result<E
         clips,
         methods: job.methods.clone(),
         sheet: contact_sheet(&tiles, job.methods.len() + 1),
+        tongue_sheet: (!tongue_tiles.is_empty())
+            .then(|| contact_sheet(&tongue_tiles, job.methods.len() + 1)),
         settings,
     })
 }
 
+/// Rows of equally sized tiles on white (`cols` tiles per row).
 fn contact_sheet(rows: &[Vec<RgbImage>], cols: usize) -> RgbImage {
     const GAP: u32 = 3;
-    let (tw, th) = (TILE.width, TILE.height);
+    let (tw, th) = rows
+        .iter()
+        .flatten()
+        .next()
+        .map_or((TILE.width, TILE.height), RgbImage::dimensions);
     let w = cols as u32 * (tw + GAP) + GAP;
     let h = (rows.len().max(1) as u32) * (th + GAP) + GAP;
     let mut sheet = RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255]));
@@ -1149,6 +1271,15 @@ fn contact_sheet(rows: &[Vec<RgbImage>], cols: usize) -> RgbImage {
     sheet
 }
 
+/// One clip's report and sheet rows.
+struct ClipRun {
+    report: ClipReport,
+    /// Rows of the contact sheet.
+    rows: Vec<Vec<RgbImage>>,
+    /// Rows of the tongue sheet (empty without timing).
+    tongue_rows: Vec<Vec<RgbImage>>,
+}
+
 #[allow(clippy::too_many_lines)]
 fn run_clip(
     job: &EvalJob,
@@ -1160,7 +1291,7 @@ fn run_clip(
         &mut FaceTracker<DlibLandmarks>,
     ),
     progress: &mut dyn FnMut(usize, Progress),
-) -> Result<(ClipReport, Vec<Vec<RgbImage>>)> {
+) -> Result<ClipRun> {
     let cancel = job.cancel.as_ref();
     filter_tracker.reset();
     let sc = scan(clip, job.max_frames, tracker, cancel)?;
@@ -1243,7 +1374,16 @@ fn run_clip(
     }
     let samples = sheet_frames(&sc.lms, job.sheet_rows, teeth_photo);
     let mut rows: Vec<Vec<RgbImage>> = Vec::new();
-    let mut acc: Vec<Accumulator> = job.methods.iter().map(|_| Accumulator::new()).collect();
+    let mut acc: Vec<Accumulator> = job
+        .methods
+        .iter()
+        .map(|_| Accumulator {
+            tongue: plan.is_some().then(TongueTally::default),
+            ..Accumulator::new()
+        })
+        .collect();
+    let mut real_tongue = plan.is_some().then(TongueTally::default);
+    let mut tongue_rows: Vec<Vec<RgbImage>> = Vec::new();
     let mut c2st_real: Vec<Vec<f32>> = Vec::new();
     let (mut frames, mut skipped, mut passed) = (0u64, 0u64, 0u64);
     let (mut teeth_frames, mut tongue_frames) = (0u64, 0u64);
@@ -1347,6 +1487,16 @@ fn run_clip(
         if sample {
             row.push(MouthCrop::new(&lb, TILE).extract(&g_box));
         }
+        // The real tongue, when the clip's timing makes it measured.
+        let real_t = real_tongue.as_mut().map(|tally| {
+            let f = find_tongue(&g, &lm);
+            tally.push(&f, &f);
+            f
+        });
+        let mut tongue_row = Vec::new();
+        if let (true, Some(f)) = (sample, &real_t) {
+            tongue_row.push(f.overlay(&lm));
+        }
         for ((m, f), a) in job
             .methods
             .iter()
@@ -1406,6 +1556,15 @@ fn run_clip(
                         .push(sum * f64::from(frame_per_crop) / n as f64);
                 }
             }
+            if let (Some(rt), Some(tally)) = (&real_t, a.tongue.as_mut()) {
+                work.clone_from(&g);
+                image::imageops::replace(&mut work, &o_box, i64::from(bx.x), i64::from(bx.y));
+                let ot = find_tongue(&work, &lm);
+                tally.push(rt, &ot);
+                if sample {
+                    tongue_row.push(ot.overlay(&lm));
+                }
+            }
             if sample {
                 row.push(MouthCrop::new(&lb, TILE).extract(&o_box));
             }
@@ -1413,6 +1572,9 @@ fn run_clip(
         tongue_frames += u64::from(tongue_now);
         if sample {
             rows.push(row);
+            if !tongue_row.is_empty() {
+                tongue_rows.push(tongue_row);
+            }
         }
     }
     check_cancel(cancel)?;
@@ -1429,6 +1591,7 @@ fn run_clip(
         frames_without_emptied_face: passed,
         teeth_frames,
         tongue_frames,
+        real_tongue_frames: real_tongue.as_ref().map(TongueTally::real_frames),
         lip_crops: lip_count,
         notes,
         methods: job
@@ -1438,7 +1601,11 @@ fn run_clip(
             .map(|(m, a)| (*m, a.scores(&c2st_real)))
             .collect(),
     };
-    Ok((report, rows))
+    Ok(ClipRun {
+        report,
+        rows,
+        tongue_rows,
+    })
 }
 
 #[cfg(test)]
