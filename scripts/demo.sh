@@ -9,12 +9,12 @@
 #     animation shows it) and are re-generated with teeth from the photo and
 #     lips from the database: out/demo/real_side_by_side.mp4 shows
 #     emptied input | output | original;
-#  b. the paper's setting: the built-in speech-animation generator makes a
-#     poor animation of "I take a yellow book and" from the photo and the
-#     shipped timing file; the full filter (teeth, tongue, lips) runs on it,
-#     with the teeth where the photo has them (the animation is that photo's
-#     face):
-#     out/demo/paper_side_by_side.mp4 shows input | output.
+#  b. the paper's setting: espeak-ng speaks "I take a yellow book and",
+#     `innermouth timing` aligns its phones to the words, the built-in
+#     speech-animation generator makes a poor animation of it from the photo
+#     with that sound, and the full filter (teeth, tongue, lips) runs on it:
+#     out/demo/paper_side_by_side.mp4 shows input | output, with the sentence
+#     heard.
 # Contact sheets of both are written as PNG beside them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -47,11 +47,17 @@ ffmpeg -v error -y -i "$out/real_emptied.mp4" -i "$out/real_output.mp4" -i "$out
 "$bin" sheet "$out/real_side_by_side.mp4" --panels 3 --every 25 --rows 10 --out "$out/real_sheet.png"
 
 echo "== b. the paper's setting: a poor animation of \"I take a yellow book and\""
-"$bin" animate --photo "$photo" --timing examples/timing/i_take_a_yellow_book_and.txt \
-  --out "$out/paper_input.mp4"
+sentence="I take a yellow book and"
+# Slow and with gaps between words, so that every word aligns.
+espeak-ng -s 100 -g 8 -w "$out/sentence.wav" "$sentence"
+"$bin" timing "$out/sentence.wav" --transcript "$sentence" --out "$out/sentence.TextGrid"
+# A clearly articulating speaker: 1.6x the median opening.
+"$bin" animate --photo "$photo" --timing "$out/sentence.TextGrid" --articulation 1.6 \
+  --out "$out/paper_silent.mp4"
+ffmpeg -v error -y -i "$out/paper_silent.mp4" -i "$out/sentence.wav" -map 0:v -map 1:a \
+  -c:v copy -c:a aac -shortest "$out/paper_input.mp4"
 "$bin" apply --video "$out/paper_input.mp4" --teeth "$photo" --lips "$out/lips.imdb" \
-  --timing examples/timing/i_take_a_yellow_book_and.txt --teeth-anchor photo \
-  --side-by-side --out "$out/paper_side_by_side.mp4"
+  --timing "$out/sentence.TextGrid" --side-by-side --out "$out/paper_side_by_side.mp4"
 "$bin" sheet "$out/paper_side_by_side.mp4" --panels 2 --every 8 --rows 10 --out "$out/paper_sheet.png"
 
 echo "wrote $out/real_side_by_side.mp4, $out/real_sheet.png,"

@@ -64,3 +64,49 @@ fn animates_the_papers_sentence_with_a_dark_moving_mouth() {
         "the mouth opens and closes: openings {openings:?}"
     );
 }
+
+/// The widest inner-lip opening of an animation, px.
+fn widest_opening(path: &std::path::Path) -> f32 {
+    let mut src = video::open(path, FrameRate::new(30, 1)).unwrap();
+    let mut dlib = DlibLandmarks::new(None).unwrap();
+    let mut frame = RgbImage::new(1, 1);
+    let mut widest: f32 = 0.0;
+    let mut n = 0;
+    while src.read_frame(&mut frame).unwrap() {
+        if n % 3 == 0 {
+            if let Some(f) = dlib.faces(&frame).first() {
+                widest = widest.max(f.landmarks.inner_opening());
+            }
+        }
+        n += 1;
+    }
+    widest
+}
+
+#[test]
+fn articulation_scales_the_openings_and_is_checked() {
+    let Some(photo) = common::shared("data/teeth/fgnet_franck_04117.jpg") else {
+        return;
+    };
+    let timing = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/timing/i_take_a_yellow_book_and.txt"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let run = |a: &str, out: &std::path::Path| {
+        let mut c = Command::cargo_bin("innermouth").unwrap();
+        c.args(["animate", "--quiet", "--photo"])
+            .arg(&photo)
+            .args(["--timing", timing, "--articulation", a, "--out"])
+            .arg(out);
+        c
+    };
+    let (median, clear) = (dir.path().join("m.mp4"), dir.path().join("c.mp4"));
+    run("1", &median).assert().success();
+    run("1.6", &clear).assert().success();
+    let (m, c) = (widest_opening(&median), widest_opening(&clear));
+    assert!(c > 1.3 * m, "1.6x articulation opens {c} px against {m} px");
+    let out = run("0", &dir.path().join("z.mp4")).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("articulation"));
+}

@@ -28,7 +28,16 @@ pub struct AnimateJob {
     pub out: PathBuf,
     /// The landmark model.
     pub model: Option<PathBuf>,
+    /// How far each phoneme opens the mouth, relative to the measured
+    /// median speaker (1; see [`crate::animate::viseme_for`]). A speaker who
+    /// articulates clearly, as an animator's key poses do, opens about
+    /// 1.5x as wide: the upper quartile of the measured openings is 1.5 to
+    /// 2 times the median in every vowel and alveolar class.
+    pub articulation: f32,
 }
+
+/// The widest [`AnimateJob::articulation`].
+pub const MAX_ARTICULATION: f32 = 3.0;
 
 /// What was rendered.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,6 +53,13 @@ pub struct AnimateReport {
 /// Renders the animation.
 pub fn run(job: &AnimateJob, progress: &mut dyn FnMut(Progress)) -> Result<AnimateReport> {
     crate::output::ensure_not_input(&job.out, &[&job.photo, &job.timing])?;
+    if !(job.articulation > 0.0 && job.articulation <= MAX_ARTICULATION) {
+        return Err(Error::Invalid {
+            what: "articulation",
+            value: job.articulation.to_string(),
+            expected: format!("more than 0, at most {MAX_ARTICULATION}"),
+        });
+    }
     let photo = read_rgb(&job.photo)?;
     let mut dlib = DlibLandmarks::new(job.model.as_deref())?;
     let face = *dlib.faces(&photo).first().ok_or_else(|| Error::NoFace {
@@ -55,7 +71,10 @@ pub fn run(job: &AnimateJob, progress: &mut dyn FnMut(Progress)) -> Result<Anima
     let frames = job
         .frames
         .unwrap_or(last + (job.rate.fps() / 2.0).ceil() as u32);
-    let track = viseme_track(&spans, frames);
+    let mut track = viseme_track(&spans, frames);
+    for v in &mut track {
+        v.open *= job.articulation;
+    }
     let anim = Animator::new(photo, face.landmarks);
     let (w, h) = anim.dimensions();
     let mut sink = video::create_sink(&job.out, w, h, job.rate, None)?;

@@ -34,6 +34,10 @@ pub struct AnimateArgs {
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// How wide each phoneme opens the mouth, relative to the measured
+    /// median speaker (1.5: a speaker who articulates clearly).
+    #[arg(long, default_value_t = 1.0)]
+    pub articulation: f32,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -49,6 +53,7 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         frames: a.frames,
         out: a.out.clone(),
         model: a.model,
+        articulation: a.articulation,
     };
     let bar = FrameBar::new("animate", a.quiet);
     let r = animate::run(&job, &mut |p| bar.update(p)).context("speech animation")?;
