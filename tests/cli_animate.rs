@@ -11,15 +11,18 @@ use innermouth::raster::mask;
 use innermouth::raster::RgbImage;
 use innermouth::video::{self, FrameRate};
 
+/// The paper's sentence's timing file shipped with the crate.
+const TIMING: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/examples/timing/i_take_a_yellow_book_and.txt"
+);
+
 #[test]
 fn animates_the_papers_sentence_with_a_dark_moving_mouth() {
     let Some(photo) = common::shared("data/teeth/fgnet_franck_04117.jpg") else {
         return;
     };
-    let timing = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/examples/timing/i_take_a_yellow_book_and.txt"
-    );
+    let timing = TIMING;
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("anim.mp4");
     Command::cargo_bin("innermouth")
@@ -88,10 +91,7 @@ fn articulation_scales_the_openings_and_is_checked() {
     let Some(photo) = common::shared("data/teeth/fgnet_franck_04117.jpg") else {
         return;
     };
-    let timing = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/examples/timing/i_take_a_yellow_book_and.txt"
-    );
+    let timing = TIMING;
     let dir = tempfile::tempdir().unwrap();
     let run = |a: &str, out: &std::path::Path| {
         let mut c = Command::cargo_bin("innermouth").unwrap();

@@ -10,18 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-use assert_cmd::prelude::*;
 use innermouth::raster::RgbImage;
 use innermouth::video::{self, FrameRate};
-
-fn ffmpeg(args: &[&str]) {
-    let st = Command::new("ffmpeg")
-        .args(["-v", "error", "-y"])
-        .args(args)
-        .status()
-        .unwrap();
-    assert!(st.success(), "ffmpeg {args:?}");
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -38,7 +28,7 @@ fn inputs() -> Option<&'static (tempfile::TempDir, PathBuf, PathBuf, PathBuf)> {
             let photo = common::shared("data/teeth/fgnet_franck_04117.jpg")?;
             let dir = tempfile::tempdir().unwrap();
             let source = dir.path().join("source.mp4");
-            ffmpeg(&[
+            common::ffmpeg(&[
                 "-ss",
                 "30",
                 "-i",
@@ -52,17 +42,9 @@ fn inputs() -> Option<&'static (tempfile::TempDir, PathBuf, PathBuf, PathBuf)> {
                 s(&source),
             ]);
             let lips = dir.path().join("lips.imdb");
-            Command::cargo_bin("innermouth")
-                .unwrap()
-                .args([
-                    "db", "lip", "build", "--quiet", "--person", "franck", "--out",
-                ])
-                .arg(&lips)
-                .arg(&source)
-                .assert()
-                .success();
+            common::lip_db(&source, "franck", &lips);
             let clip = dir.path().join("clip.mp4");
-            ffmpeg(&[
+            common::ffmpeg(&[
                 "-ss",
                 "60",
                 "-i",
@@ -133,7 +115,7 @@ fn works(name: &str, args: &[&str], shown: Option<(u32, u32)>) {
     let mut a = vec!["-i", s(clip)];
     a.extend_from_slice(args);
     a.push(s(&input));
-    ffmpeg(&a);
+    common::ffmpeg(&a);
     let out = dir.path().join(format!("out_{name}.mp4"));
     let (ok, err) = apply(&input, &out, None);
     assert!(ok, "{name}: {err}");
@@ -188,7 +170,7 @@ fn a_phone_video_stored_sideways_with_a_display_rotation() {
     // Frames stored turned a quarter to the left, shown upright by the
     // display matrix, as a phone held upright writes them.
     let raw = dir.path().join("sideways.mp4");
-    ffmpeg(&[
+    common::ffmpeg(&[
         "-i",
         s(clip),
         "-vf",
@@ -200,7 +182,7 @@ fn a_phone_video_stored_sideways_with_a_display_rotation() {
         s(&raw),
     ]);
     let input = dir.path().join("rotated.mp4");
-    ffmpeg(&[
+    common::ffmpeg(&[
         "-i",
         s(&raw),
         "-c",

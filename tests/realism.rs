@@ -17,15 +17,6 @@ use innermouth::video::{self, FrameRate};
 /// The cast of the issue that found it: colder, bluer, less saturated.
 const CAST: &str = "colorchannelmixer=rr=0.75:gg=0.8:bb=1.0:br=0.25,eq=saturation=0.7";
 
-fn ffmpeg(args: &[&str]) {
-    let st = Command::new("ffmpeg")
-        .args(["-v", "error", "-y"])
-        .args(args)
-        .status()
-        .unwrap();
-    assert!(st.success(), "ffmpeg {args:?}");
-}
-
 /// (cast clip of 60 frames, teeth photo before the cast, lip database of
 /// another person).
 fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
@@ -33,7 +24,7 @@ fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
     let other = common::shared("data/talking/vr_face5_woman_glasses.mp4")?;
     let s = |p: &Path| p.to_str().unwrap().to_string();
     let clip = dir.join("cast.mp4");
-    ffmpeg(&[
+    common::ffmpeg(&[
         "-i",
         &s(&markey),
         "-t",
@@ -49,7 +40,7 @@ fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
     ]);
     // Frame 90 shows both rows of his teeth.
     let photo = dir.join("photo.png");
-    ffmpeg(&[
+    common::ffmpeg(&[
         "-i",
         &s(&markey),
         "-vf",
@@ -59,7 +50,7 @@ fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
         &s(&photo),
     ]);
     let lipsrc = dir.join("other.mp4");
-    ffmpeg(&[
+    common::ffmpeg(&[
         "-i",
         &s(&other),
         "-t",
@@ -71,15 +62,7 @@ fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
         &s(&lipsrc),
     ]);
     let lips = dir.join("lips.imdb");
-    Command::cargo_bin("innermouth")
-        .unwrap()
-        .args([
-            "db", "lip", "build", "--quiet", "--person", "other", "--out",
-        ])
-        .arg(&lips)
-        .arg(&lipsrc)
-        .assert()
-        .success();
+    common::lip_db(&lipsrc, "other", &lips);
     Some((clip, photo, lips))
 }
 

@@ -1669,20 +1669,16 @@ mod tests {
 
     /// A face whose mouth is centred at (`cx`, `cy`), opening `open` px.
     fn face(cx: f32, cy: f32, open: f32) -> Landmarks {
-        let mut pts = [Point::new(cx, cy - 60.0); crate::face::LANDMARK_COUNT];
-        pts[36..42].fill(Point::new(cx - 45.0, cy - 90.0));
-        pts[42..48].fill(Point::new(cx + 45.0, cy - 90.0));
-        let ring = |rx: f32, ry: f32, k: usize, n: usize| {
-            let a = std::f32::consts::PI + std::f32::consts::TAU * k as f32 / n as f32;
-            Point::new(cx + rx * a.cos(), cy + ry * a.sin())
-        };
-        for k in 0..12 {
-            pts[48 + k] = ring(40.0, 10.0 + open / 2.0, k, 12);
-        }
-        for k in 0..8 {
-            pts[60 + k] = ring(30.0, open / 2.0, k, 8);
-        }
-        Landmarks(pts)
+        crate::face::synthetic::face(
+            cx,
+            cy,
+            open,
+            crate::face::synthetic::Lips {
+                outer: (40.0, 10.0),
+                inner_half_width: 30.0,
+                eyes: (45.0, 90.0),
+            },
+        )
     }
 
     #[test]

@@ -249,27 +249,20 @@ impl TongueTally {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::raster::Point;
 
     /// A level face (eyes 110 px apart) with the mouth centred at (200,
     /// 260): outer lip 50 x 26 px, inner lip 36 x `open` px.
     fn face(open: f32) -> Landmarks {
-        let (cx, cy) = (200.0, 260.0);
-        let mut p = [Point::new(cx, cy - 50.0); crate::face::LANDMARK_COUNT];
-        p[36..42].fill(Point::new(cx - 55.0, cy - 110.0));
-        p[42..48].fill(Point::new(cx + 55.0, cy - 110.0));
-        p[8] = Point::new(cx, cy + 80.0);
-        let ring = |rx: f32, ry: f32, k: usize, n: usize| {
-            let a = std::f32::consts::PI + std::f32::consts::TAU * k as f32 / n as f32;
-            Point::new(cx + rx * a.cos(), cy + ry * a.sin())
-        };
-        for k in 0..12 {
-            p[48 + k] = ring(50.0, 13.0 + open / 2.0, k, 12);
-        }
-        for k in 0..8 {
-            p[60 + k] = ring(36.0, open / 2.0, k, 8);
-        }
-        Landmarks(p)
+        crate::face::synthetic::face(
+            200.0,
+            260.0,
+            open,
+            crate::face::synthetic::Lips {
+                outer: (50.0, 13.0),
+                inner_half_width: 36.0,
+                eyes: (55.0, 110.0),
+            },
+        )
     }
 
     /// Skin, red lips, a dark opening; with `tongue`, a pink tongue in its

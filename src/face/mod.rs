@@ -20,6 +20,8 @@ pub mod detector;
 pub mod mouth;
 pub mod predictor;
 pub mod smooth;
+#[cfg(test)]
+pub(crate) mod synthetic;
 pub mod track;
 
 use std::path::Path;

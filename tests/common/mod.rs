@@ -25,3 +25,27 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
         None
     }
 }
+
+/// Runs ffmpeg quietly with `args` (after `-v error -y`) and asserts that
+/// it succeeded.
+pub fn ffmpeg(args: &[&str]) {
+    let st = std::process::Command::new("ffmpeg")
+        .args(["-v", "error", "-y"])
+        .args(args)
+        .status()
+        .expect("running ffmpeg");
+    assert!(st.success(), "ffmpeg {args:?}");
+}
+
+/// Builds a lip database of `person` from the video `source` at `out` with
+/// the real binary.
+pub fn lip_db(source: &std::path::Path, person: &str, out: &std::path::Path) {
+    use assert_cmd::prelude::*;
+    std::process::Command::cargo_bin("innermouth")
+        .expect("the innermouth binary")
+        .args(["db", "lip", "build", "--quiet", "--person", person, "--out"])
+        .arg(out)
+        .arg(source)
+        .assert()
+        .success();
+}
