@@ -28,7 +28,7 @@ const PAPER_DB_LEN: usize = 2213;
 
 fn random_crop(seed: u64) -> RgbImage {
     let mut x = seed | 1;
-    RgbImage::from_fn(CROP_WIDTH as u32, CROP_HEIGHT as u32, |_, _| {
+    RgbImage::from_fn(CROP_WIDTH, CROP_HEIGHT, |_, _| {
         x = x
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);

@@ -41,14 +41,8 @@ fn real_crops() -> Option<Vec<RgbImage>> {
             continue;
         }
         crops.push(
-            image::imageops::crop_imm(
-                &img,
-                x0 as u32,
-                y0 as u32,
-                CROP_WIDTH as u32,
-                CROP_HEIGHT as u32,
-            )
-            .to_image(),
+            image::imageops::crop_imm(&img, x0 as u32, y0 as u32, CROP_WIDTH, CROP_HEIGHT)
+                .to_image(),
         );
     }
     assert!(

@@ -60,10 +60,9 @@ use crate::raster::{Point, RgbImage, RgbaImage};
 
 use format::{Header, Placement};
 
-/// Width of every database crop in px (METHOD 3.1: "cropped to 241x201 px").
-pub const CROP_WIDTH: u32 = 241;
-/// Height of every database crop in px (METHOD 3.1).
-pub const CROP_HEIGHT: u32 = 201;
+/// Every database crop is a mouth crop of the working scale (METHOD 3.1:
+/// "cropped to 241x201 px").
+pub use crate::face::mouth::{CROP_HEIGHT, CROP_WIDTH};
 
 /// What one database image is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]

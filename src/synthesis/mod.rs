@@ -75,11 +75,8 @@ pub const PATCH_SIZE: usize = 6;
 /// (METHOD.md 4.4).
 pub const PATCH_STEP: usize = 3;
 
-/// Width of the mouth crops in px (METHOD.md 3.1, 3.2).
-pub const CROP_WIDTH: usize = 241;
-
-/// Height of the mouth crops in px (METHOD.md 3.1, 3.2).
-pub const CROP_HEIGHT: usize = 201;
+/// The mouth crops the synthesis works on (METHOD.md 3.1, 3.2).
+pub use crate::face::mouth::{CROP_HEIGHT, CROP_WIDTH};
 
 /// Default search radius R in px (METHOD.md 4.4: the window widened around
 /// the same position).

@@ -61,7 +61,7 @@ use super::db::{translate_into, TeethDb};
 
 /// Frames averaged around each candidate when looking for the closed-mouth
 /// reference (a closed stretch, not a one-frame landmark glitch).
-pub const REFERENCE_WINDOW: usize = 5;
+pub const CLOSED_WINDOW: usize = 5;
 
 /// How far the upper incisors' edge shows below the upper lip of a relaxed,
 /// closed mouth, px at the working scale: 2.5 mm, the mean incisal display

@@ -10,7 +10,7 @@ use innermouth::pipeline::Progress;
 use innermouth::raster::{write_png, RgbImage, RgbaImage};
 use innermouth::teeth::accuracy::{measure_frame, summarize, EdgeCheck};
 use innermouth::teeth::place::{
-    closed_frames, composite_into_frame, find_closed_frame, normalized_opening, REFERENCE_WINDOW,
+    closed_frames, composite_into_frame, find_closed_frame, normalized_opening, CLOSED_WINDOW,
 };
 use innermouth::teeth::{build_from_photo, sheet, SkullAnchors, TeethDb, TeethPlacer};
 use innermouth::video::{self, FrameRate};
@@ -75,7 +75,7 @@ pub struct PlaceArgs {
     #[arg(long, value_name = "N")]
     pub reference_frame: Option<usize>,
     /// Frames averaged when looking for the closed-mouth frame.
-    #[arg(long, value_name = "N", default_value_t = REFERENCE_WINDOW)]
+    #[arg(long, value_name = "N", default_value_t = CLOSED_WINDOW)]
     pub window: usize,
     /// The anchors are the median over every frame whose inner-lip opening
     /// is within PX (working scale) of the smallest, rather than one
