@@ -33,10 +33,27 @@ fn main() -> ExitCode {
                 eprintln!("innermouth: cancelled; no output was written");
                 return ExitCode::from(130);
             }
-            eprintln!("innermouth: error: {err:#}");
+            eprintln!("innermouth: error: {}", message(&err));
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes joined by ": ", each cause once: the library's
+/// messages already quote their operating-system or codec cause, which is
+/// also their `source()`.
+fn message(err: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if out.is_empty() {
+            out = text;
+        } else if !out.ends_with(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+    }
+    out
 }
 
 fn is_broken_pipe(err: &anyhow::Error) -> bool {
