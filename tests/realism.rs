@@ -14,7 +14,7 @@ use innermouth::face::{DlibLandmarks, FaceTracker, Landmarks, TrackerConfig};
 use innermouth::raster::{mask, RgbImage};
 use innermouth::video::{self, FrameRate};
 
-/// The cast of the issue that found it: colder, bluer, less saturated.
+/// A cast seen on real footage: colder, bluer, less saturated.
 const CAST: &str = "colorchannelmixer=rr=0.75:gg=0.8:bb=1.0:br=0.25,eq=saturation=0.7";
 
 /// (cast clip of 60 frames, teeth photo before the cast, lip database of

@@ -11,7 +11,7 @@ use innermouth::timing::speech::score::{
 };
 use innermouth::timing::speech::{Engine, Transcript};
 
-/// Floors on every clip (the targets are 0.80 / 0.88 with a
+/// Floors on every clip (the aim is 0.80 / 0.88 with a
 /// transcript and 0.55 / 0.75 without; these are what is reached).
 const ALIGNED_PHONE: f64 = 0.70;
 const ALIGNED_CLASS: f64 = 0.75;

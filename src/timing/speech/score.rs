@@ -313,7 +313,7 @@ mod tests {
     use Phoneme::*;
 
     #[test]
-    fn classes_follow_the_issue() {
+    fn classes_are_vowel_tongue_visible_other_and_silence() {
         assert_eq!(TongueClass::of(Some(DH)), TongueClass::Visible);
         assert_eq!(TongueClass::of(Some(R)), TongueClass::Consonant);
         assert_eq!(TongueClass::of(Some(EY)), TongueClass::Vowel);
