@@ -2,7 +2,7 @@
 //! test from real footage: a 1080p file, a phone video with a display
 //! rotation, VP9 in WebM, 10-bit H.264, a stream with corrupted bytes, and
 //! an output that runs out of room (a file-size limit stands in for a full
-//! disk).
+//! disk), and two faces side by side.
 
 mod common;
 
@@ -240,4 +240,78 @@ fn an_output_that_runs_out_of_room_is_reported_and_leaves_nothing() {
     assert!(err.contains("out.mp4") && err.contains("SIGXFSZ"), "{err}");
     let left: Vec<_> = std::fs::read_dir(&sub).unwrap().collect();
     assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// Pixels of the left and right halves whose colour changed by more than
+/// 60 (summed over the channels): re-encoding changes every pixel a little,
+/// a regenerated mouth changes some a lot.
+fn changed_pixels(a: &RgbImage, b: &RgbImage) -> (u64, u64) {
+    let w = a.width();
+    let (mut l, mut r) = (0, 0);
+    for ((x, _, p), q) in a.enumerate_pixels().zip(b.pixels()) {
+        let d: i32 =
+            p.0.iter()
+                .zip(&q.0)
+                .map(|(u, v)| (i32::from(*u) - i32::from(*v)).abs())
+                .sum();
+        if d > 60 {
+            if x < w / 2 {
+                l += 1;
+            } else {
+                r += 1;
+            }
+        }
+    }
+    (l, r)
+}
+
+#[test]
+fn two_faces_side_by_side_are_reported_and_one_is_processed() {
+    let Some((dir, clip, _, _)) = inputs() else {
+        return;
+    };
+    let input = dir.path().join("two.mp4");
+    common::ffmpeg(&[
+        "-i",
+        s(clip),
+        "-ss",
+        "0.3",
+        "-i",
+        s(clip),
+        "-filter_complex",
+        "[0:v][1:v]hstack",
+        "-frames:v",
+        "12",
+        "-c:v",
+        "libx264",
+        "-crf",
+        "16",
+        s(&input),
+    ]);
+    let out = dir.path().join("out_two.mp4");
+    let (ok, err) = apply(&input, &out, None);
+    assert!(ok, "{err}");
+    assert!(err.contains("2 faces were seen"), "{err}");
+    let frames = |p: &Path| {
+        let mut src = video::open(p, FrameRate::new(25, 1)).unwrap();
+        let mut v = Vec::new();
+        let mut f = RgbImage::new(1, 1);
+        while src.read_frame(&mut f).unwrap() {
+            v.push(f.clone());
+        }
+        v
+    };
+    let (a, b) = (frames(&input), frames(&out));
+    assert_eq!(a.len(), b.len());
+    let (mut l, mut r) = (0, 0);
+    for (x, y) in a.iter().zip(&b) {
+        let (dl, dr) = changed_pixels(x, y);
+        l += dl;
+        r += dr;
+    }
+    let (more, less) = (l.max(r), l.min(r));
+    assert!(
+        more > 200 && less * 20 < more,
+        "one mouth regenerated, the other kept: {l} vs {r} px changed"
+    );
 }

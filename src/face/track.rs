@@ -106,6 +106,8 @@ pub struct FaceTracker<D: LandmarkDetector> {
     since_detect: u32,
     smoother: Option<OneEuro>,
     scratch: Vec<f64>,
+    /// The most faces one detection has found.
+    most_faces: usize,
 }
 
 impl<D: LandmarkDetector> FaceTracker<D> {
@@ -128,7 +130,16 @@ impl<D: LandmarkDetector> FaceTracker<D> {
             since_detect: 0,
             smoother,
             scratch: vec![0.0; 2 * LANDMARK_COUNT],
+            most_faces: 0,
         }
+    }
+
+    /// The most faces that one full-frame detection has found so far (at
+    /// the first frame, after a lost face and at every re-detection). One
+    /// face is followed whatever the count; a caller reports the others.
+    #[must_use]
+    pub fn most_faces_seen(&self) -> usize {
+        self.most_faces
     }
 
     /// The wrapped detector.
@@ -194,6 +205,7 @@ impl<D: LandmarkDetector> FaceTracker<D> {
 
     fn detect_full(&mut self, img: &RgbImage) -> Option<FaceBox> {
         let boxes = self.detector.detect(img);
+        self.most_faces = self.most_faces.max(boxes.len());
         self.choose(&boxes)
     }
 
@@ -205,6 +217,7 @@ impl<D: LandmarkDetector> FaceTracker<D> {
         if let Some((prev_lm, prev_box)) = self.last {
             if periodic {
                 let boxes = self.detector.detect(img);
+                self.most_faces = self.most_faces.max(boxes.len());
                 if let Some(b) = self.choose(&boxes).filter(|b| b.iou(&prev_box) > 0.3) {
                     let lm = self.detector.fit(img, &b);
                     self.calibrate(&b, &lm);

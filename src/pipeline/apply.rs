@@ -459,7 +459,7 @@ fn run_with(
     let (w, h) = (info.width, info.height);
     let cancel = job.cancel.clone();
     std::thread::scope(|scope| -> Result<()> {
-        let reader = scope.spawn(move || -> Result<(f64, f64)> {
+        let reader = scope.spawn(move || -> Result<(f64, f64, usize)> {
             let (mut decode, mut landmarks) = (0.0, 0.0);
             let mut tracked = tracked.into_iter();
             loop {
@@ -479,7 +479,7 @@ fn run_with(
                     break;
                 }
             }
-            Ok((decode, landmarks))
+            Ok((decode, landmarks, tracker.most_faces_seen()))
         });
         let writer = scope.spawn(move || -> Result<(Box<dyn FrameSink>, f64)> {
             let mut encode = 0.0;
@@ -540,7 +540,13 @@ fn run_with(
         let read = reader.join().expect("the decoding thread does not panic");
         let written = writer.join().expect("the encoding thread does not panic");
         rendered?;
-        let (decode, landmarks) = read?;
+        let (decode, landmarks, faces) = read?;
+        if faces > 1 {
+            report.notes.push(format!(
+                "{faces} faces were seen in one frame; one was processed: the largest at the \
+                 start, followed from frame to frame; the others are left as they are"
+            ));
+        }
         let (finished_sink, encode) = written?;
         // A decoder that stopped early because of the cancel must not make a
         // finished-looking output.
