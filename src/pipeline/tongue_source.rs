@@ -112,6 +112,9 @@ impl TongueSource {
     /// in full light: the built-in's /e/ pose, or the mean over a
     /// database's images. The renderer relights the tongue from it to the
     /// footage's lips ([`super::render::MouthLayers::tongue_reference`]).
+    /// It is taken at brightness 1 (the hue turn applied), so that a
+    /// brightness chosen with [`Self::with_look`] still brightens or
+    /// darkens the relit tongue.
     ///
     /// # Errors
     /// A database entry that cannot be read.
@@ -132,7 +135,11 @@ impl TongueSource {
                 let mut pose = Pose::VOWEL_E;
                 pose.depth_shade = 0.0;
                 pose.recede = 0.0;
-                add(&procedural::render(&pose, style));
+                let unit = TongueStyle {
+                    brightness: 1.0,
+                    ..style.clone()
+                };
+                add(&procedural::render(&pose, &unit));
             }
             TongueSource::Database { db, groups, look } => {
                 // Every group's middle image, up to 32 of them.
@@ -142,7 +149,7 @@ impl TongueSource {
                 for name in names.into_iter().step_by(step) {
                     let seq = &groups[name];
                     let mut img = db.to_rgba(seq[seq.len() / 2])?;
-                    procedural::adjust_layer(&mut img, look.0, look.1);
+                    procedural::adjust_layer(&mut img, 1.0, look.1);
                     add(&img);
                 }
             }
@@ -202,5 +209,30 @@ impl TongueSource {
                 Ok(true)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reference_colour_ignores_the_chosen_brightness() {
+        let mut plain = TongueSource::builtin(TongueStyle::default()).unwrap();
+        let mut bright = TongueSource::builtin(TongueStyle::default())
+            .unwrap()
+            .with_look(1.5, 0.0);
+        let (a, b) = (
+            plain.reference_colour().unwrap(),
+            bright.reference_colour().unwrap(),
+        );
+        assert_eq!(a, b);
+        // The layer itself is brighter, so the relit tongue is too.
+        let mut la = RgbaImage::new(241, 201);
+        let mut lb = RgbaImage::new(241, 201);
+        assert!(plain.layer_into("D,A(e),D", 30, &mut la).unwrap());
+        assert!(bright.layer_into("D,A(e),D", 30, &mut lb).unwrap());
+        let sum = |l: &RgbaImage| l.pixels().map(|p| u64::from(p.0[0])).sum::<u64>();
+        assert!(sum(&lb) > sum(&la) * 6 / 5);
     }
 }
