@@ -82,17 +82,27 @@ fn apply(video: &Path, out: &Path, limit_kb: Option<u32>) -> (bool, String) {
     )
 }
 
-/// (width, height, frames) of a video as decoded, every frame read.
-fn probe(path: &Path) -> (u32, u32, u64) {
+/// Every frame of a video as decoded, each checked to have the stream's
+/// size.
+fn frames(path: &Path) -> Vec<RgbImage> {
     let mut src = video::open(path, FrameRate::new(25, 1)).unwrap();
     let (w, h) = (src.info().width, src.info().height);
     let mut frame = RgbImage::new(w, h);
-    let mut n = 0;
+    let mut out = Vec::new();
     while src.read_frame(&mut frame).unwrap() {
         assert_eq!(frame.dimensions(), (w, h));
-        n += 1;
+        out.push(frame.clone());
     }
-    (w, h, n)
+    out
+}
+
+/// (width, height, frames) of a video as decoded, every frame read.
+fn probe(path: &Path) -> (u32, u32, u64) {
+    let info = video::open(path, FrameRate::new(25, 1))
+        .unwrap()
+        .info()
+        .clone();
+    (info.width, info.height, frames(path).len() as u64)
 }
 
 /// The "N with teeth" of apply's summary line.
@@ -292,15 +302,6 @@ fn two_faces_side_by_side_are_reported_and_one_is_processed() {
     let (ok, err) = apply(&input, &out, None);
     assert!(ok, "{err}");
     assert!(err.contains("2 faces were seen"), "{err}");
-    let frames = |p: &Path| {
-        let mut src = video::open(p, FrameRate::new(25, 1)).unwrap();
-        let mut v = Vec::new();
-        let mut f = RgbImage::new(1, 1);
-        while src.read_frame(&mut f).unwrap() {
-            v.push(f.clone());
-        }
-        v
-    };
     let (a, b) = (frames(&input), frames(&out));
     assert_eq!(a.len(), b.len());
     let (mut l, mut r) = (0, 0);
