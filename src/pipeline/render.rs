@@ -958,7 +958,12 @@ impl FrameRenderer {
             }
         };
         let lit = self.config.tongue_lit && layers.tongue.is_some();
-        let tongue_light = match layers.tongue_reference.filter(|_| lit) {
+        // A reference with no colour (a fully transparent source) cannot be
+        // relit from: the tongue then takes the teeth's light.
+        let reference = layers
+            .tongue_reference
+            .filter(|r| lit && r.iter().sum::<f32>() >= 3.0);
+        let tongue_light = match reference {
             Some(reference) => {
                 let lips = mean_where(&self.crop, |i| {
                     outer.as_raw()[i] >= 128 && inner.as_raw()[i] < 128
