@@ -3,9 +3,12 @@
 //! that `timing::cmudict` can embed it with `include_str!`: no download at
 //! build or run time.
 //!
-//! The crate's source directory is found in the Cargo registry cache
-//! (`$CARGO_HOME/registry/src/*/cmudict-fast-<version>/`), or else through
-//! `cargo metadata`, which also covers vendored sources.
+//! The crate's source directory is found through `cargo metadata` (which
+//! also covers vendored sources), or else in the Cargo registry cache
+//! (`$CARGO_HOME/registry/src/*/cmudict-fast-<version>/`, the version read
+//! from `Cargo.lock`). When neither finds it the build fails and says how
+//! to point it at a dictionary (`INNERMOUTH_CMUDICT_DICT`): word timings
+//! never stop working silently.
 //!
 //! It also links the speech engine's libraries, PocketSphinx and SphinxBase
 //! (Debian `libpocketsphinx-dev`, `libsphinxbase-dev`), found with
@@ -14,7 +17,6 @@
 use std::path::{Path, PathBuf};
 
 const CMUDICT_CRATE: &str = "cmudict-fast";
-const CMUDICT_VERSION: &str = "0.8.0";
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
@@ -32,21 +34,17 @@ fn main() {
     let found = std::env::var_os("INNERMOUTH_CMUDICT_DICT")
         .map(PathBuf::from)
         .filter(|p| p.is_file())
-        .or_else(from_registry)
-        .or_else(from_metadata);
-    let code = match found {
-        Some(p) => {
-            println!("cargo:rerun-if-changed={}", p.display());
-            format!("Some(include_str!({:?}))", p.display().to_string())
-        }
-        None => {
-            println!(
-                "cargo:warning=cmudict.dict of {CMUDICT_CRATE} {CMUDICT_VERSION} not found; \
-                 word timings will need INNERMOUTH_CMUDICT at run time"
-            );
-            "None".to_string()
-        }
+        .or_else(from_metadata)
+        .or_else(from_registry);
+    let Some(p) = found else {
+        panic!(
+            "the CMU dictionary (resources/cmudict.dict of the {CMUDICT_CRATE} crate) was not \
+             found through `cargo metadata` nor in the Cargo registry; set \
+             INNERMOUTH_CMUDICT_DICT to a cmudict.dict file"
+        );
     };
+    println!("cargo:rerun-if-changed={}", p.display());
+    let code = format!("Some(include_str!({:?}))", p.display().to_string());
     std::fs::write(
         out.join("cmudict_embedded.rs"),
         format!("/// The embedded CMU dictionary text, if found at build time.\npub(crate) const EMBEDDED: Option<&str> = {code};\n"),
@@ -59,12 +57,26 @@ fn dict_in(dir: &Path) -> Option<PathBuf> {
     p.is_file().then_some(p)
 }
 
+/// The version of the dictionary crate that `Cargo.lock` pins.
+fn locked_version() -> Option<String> {
+    let manifest = std::env::var_os("CARGO_MANIFEST_DIR")?;
+    let lock = std::fs::read_to_string(PathBuf::from(manifest).join("Cargo.lock")).ok()?;
+    let mut lines = lock.lines();
+    while let Some(line) = lines.next() {
+        if line.trim() == format!("name = \"{CMUDICT_CRATE}\"") {
+            let v = lines.next()?.trim().strip_prefix("version = \"")?;
+            return Some(v.trim_end_matches('"').to_string());
+        }
+    }
+    None
+}
+
 fn from_registry() -> Option<PathBuf> {
     let home = std::env::var_os("CARGO_HOME")
         .map(PathBuf::from)
         .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cargo")))?;
     let src = home.join("registry").join("src");
-    let want = format!("{CMUDICT_CRATE}-{CMUDICT_VERSION}");
+    let want = format!("{CMUDICT_CRATE}-{}", locked_version()?);
     for index in std::fs::read_dir(src).ok()?.flatten() {
         if let Some(p) = dict_in(&index.path().join(&want)) {
             return Some(p);
@@ -87,16 +99,11 @@ fn from_metadata() -> Option<PathBuf> {
         .arg(PathBuf::from(manifest).join("Cargo.toml"))
         .output()
         .ok()?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    // Find `"manifest_path":"<dir>/cmudict-fast-.../Cargo.toml"` without a JSON parser.
-    for part in text.split("\"manifest_path\":\"").skip(1) {
-        let path = part.split('"').next()?;
-        if path.contains(CMUDICT_CRATE) {
-            let dir = Path::new(path).parent()?;
-            if let Some(p) = dict_in(dir) {
-                return Some(p);
-            }
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).ok()?;
+    meta["packages"].as_array()?.iter().find_map(|p| {
+        if p["name"].as_str()? != CMUDICT_CRATE {
+            return None;
         }
-    }
-    None
+        dict_in(Path::new(p["manifest_path"].as_str()?).parent()?)
+    })
 }
