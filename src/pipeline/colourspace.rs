@@ -56,9 +56,17 @@ impl ChannelStats {
 /// The statistics of `img` where `region` is at least 128.
 #[must_use]
 pub fn stats_in(img: &RgbImage, region: &GrayImage) -> Option<ChannelStats> {
+    let r = region.as_raw();
+    stats_where(img, |i| r[i] >= 128)
+}
+
+/// The statistics of `img` over the pixels (row-major indices) that
+/// `inside` accepts, for a region made of several masks.
+#[must_use]
+pub fn stats_where(img: &RgbImage, inside: impl Fn(usize) -> bool) -> Option<ChannelStats> {
     let (mut sum, mut sq, mut n) = ([0f64; 3], [0f64; 3], 0f64);
-    for (p, m) in img.pixels().zip(region.pixels()) {
-        if m.0[0] < 128 {
+    for (i, p) in img.pixels().enumerate() {
+        if !inside(i) {
             continue;
         }
         for k in 0..3 {

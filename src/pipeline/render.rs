@@ -510,22 +510,6 @@ pub fn tongue_light(lips: [f32; 3], reference: [f32; 3]) -> [f32; 3] {
     std::array::from_fn(|k| target[k] / reference[k].max(1.0))
 }
 
-/// Mean colour of `img` over the pixels whose index `inside` accepts
-/// (None: no such pixel).
-fn mean_where(img: &RgbImage, inside: impl Fn(usize) -> bool) -> Option<[f32; 3]> {
-    let mut sum = [0u64; 3];
-    let mut n = 0u64;
-    for (i, p) in img.pixels().enumerate() {
-        if inside(i) {
-            for (s, &v) in sum.iter_mut().zip(&p.0) {
-                *s += u64::from(v);
-            }
-            n += 1;
-        }
-    }
-    (n > 0).then(|| sum.map(|s| s as f32 / n as f32))
-}
-
 /// `layer` over `dst` where `clip` allows, its colours scaled by `light`
 /// per channel and by `shade` per pixel (when given, one value per pixel);
 /// the alpha drawn is raised into `coverage` (when given).
@@ -965,9 +949,10 @@ impl FrameRenderer {
             .filter(|r| lit && r.iter().sum::<f32>() >= 3.0);
         let tongue_light = match reference {
             Some(reference) => {
-                let lips = mean_where(&self.crop, |i| {
+                let lips = colourspace::stats_where(&self.crop, |i| {
                     outer.as_raw()[i] >= 128 && inner.as_raw()[i] < 128
-                });
+                })
+                .map(|s| s.mean);
                 let light = lips.map_or(layers.light, |l| tongue_light(l, reference));
                 let smoothed = match self.tongue_light {
                     Some(p) => {
