@@ -17,12 +17,10 @@ use std::path::{Path, PathBuf};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use innermouth::db::lips::{build_lip_db, LipBuildOptions, LipSource};
-use innermouth::face::{DlibLandmarks, TrackerConfig};
+use innermouth::face::DlibLandmarks;
 use innermouth::pipeline::apply::{self, ApplyJob};
-use innermouth::pipeline::render::Preset;
+use innermouth::pipeline::settings::Preset;
 use innermouth::synthesis::SearchMode;
-use innermouth::timing::Format;
-use innermouth::tongue::procedural::TongueStyle;
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -65,28 +63,10 @@ fn lip_db(talking: &Path) -> PathBuf {
 }
 
 fn job(video: PathBuf, teeth: PathBuf, lips: PathBuf, out: PathBuf, preset: Preset) -> ApplyJob {
-    ApplyJob {
-        video,
-        timing: None,
-        format: Format::Auto,
-        transcript: None,
-        teeth: Some(teeth),
-        reference_frame: None,
-        rest_incisal_display: preset.rest_incisal_display(),
-        teeth_anchoring: preset.teeth_anchoring(),
-        lips: Some(lips),
-        exclude_person: None,
-        tongue: None,
-        out,
-        side_by_side: false,
-        model: None,
-        render: preset.render_config(),
-        tracker: TrackerConfig::default(),
-        tongue_style: TongueStyle::default(),
-        tongue_hue: 0.0,
-        debug: None,
-        cancel: None,
-    }
+    ApplyJob::new(video, out)
+        .teeth(teeth)
+        .lips(lips)
+        .settings(preset.settings())
 }
 
 fn bench_apply(c: &mut Criterion) {
@@ -113,7 +93,7 @@ fn bench_apply(c: &mut Criterion) {
             dir.path().join(format!("{name}.mp4")),
             preset,
         );
-        j.render.synthesis.search = SearchMode::from_name(search).expect("search");
+        j.settings.render.synthesis.search = SearchMode::from_name(search).expect("search");
         let r = apply::run(&j, &mut |_| {}).expect("apply");
         let per_frame: Vec<String> = r
             .times

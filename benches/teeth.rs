@@ -37,7 +37,7 @@ fn teeth(c: &mut Criterion) {
         })
     });
     let (db, _) = build_from_photo(&photo, &mut f, None).unwrap();
-    let mut placer = TeethPlacer::new(&db, &lm);
+    let mut placer = TeethPlacer::new(db, &lm);
     let (mut up, mut lo) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
     g.bench_function("place_into_one_frame", |b| {
         b.iter(|| placer.place_into(&lm, &crop, &mut up, &mut lo).unwrap())

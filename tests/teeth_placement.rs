@@ -64,7 +64,7 @@ fn eq1_chooses_the_image_of_the_jaw_opening() {
         closed.0[u] = m;
         closed.0[l] = m;
     }
-    let mut placer = TeethPlacer::new(db, &closed);
+    let mut placer = TeethPlacer::new(db.clone(), &closed);
     let (mut up, mut lo) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
     for k in 0..=50 {
         let frame = open_jaw(&closed, g, k as f32);
@@ -97,7 +97,7 @@ fn placed_teeth_stay_inside_the_inner_lips() {
     let Some((db, lm)) = photo_db().map(|(d, l)| (d, *l)) else {
         return;
     };
-    let mut placer = TeethPlacer::new(db, &lm);
+    let mut placer = TeethPlacer::new(db.clone(), &lm);
     let frame = open_jaw(&lm, db.geometry(), 8.0);
     let crop = placer.crop_for(&frame);
     let (mut up, mut lo) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));

@@ -93,12 +93,14 @@ use crate::face::mouth::{
 };
 use crate::face::{DlibLandmarks, FaceTracker, Landmarks, MouthCrop, MouthGeometry, TrackerConfig};
 use crate::output::write_atomic;
-use crate::pipeline::apply::{lip_crops, plan_tongue, REFERENCE_WINDOW};
 use crate::pipeline::filter::MouthFilter;
-use crate::pipeline::render::{FrameRenderer, Preset};
+use crate::pipeline::frame_filter::{plan_tongue, REFERENCE_WINDOW};
+use crate::pipeline::render::FrameRenderer;
+use crate::pipeline::settings::{Overrides, Preset};
 use crate::pipeline::tongue_source::TongueSource;
 use crate::pipeline::{check_cancel, CancelFlag, Progress};
 use crate::raster::{write_png, GrayImage, Point, RgbImage};
+use crate::synthesis::LipCrops;
 use crate::teeth::db::teeth_centre;
 use crate::teeth::place::AnchorSource;
 use crate::teeth::segment::segment_mouth;
@@ -268,20 +270,10 @@ pub struct EvalJob {
     pub sheet_rows: usize,
     /// The landmark model.
     pub model: Option<PathBuf>,
-    /// Tracking of the emptied frames for the filter methods (e.g. with
-    /// One-Euro smoothing); the real frames are always tracked unsmoothed.
-    pub filter_tracker: TrackerConfig,
-    /// Teeth shading of the filter methods (as `apply --teeth-shading`).
-    pub teeth_shading: Option<crate::pipeline::render::TeethShading>,
-    /// Where the filter methods' teeth anchors come from (as `apply
-    /// --teeth-anchor`).
-    pub teeth_anchoring: crate::teeth::place::TeethAnchoring,
-    /// Whether the `default` method smooths its re-synthesised mouth over
-    /// time (as `apply`, unless `--no-deflicker`); `paper` never does.
-    pub deflicker: bool,
-    /// The filter methods' lip-database patch search (as `apply --search`;
-    /// None: the preset's).
-    pub search: Option<crate::synthesis::SearchMode>,
+    /// What the user changes in each filter method's preset (as `apply`'s
+    /// flags do), landmark smoothing of the emptied frames included (the
+    /// real frames are always tracked unsmoothed).
+    pub overrides: Overrides,
     /// Where to write every evaluated frame's mouth box as PNG (None: not
     /// written): `CLIP/NNNNN_real.png`, `_emptied.png`, `_hole.png` (the
     /// emptied and compared region, [`emptied_region`], 255 inside) and one `_METHOD.png` per
@@ -1164,7 +1156,7 @@ fn tongue_plan(
         let Some(tl) = auto.timeline else {
             return Ok(None);
         };
-        crate::pipeline::apply::plan_timeline(&tl, scan.fps, frames, tongue)?
+        crate::pipeline::frame_filter::plan_timeline(&tl, scan.fps, frames, tongue)?
     } else {
         plan_tongue(timing_file, Format::Auto, scan.fps, frames, tongue)?
     };
@@ -1203,8 +1195,8 @@ fn sheet_frames(lms: &[Option<Landmarks>], rows: usize, exclude: Option<usize>) 
     out
 }
 
-struct FilterMethod<'a> {
-    filter: MouthFilter<'a>,
+struct FilterMethod {
+    filter: MouthFilter,
 }
 
 /// Runs the protocol. `progress` gets the clip's index and its frames.
@@ -1235,7 +1227,10 @@ pub fn run(job: &EvalJob, progress: &mut dyn FnMut(usize, Progress)) -> Result<E
     );
     let mut filter_tracker = FaceTracker::new(
         DlibLandmarks::new(job.model.as_deref())?,
-        job.filter_tracker.clone(),
+        TrackerConfig {
+            smoothing: job.overrides.smoothing,
+            ..TrackerConfig::default()
+        },
     );
     let mut clips = Vec::new();
     let mut tiles: Vec<Vec<RgbImage>> = Vec::new();
@@ -1337,18 +1332,30 @@ fn run_clip(
                 job.lips.display()
             ));
         }
-        let crops = Arc::new(lip_crops(db, Some(&clip.person), job.cancel.as_ref())?);
+        let crops = Arc::new(LipCrops::from_database(
+            db,
+            Some(&clip.person),
+            job.cancel.as_deref(),
+        )?);
         let n = crops.len();
         (teeth_db(clip, &sc, tracker, &mut notes)?, Some(crops), n)
     } else {
         ((None, None), None, 0)
     };
+    let teeth = teeth.map(Arc::new);
     let anchors = teeth
         .as_ref()
         .and_then(|db| anchors(&sc.reference, db, &mut notes));
     if let (Some(db), Some(_)) = (&teeth, anchors) {
         if job.methods.contains(&Method::Default) || job.methods.contains(&Method::Composite) {
-            notes.extend(job.teeth_anchoring.describe(&db.meta).map(String::from));
+            notes.extend(
+                Preset::Improved
+                    .settings()
+                    .with(&job.overrides)
+                    .teeth_anchoring
+                    .describe(&db.meta)
+                    .map(String::from),
+            );
         }
     }
     let plan = match &clip.timing {
@@ -1361,18 +1368,19 @@ fn run_clip(
         )?,
         None => None,
     };
-    let mut filters: Vec<Option<FilterMethod<'_>>> = Vec::new();
+    let mut filters: Vec<Option<FilterMethod>> = Vec::new();
     for m in &job.methods {
         filters.push(match m.preset() {
             Some(p) => {
+                let settings = p.settings().with(&job.overrides);
                 let placer = match (&teeth, anchors) {
                     (Some(db), Some(a)) => Some(TeethPlacer::with_anchors(
-                        db,
-                        match p {
-                            Preset::Paper => p.teeth_anchoring(),
-                            Preset::Improved => job.teeth_anchoring,
-                        }
-                        .anchors(a, &db.meta, p.rest_incisal_display()),
+                        db.clone(),
+                        settings.teeth_anchoring.anchors(
+                            a,
+                            &db.meta,
+                            settings.rest_incisal_display,
+                        ),
                     )),
                     _ => None,
                 };
@@ -1381,14 +1389,7 @@ fn run_clip(
                 } else {
                     lips.clone()
                 };
-                let mut config = p.render_config();
-                config.teeth_shading = job.teeth_shading;
-                if !job.deflicker {
-                    config.deflicker = None;
-                }
-                if let Some(s) = job.search {
-                    config.synthesis.search = s;
-                }
+                let config = settings.render;
                 let renderer = FrameRenderer::new(config, lips)?;
                 let tongue = TongueSource::builtin(TongueStyle::default())?;
                 Some(FilterMethod {

@@ -16,32 +16,43 @@
 //! Frames without a face pass through untouched and are counted.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc};
+use std::sync::mpsc;
 use std::time::Instant;
 
-use super::filter::MouthFilter;
-use super::render::{FrameRenderer, RenderConfig};
-use super::tongue_source::TongueSource;
+pub use super::frame_filter::REFERENCE_WINDOW;
+use super::frame_filter::{Anchoring, FilterInputs, FrameFilter, LipsInput, TeethInput};
+use super::settings::FilterSettings;
 use super::{check_cancel, debug, CancelFlag, Progress};
-use crate::db::{Database, LayerKind};
 use crate::error::{Error, Result};
-use crate::face::{DlibLandmarks, FaceTracker, Landmarks, TrackerConfig};
+use crate::face::Landmarks;
 use crate::output::ensure_not_input;
 use crate::raster::RgbImage;
-use crate::synthesis::LipCrops;
-use crate::teeth::place::AnchorSource;
-use crate::teeth::place::TeethAnchoring;
-use crate::teeth::{self, SkullAnchors, TeethDb, TeethPlacer};
 use crate::timing::{self, Format};
-use crate::tongue::TonguePlan;
-use crate::video::{self, frame_dir, FrameRate, FrameSink};
+use crate::video::{self, FrameRate, FrameSink};
 
-/// What to run.
+/// What to run: [`ApplyJob::new`] with the input and output, then the
+/// inputs and settings wanted.
+///
+/// ```no_run
+/// use innermouth::pipeline::apply::{self, ApplyJob};
+/// use innermouth::pipeline::settings::Preset;
+/// # fn main() -> innermouth::Result<()> {
+/// let job = ApplyJob::new("talk.mp4", "fixed.mp4")
+///     .teeth("smile.jpg")
+///     .lips("lips.imdb")
+///     .timing("talk.TextGrid")
+///     .settings(Preset::Improved.settings());
+/// let report = apply::run(&job, &mut |p| eprint!("\r{} frames", p.done))?;
+/// println!("{} frames, {} with a tongue", report.frames, report.tongue_frames);
+/// # Ok(()) }
+/// ```
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct ApplyJob {
     /// The input animation.
     pub video: PathBuf,
+    /// The output video.
+    pub out: PathBuf,
     /// The timing file (None: no tongue; [`timing::speech::AUTO`]: found
     /// in the video's own audio track).
     pub timing: Option<PathBuf>,
@@ -56,40 +67,142 @@ pub struct ApplyJob {
     /// The closed-mouth reference frame for the teeth (None: found
     /// automatically over the first [`REFERENCE_WINDOW`] frames).
     pub reference_frame: Option<usize>,
-    /// Upper teeth shown below the closed lip line, px at the working scale
-    /// (see [`teeth::place::REST_INCISAL_DISPLAY`]; 0 is the paper's setting).
-    pub rest_incisal_display: f32,
-    /// Where the teeth's skull anchors come from.
-    pub teeth_anchoring: TeethAnchoring,
     /// The lip database (None: no re-synthesis).
     pub lips: Option<PathBuf>,
     /// Use only lip entries of other people than this one.
     pub exclude_person: Option<String>,
-    /// The tongue database (None: the built-in procedural tongue).
+    /// The tongue database (None: the built-in tongue).
     pub tongue: Option<PathBuf>,
-    /// The output video.
-    pub out: PathBuf,
     /// Write input | output side by side.
     pub side_by_side: bool,
     /// The landmark model.
     pub model: Option<PathBuf>,
-    /// Per-frame render settings.
-    pub render: RenderConfig,
-    /// Tracking settings.
-    pub tracker: TrackerConfig,
-    /// Look of the built-in tongue; its brightness also scales a tongue
-    /// database's images.
-    pub tongue_style: crate::tongue::procedural::TongueStyle,
-    /// Hue turn of the tongue in degrees (METHOD 5), built-in or database.
-    pub tongue_hue: f32,
+    /// Everything the filter's look depends on (a [`Preset`]'s settings
+    /// with the user's overrides).
+    ///
+    /// [`Preset`]: super::settings::Preset
+    pub settings: FilterSettings,
     /// Write each frame's layers and landmarks as PNG into this folder.
     pub debug: Option<PathBuf>,
     /// Stops the job between frames when set (see [`CancelFlag`]).
     pub cancel: Option<CancelFlag>,
 }
 
-/// Frames searched for the closed-mouth reference (10 s at 25 fps).
-pub const REFERENCE_WINDOW: usize = 250;
+impl ApplyJob {
+    /// The filter from `video` into `out` with the default settings and no
+    /// teeth, lip database or timing yet.
+    #[must_use]
+    pub fn new(video: impl Into<PathBuf>, out: impl Into<PathBuf>) -> Self {
+        ApplyJob {
+            video: video.into(),
+            out: out.into(),
+            timing: None,
+            format: Format::Auto,
+            transcript: None,
+            teeth: None,
+            reference_frame: None,
+            lips: None,
+            exclude_person: None,
+            tongue: None,
+            side_by_side: false,
+            model: None,
+            settings: FilterSettings::default(),
+            debug: None,
+            cancel: None,
+        }
+    }
+
+    /// With this timing file, or [`timing::speech::AUTO`].
+    #[must_use]
+    pub fn timing(mut self, path: impl Into<PathBuf>) -> Self {
+        self.timing = Some(path.into());
+        self
+    }
+
+    /// With the timing file read as `format`.
+    #[must_use]
+    pub fn format(mut self, format: Format) -> Self {
+        self.format = format;
+        self
+    }
+
+    /// With the words spoken (or a file holding them) for `auto` timing.
+    #[must_use]
+    pub fn transcript(mut self, text_or_file: impl Into<String>) -> Self {
+        self.transcript = Some(text_or_file.into());
+        self
+    }
+
+    /// With the teeth of this photo or teeth database.
+    #[must_use]
+    pub fn teeth(mut self, path: impl Into<PathBuf>) -> Self {
+        self.teeth = Some(path.into());
+        self
+    }
+
+    /// With the teeth anchored at this closed-mouth frame.
+    #[must_use]
+    pub fn reference_frame(mut self, frame: usize) -> Self {
+        self.reference_frame = Some(frame);
+        self
+    }
+
+    /// With this lip database.
+    #[must_use]
+    pub fn lips(mut self, path: impl Into<PathBuf>) -> Self {
+        self.lips = Some(path.into());
+        self
+    }
+
+    /// Leaving this person's lip entries out.
+    #[must_use]
+    pub fn exclude_person(mut self, person: impl Into<String>) -> Self {
+        self.exclude_person = Some(person.into());
+        self
+    }
+
+    /// With this tongue database.
+    #[must_use]
+    pub fn tongue(mut self, path: impl Into<PathBuf>) -> Self {
+        self.tongue = Some(path.into());
+        self
+    }
+
+    /// Writing input | output side by side (`true`).
+    #[must_use]
+    pub fn side_by_side(mut self, yes: bool) -> Self {
+        self.side_by_side = yes;
+        self
+    }
+
+    /// With this landmark model.
+    #[must_use]
+    pub fn model(mut self, path: impl Into<PathBuf>) -> Self {
+        self.model = Some(path.into());
+        self
+    }
+
+    /// With these settings.
+    #[must_use]
+    pub fn settings(mut self, settings: FilterSettings) -> Self {
+        self.settings = settings;
+        self
+    }
+
+    /// Writing each frame's layers into this folder.
+    #[must_use]
+    pub fn debug(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.debug = Some(dir.into());
+        self
+    }
+
+    /// Stopping between frames once `flag` is set.
+    #[must_use]
+    pub fn cancel(mut self, flag: CancelFlag) -> Self {
+        self.cancel = Some(flag);
+        self
+    }
+}
 
 /// What a run did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -168,163 +281,6 @@ impl StageTimes {
     }
 }
 
-/// Skull anchors from the closed-mouth frames among the first
-/// [`REFERENCE_WINDOW`] frames (the median over every frame within 1 px of
-/// the smallest opening), or from the given frame.
-///
-/// Also returns the landmarks of the frames it tracked, and leaves the
-/// tracker where it stopped: the main pass takes those frames' landmarks
-/// from here and tracks on from the next frame, with the same result as
-/// tracking the clip again from the start (the tracker is deterministic),
-/// at none of the cost.
-fn teeth_anchors(
-    job: &ApplyJob,
-    db: &TeethDb,
-    tracker: &mut FaceTracker<DlibLandmarks>,
-    notes: &mut Vec<String>,
-) -> Result<(SkullAnchors, Vec<Option<Landmarks>>)> {
-    let mut src = video::open(&job.video, FrameRate::new(25, 1))?;
-    let mut frame = RgbImage::new(1, 1);
-    let mut lms: Vec<Option<Landmarks>> = Vec::new();
-    let limit = job.reference_frame.map_or(REFERENCE_WINDOW, |f| f + 1);
-    while lms.len() < limit && src.read_frame(&mut frame)? {
-        // Up to 250 frames of tracking: a Ctrl-C must not wait for them.
-        check_cancel(job.cancel.as_ref())?;
-        lms.push(tracker.next_frame(&frame).map(|t| t.face.landmarks));
-    }
-    let no_face = || Error::NoFace {
-        path: job.video.clone(),
-    };
-    if let Some(f) = job.reference_frame {
-        let lm = lms.get(f).copied().flatten().ok_or_else(no_face)?;
-        notes.push(format!("teeth reference: frame {f} (given)"));
-        return Ok((SkullAnchors::from_closed_mouth(&lm, db.geometry()), lms));
-    }
-    match SkullAnchors::from_clip(&lms, db.geometry()) {
-        Some((a, AnchorSource::Median(n))) => {
-            notes.push(format!(
-                "teeth reference: median of {n} closed-mouth frames"
-            ));
-            Ok((a, lms))
-        }
-        Some((a, AnchorSource::Frame(f))) => {
-            notes.push(format!("teeth reference: frame {f}"));
-            Ok((a, lms))
-        }
-        None => Err(no_face()),
-    }
-}
-
-/// The frame renderer with the lip database loaded and its search
-/// structures made (the longest part of the set-up, run beside the rest),
-/// then the search index around the mouth built until `stop` is set (the
-/// rest of the set-up runs on one core; this uses the other).
-fn renderer_for(job: &ApplyJob, stop: &AtomicBool) -> Result<FrameRenderer> {
-    let lips = match &job.lips {
-        Some(p) => Some(Arc::new(lip_crops(
-            &Database::open(p)?,
-            job.exclude_person.as_deref(),
-            job.cancel.as_ref(),
-        )?)),
-        None => None,
-    };
-    let renderer = FrameRenderer::new(job.render.clone(), lips)?;
-    renderer.prebuild_search(stop);
-    Ok(renderer)
-}
-
-/// The tongue plan of a clip from its timing file: the file in `format`
-/// at `fps`, planned over the container's `frames` (0: unknown, the
-/// timeline's own end), with what the user should be told (the plan's
-/// warnings, replaced groups). `apply` and the evaluation plan alike.
-pub fn plan_tongue(
-    timing_file: &std::path::Path,
-    format: Format,
-    fps: f64,
-    frames: u32,
-    tongue: &TongueSource,
-) -> Result<(TonguePlan, Vec<String>)> {
-    let timeline = timing::load(timing_file, format, fps)?;
-    plan_timeline(&timeline, fps, frames, tongue)
-}
-
-/// The tongue plan of a [`Timeline`](crate::timing::Timeline), as
-/// [`plan_tongue`] makes it, with a note when the timing is longer than
-/// the video or ends well before it (both lengths given).
-pub fn plan_timeline(
-    timeline: &crate::timing::Timeline,
-    fps: f64,
-    frames: u32,
-    tongue: &TongueSource,
-) -> Result<(TonguePlan, Vec<String>)> {
-    let mut notes = Vec::new();
-    let end = timeline.end_frame();
-    if frames > 0 && (end > frames || f64::from(frames - end.min(frames)) / fps > 1.0) {
-        notes.push(format!(
-            "the timing {} lasts {:.2} s ({end} frames) and the video {:.2} s ({frames} frames){}",
-            timeline.source.display(),
-            f64::from(end) / fps,
-            f64::from(frames) / fps,
-            if end > frames {
-                ": syllables after the video's end are dropped"
-            } else {
-                ": the rest of the video has no tongue"
-            }
-        ));
-    }
-    let frames = if frames > 0 {
-        frames
-    } else {
-        timeline.end_frame().max(1)
-    };
-    let plan = TonguePlan::new(timeline, frames, &tongue.catalogue())?;
-    notes.extend(plan.warnings.iter().cloned());
-    for s in &plan.substitutions {
-        notes.push(format!("tongue group {} replaced by {}", s.wanted, s.used));
-    }
-    Ok((plan, notes))
-}
-
-/// The RGB crops of a lip database as a contiguous [`LipCrops`] view,
-/// leaving out the entries of `exclude_person`. Stops with
-/// [`Error::Cancelled`] between entries once `cancel` is set (a database
-/// of the paper's size takes a second or more to check and copy).
-pub fn lip_crops(
-    db: &Database,
-    exclude_person: Option<&str>,
-    cancel: Option<&CancelFlag>,
-) -> Result<LipCrops> {
-    let mut bytes = Vec::new();
-    let mut n = 0;
-    let (mut w, mut h) = (0, 0);
-    for (i, e) in db.entries().iter().enumerate() {
-        check_cancel(cancel)?;
-        if e.kind != LayerKind::LipRgb || Some(e.person.as_str()) == exclude_person {
-            continue;
-        }
-        if n == 0 {
-            (w, h) = (e.width, e.height);
-        } else if (e.width, e.height) != (w, h) {
-            return Err(Error::DbFormat {
-                path: db.path().to_path_buf(),
-                what: format!(
-                    "entry {i} is {}x{}, the first lip crop {w}x{h}",
-                    e.width, e.height
-                ),
-            });
-        }
-        bytes.extend_from_slice(db.pixels(i)?);
-        n += 1;
-    }
-    if n == 0 {
-        return Err(Error::DbFormat {
-            path: db.path().to_path_buf(),
-            what: "holds no lip crops (of other people)".into(),
-        });
-    }
-    LipCrops::from_bytes(w as usize, h as usize, n, bytes)
-}
-
 /// Runs the filter.
 pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyReport> {
     let mut inputs = vec![job.video.clone()];
@@ -339,43 +295,14 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     inputs.extend(job.tongue.iter().cloned());
     ensure_not_input(&job.out, &inputs)?;
     let started = Instant::now();
-    // The lip database and its search structures load on their own thread
-    // while this one probes the video, builds the teeth and tracks the
-    // reference frames.
-    let stop = AtomicBool::new(false);
-    std::thread::scope(|scope| {
-        let renderer = scope.spawn(|| renderer_for(job, &stop));
-        let report = run_with(job, progress, started, || {
-            stop.store(true, Ordering::Relaxed);
-            renderer
-                .join()
-                .expect("loading the lip database does not panic")
-        });
-        // An early error must not wait for a whole prebuild.
-        stop.store(true, Ordering::Relaxed);
-        report
-    })
-}
-
-/// [`run`] once the lip database's loading has started: `renderer` waits
-/// for it.
-fn run_with(
-    job: &ApplyJob,
-    progress: &mut dyn FnMut(Progress),
-    started: Instant,
-    renderer: impl FnOnce() -> Result<FrameRenderer>,
-) -> Result<ApplyReport> {
     let mut source = video::open(&job.video, FrameRate::new(25, 1))?;
     let info = source.info().clone();
     let mut report = ApplyReport::default();
+    let fps = info.rate.fps();
     let frames_hint = info.frames.unwrap_or(0) as u32;
-    // Clip level: the tongue plan.
-    let tongue = match &job.tongue {
-        Some(p) => TongueSource::database(Database::open(p)?)?
-            .with_look(job.tongue_style.brightness, job.tongue_hue),
-        None => TongueSource::builtin(job.tongue_style.clone())?.with_look(1.0, job.tongue_hue),
-    };
-    let plan = match &job.timing {
+    // Clip level: the timing, then every input opened (the lip database on
+    // another thread while the teeth are built and anchored).
+    let timeline = match &job.timing {
         Some(t) if timing::speech::is_auto(t) => {
             let transcript = job
                 .transcript
@@ -385,58 +312,37 @@ fn run_with(
             let auto = timing::speech::timeline_from_audio(
                 &job.video,
                 transcript.as_ref(),
-                info.rate.fps(),
+                fps,
                 frames_hint,
                 &mut |_, _| {},
             )?;
             report.notes.extend(auto.notes);
-            match auto.timeline {
-                Some(tl) => {
-                    let (plan, notes) = plan_timeline(&tl, info.rate.fps(), frames_hint, &tongue)?;
-                    report.notes.extend(notes);
-                    Some(plan)
-                }
-                None => None,
-            }
+            auto.timeline
         }
-        Some(t) => {
-            let (plan, notes) = plan_tongue(t, job.format, info.rate.fps(), frames_hint, &tongue)?;
-            report.notes.extend(notes);
-            Some(plan)
-        }
+        Some(t) => Some(timing::load(t, job.format, fps)?),
         None => None,
     };
-    let dlib = DlibLandmarks::new(job.model.as_deref())?;
-    let mut cfg = job.tracker.clone();
-    cfg.fps = info.rate.fps();
-    let mut tracker = FaceTracker::new(dlib, cfg);
-    let teeth_db = match &job.teeth {
-        Some(p) if frame_dir::is_still_image(p) => {
-            // Built at the working scale: the render works in the
-            // face-aligned crop, which normalises the animation's scale.
-            let (db, r) = teeth::build_from_photo(p, tracker.detector_mut(), None)?;
-            report.notes.extend(r.warnings);
-            Some(db)
-        }
-        Some(p) => Some(TeethDb::open(p)?),
-        None => None,
+    let filter_inputs = FilterInputs {
+        teeth: job.teeth.clone().map(TeethInput::from_path),
+        lips: job.lips.clone().map(LipsInput::Database),
+        exclude_person: job.exclude_person.clone(),
+        tongue: job.tongue.clone(),
+        timeline,
+        anchoring: Anchoring::Video {
+            path: job.video.clone(),
+            reference_frame: job.reference_frame,
+        },
+        model: job.model.clone(),
     };
-    let mut tracked = Vec::new();
-    let placer = match &teeth_db {
-        Some(db) => {
-            let (anchors, lms) = teeth_anchors(job, db, &mut tracker, &mut report.notes)?;
-            tracked = lms;
-            let anchors = job
-                .teeth_anchoring
-                .anchors(anchors, &db.meta, job.rest_incisal_display);
-            report
-                .notes
-                .extend(job.teeth_anchoring.describe(&db.meta).map(String::from));
-            Some(TeethPlacer::with_anchors(db, anchors))
-        }
-        None => None,
-    };
-    let renderer = renderer()?;
+    let filter = FrameFilter::open_cancellable(
+        &filter_inputs,
+        &job.settings,
+        fps,
+        info.frames,
+        job.cancel.as_ref(),
+    )?;
+    report.notes.extend(filter.notes().iter().cloned());
+    let (mut tracker, tracked, mut filter) = filter.into_parts();
     let out_w = if job.side_by_side {
         info.width * 2
     } else {
@@ -445,7 +351,6 @@ fn run_with(
     if let Some(d) = &job.debug {
         std::fs::create_dir_all(d).map_err(|e| Error::io("creating", d, e))?;
     }
-    let mut filter = MouthFilter::new(renderer, placer, plan, tongue);
     let mut sink = video::create_sink(&job.out, out_w, info.height, info.rate, Some(&info))?;
     let mut spent = StageTimes {
         setup: started.elapsed().as_secs_f64(),
@@ -565,44 +470,4 @@ fn run_with(
     })?;
     report.times = spent;
     Ok(report)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::db::{DbWriter, Entry};
-
-    /// A lip database of three crops, two people.
-    fn small_lip_db(dir: &std::path::Path) -> Database {
-        let path = dir.join("lips.imdb");
-        let mut w = DbWriter::create(&path, "test lips").unwrap();
-        for (k, person) in ["a", "b", "a"].into_iter().enumerate() {
-            let img = RgbImage::from_pixel(
-                crate::db::CROP_WIDTH,
-                crate::db::CROP_HEIGHT,
-                image::Rgb([k as u8 * 40, 90, 200]),
-            );
-            w.push_rgb(Entry::new(LayerKind::LipRgb, person), &img)
-                .unwrap();
-        }
-        w.finish().unwrap();
-        Database::open(&path).unwrap()
-    }
-
-    #[test]
-    fn lip_crops_leave_out_a_person_and_stop_when_cancelled() {
-        let dir = tempfile::tempdir().unwrap();
-        let db = small_lip_db(dir.path());
-        assert_eq!(lip_crops(&db, None, None).unwrap().len(), 3);
-        let others = lip_crops(&db, Some("a"), None).unwrap();
-        assert_eq!(others.len(), 1);
-        assert_eq!(others.crop(0)[0], 40, "the crop of person b");
-        let flag: CancelFlag = std::sync::Arc::new(AtomicBool::new(false));
-        assert_eq!(lip_crops(&db, None, Some(&flag)).unwrap().len(), 3);
-        flag.store(true, Ordering::Relaxed);
-        assert!(matches!(
-            lip_crops(&db, None, Some(&flag)),
-            Err(Error::Cancelled)
-        ));
-    }
 }

@@ -49,7 +49,7 @@ pub fn write_frame(
     input: &RgbImage,
     output: &RgbImage,
     lm: &Landmarks,
-    filter: &MouthFilter<'_>,
+    filter: &MouthFilter,
 ) -> Result<()> {
     let crop = filter.renderer().crop_of(lm);
     // Landmarks on the input frame.

@@ -7,12 +7,14 @@
 //! it from emptied real frames. Keeping the step in one place means both
 //! measure and ship the same code.
 
+use std::sync::Arc;
+
 use super::render::{FrameRenderer, MouthLayers};
 use super::tongue_source::TongueSource;
 use crate::error::Result;
 use crate::face::Landmarks;
 use crate::raster::{RgbImage, RgbaImage};
-use crate::teeth::TeethPlacer;
+use crate::teeth::{SkullAnchors, TeethDb, TeethPlacer};
 use crate::tongue::TonguePlan;
 
 /// What one frame got.
@@ -26,9 +28,9 @@ pub struct FrameOutcome {
 
 /// The per-frame filter with its temporal state.
 #[derive(Debug)]
-pub struct MouthFilter<'a> {
+pub struct MouthFilter {
     renderer: FrameRenderer,
-    placer: Option<TeethPlacer<'a>>,
+    placer: Option<TeethPlacer>,
     plan: Option<TonguePlan>,
     tongue: TongueSource,
     layers: MouthLayers,
@@ -39,21 +41,43 @@ pub struct MouthFilter<'a> {
     stages: Option<(RgbImage, RgbImage)>,
 }
 
-impl<'a> MouthFilter<'a> {
+impl MouthFilter {
     /// A filter rendering with `renderer`, placing teeth with `placer` (None:
     /// no teeth) and showing the tongue images of `plan` from `tongue`
     /// (None: no tongue).
     #[must_use]
     pub fn new(
         renderer: FrameRenderer,
-        placer: Option<TeethPlacer<'a>>,
+        placer: Option<TeethPlacer>,
         plan: Option<TonguePlan>,
         tongue: TongueSource,
     ) -> Self {
+        let mut filter = MouthFilter {
+            renderer,
+            placer: None,
+            plan,
+            tongue,
+            layers: MouthLayers::default(),
+            light: super::lighting::FootageLight::new(None),
+            stages: None,
+        };
+        filter.set_placer(placer);
+        filter
+    }
+
+    /// Places the teeth of `db` at `anchors` from the next frame on.
+    pub fn set_teeth(&mut self, db: Arc<TeethDb>, anchors: SkullAnchors) {
+        match &mut self.placer {
+            Some(p) if std::ptr::eq(p.db(), &*db) => p.set_anchors(anchors),
+            _ => self.set_placer(Some(TeethPlacer::with_anchors(db, anchors))),
+        }
+    }
+
+    fn set_placer(&mut self, placer: Option<TeethPlacer>) {
         let mut placer = placer;
         if let Some(p) = &mut placer {
-            p.set_opening_display(renderer.config().opening_display);
-            p.set_unclipped(renderer.config().grow_opening);
+            p.set_opening_display(self.renderer.config().opening_display);
+            p.set_unclipped(self.renderer.config().grow_opening);
         }
         let photo_light = placer.as_ref().and_then(|p| {
             let m = &p.db().meta;
@@ -62,15 +86,8 @@ impl<'a> MouthFilter<'a> {
                 sclera: m.photo_sclera,
             })
         });
-        MouthFilter {
-            renderer,
-            placer,
-            plan,
-            tongue,
-            layers: MouthLayers::default(),
-            light: super::lighting::FootageLight::new(photo_light),
-            stages: None,
-        }
+        self.light = super::lighting::FootageLight::new(photo_light);
+        self.placer = placer;
     }
 
     /// Forgets temporal state (after a frame without a face or a cut).

@@ -31,10 +31,12 @@ pub mod debug;
 pub mod deflicker;
 pub mod empty;
 pub mod filter;
+pub mod frame_filter;
 pub mod landmarks;
 pub mod lighting;
 pub mod lipcolour;
 pub mod render;
+pub mod settings;
 pub mod sheet;
 pub mod tongue_source;
 

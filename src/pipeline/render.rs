@@ -34,115 +34,8 @@ pub const SYNTHESIS_OF_BLEND: f32 = 0.8;
 /// crop.
 pub const PREBUILT_MOUTH: (f32, f32) = (0.3, 0.28);
 
-/// The default's teeth anchoring: the closed frames' lip line (the paper's).
-///
-/// [`TeethAnchoring::Photo`](crate::teeth::place::TeethAnchoring::Photo)
-/// is right only for a photo of the same face at the same head pose, such
-/// as the photo an animation was made from. Measured with `innermouth eval`
-/// (40 frames of each HDTF and video-retalking clip, the stand-in photo from
-/// each clip's later frames): mean inner-mouth PSNR 15.93 dB with the photo
-/// against 15.85 with the lip line, the same temporal error (32.1), a
-/// sharpness ratio of 0.48 against 0.37; but per clip from -1.6 dB
-/// (hdtf_wda_menendez) to +1.7 dB (vr_face5), and the photo's nose-to-teeth
-/// height differed from the lip line's by -4.8 to +12.8 px (working scale)
-/// on the same person. With another person's photo it is far off (-11 to
-/// -25 px on hdtf_rd_radio2 with three other people's photos: the teeth
-/// hide behind the upper lip). A half-way mix of the two scored below both
-/// (15.77 dB), the photo's heights with the lip line's horizontal centre
-/// too (15.72). Re-measured since the evaluation takes the closed-mouth
-/// frames from each clip's first 250 frames (as `apply` does) and with the
-/// deflicker: the lip line 16.62 dB, temporal error 29.4, sharpness 0.21;
-/// the photo 16.06 dB, 30.9, 0.35.
-pub const DEFAULT_TEETH_ANCHORING: crate::teeth::place::TeethAnchoring =
-    crate::teeth::place::TeethAnchoring::Closed;
-
 /// The blend ellipse's half-axes relative to the outer lip's half-extent.
 pub const ELLIPSE_SCALE: f32 = 1.35;
-
-/// A named set of render settings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Preset {
-    /// The paper's settings (METHOD 4.4, 4.5): the near-exact indexed patch
-    /// search, patches averaged in their overlaps, every frame alone (no
-    /// temporal term, no boundary smoothing), the whole blend ellipse
-    /// re-synthesised, the upper teeth hidden behind the closed lips.
-    Paper,
-    /// The improved default: the propagation search ([`default_search`]),
-    /// minimum-error seams, the temporal term, boundary smoothing, a
-    /// re-synthesised ellipse inside the blend one
-    /// (so the Poisson boundary lies in the frame's own pixels) and the
-    /// upper incisors' rest display.
-    #[default]
-    Improved,
-}
-
-impl Preset {
-    /// Every preset with its name.
-    pub const ALL: [(&'static str, Preset); 2] =
-        [("paper", Preset::Paper), ("default", Preset::Improved)];
-
-    /// The preset called `name` (`paper` or `default`).
-    pub fn from_name(name: &str) -> Result<Preset> {
-        crate::error::by_name(&Preset::ALL, name, "preset", "paper or default")
-    }
-
-    /// Its name.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Preset::Paper => "paper",
-            Preset::Improved => "default",
-        }
-    }
-
-    /// Its render settings.
-    #[must_use]
-    pub fn render_config(self) -> RenderConfig {
-        match self {
-            Preset::Improved => RenderConfig::default(),
-            Preset::Paper => RenderConfig {
-                synthesis: SynthesisParams {
-                    seam: crate::synthesis::Seam::Average,
-                    temporal: None,
-                    ..SynthesisParams::default()
-                },
-                boundary_smoothing: None,
-                synthesis_of_blend: 1.0,
-                cavity: Cavity::Flat(CAVITY_COLOUR),
-                teeth_shading: None,
-                deflicker: None,
-                lip_colour: false,
-                inner_shade: false,
-                teeth_kept: 0.0,
-                colour_normalised: false,
-                grow_opening: false,
-                opening_display: 0.0,
-                tongue_placed: false,
-                tongue_lit: false,
-                ..RenderConfig::default()
-            },
-        }
-    }
-
-    /// Where its teeth's skull anchors come from.
-    #[must_use]
-    pub fn teeth_anchoring(self) -> crate::teeth::place::TeethAnchoring {
-        match self {
-            Preset::Paper => crate::teeth::place::TeethAnchoring::Closed,
-            Preset::Improved => DEFAULT_TEETH_ANCHORING,
-        }
-    }
-
-    /// Its rest display of the upper incisors below the closed lip line, px
-    /// at the working scale.
-    #[must_use]
-    pub fn rest_incisal_display(self) -> f32 {
-        match self {
-            Preset::Paper => 0.0,
-            Preset::Improved => crate::teeth::place::REST_INCISAL_DISPLAY,
-        }
-    }
-}
 
 /// How the back of the mouth, under tongue and teeth, is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -244,7 +137,7 @@ pub fn default_search() -> SearchMode {
 }
 
 /// Settings of the per-frame render.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RenderConfig {
     /// Crop geometry. Default: 241x201 at the working scale.
     pub geometry: MouthGeometry,

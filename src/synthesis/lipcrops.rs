@@ -13,7 +13,10 @@
 //! to shortlist crops per region.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+
+use crate::db::{Database, LayerKind};
 
 use crate::error::{Error, Result};
 use crate::raster::{read_rgb, RgbImage};
@@ -105,6 +108,48 @@ impl LipCrops {
             images.push(img);
         }
         Self::from_images(images)
+    }
+
+    /// The RGB crops of a lip database, leaving out the entries of
+    /// `exclude_person`. Stops with [`Error::Cancelled`] between entries
+    /// once `cancel` is set (a database of the paper's size takes a second
+    /// or more to check and copy).
+    pub fn from_database(
+        db: &Database,
+        exclude_person: Option<&str>,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<Self> {
+        let mut bytes = Vec::new();
+        let mut n = 0;
+        let (mut w, mut h) = (0, 0);
+        for (i, e) in db.entries().iter().enumerate() {
+            if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                return Err(Error::Cancelled);
+            }
+            if e.kind != LayerKind::LipRgb || Some(e.person.as_str()) == exclude_person {
+                continue;
+            }
+            if n == 0 {
+                (w, h) = (e.width, e.height);
+            } else if (e.width, e.height) != (w, h) {
+                return Err(Error::DbFormat {
+                    path: db.path().to_path_buf(),
+                    what: format!(
+                        "entry {i} is {}x{}, the first lip crop {w}x{h}",
+                        e.width, e.height
+                    ),
+                });
+            }
+            bytes.extend_from_slice(db.pixels(i)?);
+            n += 1;
+        }
+        if n == 0 {
+            return Err(Error::DbFormat {
+                path: db.path().to_path_buf(),
+                what: "holds no lip crops (of other people)".into(),
+            });
+        }
+        Self::from_bytes(w as usize, h as usize, n, bytes)
     }
 
     /// Wraps `count` crops of `width x height` RGB bytes laid out back to back
@@ -261,5 +306,42 @@ pub(crate) fn coarse_means(img: &[u8], width: usize, cw: usize, ch: usize, dst: 
                 dst[(cy * cw + cx) * 3 + c] = ((sum[c] + n / 2) / n) as u8;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::db::{DbWriter, Entry};
+
+    /// A lip database of three crops, two people.
+    fn small_lip_db(dir: &Path) -> Database {
+        let path = dir.join("lips.imdb");
+        let mut w = DbWriter::create(&path, "test lips").unwrap();
+        for (k, person) in ["a", "b", "a"].into_iter().enumerate() {
+            let img = RgbImage::from_pixel(
+                crate::db::CROP_WIDTH,
+                crate::db::CROP_HEIGHT,
+                image::Rgb([k as u8 * 40, 90, 200]),
+            );
+            w.push_rgb(Entry::new(LayerKind::LipRgb, person), &img)
+                .unwrap();
+        }
+        w.finish().unwrap();
+        Database::open(&path).unwrap()
+    }
+
+    #[test]
+    fn database_crops_leave_out_a_person_and_stop_when_cancelled() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = small_lip_db(dir.path());
+        assert_eq!(LipCrops::from_database(&db, None, None).unwrap().len(), 3);
+        let others = LipCrops::from_database(&db, Some("a"), None).unwrap();
+        assert_eq!(others.len(), 1);
+        assert_eq!(others.crop(0)[0], 40, "the crop of person b");
+        assert!(matches!(
+            LipCrops::from_database(&db, Some("a"), Some(&AtomicBool::new(true))),
+            Err(Error::Cancelled)
+        ));
     }
 }

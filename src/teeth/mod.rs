@@ -34,7 +34,7 @@
 //! db.save("teeth.imdb")?;
 //! let db = TeethDb::open("teeth.imdb")?;
 //! # let (reference, frame): (innermouth::face::Landmarks, innermouth::face::Landmarks) = todo!();
-//! let mut placer = TeethPlacer::new(&db, &reference); // closed-mouth frame
+//! let mut placer = TeethPlacer::new(db, &reference); // closed-mouth frame
 //! let (mut upper, mut lower) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
 //! let crop = placer.crop_for(&frame);
 //! let placed = placer.place_into(&frame, &crop, &mut upper, &mut lower)?;

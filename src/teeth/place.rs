@@ -368,8 +368,8 @@ pub enum AnchorSource {
 
 /// Places a database's teeth frame after frame.
 #[derive(Debug)]
-pub struct TeethPlacer<'a> {
-    db: &'a TeethDb,
+pub struct TeethPlacer {
+    db: std::sync::Arc<TeethDb>,
     anchors: SkullAnchors,
     clip: GrayImage,
     opening_display: f32,
@@ -390,29 +390,29 @@ pub struct TeethPlacer<'a> {
 /// inner upper lip, and at 0.33 or more in three frames out of four.
 pub const OPENING_DISPLAY: f32 = 0.25;
 
-impl<'a> TeethPlacer<'a> {
+impl TeethPlacer {
     /// The teeth database it places.
     #[must_use]
-    pub fn db(&self) -> &'a TeethDb {
-        self.db
+    pub fn db(&self) -> &TeethDb {
+        &self.db
     }
 
     /// A placer whose anchors come from the closed-mouth `reference` frame.
     #[must_use]
-    pub fn new(db: &'a TeethDb, reference: &Landmarks) -> Self {
-        Self::with_anchors(
-            db,
-            SkullAnchors::from_closed_mouth(reference, db.geometry()),
-        )
+    pub fn new(db: impl Into<std::sync::Arc<TeethDb>>, reference: &Landmarks) -> Self {
+        let db = db.into();
+        let anchors = SkullAnchors::from_closed_mouth(reference, db.geometry());
+        Self::with_anchors(db, anchors)
     }
 
     /// A placer with given anchors (measured at the database's geometry).
     #[must_use]
-    pub fn with_anchors(db: &'a TeethDb, anchors: SkullAnchors) -> Self {
+    pub fn with_anchors(db: impl Into<std::sync::Arc<TeethDb>>, anchors: SkullAnchors) -> Self {
+        let db = db.into();
         TeethPlacer {
+            clip: GrayImage::new(db.meta.width, db.meta.height),
             db,
             anchors,
-            clip: GrayImage::new(db.meta.width, db.meta.height),
             opening_display: 0.0,
             unclipped: false,
         }
@@ -437,6 +437,12 @@ impl<'a> TeethPlacer<'a> {
     #[must_use]
     pub fn anchors(&self) -> &SkullAnchors {
         &self.anchors
+    }
+
+    /// Places with `anchors` from now on (measured at the database's
+    /// geometry).
+    pub fn set_anchors(&mut self, anchors: SkullAnchors) {
+        self.anchors = anchors;
     }
 
     /// The crop a frame with landmarks `lm` must be rendered in.

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
+use innermouth::pipeline::settings::Overrides;
 
 /// Photorealistic inner mouth (teeth and a moving tongue) for speech animations.
 #[derive(Debug, Parser)]
@@ -111,35 +112,26 @@ pub struct FilterArgs {
 }
 
 impl FilterArgs {
-    /// The patch search asked for (None: the preset's).
-    pub fn search(&self) -> anyhow::Result<Option<innermouth::synthesis::SearchMode>> {
-        Ok(self
+    /// What these flags change in a preset's settings.
+    pub fn overrides(&self) -> anyhow::Result<Overrides> {
+        let mut o = Overrides::default();
+        o.search = self
             .search
             .as_deref()
             .map(innermouth::synthesis::SearchMode::from_name)
-            .transpose()?)
-    }
-
-    /// The teeth anchoring asked for, else `default`.
-    pub fn teeth_anchoring(
-        &self,
-        default: innermouth::teeth::place::TeethAnchoring,
-    ) -> anyhow::Result<innermouth::teeth::place::TeethAnchoring> {
-        Ok(match &self.teeth_anchor {
-            Some(n) => innermouth::teeth::place::TeethAnchoring::from_name(n)?,
-            None => default,
-        })
-    }
-
-    /// The teeth shading asked for.
-    pub fn teeth_shading(&self) -> Option<innermouth::pipeline::render::TeethShading> {
-        self.teeth_shading
-            .then(innermouth::pipeline::render::TeethShading::default)
-    }
-
-    /// The landmark smoothing asked for.
-    pub fn smoothing(&self) -> Option<innermouth::face::smooth::OneEuroParams> {
-        self.smooth
-            .then(innermouth::face::smooth::OneEuroParams::default)
+            .transpose()?;
+        o.teeth_anchoring = self
+            .teeth_anchor
+            .as_deref()
+            .map(innermouth::teeth::place::TeethAnchoring::from_name)
+            .transpose()?;
+        o.teeth_shading = self
+            .teeth_shading
+            .then(innermouth::pipeline::render::TeethShading::default);
+        o.no_deflicker = self.no_deflicker;
+        o.smoothing = self
+            .smooth
+            .then(innermouth::face::smooth::OneEuroParams::default);
+        Ok(o)
     }
 }

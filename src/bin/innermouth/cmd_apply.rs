@@ -4,11 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use innermouth::face::TrackerConfig;
 use innermouth::pipeline::apply::{self, ApplyJob};
-use innermouth::pipeline::render::Preset;
+use innermouth::pipeline::settings::Preset;
 use innermouth::timing::Format;
-use innermouth::tongue::procedural::TongueStyle;
 
 use crate::progress::FrameBar;
 
@@ -78,46 +76,24 @@ pub struct ApplyArgs {
 }
 
 pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
-    let preset = Preset::from_name(&a.preset)?;
-    let mut render = preset.render_config();
-    if let Some(s) = a.filter.search()? {
-        render.synthesis.search = s;
-    }
-    if let Some(s) = a.filter.teeth_shading() {
-        render.teeth_shading = Some(s);
-    }
-    if a.filter.no_deflicker {
-        render.deflicker = None;
-    }
-    let style = TongueStyle {
-        brightness: a.tongue_brightness,
-        ..TongueStyle::default()
-    };
-    let job = ApplyJob {
-        video: a.video.clone(),
-        timing: a.timing,
-        transcript: a.transcript,
-        format: Format::from_name(&a.format)?,
-        teeth: a.teeth,
-        reference_frame: a.reference_frame,
-        rest_incisal_display: preset.rest_incisal_display(),
-        teeth_anchoring: a.filter.teeth_anchoring(preset.teeth_anchoring())?,
-        lips: a.lips,
-        exclude_person: a.exclude_person,
-        tongue: a.tongue,
-        out: a.out.clone(),
-        side_by_side: a.side_by_side,
-        model: a.model,
-        render,
-        tracker: TrackerConfig {
-            smoothing: a.filter.smoothing(),
-            ..TrackerConfig::default()
-        },
-        tongue_style: style,
-        tongue_hue: a.tongue_hue,
-        debug: a.debug,
-        cancel: Some(crate::cancel::flag()),
-    };
+    let mut overrides = a.filter.overrides()?;
+    overrides.tongue_brightness = Some(a.tongue_brightness);
+    overrides.tongue_hue = Some(a.tongue_hue);
+    let settings = Preset::from_name(&a.preset)?.settings().with(&overrides);
+    let mut job = ApplyJob::new(&a.video, &a.out)
+        .format(Format::from_name(&a.format)?)
+        .side_by_side(a.side_by_side)
+        .settings(settings)
+        .cancel(crate::cancel::flag());
+    job.timing = a.timing;
+    job.transcript = a.transcript;
+    job.teeth = a.teeth;
+    job.reference_frame = a.reference_frame;
+    job.lips = a.lips;
+    job.exclude_person = a.exclude_person;
+    job.tongue = a.tongue;
+    job.model = a.model;
+    job.debug = a.debug;
     let bar = FrameBar::new("apply", a.quiet);
     let started = std::time::Instant::now();
     let r = apply::run(&job, &mut |p| bar.update(p))

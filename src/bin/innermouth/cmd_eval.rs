@@ -133,16 +133,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         teeth_every: a.teeth_every.max(1),
         sheet_rows: a.sheet_rows,
         model: a.model,
-        filter_tracker: innermouth::face::TrackerConfig {
-            smoothing: a.filter.smoothing(),
-            ..innermouth::face::TrackerConfig::default()
-        },
-        teeth_shading: a.filter.teeth_shading(),
-        teeth_anchoring: a
-            .filter
-            .teeth_anchoring(innermouth::pipeline::render::DEFAULT_TEETH_ANCHORING)?,
-        deflicker: !a.filter.no_deflicker,
-        search: a.filter.search()?,
+        overrides: a.filter.overrides()?,
         dump: a.dump.clone(),
         cancel: Some(crate::cancel::flag()),
     };

@@ -288,7 +288,7 @@ fn place(a: PlaceArgs) -> anyhow::Result<()> {
         )?),
         None => None,
     };
-    let mut placer = TeethPlacer::with_anchors(&db, anchors);
+    let mut placer = TeethPlacer::with_anchors(db.clone(), anchors);
     let (mut up, mut lo) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
     let mut records = Vec::new();
     let mut checks = Vec::new();

@@ -1,0 +1,699 @@
+//! The whole filter on frames in memory: [`FrameFilter`] tracks the face,
+//! anchors the teeth, plans the tongue and renders each frame it is given,
+//! for programs that hold frames between a generator and its writer.
+//!
+//! It is what [`apply`](super::apply) runs between its decoder and its
+//! encoder, so a program that feeds it a clip's frames gets `apply`'s
+//! frames. The one thing a stream cannot know in advance is where the
+//! clip's closed-mouth frames are, which anchor the teeth to the skull
+//! (METHOD 4.2): [`Anchoring`] says whether the filter measures them on the
+//! frames as they come, on frames given beforehand, or on a video's first
+//! frames.
+//!
+//! ```no_run
+//! use innermouth::pipeline::frame_filter::{FilterInputs, FrameFilter};
+//! use innermouth::pipeline::settings::Preset;
+//! # fn main() -> innermouth::Result<()> {
+//! let inputs = FilterInputs::default()
+//!     .teeth("smile.jpg")
+//!     .lips("lips.imdb");
+//! let mut filter = FrameFilter::open(&inputs, &Preset::Improved.settings(), 25.0, None)?;
+//! let mut frame = innermouth::raster::read_rgb("frame.png".as_ref())?;
+//! let outcome = filter.process(&mut frame)?;
+//! println!("teeth: {}", outcome.teeth);
+//! # Ok(()) }
+//! ```
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use super::filter::{FrameOutcome, MouthFilter};
+use super::render::FrameRenderer;
+use super::settings::FilterSettings;
+use super::tongue_source::TongueSource;
+use super::{check_cancel, CancelFlag};
+use crate::db::Database;
+use crate::error::{Error, Result};
+use crate::face::{DlibLandmarks, FaceTracker, Landmarks, TrackerConfig};
+use crate::raster::RgbImage;
+use crate::synthesis::LipCrops;
+use crate::teeth::place::AnchorSource;
+use crate::teeth::{self, SkullAnchors, TeethDb, TeethPlacer};
+use crate::timing::{self, Format, Timeline};
+use crate::tongue::TonguePlan;
+use crate::video::{self, frame_dir, FrameRate};
+
+/// Frames searched for the closed-mouth reference (10 s at 25 fps).
+pub const REFERENCE_WINDOW: usize = 250;
+
+/// Where the teeth come from.
+#[derive(Debug, Clone)]
+pub enum TeethInput {
+    /// A frontal photo showing them (PNG/JPEG), built into a database at
+    /// the working scale.
+    Photo(PathBuf),
+    /// A teeth database (`innermouth teeth build`).
+    Database(PathBuf),
+    /// A database already built or opened.
+    Opened(Arc<TeethDb>),
+}
+
+impl TeethInput {
+    /// A photo or a database, as the file's extension says.
+    #[must_use]
+    pub fn from_path(path: impl Into<PathBuf>) -> Self {
+        let path = path.into();
+        if frame_dir::is_still_image(&path) {
+            TeethInput::Photo(path)
+        } else {
+            TeethInput::Database(path)
+        }
+    }
+
+    /// The file it reads, if any.
+    #[must_use]
+    pub fn path(&self) -> Option<&Path> {
+        match self {
+            TeethInput::Photo(p) | TeethInput::Database(p) => Some(p),
+            TeethInput::Opened(_) => None,
+        }
+    }
+}
+
+/// Where the lip database comes from.
+#[derive(Debug, Clone)]
+pub enum LipsInput {
+    /// A lip database file (`innermouth db lip build`).
+    Database(PathBuf),
+    /// Crops already loaded.
+    Opened(Arc<LipCrops>),
+}
+
+/// Where the closed-mouth frames that anchor the teeth come from.
+#[derive(Debug, Clone, Default)]
+pub enum Anchoring {
+    /// The frames as they come: over the first [`REFERENCE_WINDOW`]
+    /// frames, the anchors are those of the closed-mouth frames seen so far
+    /// (so they settle once the mouth has closed), then they stay.
+    #[default]
+    AsTheyCome,
+    /// The first [`REFERENCE_WINDOW`] frames of this video (or its frame
+    /// `reference_frame`), measured when the filter is opened. The filter
+    /// is then to be given this video from its first frame: the landmarks
+    /// of the frames measured are kept and used, not tracked again.
+    Video {
+        /// The video.
+        path: PathBuf,
+        /// The closed-mouth frame to anchor at (None: found).
+        reference_frame: Option<usize>,
+    },
+}
+
+/// What the filter is made of. `Default` is nothing: no teeth, no lip
+/// re-synthesis, the built-in tongue and no timing (no tongue shown).
+#[derive(Debug, Clone, Default)]
+#[non_exhaustive]
+pub struct FilterInputs {
+    /// The teeth (None: none inserted).
+    pub teeth: Option<TeethInput>,
+    /// The lip database (None: no re-synthesis).
+    pub lips: Option<LipsInput>,
+    /// Use only lip entries of other people than this one.
+    pub exclude_person: Option<String>,
+    /// A tongue database (None: the built-in tongue).
+    pub tongue: Option<PathBuf>,
+    /// The syllable timing (None: no tongue).
+    pub timeline: Option<Timeline>,
+    /// Where the teeth's anchors come from.
+    pub anchoring: Anchoring,
+    /// The landmark model (None: `$INNERMOUTH_LANDMARK_MODEL`, else the
+    /// system's).
+    pub model: Option<PathBuf>,
+}
+
+impl FilterInputs {
+    /// With the teeth of this photo or database (the extension says which).
+    #[must_use]
+    pub fn teeth(mut self, path: impl Into<PathBuf>) -> Self {
+        self.teeth = Some(TeethInput::from_path(path));
+        self
+    }
+
+    /// With this teeth database.
+    #[must_use]
+    pub fn teeth_db(mut self, db: Arc<TeethDb>) -> Self {
+        self.teeth = Some(TeethInput::Opened(db));
+        self
+    }
+
+    /// With this lip database file.
+    #[must_use]
+    pub fn lips(mut self, path: impl Into<PathBuf>) -> Self {
+        self.lips = Some(LipsInput::Database(path.into()));
+        self
+    }
+
+    /// With these lip crops.
+    #[must_use]
+    pub fn lip_crops(mut self, crops: Arc<LipCrops>) -> Self {
+        self.lips = Some(LipsInput::Opened(crops));
+        self
+    }
+
+    /// Leaving this person's lip entries out.
+    #[must_use]
+    pub fn exclude_person(mut self, person: impl Into<String>) -> Self {
+        self.exclude_person = Some(person.into());
+        self
+    }
+
+    /// With this tongue database.
+    #[must_use]
+    pub fn tongue(mut self, path: impl Into<PathBuf>) -> Self {
+        self.tongue = Some(path.into());
+        self
+    }
+
+    /// With this syllable timing.
+    #[must_use]
+    pub fn timeline(mut self, timeline: Timeline) -> Self {
+        self.timeline = Some(timeline);
+        self
+    }
+
+    /// With the teeth anchored as `anchoring` says.
+    #[must_use]
+    pub fn anchoring(mut self, anchoring: Anchoring) -> Self {
+        self.anchoring = anchoring;
+        self
+    }
+
+    /// With this landmark model.
+    #[must_use]
+    pub fn model(mut self, path: impl Into<PathBuf>) -> Self {
+        self.model = Some(path.into());
+        self
+    }
+
+    /// The files it reads.
+    #[must_use]
+    pub fn files(&self) -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = Vec::new();
+        v.extend(
+            self.teeth
+                .as_ref()
+                .and_then(TeethInput::path)
+                .map(Path::to_path_buf),
+        );
+        if let Some(LipsInput::Database(p)) = &self.lips {
+            v.push(p.clone());
+        }
+        v.extend(self.tongue.iter().cloned());
+        v.extend(self.timeline.as_ref().map(|t| t.source.clone()));
+        v
+    }
+}
+
+/// The tongue plan of a clip from its timing file: the file in `format`
+/// at `fps`, planned over the container's `frames` (0: unknown, the
+/// timeline's own end), with what the user should be told (the plan's
+/// warnings, replaced groups). `apply` and the evaluation plan alike.
+pub fn plan_tongue(
+    timing_file: &std::path::Path,
+    format: Format,
+    fps: f64,
+    frames: u32,
+    tongue: &TongueSource,
+) -> Result<(TonguePlan, Vec<String>)> {
+    let timeline = timing::load(timing_file, format, fps)?;
+    plan_timeline(&timeline, fps, frames, tongue)
+}
+
+/// The tongue plan of a [`Timeline`](crate::timing::Timeline), as
+/// [`plan_tongue`] makes it, with a note when the timing is longer than
+/// the video or ends well before it (both lengths given).
+pub fn plan_timeline(
+    timeline: &crate::timing::Timeline,
+    fps: f64,
+    frames: u32,
+    tongue: &TongueSource,
+) -> Result<(TonguePlan, Vec<String>)> {
+    let mut notes = Vec::new();
+    let end = timeline.end_frame();
+    let mut fitting = None;
+    if frames > 0 && (end > frames || f64::from(frames - end.min(frames)) / fps > 1.0) {
+        let beyond = timeline
+            .syllables
+            .iter()
+            .filter(|s| s.start_frame >= frames)
+            .count();
+        notes.push(format!(
+            "the timing {} lasts {:.2} s ({end} frames) and the video {:.2} s ({frames} frames){}",
+            timeline.source.display(),
+            f64::from(end) / fps,
+            f64::from(frames) / fps,
+            if end <= frames {
+                ": the rest of the video has no tongue".to_string()
+            } else if beyond > 0 {
+                format!(
+                    ": {beyond} of its {} syllables start after the video's end and are dropped",
+                    timeline.syllables.len()
+                )
+            } else {
+                ": the last syllable is cut at the video's end".to_string()
+            }
+        ));
+        if beyond > 0 {
+            let mut t = timeline.clone();
+            t.syllables.retain(|s| s.start_frame < frames);
+            fitting = Some(t);
+        }
+    }
+    let timeline = fitting.as_ref().unwrap_or(timeline);
+    let frames = if frames > 0 {
+        frames
+    } else {
+        timeline.end_frame().max(1)
+    };
+    let plan = TonguePlan::new(timeline, frames, &tongue.catalogue())?;
+    notes.extend(plan.warnings.iter().cloned());
+    for s in &plan.substitutions {
+        notes.push(format!("tongue group {} replaced by {}", s.wanted, s.used));
+    }
+    Ok((plan, notes))
+}
+
+/// The teeth's anchors while they are measured on the frames as they come.
+#[derive(Debug)]
+struct Measuring {
+    db: Arc<TeethDb>,
+    seen: Vec<Option<Landmarks>>,
+}
+
+/// The filter over a stream of frames (see the module docs).
+#[derive(Debug)]
+pub struct FrameFilter {
+    tracker: FaceTracker<DlibLandmarks>,
+    /// Landmarks of the first frames, tracked when the filter was opened.
+    tracked: VecDeque<Option<Landmarks>>,
+    mouth: MouthFilter,
+    measuring: Option<Measuring>,
+    settings: FilterSettings,
+    /// The tracking settings at the stream's frame rate.
+    tracker_config: TrackerConfig,
+    model: Option<PathBuf>,
+    index: u64,
+    notes: Vec<String>,
+    most_faces: usize,
+}
+
+impl FrameFilter {
+    /// Opens every input and builds the filter for a video at `fps` of
+    /// `frames` frames (None: unknown; the timing's own end). The lip
+    /// database loads on another thread meanwhile. Stops with
+    /// [`Error::Cancelled`] once `cancel` is set.
+    pub fn open(
+        inputs: &FilterInputs,
+        settings: &FilterSettings,
+        fps: f64,
+        frames: Option<u64>,
+    ) -> Result<Self> {
+        Self::open_cancellable(inputs, settings, fps, frames, None)
+    }
+
+    /// [`FrameFilter::open`], stopping with [`Error::Cancelled`] once
+    /// `cancel` is set.
+    pub fn open_cancellable(
+        inputs: &FilterInputs,
+        settings: &FilterSettings,
+        fps: f64,
+        frames: Option<u64>,
+        cancel: Option<&CancelFlag>,
+    ) -> Result<Self> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(Error::Invalid {
+                what: "frame rate",
+                value: fps.to_string(),
+                expected: "a positive number of frames per second".into(),
+            });
+        }
+        let stop = AtomicBool::new(false);
+        std::thread::scope(|scope| {
+            let renderer = scope.spawn(|| renderer_for(inputs, settings, cancel, &stop));
+            let built = Self::build(inputs, settings, fps, frames, cancel, || {
+                stop.store(true, Ordering::Relaxed);
+                renderer
+                    .join()
+                    .expect("loading the lip database does not panic")
+            });
+            // An early error must not wait for a whole prebuild.
+            stop.store(true, Ordering::Relaxed);
+            built
+        })
+    }
+
+    /// [`FrameFilter::open`] once the lip database's loading has started:
+    /// `renderer` waits for it.
+    fn build(
+        inputs: &FilterInputs,
+        settings: &FilterSettings,
+        fps: f64,
+        frames: Option<u64>,
+        cancel: Option<&CancelFlag>,
+        renderer: impl FnOnce() -> Result<FrameRenderer>,
+    ) -> Result<Self> {
+        let mut notes = Vec::new();
+        let style = &settings.tongue_style;
+        let tongue = match &inputs.tongue {
+            Some(p) => TongueSource::database(Database::open(p)?)?
+                .with_look(style.brightness, settings.tongue_hue),
+            None => TongueSource::builtin(style.clone())?.with_look(1.0, settings.tongue_hue),
+        };
+        let frames_hint = frames.map_or(0, |f| u32::try_from(f).unwrap_or(u32::MAX));
+        let plan = match &inputs.timeline {
+            Some(tl) => {
+                let (plan, n) = plan_timeline(tl, fps, frames_hint, &tongue)?;
+                notes.extend(n);
+                Some(plan)
+            }
+            None => None,
+        };
+        let dlib = DlibLandmarks::new(inputs.model.as_deref())?;
+        let mut tracker_config = settings.tracker.clone();
+        tracker_config.fps = fps;
+        let mut tracker = FaceTracker::new(dlib, tracker_config.clone());
+        let teeth_db = match &inputs.teeth {
+            Some(TeethInput::Photo(p)) => {
+                // Built at the working scale: the render works in the
+                // face-aligned crop, which normalises the animation's scale.
+                let (db, r) = teeth::build_from_photo(p, tracker.detector_mut(), None)?;
+                notes.extend(r.warnings);
+                Some(Arc::new(db))
+            }
+            Some(TeethInput::Database(p)) => Some(Arc::new(TeethDb::open(p)?)),
+            Some(TeethInput::Opened(db)) => Some(db.clone()),
+            None => None,
+        };
+        let mut tracked = VecDeque::new();
+        let mut placer = None;
+        let mut measuring = None;
+        if let Some(db) = teeth_db {
+            notes.extend(
+                settings
+                    .teeth_anchoring
+                    .describe(&db.meta)
+                    .map(String::from),
+            );
+            match &inputs.anchoring {
+                Anchoring::AsTheyCome => {
+                    measuring = Some(Measuring {
+                        db,
+                        seen: Vec::new(),
+                    });
+                }
+                Anchoring::Video {
+                    path,
+                    reference_frame,
+                } => {
+                    let lms = track_video(path, *reference_frame, &mut tracker, cancel)?;
+                    let measured = measure_anchors(&lms, *reference_frame, &db)
+                        .ok_or_else(|| Error::NoFace { path: path.clone() })?;
+                    notes.push(measured.1);
+                    let anchors = settings.teeth_anchoring.anchors(
+                        measured.0,
+                        &db.meta,
+                        settings.rest_incisal_display,
+                    );
+                    placer = Some(TeethPlacer::with_anchors(db, anchors));
+                    tracked = lms.into();
+                }
+            }
+        }
+        let renderer = renderer()?;
+        Ok(FrameFilter {
+            tracker,
+            tracked,
+            mouth: MouthFilter::new(renderer, placer, plan, tongue),
+            measuring,
+            settings: settings.clone(),
+            tracker_config,
+            model: inputs.model.clone(),
+            index: 0,
+            notes,
+            most_faces: 0,
+        })
+    }
+
+    /// What the user should be told about the inputs: teeth photo warnings,
+    /// where the teeth are anchored, the timing's fit to the video,
+    /// replaced tongue groups.
+    #[must_use]
+    pub fn notes(&self) -> &[String] {
+        &self.notes
+    }
+
+    /// Anchors the teeth on the closed-mouth frames among `frames` (or on
+    /// frame `reference_frame` of them), as [`Anchoring::Video`] does on a
+    /// video's first frames; the anchors then stay. Returns how they were
+    /// found. [`Error::NoFace`] (naming `source`) when no frame shows a
+    /// face; nothing happens without teeth.
+    pub fn anchor_on_frames(
+        &mut self,
+        frames: &[RgbImage],
+        reference_frame: Option<usize>,
+        source: &Path,
+    ) -> Result<Option<String>> {
+        let Some(m) = self.measuring.take() else {
+            return Ok(None);
+        };
+        // A tracker of its own: the frames given need not be the stream's.
+        let dlib = DlibLandmarks::new(self.model.as_deref())?;
+        let mut tracker = FaceTracker::new(dlib, self.tracker_config.clone());
+        let limit = reference_frame.map_or(REFERENCE_WINDOW, |f| f + 1);
+        let lms: Vec<Option<Landmarks>> = frames
+            .iter()
+            .take(limit)
+            .map(|f| tracker.next_frame(f).map(|t| t.face.landmarks))
+            .collect();
+        let Some((anchors, how)) = measure_anchors(&lms, reference_frame, &m.db) else {
+            self.measuring = Some(m);
+            return Err(Error::NoFace {
+                path: source.to_path_buf(),
+            });
+        };
+        self.set_anchors(m.db, anchors);
+        Ok(Some(how))
+    }
+
+    /// The face's landmarks in `frame`, the next frame of the stream.
+    pub fn track(&mut self, frame: &RgbImage) -> Option<Landmarks> {
+        match self.tracked.pop_front() {
+            Some(lm) => lm,
+            None => {
+                let lm = self.tracker.next_frame(frame).map(|t| t.face.landmarks);
+                self.most_faces = self.most_faces.max(self.tracker.most_faces_seen());
+                lm
+            }
+        }
+    }
+
+    /// Filters the next frame of the stream in place.
+    pub fn process(&mut self, frame: &mut RgbImage) -> Result<FrameOutcome> {
+        let lm = self.track(frame);
+        self.render(frame, lm.as_ref())
+    }
+
+    /// Filters the next frame of the stream in place, its landmarks `lm`
+    /// found already (by [`FrameFilter::track`]; None: no face, the frame
+    /// passes through untouched).
+    pub fn render(&mut self, frame: &mut RgbImage, lm: Option<&Landmarks>) -> Result<FrameOutcome> {
+        let index = self.index;
+        self.index += 1;
+        let Some(lm) = lm else {
+            self.mouth.reset();
+            self.measure(None);
+            return Ok(FrameOutcome::default());
+        };
+        self.measure(Some(lm));
+        self.mouth.frame(frame, index, lm)
+    }
+
+    /// Frames given so far.
+    #[must_use]
+    pub fn frames(&self) -> u64 {
+        self.index
+    }
+
+    /// The most faces seen in one frame so far.
+    #[must_use]
+    pub fn most_faces_seen(&self) -> usize {
+        self.most_faces.max(self.tracker.most_faces_seen())
+    }
+
+    /// The per-frame step, for its layers and renderer.
+    #[must_use]
+    pub fn mouth(&self) -> &MouthFilter {
+        &self.mouth
+    }
+
+    /// The tracker, the landmarks tracked at opening, and the per-frame
+    /// step, for a caller that tracks on one thread and renders on another.
+    pub(crate) fn into_parts(
+        self,
+    ) -> (
+        FaceTracker<DlibLandmarks>,
+        VecDeque<Option<Landmarks>>,
+        MouthFilter,
+    ) {
+        (self.tracker, self.tracked, self.mouth)
+    }
+
+    /// One more frame for the anchors measured as they come.
+    fn measure(&mut self, lm: Option<&Landmarks>) {
+        let Some(m) = &mut self.measuring else {
+            return;
+        };
+        m.seen.push(lm.copied());
+        let done = m.seen.len() >= REFERENCE_WINDOW;
+        if lm.is_some() {
+            if let Some((a, _)) = SkullAnchors::from_clip(&m.seen, m.db.geometry()) {
+                let db = m.db.clone();
+                self.set_anchors_keep_measuring(db, a);
+            }
+        }
+        if done {
+            self.measuring = None;
+        }
+    }
+
+    fn set_anchors(&mut self, db: Arc<TeethDb>, measured: SkullAnchors) {
+        self.set_anchors_keep_measuring(db, measured);
+        self.measuring = None;
+    }
+
+    fn set_anchors_keep_measuring(&mut self, db: Arc<TeethDb>, measured: SkullAnchors) {
+        let anchors = self.settings.teeth_anchoring.anchors(
+            measured,
+            &db.meta,
+            self.settings.rest_incisal_display,
+        );
+        self.mouth.set_teeth(db, anchors);
+    }
+}
+
+/// The lip database's renderer, its search structures built until `stop`.
+fn renderer_for(
+    inputs: &FilterInputs,
+    settings: &FilterSettings,
+    cancel: Option<&CancelFlag>,
+    stop: &AtomicBool,
+) -> Result<FrameRenderer> {
+    let lips = match &inputs.lips {
+        Some(LipsInput::Database(p)) => Some(Arc::new(LipCrops::from_database(
+            &Database::open(p)?,
+            inputs.exclude_person.as_deref(),
+            cancel.map(|c| &**c),
+        )?)),
+        Some(LipsInput::Opened(c)) => Some(c.clone()),
+        None => None,
+    };
+    let renderer = FrameRenderer::new(settings.render.clone(), lips)?;
+    renderer.prebuild_search(stop);
+    Ok(renderer)
+}
+
+/// Landmarks of the first [`REFERENCE_WINDOW`] frames of `path` (up to
+/// `reference_frame` when given).
+fn track_video(
+    path: &Path,
+    reference_frame: Option<usize>,
+    tracker: &mut FaceTracker<DlibLandmarks>,
+    cancel: Option<&CancelFlag>,
+) -> Result<Vec<Option<Landmarks>>> {
+    let mut src = video::open(path, FrameRate::new(25, 1))?;
+    let mut frame = RgbImage::new(1, 1);
+    let mut lms = Vec::new();
+    let limit = reference_frame.map_or(REFERENCE_WINDOW, |f| f + 1);
+    while lms.len() < limit && src.read_frame(&mut frame)? {
+        // Up to 250 frames of tracking: a Ctrl-C must not wait for them.
+        check_cancel(cancel)?;
+        lms.push(tracker.next_frame(&frame).map(|t| t.face.landmarks));
+    }
+    Ok(lms)
+}
+
+/// Skull anchors from the closed-mouth frames among `lms` (the median over
+/// every frame within 1 px of the smallest opening), or from frame
+/// `reference_frame`, with how they were found; None without a face there.
+fn measure_anchors(
+    lms: &[Option<Landmarks>],
+    reference_frame: Option<usize>,
+    db: &TeethDb,
+) -> Option<(SkullAnchors, String)> {
+    if let Some(f) = reference_frame {
+        let lm = lms.get(f).copied().flatten()?;
+        return Some((
+            SkullAnchors::from_closed_mouth(&lm, db.geometry()),
+            format!("teeth reference: frame {f} (given)"),
+        ));
+    }
+    match SkullAnchors::from_clip(lms, db.geometry())? {
+        (a, AnchorSource::Median(n)) => Some((
+            a,
+            format!("teeth reference: median of {n} closed-mouth frames"),
+        )),
+        (a, AnchorSource::Frame(f)) => Some((a, format!("teeth reference: frame {f}"))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tongue::procedural::TongueStyle;
+
+    fn sentence(text: &str) -> Timeline {
+        timing::parse_text(
+            text,
+            Path::new("talk.txt"),
+            Format::Sentence,
+            &timing::LoadOptions::new(25.0),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn syllables_past_the_videos_end_are_dropped_and_counted() {
+        let tongue = TongueSource::builtin(TongueStyle::default()).unwrap();
+        let t = sentence("ai:0 te:6 ik:12 sil:20 je:30 ta:40 sil:50\n");
+        let (plan, notes) = plan_timeline(&t, 25.0, 25, &tongue).unwrap();
+        assert!(plan.at_frame(24).is_some() || plan.at_frame(0).is_some());
+        assert!(
+            notes.iter().any(|n| n.contains("2 of its")
+                && n.contains("start after the video's end")
+                && n.contains("talk.txt")
+                && n.contains("(25 frames)")),
+            "{notes:?}"
+        );
+        // A timing that fits gives no such note; a short one says so.
+        let (_, fits) = plan_timeline(&t, 25.0, 50, &tongue).unwrap();
+        assert!(fits.iter().all(|n| !n.contains("lasts")), "{fits:?}");
+        let (_, short) = plan_timeline(&t, 25.0, 200, &tongue).unwrap();
+        assert!(short
+            .iter()
+            .any(|n| n.contains("the rest of the video has no tongue")));
+    }
+
+    #[test]
+    fn a_frame_rate_that_is_no_number_is_refused() {
+        let err = FrameFilter::open(
+            &FilterInputs::default(),
+            &FilterSettings::default(),
+            0.0,
+            None,
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("frame rate"), "{err}");
+    }
+}
