@@ -44,7 +44,15 @@
 //!      over all columns of all measured frames (`teeth_edge_px`) and the
 //!      median over the frames of each frame's mean
 //!      (`teeth_edge_median_px`). `None` (JSON `null`) when the real frames
-//!      never show teeth;
+//!      never show teeth. The same columns split by row
+//!      (`teeth_rows`, [`TeethRowScores`]): per row the signed mean (how
+//!      far, and which way, O's edge lies from G's) and the share of
+//!      columns where O shows none of that row. The two tell a misplaced
+//!      row from one O's segmentation does not find: on the 5 HDTF and 3
+//!      video-retalking clips (24 frames each) the default's upper rows were
+//!      missing from a quarter of the measured columns and its lower rows
+//!      from two thirds, and its segmented upper edge lay below the placed
+//!      one where the two rows read as one band;
 //!    * realism: the accuracy of a classifier two-sample test telling
 //!      G's inner-mouth crops from O's ([`super::c2st`]: 0.5 means
 //!      indistinguishable, 1.0 always told apart).
@@ -319,6 +327,8 @@ pub struct MethodScores {
     /// error, frame px (`None`: no teeth in the real frames): a few frames
     /// with the teeth far off weigh less than in the mean.
     pub teeth_edge_median_px: Option<f64>,
+    /// The teeth-edge error by row (`None`: no teeth in the real frames).
+    pub teeth_rows: Option<TeethRowScores>,
     /// Held-out accuracy of the classifier telling the real inner mouths
     /// from the method's ([`super::c2st`]; 0.5: indistinguishable).
     pub c2st_accuracy: f64,
@@ -591,6 +601,7 @@ impl EvalReport {
                 f(v.c2st_accuracy, 2),
             );
         }
+        self.teeth_rows_markdown(&mut s);
         if self.clips.iter().any(|c| c.real_tongue_frames.is_some()) {
             self.tongue_markdown(&mut s);
         }
@@ -695,6 +706,58 @@ impl EvalReport {
         }
     }
 
+    /// The teeth-edge error by row, per clip and method (the clips with
+    /// real teeth).
+    fn teeth_rows_markdown(&self, s: &mut String) {
+        let f = |v: f64, d: usize| {
+            if v.is_finite() {
+                format!("{v:.d$}")
+            } else {
+                "-".into()
+            }
+        };
+        let pct = |v: f64| {
+            if v.is_finite() {
+                format!("{:.0} %", 100.0 * v)
+            } else {
+                "-".into()
+            }
+        };
+        let _ = writeln!(
+            s,
+            "\nTeeth edges by row (frame px; bias: the output's edge minus the real one, \
+             positive when lower in the image; missing: columns where the output shows \
+             none of the row):\n"
+        );
+        let _ = writeln!(
+            s,
+            "| clip | method | upper columns | upper bias | upper error | upper missing \
+             | lower columns | lower bias | lower error | lower missing |"
+        );
+        let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        for c in &self.clips {
+            for (m, v) in &c.methods {
+                let Some(t) = v.teeth_rows else {
+                    continue;
+                };
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    c.clip,
+                    m.name(),
+                    t.upper.columns,
+                    f(t.upper.bias_px, 1),
+                    f(t.upper.error_px, 1),
+                    pct(t.upper.missing),
+                    t.lower.columns,
+                    f(t.lower.bias_px, 1),
+                    f(t.lower.error_px, 1),
+                    pct(t.lower.missing),
+                );
+            }
+        }
+    }
+
     /// Writes `eval.json`, `eval.md` and `sheet.png` into `dir` (created),
     /// and `tongue_sheet.png` when the tongue was measured.
     pub fn write(&self, dir: &Path) -> Result<()> {
@@ -708,40 +771,129 @@ impl EvalReport {
     }
 }
 
-/// Column-wise teeth-edge error of `out` against `real` (segmentations of
-/// the same crop): (sum of |dy| in crop px, columns counted), `None` when
-/// the real crop shows no teeth. See the module docs for the definition.
+/// One teeth row's edge compared column by column (see
+/// [`teeth_edge_rows`]), in crop px.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RowEdges {
+    /// Columns where the real crop shows this row.
+    pub columns: usize,
+    /// Of those, columns where the output shows none of it (counted from
+    /// the searched polygon's top, resp. bottom).
+    pub missing: usize,
+    /// Sum of the output's edge minus the real one (positive: the output's
+    /// edge lies lower in the image).
+    pub signed: f64,
+    /// Sum of the absolute differences.
+    pub abs: f64,
+}
+
+impl RowEdges {
+    fn push(&mut self, out: Option<usize>, fallback: usize, real: usize) {
+        let d = out.unwrap_or(fallback) as f64 - real as f64;
+        self.columns += 1;
+        self.missing += usize::from(out.is_none());
+        self.signed += d;
+        self.abs += d.abs();
+    }
+
+    fn add(&mut self, o: &RowEdges, scale: f64) {
+        self.columns += o.columns;
+        self.missing += o.missing;
+        self.signed += o.signed * scale;
+        self.abs += o.abs * scale;
+    }
+
+    fn score(&self) -> RowScore {
+        let n = self.columns as f64;
+        let of = |v: f64| if self.columns > 0 { v / n } else { f64::NAN };
+        RowScore {
+            columns: self.columns,
+            bias_px: of(self.signed),
+            error_px: of(self.abs),
+            missing: of(self.missing as f64),
+        }
+    }
+}
+
+/// The upper and the lower teeth rows' edges compared (see
+/// [`teeth_edge_rows`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TeethEdgeRows {
+    /// The upper teeth's lower edge.
+    pub upper: RowEdges,
+    /// The lower teeth's upper edge.
+    pub lower: RowEdges,
+}
+
+/// One row's teeth-edge error over a clip, frame px.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RowScore {
+    /// Columns measured (over all measured frames).
+    pub columns: usize,
+    /// Mean of the output's edge minus the real one, frame px (positive:
+    /// the output's edge lies lower in the image; `NaN`: no column).
+    pub bias_px: f64,
+    /// Mean absolute difference, frame px.
+    pub error_px: f64,
+    /// Share of the columns where the output shows none of the row.
+    pub missing: f64,
+}
+
+/// The teeth-edge error of a method on a clip by row.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TeethRowScores {
+    /// The upper teeth's lower (incisal) edge.
+    pub upper: RowScore,
+    /// The lower teeth's upper edge.
+    pub lower: RowScore,
+}
+
+/// Column by column, the teeth edges of `out` against `real`
+/// (segmentations of the same crop), by row: where `real` shows upper
+/// teeth, the lowest upper-teeth pixel of each; where it shows lower teeth,
+/// the highest lower-teeth pixel. A column where `out` shows none of the
+/// row counts from the top (upper row) or bottom (lower row) of the
+/// searched polygon. Empty when the crops differ in size or `real` shows
+/// no teeth.
 #[must_use]
-pub fn teeth_edge_error(real: &MouthSegmentation, out: &MouthSegmentation) -> Option<(f64, usize)> {
+pub fn teeth_edge_rows(real: &MouthSegmentation, out: &MouthSegmentation) -> TeethEdgeRows {
+    let mut rows = TeethEdgeRows::default();
     let (w, h) = (real.width as usize, real.height as usize);
     if (out.width as usize, out.height as usize) != (w, h) {
-        return None;
+        return rows;
     }
     let on = |m: &GrayImage, x: usize, y: usize| m.as_raw()[y * w + x] >= 128;
-    let (mut sum, mut n) = (0.0f64, 0usize);
     for x in 0..w {
-        let opening: Vec<usize> = (0..h)
-            .filter(|&y| real.class[y * w + x] != MouthClass::Outside)
-            .collect();
-        let (Some(&top), Some(&bottom)) = (opening.first(), opening.last()) else {
+        let mut opening = (0..h).filter(|&y| real.class[y * w + x] != MouthClass::Outside);
+        let Some(top) = opening.next() else {
             continue;
         };
+        let bottom = opening.next_back().unwrap_or(top);
         if real.upper_edge.is_some() {
             if let Some(g) = (0..h).rev().find(|&y| on(&real.upper, x, y)) {
-                let o = (0..h).rev().find(|&y| on(&out.upper, x, y)).unwrap_or(top);
-                sum += (o as f64 - g as f64).abs();
-                n += 1;
+                let o = (0..h).rev().find(|&y| on(&out.upper, x, y));
+                rows.upper.push(o, top, g);
             }
         }
         if real.lower_edge.is_some() {
             if let Some(g) = (0..h).find(|&y| on(&real.lower, x, y)) {
-                let o = (0..h).find(|&y| on(&out.lower, x, y)).unwrap_or(bottom);
-                sum += (o as f64 - g as f64).abs();
-                n += 1;
+                let o = (0..h).find(|&y| on(&out.lower, x, y));
+                rows.lower.push(o, bottom, g);
             }
         }
     }
-    (n > 0).then_some((sum, n))
+    rows
+}
+
+/// Column-wise teeth-edge error of `out` against `real` (segmentations of
+/// the same crop): (sum of |dy| in crop px, columns counted), `None` when
+/// the real crop shows no teeth. Both rows of [`teeth_edge_rows`] together;
+/// see the module docs for the definition.
+#[must_use]
+pub fn teeth_edge_error(real: &MouthSegmentation, out: &MouthSegmentation) -> Option<(f64, usize)> {
+    let r = teeth_edge_rows(real, out);
+    let n = r.upper.columns + r.lower.columns;
+    (n > 0).then_some((r.upper.abs + r.lower.abs, n))
 }
 
 /// The polygon the real inner mouth is searched in: the inner lip
@@ -863,6 +1015,8 @@ struct Accumulator {
     teeth_n: usize,
     /// Each measured frame's mean teeth-edge error, frame px.
     teeth_frames: Vec<f64>,
+    /// The teeth-edge columns by row, frame px.
+    teeth_rows: TeethEdgeRows,
     /// The C2ST features of the output, one per measured frame.
     c2st: Vec<Vec<f32>>,
     /// The tongue against the real one (None: not measured).
@@ -882,6 +1036,7 @@ impl Accumulator {
             teeth_sum: 0.0,
             teeth_n: 0,
             teeth_frames: Vec::new(),
+            teeth_rows: TeethEdgeRows::default(),
             c2st: Vec::new(),
             tongue: None,
         }
@@ -905,6 +1060,10 @@ impl Accumulator {
             real_motion: mg,
             teeth_edge_px: (self.teeth_n > 0).then(|| self.teeth_sum / self.teeth_n as f64),
             teeth_edge_median_px: median(&self.teeth_frames),
+            teeth_rows: (self.teeth_n > 0).then(|| TeethRowScores {
+                upper: self.teeth_rows.upper.score(),
+                lower: self.teeth_rows.lower.score(),
+            }),
             c2st_accuracy: c2st_accuracy(real, &self.c2st),
             tongue: self.tongue.as_ref().map(TongueTally::result),
         }
@@ -1575,11 +1734,18 @@ fn run_clip(
                 work.clone_from(&g);
                 image::imageops::replace(&mut work, &o_box, i64::from(bx.x), i64::from(bx.y));
                 let os = segment_inner_mouth(&work, &lm);
-                if let Some((sum, n)) = teeth_edge_error(rs, &os) {
-                    a.teeth_sum += sum * f64::from(frame_per_crop);
+                let rows = teeth_edge_rows(rs, &os);
+                let (sum, n) = (
+                    rows.upper.abs + rows.lower.abs,
+                    rows.upper.columns + rows.lower.columns,
+                );
+                if n > 0 {
+                    let k = f64::from(frame_per_crop);
+                    a.teeth_sum += sum * k;
                     a.teeth_n += n;
-                    a.teeth_frames
-                        .push(sum * f64::from(frame_per_crop) / n as f64);
+                    a.teeth_frames.push(sum * k / n as f64);
+                    a.teeth_rows.upper.add(&rows.upper, k);
+                    a.teeth_rows.lower.add(&rows.lower, k);
                 }
             }
             if let (Some(rt), Some(tally)) = (&real_t, a.tongue.as_mut()) {
@@ -1791,6 +1957,35 @@ mod tests {
         // Only upper teeth in the real crop: only the upper edge counts.
         let upper_only = seg(10, 30, Some(16), None);
         assert_eq!(teeth_edge_error(&upper_only, &real).map(|r| r.1), Some(20));
+    }
+
+    #[test]
+    fn teeth_edge_rows_split_the_error_by_row_and_sign() {
+        let real = seg(10, 30, Some(16), Some(26));
+        // Upper edge 3 px lower, lower edge 1 px higher.
+        let r = teeth_edge_rows(&real, &seg(10, 30, Some(19), Some(25)));
+        assert_eq!((r.upper.columns, r.lower.columns), (20, 20));
+        assert_eq!((r.upper.signed, r.upper.abs), (60.0, 60.0));
+        assert_eq!((r.lower.signed, r.lower.abs), (-20.0, 20.0));
+        assert_eq!((r.upper.missing, r.lower.missing), (0, 0));
+        // Both rows read as one band (all upper): the upper edge is the
+        // band's bottom (30, 14 px low) and the lower row is missing,
+        // counted from the bottom (30 - 26 = 4 px low).
+        let r = teeth_edge_rows(&real, &seg(10, 30, Some(30), None));
+        assert_eq!(r.upper.signed, 20.0 * 14.0);
+        assert_eq!((r.lower.missing, r.lower.signed), (20, 20.0 * 4.0));
+        // Per row scores, scaled to frame px (2 frame px per crop px).
+        let mut acc = TeethEdgeRows::default();
+        acc.upper.add(&r.upper, 2.0);
+        acc.lower.add(&r.lower, 2.0);
+        let (u, l) = (acc.upper.score(), acc.lower.score());
+        assert_eq!((u.bias_px, u.error_px, u.missing), (28.0, 28.0, 0.0));
+        assert_eq!((l.bias_px, l.missing), (8.0, 1.0));
+        // Nothing measured: no score.
+        assert!(RowEdges::default().score().bias_px.is_nan());
+        // The total is the one teeth_edge_error gives.
+        let (s, n) = teeth_edge_error(&real, &seg(10, 30, Some(30), None)).unwrap();
+        assert_eq!((s, n), (20.0 * 14.0 + 20.0 * 4.0, 40));
     }
 
     #[test]
