@@ -28,6 +28,26 @@
 //!    re-synthesis -> Poisson -> encode);
 //! 5. [`eval`]: measures against real footage;
 //! 6. the `innermouth` binary (feature `cli`), which uses only this public API.
+//!
+//! `ARCHITECTURE.md` follows one frame through the layers and says which
+//! file holds which part of the paper.
+//!
+//! ## Use
+//!
+//! A whole video: [`ApplyJob`] and [`pipeline::apply::run`]. Frames in
+//! memory: [`FrameFilter`] with [`FilterInputs`]. Both take
+//! [`FilterSettings`], a [`Preset`]'s settings with [`Overrides`].
+//!
+//! ```no_run
+//! # fn main() -> innermouth::Result<()> {
+//! let job = innermouth::ApplyJob::new("talk.mp4", "fixed.mp4")
+//!     .teeth("smile.jpg")
+//!     .lips("lips.imdb")
+//!     .timing("talk.TextGrid");
+//! let report = innermouth::pipeline::apply::run(&job, &mut |_| {})?;
+//! eprintln!("{} frames, {} with teeth", report.frames, report.teeth_frames);
+//! # Ok(()) }
+//! ```
 
 pub mod animate;
 pub mod db;
@@ -46,3 +66,6 @@ pub mod tongue;
 pub mod video;
 
 pub use error::{Error, Result};
+pub use pipeline::apply::{ApplyJob, ApplyReport};
+pub use pipeline::frame_filter::{FilterInputs, FrameFilter};
+pub use pipeline::settings::{FilterSettings, Overrides, Preset};

@@ -18,7 +18,7 @@
 //!     .teeth("smile.jpg")
 //!     .lips("lips.imdb");
 //! let mut filter = FrameFilter::open(&inputs, &Preset::Improved.settings(), 25.0, None)?;
-//! let mut frame = innermouth::raster::read_rgb("frame.png".as_ref())?;
+//! let mut frame = innermouth::raster::read_rgb("frame.png")?;
 //! let outcome = filter.process(&mut frame)?;
 //! println!("teeth: {}", outcome.teeth);
 //! # Ok(()) }
