@@ -10,5 +10,9 @@ cargo fmt --all -- --check
 cargo clippy --all-targets --all-features --quiet -- -D warnings
 cargo clippy -p innermouth-python --quiet -- -D warnings
 cargo bench --no-run --quiet
+rm -f target/tmp/skipped.log
 cargo test --all-features --quiet
+skipped=$(cut -d: -f1 target/tmp/skipped.log 2>/dev/null | sort -u | wc -l)
+echo "skipped: $skipped tests (inputs absent; under CI=true or INNERMOUTH_REQUIRE_SHARED=1 they fail instead)"
+[ "$skipped" -eq 0 ] || sed 's/^/  /' target/tmp/skipped.log
 scripts/python_test.sh

@@ -159,6 +159,13 @@ fn ctrl_c_stops_and_leaves_no_output() {
     };
     let out = dir.path().join("out.mp4");
     let debug = dir.path().join("debug");
+    let names = || -> std::collections::BTreeSet<String> {
+        std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect()
+    };
+    let before = names();
     let child = apply_cmd(&photo, &anim, &lips, &out)
         .arg("--debug")
         .arg(&debug)
@@ -180,10 +187,12 @@ fn ctrl_c_stops_and_leaves_no_output() {
     let err = String::from_utf8_lossy(&res.stderr);
     assert_eq!(res.status.code(), Some(130), "stderr: {err}");
     assert!(err.contains("cancelled"), "stderr: {err}");
-    let left: Vec<String> = std::fs::read_dir(dir.path())
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with("out") || n.contains("tmp"))
+    // Whatever the job wrote beside its inputs (the output's temporary
+    // `.out.innermouth-PID-N.mp4` included), apart from the debug folder.
+    let left: Vec<String> = names()
+        .difference(&before)
+        .filter(|n| *n != "debug")
+        .cloned()
         .collect();
     assert!(left.is_empty(), "left behind: {left:?}");
 }

@@ -111,7 +111,12 @@ fn model_problems_say_how_to_install_it() {
         .arg(&photo)
         .output()
         .unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("env.dat"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("env.dat") && err.contains("apt-get install libdlib-data"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -148,6 +153,11 @@ fn refuses_to_overwrite_its_input() {
         .arg(&copy)
         .output()
         .unwrap();
-    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("in.png") && err.contains("output path"),
+        "{err}"
+    );
     assert_eq!(std::fs::read(&copy).unwrap(), before);
 }

@@ -9,13 +9,7 @@ use innermouth::db::{Database, LayerKind};
 use innermouth::face::DlibLandmarks;
 
 fn detector() -> Option<DlibLandmarks> {
-    match DlibLandmarks::new(None) {
-        Ok(d) => Some(d),
-        Err(e) => {
-            eprintln!("SKIPPED: no landmark model ({e})");
-            None
-        }
-    }
+    common::landmarks()
 }
 
 #[test]

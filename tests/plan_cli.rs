@@ -145,14 +145,16 @@ fn errors_are_clear_and_exit_nonzero() {
         .failure();
     let err = String::from_utf8(out.get_output().stderr.clone()).unwrap();
     assert!(err.contains("outside the video"), "{err}");
-    // Unknown format name.
-    plan()
+    // Unknown format name, on a file that parses in its own format.
+    let out = plan()
         .args([
-            "plan", "--fps", "30", "--frames", "40", "--format", "nope", "--timing",
+            "plan", "--fps", "30", "--frames", "400", "--format", "nope", "--timing",
         ])
-        .arg(&bad)
+        .arg("examples/timing/i_take_a_yellow_book_and.txt")
         .assert()
         .failure();
+    let err = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+    assert!(err.contains("nope") && err.contains("textgrid"), "{err}");
     // The JSON output may not overwrite the (valid) input.
     let good = dir.path().join("good.txt");
     std::fs::write(&good, "ai:0\nte:6\nik:12\n").unwrap();

@@ -172,7 +172,9 @@ fn temporal_term_keeps_or_releases_sources() {
 }
 
 proptest! {
-    /// The dispatched (AVX2 where available) kernel equals the portable one.
+    /// The dispatched kernel (the loop compiled for AVX2 where the CPU has
+    /// it) and the portable one (compiled for baseline x86-64) each equal
+    /// the obvious sum in 64-bit integers.
     #[test]
     fn kernel_dispatch_equals_portable(a in proptest::collection::vec(any::<u8>(), 0..300), seed in any::<u8>(), start in proptest::collection::vec(0u32..1_000_000, 300)) {
         let b: Vec<u8> = a.iter().map(|&v| v.wrapping_mul(seed).wrapping_add(7)).collect();
@@ -180,10 +182,11 @@ proptest! {
         let mut d = p.clone();
         kernel::accumulate_sq_diff_portable(&mut p, &a, &b);
         kernel::accumulate_sq_diff_dispatched(&mut d, &a, &b);
-        prop_assert_eq!(&p, &d);
         for j in 0..a.len() {
             let diff = a[j] as i64 - b[j] as i64;
-            prop_assert_eq!(p[j] as i64, start[j] as i64 + diff * diff);
+            let want = start[j] as i64 + diff * diff;
+            prop_assert_eq!(p[j] as i64, want, "portable, element {}", j);
+            prop_assert_eq!(d[j] as i64, want, "dispatched, element {}", j);
         }
     }
 }

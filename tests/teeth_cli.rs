@@ -12,8 +12,7 @@ fn build_sheet_and_place_through_the_binary() {
     ) else {
         return;
     };
-    if innermouth::face::DlibLandmarks::new(None).is_err() {
-        eprintln!("SKIPPED: no landmark model");
+    if common::landmarks().is_none() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

@@ -18,13 +18,7 @@ const PHOTOS: [&str; 4] = [
 ];
 
 fn faces() -> Option<DlibLandmarks> {
-    match DlibLandmarks::new(None) {
-        Ok(f) => Some(f),
-        Err(e) => {
-            eprintln!("SKIPPED: no landmark model ({e})");
-            None
-        }
-    }
+    common::landmarks()
 }
 
 fn iou(a: &GrayImage, b: &GrayImage) -> f64 {
@@ -445,6 +439,9 @@ fn a_lit_tongue_is_not_taken_for_lower_teeth() {
         upper_a < 12.0,
         "upper teeth a* {upper_a:.1} over {upper_n} px"
     );
+    // A lower row is there (the frame's own or one made from the upper
+    // row), and it is enamel, not the tongue.
+    assert!(lower_n > 100, "lower layer of {lower_n} px: {report:?}");
     assert!(
         lower_a < 14.0,
         "lower teeth a* {lower_a:.1} over {lower_n} px: the tongue?"

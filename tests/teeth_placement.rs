@@ -43,7 +43,7 @@ fn photo_db() -> Option<&'static (TeethDb, Landmarks)> {
     static DB: std::sync::OnceLock<Option<(TeethDb, Landmarks)>> = std::sync::OnceLock::new();
     DB.get_or_init(|| {
         let photo = common::shared("data/teeth/fgnet_franck_04117.jpg")?;
-        let mut f = DlibLandmarks::new(None).ok()?;
+        let mut f = common::landmarks()?;
         let (db, _) = build_from_photo(&photo, &mut f, None).unwrap();
         let lm = f.faces(&read_rgb(&photo).unwrap())[0].landmarks;
         Some((db, lm))
@@ -173,8 +173,7 @@ fn synthetic_jaw_openings_are_predicted_within_bounds() {
     let Some(photo) = common::shared("data/teeth/biden_official_portrait.jpg") else {
         return;
     };
-    let Ok(mut f) = DlibLandmarks::new(None) else {
-        eprintln!("SKIPPED: no landmark model");
+    let Some(mut f) = common::landmarks() else {
         return;
     };
     let full = read_rgb(&photo).unwrap();

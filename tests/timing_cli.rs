@@ -1,6 +1,8 @@
 //! `innermouth timing` through the real binary: speech made by espeak-ng
 //! (installed by scripts/deps.sh), a transcript, and the bad inputs.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -14,7 +16,7 @@ fn speak(text: &str, out: &Path) -> bool {
         .status()
         .is_ok_and(|s| s.success());
     if !ok {
-        eprintln!("SKIPPED: espeak-ng is not installed (scripts/deps.sh installs it)");
+        common::skip("espeak-ng is not installed (scripts/deps.sh installs it)");
     }
     ok
 }

@@ -27,10 +27,20 @@ TEETH = SHARED / "data" / "teeth" / "lacamoire_smile.jpg"
 EXE = Path(sys.executable).parent / "innermouth"
 
 
+def skips_fail() -> bool:
+    """Under CI, or with INNERMOUTH_REQUIRE_SHARED=1, a missing input fails."""
+    return os.environ.get("CI") in ("true", "1") or os.environ.get(
+        "INNERMOUTH_REQUIRE_SHARED"
+    ) in ("1", "true")
+
+
 def need(*paths: Path) -> None:
     for p in paths:
         if not p.exists():
-            pytest.skip(f"SKIPPED: {p} is absent (real-footage test needs ../shared)")
+            reason = f"{p} is absent (real-footage test needs ../shared)"
+            if skips_fail():
+                pytest.fail(reason + ": a missing input fails the run under CI")
+            pytest.skip(reason)
 
 
 def ffmpeg(*args: str) -> None:

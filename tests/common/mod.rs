@@ -11,18 +11,67 @@ pub fn shared_dir() -> PathBuf {
     }
 }
 
+/// Whether a missing input must fail the run instead of skipping the test:
+/// under CI (`CI=true`) or with `INNERMOUTH_REQUIRE_SHARED=1`.
+pub fn skips_fail() -> bool {
+    let set = |k: &str, v: &[&str]| std::env::var(k).is_ok_and(|x| v.contains(&x.as_str()));
+    set("CI", &["true", "1"]) || set("INNERMOUTH_REQUIRE_SHARED", &["1", "true"])
+}
+
+/// The file the skips of a run are counted in (`scripts/test.sh` prints
+/// the count).
+pub fn skip_log() -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("skipped.log")
+}
+
+/// Skips the calling test for `reason`: prints a SKIPPED line and records
+/// it in [`skip_log`]; under [`skips_fail`] panics instead, so a run that
+/// lacks its inputs cannot pass.
+pub fn skip(reason: &str) {
+    assert!(
+        !skips_fail(),
+        "{reason}: a missing input fails the run under CI / INNERMOUTH_REQUIRE_SHARED=1"
+    );
+    eprintln!("SKIPPED: {reason}");
+    let test = std::thread::current()
+        .name()
+        .unwrap_or("a test")
+        .to_string();
+    let line = format!("{test}: {reason}\n");
+    let _ = std::fs::create_dir_all(env!("CARGO_TARGET_TMPDIR"));
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(skip_log())
+    {
+        use std::io::Write;
+        let _ = f.write_all(line.as_bytes());
+    }
+}
+
 /// A file under `shared/` (e.g. `data/talking/hdtf_rd_radio2.mp4`), or `None`
-/// after printing a clear SKIPPED line when it is absent.
+/// after [`skip`] when it is absent.
 pub fn shared(rel: &str) -> Option<PathBuf> {
     let p = shared_dir().join(rel);
     if p.exists() {
         Some(p)
     } else {
-        eprintln!(
-            "SKIPPED: {} is absent (real-footage test needs ../shared; set INNERMOUTH_SHARED)",
+        skip(&format!(
+            "{} is absent (real-footage test needs ../shared; set INNERMOUTH_SHARED)",
             p.display()
-        );
+        ));
         None
+    }
+}
+
+/// The landmark model, or `None` after [`skip`] when it cannot be loaded.
+pub fn landmarks() -> Option<innermouth::face::DlibLandmarks> {
+    match innermouth::face::DlibLandmarks::new(None) {
+        Ok(d) => Some(d),
+        Err(e) => {
+            skip(&format!("no landmark model ({e})"));
+            None
+        }
     }
 }
 
