@@ -240,6 +240,7 @@ class Filter:
         )
         self.last_teeth = False
         self.last_tongue = False
+        self.last_failed: Optional[str] = None
         if reference is not None:
             self.anchor_on(reference, reference_frame)
 
@@ -270,12 +271,16 @@ class Filter:
 
         Returns:
             The filtered frame, a new H x W x 3 ``uint8`` array. A frame
-            without a face comes back unchanged. :attr:`last_teeth` and
-            :attr:`last_tongue` then say what was inserted.
+            without a face comes back unchanged, and so does one that cannot
+            be rendered (:attr:`last_failed` then says why: one frame's
+            failure never stops the stream). :attr:`last_teeth` and
+            :attr:`last_tongue` say what was inserted.
         """
         a = _frame(frame)
         h, w, _ = a.shape
-        data, self.last_teeth, self.last_tongue = self._inner.process(a.tobytes(), h, w)
+        data, self.last_teeth, self.last_tongue, self.last_failed = self._inner.process(
+            a.tobytes(), h, w
+        )
         return np.frombuffer(data, dtype=np.uint8).reshape(h, w, 3)
 
     @property

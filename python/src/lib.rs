@@ -295,14 +295,15 @@ impl Filter {
     }
 
     /// Filters the next frame of the stream (H x W x 3 RGB bytes) and gives
-    /// the filtered bytes, with whether teeth and a tongue were inserted.
+    /// the filtered bytes, with whether teeth and a tongue were inserted and
+    /// why the frame could not be rendered (it then passes through).
     fn process<'py>(
         &self,
         py: Python<'py>,
         frame: &[u8],
         height: u32,
         width: u32,
-    ) -> PyResult<(Bound<'py, PyByteArray>, bool, bool)> {
+    ) -> PyResult<(Bound<'py, PyByteArray>, bool, bool, Option<String>)> {
         let mut img = image_of(frame, height, width)?;
         let outcome = py
             .detach(|| self.inner.lock().expect("not poisoned").process(&mut img))
@@ -311,6 +312,7 @@ impl Filter {
             PyByteArray::new(py, img.as_raw()),
             outcome.teeth,
             outcome.tongue.is_some(),
+            outcome.failed,
         ))
     }
 

@@ -217,6 +217,9 @@ pub struct ApplyReport {
     pub notes: Vec<String>,
     /// Frames that showed teeth.
     pub teeth_frames: u64,
+    /// Frames that could not be rendered and passed through as they were,
+    /// with why (see [`FrameOutcome::failed`](super::filter::FrameOutcome::failed)).
+    pub frames_failed: Vec<(u64, String)>,
     /// Where the time went.
     pub times: StageTimes,
 }
@@ -419,6 +422,9 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
                         let outcome = filter.frame(&mut frame, index, &lm)?;
                         filter_time += t0.elapsed().as_secs_f64();
                         report.teeth_frames += u64::from(outcome.teeth);
+                        if let Some(why) = outcome.failed {
+                            report.frames_failed.push((index, why));
+                        }
                         report.tongue_frames += u64::from(outcome.tongue.is_some());
                         if let (Some(d), Some(o)) = (&job.debug, &original) {
                             let t1 = Instant::now();
@@ -468,6 +474,12 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         spent.layers = (filter_time - spent.composite - spent.synthesis - spent.blend).max(0.0);
         Ok(())
     })?;
+    if let Some((first, why)) = report.frames_failed.first() {
+        report.notes.push(format!(
+            "{} frames could not be rendered and passed through as they were (first: frame {first}: {why})",
+            report.frames_failed.len()
+        ));
+    }
     report.times = spent;
     Ok(report)
 }

@@ -24,6 +24,10 @@ pub struct FrameOutcome {
     pub teeth: bool,
     /// A tongue image was inserted (its group name and image index).
     pub tongue: Option<(String, u32)>,
+    /// The frame could not be rendered and passes through as it was (why:
+    /// e.g. a blend region that covers the whole frame). One frame's
+    /// failure never costs the video; the job counts them.
+    pub failed: Option<String>,
 }
 
 /// The per-frame filter with its temporal state.
@@ -194,7 +198,20 @@ impl MouthFilter {
         self.layers.light = self
             .light
             .update(super::lighting::LightProbe::measure(frame, lm));
-        self.stages = Some(self.renderer.render(frame, lm, &self.layers)?);
+        match self.renderer.render(frame, lm, &self.layers) {
+            Ok(stages) => self.stages = Some(stages),
+            Err(crate::error::Error::Cancelled) => return Err(crate::error::Error::Cancelled),
+            Err(e) => {
+                // The render checks its region before it writes into the
+                // frame, so the frame is still the input.
+                self.renderer.reset();
+                self.stages = None;
+                outcome = FrameOutcome {
+                    failed: Some(e.to_string()),
+                    ..FrameOutcome::default()
+                };
+            }
+        }
         Ok(outcome)
     }
 }

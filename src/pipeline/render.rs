@@ -1064,6 +1064,32 @@ mod tests {
     }
 
     #[test]
+    fn a_frame_that_cannot_be_rendered_passes_through_and_the_next_renders() {
+        use crate::pipeline::filter::MouthFilter;
+        use crate::pipeline::tongue_source::TongueSource;
+        let renderer = FrameRenderer::new(RenderConfig::default(), None).unwrap();
+        let tongue = TongueSource::builtin(Default::default()).unwrap();
+        let mut filter = MouthFilter::new(renderer, None, None, tongue);
+        // A frame no larger than the mouth: the blend ellipse covers all of
+        // it, so there is no boundary to blend from.
+        let mut tiny_lm = face(20.0);
+        for p in &mut tiny_lm.0 {
+            *p = Point::new(p.x - 226.0, p.y - 285.0);
+        }
+        let tiny = RgbImage::from_pixel(60, 30, Rgb([90, 60, 50]));
+        let mut out = tiny.clone();
+        let outcome = filter.frame(&mut out, 0, &tiny_lm).unwrap();
+        let why = outcome.failed.expect("the frame failed");
+        assert!(why.contains("Poisson region"), "{why}");
+        assert!(out == tiny, "a failed frame passes through as it was");
+        let frame = RgbImage::from_fn(512, 512, |x, y| Rgb([(x % 200) as u8, (y % 180) as u8, 40]));
+        let mut next = frame.clone();
+        let outcome = filter.frame(&mut next, 1, &face(20.0)).unwrap();
+        assert!(outcome.failed.is_none());
+        assert!(next != frame, "the next frame is rendered");
+    }
+
+    #[test]
     fn a_closed_mouth_is_left_as_it_is_and_an_open_one_is_filled() {
         let mut r = FrameRenderer::new(RenderConfig::default(), None).unwrap();
         let layers = MouthLayers::default();
