@@ -12,7 +12,10 @@ cargo clippy -p innermouth-python --quiet -- -D warnings
 cargo bench --no-run --quiet
 rm -f target/tmp/skipped.log
 cargo test --all-features --quiet
-skipped=$(cut -d: -f1 target/tmp/skipped.log 2>/dev/null | sort -u | wc -l)
+skipped=0
+if [ -f target/tmp/skipped.log ]; then
+  skipped=$(cut -d: -f1 target/tmp/skipped.log | sort -u | wc -l)
+fi
 echo "skipped: $skipped tests (inputs absent; under CI=true or INNERMOUTH_REQUIRE_SHARED=1 they fail instead)"
 [ "$skipped" -eq 0 ] || sed 's/^/  /' target/tmp/skipped.log
 scripts/python_test.sh

@@ -26,6 +26,20 @@ fn frames_of(video: &Path) -> Vec<RgbImage> {
     out
 }
 
+/// The first `frames` frames of `clip`, without audio, as `dir/short.mp4`.
+fn first_frames(clip: &Path, frames: usize, dir: &Path) -> std::path::PathBuf {
+    let short = dir.join("short.mp4");
+    common::ffmpeg(&[
+        "-i",
+        clip.to_str().unwrap(),
+        "-frames:v",
+        &frames.to_string(),
+        "-an",
+        short.to_str().unwrap(),
+    ]);
+    short
+}
+
 fn pngs_of(dir: &Path) -> Vec<RgbImage> {
     let mut names: Vec<_> = std::fs::read_dir(dir)
         .expect("output folder")
@@ -49,15 +63,7 @@ fn the_frame_filter_gives_applys_frames() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let short = dir.path().join("short.mp4");
-    common::ffmpeg(&[
-        "-i",
-        clip.to_str().unwrap(),
-        "-frames:v",
-        &FRAMES.to_string(),
-        "-an",
-        short.to_str().unwrap(),
-    ]);
+    let short = first_frames(&clip, FRAMES, dir.path());
     let lips = dir.path().join("lips.imdb");
     common::lip_db(&lip_source, "vr1", &lips);
     let out = dir.path().join("applied");
@@ -117,15 +123,7 @@ fn anchors_measured_as_frames_come_settle_on_the_closed_mouth() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let short = dir.path().join("short.mp4");
-    common::ffmpeg(&[
-        "-i",
-        clip.to_str().unwrap(),
-        "-frames:v",
-        "60",
-        "-an",
-        short.to_str().unwrap(),
-    ]);
+    let short = first_frames(&clip, 60, dir.path());
     let frames = frames_of(&short);
     let inputs = FilterInputs::default().teeth(&teeth);
     let settings = Preset::Improved.settings();

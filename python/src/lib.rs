@@ -388,26 +388,7 @@ fn build_lip_db<'py>(
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use innermouth::db::lips::{self, LipBuildOptions, LipSource};
-    let persons = persons.unwrap_or_default();
-    if !persons.is_empty() && persons.len() != videos.len() {
-        return Err(invalid(format!(
-            "{} persons for {} videos (give one per video, in order, or none)",
-            persons.len(),
-            videos.len()
-        )));
-    }
-    let sources: Vec<LipSource> = videos
-        .iter()
-        .enumerate()
-        .map(|(i, v)| LipSource {
-            video: v.clone(),
-            person: persons.get(i).cloned().unwrap_or_else(|| {
-                v.file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| format!("person{i}"))
-            }),
-        })
-        .collect();
+    let sources = LipSource::for_videos(&videos, &persons.unwrap_or_default()).map_err(py_err)?;
     let report = detached(py, progress.as_ref(), |cancel, report| {
         let detector = DlibLandmarks::new(model.as_deref())?;
         let mut done_before = 0;

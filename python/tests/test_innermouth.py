@@ -218,3 +218,26 @@ def test_the_command_is_the_binarys() -> None:
     assert r.returncode == 1 and "/nonexistent.mp4" in r.stderr
     r = subprocess.run([exe, "no-such-command"], capture_output=True, text=True)
     assert r.returncode == 2
+
+
+def test_the_landmark_model_is_looked_for_in_the_documented_order(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    packaged = tmp_path / "pkg" / "shape_predictor_68_face_landmarks.dat"
+    packaged.parent.mkdir()
+    packaged.write_bytes(b"model")
+    fake = type(sys)("face_recognition_models")
+    fake.pose_predictor_model_location = lambda: str(packaged)  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "face_recognition_models", fake)
+    monkeypatch.delenv("INNERMOUTH_LANDMARK_MODEL", raising=False)
+    # The argument first.
+    assert innermouth.landmark_model("given.dat") == "given.dat"
+    # The system path next: the library finds it itself.
+    monkeypatch.setattr(innermouth, "SYSTEM_LANDMARK_MODEL", packaged)
+    assert innermouth.landmark_model() is None
+    # Without a system model, the Python package's file.
+    monkeypatch.setattr(innermouth, "SYSTEM_LANDMARK_MODEL", tmp_path / "absent.dat")
+    assert innermouth.landmark_model() == str(packaged)
+    # The environment variable comes before the package: the library reads it.
+    monkeypatch.setenv("INNERMOUTH_LANDMARK_MODEL", str(tmp_path / "env.dat"))
+    assert innermouth.landmark_model() is None

@@ -129,6 +129,32 @@ pub struct LipSource {
     pub person: String,
 }
 
+impl LipSource {
+    /// One source per video, the speakers named by `persons` in order, or
+    /// each by its video's file name when `persons` is empty.
+    pub fn for_videos(videos: &[PathBuf], persons: &[String]) -> Result<Vec<LipSource>> {
+        if !persons.is_empty() && persons.len() != videos.len() {
+            return Err(Error::Invalid {
+                what: "persons of the lip database's videos",
+                value: format!("{} names for {} videos", persons.len(), videos.len()),
+                expected: "one per video, in order, or none".into(),
+            });
+        }
+        Ok(videos
+            .iter()
+            .enumerate()
+            .map(|(i, v)| LipSource {
+                video: v.clone(),
+                person: persons.get(i).cloned().unwrap_or_else(|| {
+                    v.file_stem()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_else(|| format!("person{i}"))
+                }),
+            })
+            .collect())
+    }
+}
+
 /// What happened to one video's frames.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct LipVideoReport {
@@ -364,6 +390,21 @@ pub fn build_lip_db<D: LandmarkDetector>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sources_are_named_by_the_persons_given_or_their_file_names() {
+        let videos = [PathBuf::from("a/anna.mp4"), PathBuf::from("b/ben.mkv")];
+        let named = LipSource::for_videos(&videos, &["x".into(), "y".into()]).unwrap();
+        assert_eq!(
+            (named[0].person.as_str(), named[1].person.as_str()),
+            ("x", "y")
+        );
+        let by_file = LipSource::for_videos(&videos, &[]).unwrap();
+        assert_eq!(by_file[1].person, "ben");
+        assert_eq!(by_file[0].video, videos[0]);
+        let err = LipSource::for_videos(&videos, &["x".into()]).unwrap_err();
+        assert!(err.to_string().contains("1 names for 2 videos"), "{err}");
+    }
     use crate::face::Landmarks;
     use crate::raster::Point;
     use proptest::prelude::*;

@@ -118,29 +118,11 @@ fn lip(args: LipArgs) -> anyhow::Result<()> {
         model,
         quiet,
     } = args.command;
-    if !person.is_empty() && person.len() != videos.len() {
-        anyhow::bail!(
-            "{} --person names for {} videos (give one per video, in order, or none)",
-            person.len(),
-            videos.len()
-        );
-    }
     let (cw, ch) = crop
         .split_once('x')
         .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
         .with_context(|| format!("--crop {crop:?}: expected WxH such as 241x201"))?;
-    let sources: Vec<LipSource> = videos
-        .iter()
-        .enumerate()
-        .map(|(i, v)| LipSource {
-            video: v.clone(),
-            person: person.get(i).cloned().unwrap_or_else(|| {
-                v.file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| format!("person{i}"))
-            }),
-        })
-        .collect();
+    let sources = LipSource::for_videos(&videos, &person)?;
     let opts = LipBuildOptions {
         eye_distance,
         crop_width: cw,
