@@ -458,7 +458,9 @@ impl FrameFilter {
     /// frame `reference_frame` of them), as [`Anchoring::Video`] does on a
     /// video's first frames; the anchors then stay. Returns how they were
     /// found. [`Error::NoFace`] (naming `source`) when no frame shows a
-    /// face; nothing happens without teeth.
+    /// face. Nothing happens, and `None` is returned, without teeth or once
+    /// the anchors are fixed ([`Anchoring::Video`], an earlier call, or the
+    /// first [`REFERENCE_WINDOW`] frames measured as they came).
     pub fn anchor_on_frames(
         &mut self,
         frames: &[RgbImage],
