@@ -531,13 +531,7 @@ impl EvalReport {
     /// The markdown table: clip x method x measures.
     #[must_use]
     pub fn markdown(&self) -> String {
-        let f = |v: f64, d: usize| {
-            if v.is_finite() {
-                format!("{v:.d$}")
-            } else {
-                "-".into()
-            }
-        };
+        let f = table_cell;
         let mut s = String::new();
         let _ = writeln!(
             s,
@@ -632,13 +626,7 @@ impl EvalReport {
 
     /// The tongue tables of [`Self::markdown`].
     fn tongue_markdown(&self, s: &mut String) {
-        let f = |v: f64, d: usize| {
-            if v.is_finite() {
-                format!("{v:.d$}")
-            } else {
-                "-".into()
-            }
-        };
+        let f = table_cell;
         let _ = writeln!(
             s,
             "\nTongue visible (at least {:.0} % of the opening and {TONGUE_MIN_PIXELS} px at \
@@ -701,13 +689,7 @@ impl EvalReport {
     /// The teeth-edge error by row, per clip and method (the clips with
     /// real teeth).
     fn teeth_rows_markdown(&self, s: &mut String) {
-        let f = |v: f64, d: usize| {
-            if v.is_finite() {
-                format!("{v:.d$}")
-            } else {
-                "-".into()
-            }
-        };
+        let f = table_cell;
         let pct = |v: f64| {
             if v.is_finite() {
                 format!("{:.0} %", 100.0 * v)
@@ -1799,6 +1781,16 @@ fn run_clip(
         rows,
         tongue_rows,
     })
+}
+
+/// A table cell of `v` with `d` decimals, or `-` when it is not measurable
+/// (`NaN`).
+fn table_cell(v: f64, d: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.d$}")
+    } else {
+        "-".into()
+    }
 }
 
 #[cfg(test)]
