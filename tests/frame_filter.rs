@@ -12,19 +12,8 @@ use innermouth::pipeline::frame_filter::{Anchoring, FilterInputs, FrameFilter};
 use innermouth::pipeline::settings::Preset;
 use innermouth::raster::RgbImage;
 use innermouth::timing::{self, Format};
-use innermouth::video::{self, FrameRate};
 
 const FRAMES: usize = 30;
-
-fn frames_of(video: &Path) -> Vec<RgbImage> {
-    let mut src = video::open(video, FrameRate::new(25, 1)).expect("open");
-    let mut out = Vec::new();
-    let mut f = RgbImage::new(1, 1);
-    while src.read_frame(&mut f).expect("read") {
-        out.push(f.clone());
-    }
-    out
-}
 
 /// The first `frames` frames of `clip`, without audio, as `dir/short.mp4`.
 fn first_frames(clip: &Path, frames: usize, dir: &Path) -> std::path::PathBuf {
@@ -79,7 +68,7 @@ fn the_frame_filter_gives_applys_frames() {
         "{report:?}"
     );
     let applied = pngs_of(&out);
-    let input = frames_of(&short);
+    let input = common::frames(&short);
     assert_eq!(applied.len(), input.len());
 
     let timeline = timing::load(&timing_file, Format::Auto, 25.0).unwrap();
@@ -124,7 +113,7 @@ fn anchors_measured_as_frames_come_settle_on_the_closed_mouth() {
     };
     let dir = tempfile::tempdir().unwrap();
     let short = first_frames(&clip, 60, dir.path());
-    let frames = frames_of(&short);
+    let frames = common::frames(&short);
     let inputs = FilterInputs::default().teeth(&teeth);
     let settings = Preset::Improved.settings();
     let mut ahead = FrameFilter::open(

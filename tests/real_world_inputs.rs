@@ -82,27 +82,13 @@ fn apply(video: &Path, out: &Path, limit_kb: Option<u32>) -> (bool, String) {
     )
 }
 
-/// Every frame of a video as decoded, each checked to have the stream's
-/// size.
-fn frames(path: &Path) -> Vec<RgbImage> {
-    let mut src = video::open(path, FrameRate::new(25, 1)).unwrap();
-    let (w, h) = (src.info().width, src.info().height);
-    let mut frame = RgbImage::new(w, h);
-    let mut out = Vec::new();
-    while src.read_frame(&mut frame).unwrap() {
-        assert_eq!(frame.dimensions(), (w, h));
-        out.push(frame.clone());
-    }
-    out
-}
-
 /// (width, height, frames) of a video as decoded, every frame read.
 fn probe(path: &Path) -> (u32, u32, u64) {
     let info = video::open(path, FrameRate::new(25, 1))
         .unwrap()
         .info()
         .clone();
-    (info.width, info.height, frames(path).len() as u64)
+    (info.width, info.height, common::frames(path).len() as u64)
 }
 
 /// The "N with teeth" of apply's summary line.
@@ -302,7 +288,7 @@ fn two_faces_side_by_side_are_reported_and_one_is_processed() {
     let (ok, err) = apply(&input, &out, None);
     assert!(ok, "{err}");
     assert!(err.contains("2 faces were seen"), "{err}");
-    let (a, b) = (frames(&input), frames(&out));
+    let (a, b) = (common::frames(&input), common::frames(&out));
     assert_eq!(a.len(), b.len());
     let (mut l, mut r) = (0, 0);
     for (x, y) in a.iter().zip(&b) {

@@ -12,7 +12,6 @@ use std::process::Command;
 use assert_cmd::prelude::*;
 use innermouth::face::{DlibLandmarks, FaceTracker, Landmarks, TrackerConfig};
 use innermouth::raster::{mask, RgbImage};
-use innermouth::video::{self, FrameRate};
 
 /// A cast seen on real footage: colder, bluer, less saturated.
 const CAST: &str = "colorchannelmixer=rr=0.75:gg=0.8:bb=1.0:br=0.25,eq=saturation=0.7";
@@ -66,17 +65,6 @@ fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
     Some((clip, photo, lips))
 }
 
-fn frames(path: &Path) -> Vec<RgbImage> {
-    let mut src = video::open(path, FrameRate::new(25, 1)).unwrap();
-    let info = src.info().clone();
-    let mut out = Vec::new();
-    let mut f = RgbImage::new(info.width, info.height);
-    while src.read_frame(&mut f).unwrap() {
-        out.push(f.clone());
-    }
-    out
-}
-
 /// Mean (Cb, Cr) of `img` where `m` is set.
 fn chroma(img: &RgbImage, m: &innermouth::raster::GrayImage) -> Option<(f64, f64)> {
     let (mut cb, mut cr, mut n) = (0.0, 0.0, 0.0);
@@ -119,7 +107,7 @@ fn a_colour_cast_keeps_the_lips_colour_and_cools_the_teeth() {
         .arg(&out)
         .assert()
         .success();
-    let (input, output) = (frames(&clip), frames(&out));
+    let (input, output) = (common::frames(&clip), common::frames(&out));
     assert_eq!(input.len(), output.len());
     let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
     let (mut d_lips, mut n_lips) = (0.0f64, 0usize);

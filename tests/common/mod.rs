@@ -98,3 +98,18 @@ pub fn lip_db(source: &std::path::Path, person: &str, out: &std::path::Path) {
         .assert()
         .success();
 }
+
+/// Every frame of a video as the library decodes it, each checked to have
+/// the stream's size.
+pub fn frames(path: &std::path::Path) -> Vec<innermouth::raster::RgbImage> {
+    let mut src = innermouth::video::open(path, innermouth::video::FrameRate::new(25, 1))
+        .unwrap_or_else(|e| panic!("opening {}: {e}", path.display()));
+    let (w, h) = (src.info().width, src.info().height);
+    let mut frame = innermouth::raster::RgbImage::new(w, h);
+    let mut out = Vec::new();
+    while src.read_frame(&mut frame).unwrap() {
+        assert_eq!(frame.dimensions(), (w, h));
+        out.push(frame.clone());
+    }
+    out
+}
