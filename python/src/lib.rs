@@ -77,16 +77,7 @@ create_exception!(_innermouth, MissingToolError, Error, "A program or model inne
 /// message: the error and its causes, each once.
 fn py_err(e: innermouth::Error) -> PyErr {
     use innermouth::Error as E;
-    let mut msg = e.to_string();
-    let mut source = std::error::Error::source(&e);
-    while let Some(s) = source {
-        let t = s.to_string();
-        if !msg.ends_with(&t) {
-            msg.push_str(": ");
-            msg.push_str(&t);
-        }
-        source = s.source();
-    }
+    let msg = app::message(&e);
     match e {
         E::Cancelled => PyKeyboardInterrupt::new_err(msg),
         E::NoFace { .. } => NoFaceError::new_err(msg),
@@ -439,17 +430,7 @@ fn build_lip_db<'py>(
 /// its exit code.
 #[pyfunction]
 fn main(py: Python<'_>, argv: Vec<OsString>) -> u8 {
-    let code = py.detach(|| app::main(argv));
-    // ExitCode has no accessor; the command line's codes are these.
-    if code == std::process::ExitCode::SUCCESS {
-        0
-    } else if code == std::process::ExitCode::from(130) {
-        130
-    } else if code == std::process::ExitCode::from(2) {
-        2
-    } else {
-        1
-    }
+    py.detach(|| app::main(argv))
 }
 
 /// The preset names.

@@ -4,7 +4,6 @@
 //! runs this same entry from its extension module.
 
 use std::ffi::OsString;
-use std::process::ExitCode;
 
 use clap::Parser;
 
@@ -13,41 +12,44 @@ use crate::args;
 /// Runs the command line `args` (the program name first) and gives the
 /// process's exit code: 0, 1 on an error, 130 when cancelled, 2 on a usage
 /// error (clap prints it).
-pub fn main(args: impl IntoIterator<Item = OsString>) -> ExitCode {
+pub fn main(args: impl IntoIterator<Item = OsString>) -> u8 {
     let cli = match args::Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
             let code = e.exit_code();
             let _ = e.print();
-            return ExitCode::from(u8::try_from(code).unwrap_or(2));
+            return u8::try_from(code).unwrap_or(2);
         }
     };
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => 0,
         Err(err) => {
             if is_broken_pipe(&err) {
-                return ExitCode::SUCCESS;
+                return 0;
             }
             if err
                 .chain()
                 .any(|e| matches!(e.downcast_ref(), Some(innermouth::Error::Cancelled)))
             {
                 eprintln!("innermouth: cancelled; no output was written");
-                return ExitCode::from(130);
+                return 130;
             }
-            eprintln!("innermouth: error: {}", message(&err));
-            ExitCode::FAILURE
+            eprintln!("innermouth: error: {}", message(err.as_ref()));
+            1
         }
     }
 }
 
 /// The error and its causes joined by ": ", each cause once: the library's
 /// messages already quote their operating-system or codec cause, which is
-/// also their `source()`.
-fn message(err: &anyhow::Error) -> String {
+/// also their `source()`. (The Python package's exceptions carry the same
+/// message.)
+pub fn message(err: &(dyn std::error::Error + 'static)) -> String {
     let mut out = String::new();
-    for cause in err.chain() {
-        let text = cause.to_string();
+    let mut cause = Some(err);
+    while let Some(c) = cause {
+        cause = c.source();
+        let text = c.to_string();
         if out.is_empty() {
             out = text;
         } else if !out.ends_with(&text) {

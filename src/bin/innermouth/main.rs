@@ -18,5 +18,5 @@ mod cmd_timing;
 mod progress;
 
 fn main() -> ExitCode {
-    app::main(std::env::args_os())
+    ExitCode::from(app::main(std::env::args_os()))
 }
