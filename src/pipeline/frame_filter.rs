@@ -71,15 +71,6 @@ impl TeethInput {
             TeethInput::Database(path)
         }
     }
-
-    /// The file it reads, if any.
-    #[must_use]
-    pub fn path(&self) -> Option<&Path> {
-        match self {
-            TeethInput::Photo(p) | TeethInput::Database(p) => Some(p),
-            TeethInput::Opened(_) => None,
-        }
-    }
 }
 
 /// Where the lip database comes from.
@@ -195,24 +186,6 @@ impl FilterInputs {
     pub fn model(mut self, path: impl Into<PathBuf>) -> Self {
         self.model = Some(path.into());
         self
-    }
-
-    /// The files it reads.
-    #[must_use]
-    pub fn files(&self) -> Vec<PathBuf> {
-        let mut v: Vec<PathBuf> = Vec::new();
-        v.extend(
-            self.teeth
-                .as_ref()
-                .and_then(TeethInput::path)
-                .map(Path::to_path_buf),
-        );
-        if let Some(LipsInput::Database(p)) = &self.lips {
-            v.push(p.clone());
-        }
-        v.extend(self.tongue.iter().cloned());
-        v.extend(self.timeline.as_ref().map(|t| t.source.clone()));
-        v
     }
 }
 
