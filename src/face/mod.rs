@@ -27,7 +27,7 @@ pub mod track;
 use std::path::Path;
 
 pub use detector::FaceDetector;
-pub use mouth::{MouthCrop, MouthGeometry};
+pub use mouth::{LipThickness, MouthCrop, MouthGeometry};
 pub use predictor::{ShapeModel, DEFAULT_MODEL_PATH, MODEL_ENV};
 pub use smooth::OneEuro;
 pub use track::{FaceTracker, FitSource, TrackedFace, TrackerConfig};

@@ -401,3 +401,30 @@ mod tests {
         assert!((cl.inter_eye_distance() - WORKING_INTER_EYE).abs() < 1e-3);
     }
 }
+
+/// The vertical thickness of both lips at their three centre points, px at
+/// the working scale: the upper lip from outer points 50, 51, 52 down to
+/// inner 61, 62, 63, the lower from inner 67, 66, 65 down to outer 58, 57,
+/// 56 (left to right as the points are numbered).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LipThickness {
+    /// Upper lip, px at the working scale.
+    pub upper: [f32; 3],
+    /// Lower lip, px at the working scale.
+    pub lower: [f32; 3],
+}
+
+impl LipThickness {
+    /// The thickness of the lips of `lmc`, landmarks in a roll-free crop
+    /// with `inter_eye` px between the eyes, at the working scale (never
+    /// negative).
+    #[must_use]
+    pub fn of_crop_landmarks(lmc: &Landmarks, inter_eye: f32) -> Self {
+        let k = WORKING_INTER_EYE / inter_eye.max(1e-3);
+        let d = |top: usize, bottom: usize| ((lmc.get(bottom).y - lmc.get(top).y) * k).max(0.0);
+        LipThickness {
+            upper: [d(50, 61), d(51, 62), d(52, 63)],
+            lower: [d(67, 58), d(66, 57), d(65, 56)],
+        }
+    }
+}

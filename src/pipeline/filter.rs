@@ -91,6 +91,7 @@ impl MouthFilter {
             })
         });
         self.light = super::lighting::FootageLight::new(photo_light);
+        self.layers.lips = placer.as_ref().and_then(|p| p.db().meta.photo_lips);
         self.placer = placer;
     }
 

@@ -34,6 +34,7 @@ pub mod filter;
 pub mod frame_filter;
 pub mod landmarks;
 pub mod lighting;
+pub mod lip_floor;
 pub mod lipcolour;
 pub mod render;
 pub mod settings;

@@ -195,6 +195,12 @@ pub struct RenderConfig {
     /// ([`MouthLayers::tongue_reference`], [`TONGUE_OF_LIPS`]), and keep
     /// it through re-synthesis as the teeth are. Default: true.
     pub tongue_lit: bool,
+    /// The least share of the person's lip thickness (the teeth photo's)
+    /// a frame's lips keep: the opening is cut where it would leave them
+    /// thinner, and the cut-off part filled as lip ([`super::lip_floor`]).
+    /// 0: the input's opening as it is. Default:
+    /// [`LIP_FLOOR`](super::lip_floor::LIP_FLOOR).
+    pub lip_floor: f32,
 }
 
 /// Teeth darkened by the light a narrower opening lets in: the teeth photo
@@ -286,6 +292,7 @@ impl Default for RenderConfig {
             opening_display: crate::teeth::place::OPENING_DISPLAY,
             tongue_placed: true,
             tongue_lit: true,
+            lip_floor: super::lip_floor::LIP_FLOOR,
         }
     }
 }
@@ -313,6 +320,9 @@ pub struct MouthLayers {
     /// colour becomes the footage's lips' times [`TONGUE_OF_LIPS`]; None:
     /// it takes [`Self::light`] as the teeth do.
     pub tongue_reference: Option<[f32; 3]>,
+    /// The person's lip thickness (see [`RenderConfig::lip_floor`]; None:
+    /// unknown, the input's opening as it is).
+    pub lips: Option<crate::face::LipThickness>,
 }
 
 impl Default for MouthLayers {
@@ -326,6 +336,7 @@ impl Default for MouthLayers {
             teeth_light: 1.0,
             light: [1.0; 3],
             tongue_reference: None,
+            lips: None,
         }
     }
 }
@@ -791,18 +802,43 @@ impl FrameRenderer {
             self.times.composite += t0.elapsed();
             return Ok((self.crop.clone(), self.crop.clone()));
         }
-        if self.config.lip_colour && self.resynth.is_some() {
-            self.input_crop.clone_from(&self.crop);
-        }
         let (cw, ch) = self.crop.dimensions();
         // 1. The inner mouth in depth order, clipped by the input's opening.
         let polygon = mask::polygon(cw, ch, &lmc.inner_lip());
         let outer = mask::polygon(cw, ch, &lmc.outer_lip());
-        let inner = if self.config.grow_opening {
+        let mut inner = if self.config.grow_opening {
             opening_mask(&self.crop, &polygon, &outer)
         } else {
             polygon
         };
+        if let Some(lips) = layers.lips.filter(|_| self.config.lip_floor > 0.0) {
+            // The lips keep the person's thickness: what the opening would
+            // take of them becomes lip again.
+            let allowed = super::lip_floor::allowed_opening(
+                cw,
+                ch,
+                &lmc,
+                &lips,
+                scale,
+                self.config.lip_floor,
+            );
+            let mut band = GrayImage::new(cw, ch);
+            let mut cut = false;
+            for ((b, m), a) in band.iter_mut().zip(inner.iter_mut()).zip(allowed.iter()) {
+                if *m >= 128 && *a < 128 {
+                    *b = 255;
+                    *m = 0;
+                    cut = true;
+                }
+            }
+            if cut {
+                let opening = inner.as_raw();
+                super::lip_floor::fill_from_outside(&mut self.crop, &band, |i| opening[i] < 128);
+            }
+        }
+        if self.config.lip_colour && self.resynth.is_some() {
+            self.input_crop.clone_from(&self.crop);
+        }
         match self.config.cavity {
             Cavity::Flat(c) => fill_under(&mut self.crop, c, &inner),
             Cavity::Shaded { darkening } => self.shaded_cavity(&inner, darkening)?,
@@ -1087,6 +1123,68 @@ mod tests {
         let outcome = filter.frame(&mut next, 1, &face(20.0)).unwrap();
         assert!(outcome.failed.is_none());
         assert!(next != frame, "the next frame is rendered");
+    }
+
+    #[test]
+    fn a_dark_opening_that_eats_the_lips_leaves_them_their_thickness() {
+        // Lips 3 px thick at the centre around a dark opening 30 px tall,
+        // for a person whose lips are 10 px thick.
+        let lm = face(30.0);
+        let (w, h) = (512, 512);
+        let outer = mask::polygon(w, h, &lm.outer_lip());
+        let inner = mask::polygon(w, h, &lm.inner_lip());
+        let lip = Rgb([170, 90, 95]);
+        let frame = RgbImage::from_fn(w, h, |x, y| {
+            if inner.get_pixel(x, y).0[0] >= 128 {
+                Rgb([40, 20, 22])
+            } else if outer.get_pixel(x, y).0[0] >= 128 {
+                lip
+            } else {
+                Rgb([200, 150, 130])
+            }
+        });
+        let render = |floor: f32| {
+            let config = RenderConfig {
+                lip_floor: floor,
+                ..RenderConfig::default()
+            };
+            let mut r = FrameRenderer::new(config, None).unwrap();
+            let layers = MouthLayers {
+                lips: Some(crate::face::LipThickness {
+                    upper: [10.0; 3],
+                    lower: [10.0; 3],
+                }),
+                ..MouthLayers::default()
+            };
+            let mut out = frame.clone();
+            r.render(&mut out, &lm, &layers).unwrap();
+            out
+        };
+        let (kept, cut) = (render(0.0), render(crate::pipeline::lip_floor::LIP_FLOOR));
+        // Red against green: 80 for the lips, 18 for the dark opening.
+        let redness = |img: &RgbImage, y: u32| {
+            let p = img.get_pixel(256, y).0;
+            i32::from(p[0]) - i32::from(p[1])
+        };
+        // 4 px inside the inner lips, above and below: lip with the floor,
+        // not without it; the centre stays the opening.
+        for y in [289, 311] {
+            let (k, c) = (redness(&kept, y), redness(&cut, y));
+            assert!(
+                c >= 60 && c > k + 20,
+                "at {y}: {c} with the floor, {k} without"
+            );
+        }
+        assert!(
+            cut.get_pixel(256, 300).0[0] < 100,
+            "the centre is still open"
+        );
+        // Without the person's thickness nothing is cut.
+        let mut r = FrameRenderer::new(RenderConfig::default(), None).unwrap();
+        let mut unknown = frame.clone();
+        r.render(&mut unknown, &lm, &MouthLayers::default())
+            .unwrap();
+        assert!(unknown == kept);
     }
 
     #[test]

@@ -91,6 +91,7 @@ impl Preset {
                     opening_display: 0.0,
                     tongue_placed: false,
                     tongue_lit: false,
+                    lip_floor: 0.0,
                     ..RenderConfig::default()
                 },
                 teeth_anchoring: TeethAnchoring::Closed,

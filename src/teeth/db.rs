@@ -139,6 +139,11 @@ pub struct TeethDbMeta {
     /// footage's light against the photo's. `None` when not measured.
     #[serde(default)]
     pub photo_sclera: Option<[f32; 3]>,
+    /// The photo's lip thickness (working scale): the opening of a frame
+    /// may not leave the person thinner lips (the filter's lip floor). `None`
+    /// for a database written before it was recorded.
+    #[serde(default)]
+    pub photo_lips: Option<crate::face::LipThickness>,
     /// Where the database came from (the photo's file name).
     pub source: String,
 }
@@ -485,6 +490,10 @@ impl TeethDb {
                 )),
                 photo_skin: None,
                 photo_sclera: None,
+                photo_lips: Some(crate::face::LipThickness::of_crop_landmarks(
+                    lmc,
+                    config.geometry.inter_eye,
+                )),
                 source: source.to_string(),
             },
             images,
