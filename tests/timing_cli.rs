@@ -144,3 +144,86 @@ fn a_transcript_that_does_not_match_is_reported_with_its_stretch() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("does not match the speech at"), "{err}");
 }
+
+/// `apply --timing auto` runs on a clip's own audio, and tells a video
+/// without audio or with silence only from one with speech.
+#[test]
+fn apply_finds_the_timing_in_the_videos_own_audio() {
+    let (Some(clip), Some(teeth)) = (
+        common::shared("data/talking/hdtf_rd_radio2.mp4"),
+        common::shared("data/teeth/lacamoire_smile.jpg"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_string_lossy().into_owned();
+    // 3 s of the HDTF clip with its speech, the same without audio, and the
+    // same with a silent track.
+    let clip = clip.to_string_lossy().into_owned();
+    common::ffmpeg(&[
+        "-i",
+        &clip,
+        "-t",
+        "3",
+        "-c:v",
+        "libx264",
+        "-preset",
+        "ultrafast",
+        "-c:a",
+        "aac",
+        &p("speech.mp4"),
+    ]);
+    common::ffmpeg(&[
+        "-i",
+        &p("speech.mp4"),
+        "-an",
+        "-c:v",
+        "copy",
+        &p("mute.mp4"),
+    ]);
+    common::ffmpeg(&[
+        "-i",
+        &p("mute.mp4"),
+        "-f",
+        "lavfi",
+        "-i",
+        "anullsrc=r=16000:cl=mono",
+        "-shortest",
+        "-c:v",
+        "copy",
+        "-c:a",
+        "aac",
+        &p("silent.mp4"),
+    ]);
+    let run = |video: &str| {
+        let out = timing()
+            .args(["apply", "--timing", "auto", "--video", video, "--teeth"])
+            .arg(&teeth)
+            .args(["--out", &p("out.mp4")])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{video}: {text}");
+        let tongue: u32 = text
+            .split(" with a tongue")
+            .next()
+            .and_then(|s| s.rsplit(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no tongue count in {text}"));
+        (tongue, text)
+    };
+    let (tongue, _) = run(&p("speech.mp4"));
+    assert!(
+        tongue >= 20,
+        "{tongue} of 75 frames with a tongue from the speech"
+    );
+    let (tongue, text) = run(&p("mute.mp4"));
+    assert_eq!(tongue, 0);
+    assert!(text.contains("mute.mp4 has no audio track"), "{text}");
+    let (tongue, text) = run(&p("silent.mp4"));
+    assert_eq!(tongue, 0);
+    assert!(
+        text.contains("the audio track of") && text.contains("is silent"),
+        "{text}"
+    );
+}
