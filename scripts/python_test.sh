@@ -19,6 +19,6 @@ python3 -m venv "$work/venv"
 start=$(date +%s%N)
 "$work/venv/bin/pip" install -q --disable-pip-version-check "$wheel"
 echo "pip install: $(( ($(date +%s%N) - start) / 1000000 )) ms"
-"$work/venv/bin/pip" install -q --disable-pip-version-check pytest pillow
+"$work/venv/bin/pip" install -q --disable-pip-version-check pytest pillow imageio-ffmpeg
 cd "$work"
 "$work/venv/bin/python" -m pytest -q -p no:cacheprovider "$root/python/tests"

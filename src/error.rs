@@ -35,10 +35,18 @@ pub enum Error {
         source: image::ImageError,
     },
     /// `ffmpeg`/`ffprobe` is not installed or could not be started.
-    #[error("{program} not found ({source}); install it with `apt-get install ffmpeg`")]
+    #[error(
+        "{program} could not be started as {}: install ffmpeg (`apt-get install ffmpeg`, or \
+         `pip install imageio-ffmpeg`), or name its binary with --ffmpeg or ${}",
+        tried.display(),
+        crate::video::tools::FFMPEG_ENV
+    )]
     FfmpegMissing {
         /// `ffmpeg` or `ffprobe`.
         program: &'static str,
+        /// The program as it was started (a name looked up on the `PATH`,
+        /// or a path).
+        tried: PathBuf,
         /// Why it could not be started.
         #[source]
         source: std::io::Error,

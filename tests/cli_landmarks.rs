@@ -133,8 +133,15 @@ fn a_missing_ffmpeg_is_a_clear_error() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("ffprobe not found") && err.contains("apt-get install ffmpeg"),
+        err.contains("ffmpeg could not be started as ffmpeg")
+            && err.contains("apt-get install ffmpeg")
+            && err.contains("pip install imageio-ffmpeg"),
         "{err}"
+    );
+    assert_eq!(
+        err.matches("os error 2").count(),
+        1,
+        "the cause once: {err}"
     );
 }
 

@@ -205,3 +205,105 @@ fn real_clip_decodes_every_frame() {
     assert_eq!(count_frames(&out), frames.len() as u64);
     assert!(probe(&out).unwrap().audio_codec.is_some());
 }
+
+/// Without ffprobe (pip's `imageio-ffmpeg` ships only ffmpeg), files are
+/// probed from `ffmpeg -i`'s listing: it must agree with ffprobe on every
+/// kind of input, and a whole `apply` must run with `$INNERMOUTH_FFMPEG`
+/// naming an ffmpeg that has no ffprobe beside it.
+#[test]
+fn ffmpeg_alone_probes_as_ffprobe_does_and_runs_the_filter() {
+    use innermouth::video::ffmpeg::probe_with_ffmpeg;
+    let dir = tempfile::tempdir().unwrap();
+    let mut clips = vec![
+        make_clip(dir.path(), "ntsc.mp4", "64x48", "30000/1001", 45, true),
+        make_clip(dir.path(), "odd.mkv", "33x17", "24", 10, false),
+        make_clip(dir.path(), "pal.mp4", "96x64", "25", 30, false),
+    ];
+    // A quarter turn in the display matrix.
+    let turned = dir.path().join("turned.mp4");
+    common::ffmpeg(&[
+        "-i",
+        &clips[2].to_string_lossy(),
+        "-c",
+        "copy",
+        "-metadata:s:v:0",
+        "rotate=90",
+        &turned.to_string_lossy(),
+    ]);
+    clips.push(turned);
+    for name in [
+        "hdtf_rd_radio2.mp4",
+        "vr_face2_man_map.mp4",
+        "fgnet_franck.mp4",
+    ] {
+        if let Some(p) = common::shared(&format!("data/talking/{name}")) {
+            clips.push(p);
+        }
+    }
+    for clip in &clips {
+        let a = probe(clip).unwrap();
+        let b = probe_with_ffmpeg(clip).unwrap();
+        let name = clip.display();
+        assert_eq!((a.width, a.height), (b.width, b.height), "{name}");
+        assert_eq!(a.rate, b.rate, "{name}");
+        assert_eq!(a.audio_codec, b.audio_codec, "{name}");
+        let (fa, fb) = (a.frames.unwrap() as i64, b.frames.unwrap() as i64);
+        assert!(
+            (fa - fb).abs() <= 2,
+            "{name}: {fa} frames by ffprobe, {fb} from the listing"
+        );
+    }
+    let bad = dir.path().join("bad.mp4");
+    std::fs::write(&bad, b"not a video at all").unwrap();
+    let e = probe_with_ffmpeg(&bad).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.mp4") && e.contains("ffmpeg cannot read it"),
+        "{e}"
+    );
+
+    // The whole filter with that ffmpeg alone.
+    let (Some(clip), Some(teeth)) = (
+        common::shared("data/talking/hdtf_rd_radio2.mp4"),
+        common::shared("data/teeth/lacamoire_smile.jpg"),
+    ) else {
+        return;
+    };
+    let lone = dir.path().join("lone");
+    std::fs::create_dir(&lone).unwrap();
+    let system =
+        String::from_utf8(Command::new("which").arg("ffmpeg").output().unwrap().stdout).unwrap();
+    std::os::unix::fs::symlink(system.trim(), lone.join("ffmpeg")).unwrap();
+    let short = dir.path().join("short.mp4");
+    common::ffmpeg(&[
+        "-i",
+        &clip.to_string_lossy(),
+        "-t",
+        "1",
+        &short.to_string_lossy(),
+    ]);
+    let out = dir.path().join("out.mp4");
+    let run = {
+        use assert_cmd::prelude::*;
+        Command::cargo_bin("innermouth")
+            .unwrap()
+            .env("INNERMOUTH_FFMPEG", lone.join("ffmpeg"))
+            .args(["apply", "--video"])
+            .arg(&short)
+            .arg("--teeth")
+            .arg(&teeth)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(err.contains("wrote") && err.contains("25 frames"), "{err}");
+    let info = probe(&out).unwrap();
+    assert_eq!((info.width, info.height, info.frames), (512, 512, Some(25)));
+    assert_eq!(
+        info.audio_codec.as_deref(),
+        Some("aac"),
+        "the audio is kept"
+    );
+}

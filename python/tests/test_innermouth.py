@@ -241,3 +241,60 @@ def test_the_landmark_model_is_looked_for_in_the_documented_order(
     # The environment variable comes before the package: the library reads it.
     monkeypatch.setenv("INNERMOUTH_LANDMARK_MODEL", str(tmp_path / "env.dat"))
     assert innermouth.landmark_model() is None
+
+
+def test_ffmpeg_is_looked_for_in_the_documented_order(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    packaged = tmp_path / "pkg" / "ffmpeg-linux64-v4.2.2"
+    packaged.parent.mkdir()
+    packaged.write_bytes(b"")
+    fake = type(sys)("imageio_ffmpeg")
+    fake.get_ffmpeg_exe = lambda: str(packaged)  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", fake)
+    # The environment variable first.
+    monkeypatch.setenv("INNERMOUTH_FFMPEG", "/given/ffmpeg")
+    assert innermouth.ffmpeg_binary() == "/given/ffmpeg"
+    # Then the PATH.
+    monkeypatch.delenv("INNERMOUTH_FFMPEG")
+    system = tmp_path / "bin" / "ffmpeg"
+    system.parent.mkdir()
+    system.write_bytes(b"")
+    system.chmod(0o755)
+    monkeypatch.setenv("PATH", str(system.parent))
+    assert innermouth.ffmpeg_binary() == str(system)
+    # Without one on the PATH, the Python package's binary.
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    assert innermouth.ffmpeg_binary() == str(packaged)
+
+
+def test_the_command_runs_with_pips_ffmpeg_alone(tmp_path: Path) -> None:
+    """``pip install innermouth[standalone]`` on a machine without the
+    Debian ffmpeg: imageio-ffmpeg's binary, with no ffprobe, runs the filter
+    and keeps the audio."""
+    try:
+        import imageio_ffmpeg  # type: ignore[import-not-found]
+    except ImportError:
+        reason = "imageio-ffmpeg is not installed (scripts/python_test.sh installs it)"
+        if skips_fail():
+            pytest.fail(reason)
+        pytest.skip(reason)
+    clip = TALKING / "hdtf_rd_radio2.mp4"
+    need(clip, TEETH)
+    exe = imageio_ffmpeg.get_ffmpeg_exe()
+    short = tmp_path / "short.mp4"
+    subprocess.run([exe, "-v", "error", "-y", "-i", str(clip), "-t", "1", str(short)], check=True)
+    env = {k: v for k, v in os.environ.items() if k != "INNERMOUTH_FFMPEG"}
+    # Only the environment's own programs: no system ffmpeg or ffprobe.
+    env["PATH"] = str(EXE.parent)
+    out = tmp_path / "out.mp4"
+    run = subprocess.run(
+        [str(EXE), "apply", "--video", str(short), "--teeth", str(TEETH), "--out", str(out)],
+        env=env, capture_output=True, text=True,
+    )
+    assert run.returncode == 0, run.stderr
+    assert "25 frames" in run.stderr, run.stderr
+    listing = subprocess.run(
+        [exe, "-hide_banner", "-i", str(out)], capture_output=True, text=True
+    ).stderr
+    assert "512x512" in listing and "Audio: aac" in listing, listing

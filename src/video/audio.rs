@@ -63,7 +63,20 @@ pub fn has_audio_stream(path: &Path) -> Result<bool> {
             std::io::Error::from(std::io::ErrorKind::NotFound),
         ));
     }
-    let out = Command::new("ffprobe")
+    let Some(ffprobe) = super::tools::tools().ffprobe else {
+        let listing = super::ffmpeg::stream_listing(path)?;
+        if !listing.lines().any(|l| l.starts_with("Input #")) {
+            return Err(audio_err(
+                path,
+                "not a readable audio or video file",
+                listing.trim().to_string(),
+            ));
+        }
+        return Ok(listing
+            .lines()
+            .any(|l| l.trim_start().starts_with("Stream #") && l.contains(": Audio: ")));
+    };
+    let out = Command::new(&ffprobe)
         .args([
             "-v",
             "error",
@@ -77,6 +90,7 @@ pub fn has_audio_stream(path: &Path) -> Result<bool> {
         .output()
         .map_err(|source| Error::FfmpegMissing {
             program: "ffprobe",
+            tried: ffprobe.clone(),
             source,
         })?;
     if !out.status.success() {
@@ -100,7 +114,7 @@ pub fn read(path: &Path) -> Result<Audio> {
     }
     let mut child = spawn(
         "ffmpeg",
-        Command::new("ffmpeg")
+        Command::new(super::tools::ffmpeg())
             .args(["-nostdin", "-v", "error", "-i"])
             .arg(path)
             .args(["-map", "0:a:0", "-vn", "-ac", "1", "-ar"])

@@ -1,4 +1,5 @@
-//! Video through the system `ffmpeg` and `ffprobe` (Debian package `ffmpeg`).
+//! Video through `ffmpeg` and `ffprobe` (the Debian package `ffmpeg`, or
+//! the programs [`super::tools`] finds).
 //!
 //! Decoding and encoding run in ffmpeg child processes connected by pipes of
 //! raw `rgb24` frames. This keeps every codec and container ffmpeg knows
@@ -30,7 +31,11 @@ pub(super) fn spawn(program: &'static str, cmd: &mut Command) -> Result<Child> {
     use std::os::unix::process::CommandExt;
     cmd.process_group(0)
         .spawn()
-        .map_err(|source| Error::FfmpegMissing { program, source })
+        .map_err(|source| Error::FfmpegMissing {
+            program,
+            tried: PathBuf::from(cmd.get_program()),
+            source,
+        })
 }
 
 /// Collects a child's stderr on a thread, keeping its tail.
@@ -127,9 +132,12 @@ pub fn probe(path: &Path) -> Result<VideoInfo> {
             std::io::Error::from(ErrorKind::NotFound),
         ));
     }
+    let Some(ffprobe) = super::tools::tools().ffprobe else {
+        return probe_with_ffmpeg(path);
+    };
     let out = spawn(
         "ffprobe",
-        Command::new("ffprobe")
+        Command::new(ffprobe)
             .args([
                 "-v",
                 "error",
@@ -205,6 +213,46 @@ pub fn probe(path: &Path) -> Result<VideoInfo> {
     })
 }
 
+/// What `ffmpeg -i` prints about `path`: its stream listing (ffmpeg exits
+/// with an error without an output; the listing is what came before).
+pub(super) fn stream_listing(path: &Path) -> Result<String> {
+    if !path.exists() {
+        return Err(Error::io(
+            "opening",
+            path,
+            std::io::Error::from(ErrorKind::NotFound),
+        ));
+    }
+    let out = spawn(
+        "ffmpeg",
+        Command::new(super::tools::ffmpeg())
+            .args(["-nostdin", "-hide_banner", "-i"])
+            .arg(path)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped()),
+    )?
+    .wait_with_output()
+    .map_err(|e| Error::io("running ffmpeg on", path, e))?;
+    Ok(String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// [`probe`]'s facts from `ffmpeg -i`'s stream listing, for a machine with
+/// an `ffmpeg` and no `ffprobe` ([`super::tools`]). The frame count comes
+/// from the duration.
+pub fn probe_with_ffmpeg(path: &Path) -> Result<VideoInfo> {
+    let listing = stream_listing(path)?;
+    super::tools::parse_stream_listing(path, &listing).map_err(|why| {
+        let tail: Vec<&str> = listing.lines().rev().take(3).collect();
+        let tail: Vec<&str> = tail.into_iter().rev().collect();
+        video_err(
+            path,
+            format!("ffmpeg cannot read it ({why})"),
+            tail.join("\n"),
+        )
+    })
+}
+
 /// Decodes any video ffmpeg reads into RGB frames, one at a time.
 pub struct FfmpegSource {
     info: VideoInfo,
@@ -230,7 +278,7 @@ impl FfmpegSource {
         let info = probe(path)?;
         let mut child = spawn(
             "ffmpeg",
-            Command::new("ffmpeg")
+            Command::new(super::tools::ffmpeg())
                 .args(["-nostdin", "-hide_banner", "-v", "error", "-i"])
                 .arg(path)
                 .args([
@@ -405,7 +453,7 @@ impl FfmpegSink {
             ensure_not_input(path, &[&a.path])?;
         }
         let output = AtomicOutput::new(path)?;
-        let mut cmd = Command::new("ffmpeg");
+        let mut cmd = Command::new(super::tools::ffmpeg());
         cmd.args(["-nostdin", "-hide_banner", "-v", "error", "-y"])
             .args(["-f", "rawvideo", "-pix_fmt", "rgb24"])
             .args(["-s", &format!("{width}x{height}")])

@@ -17,6 +17,7 @@
 pub mod audio;
 pub mod ffmpeg;
 pub mod frame_dir;
+pub mod tools;
 
 use std::path::{Path, PathBuf};
 

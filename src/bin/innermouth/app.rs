@@ -68,6 +68,9 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
 }
 
 fn run(cli: args::Cli) -> anyhow::Result<()> {
+    if let Some(p) = &cli.ffmpeg {
+        innermouth::video::tools::set_ffmpeg(Some(p.clone()));
+    }
     match cli.command {
         args::Command::Animate(a) => crate::cmd_animate::run(a),
         args::Command::Apply(a) => crate::cmd_apply::run(a),

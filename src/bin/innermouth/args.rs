@@ -10,6 +10,11 @@ use innermouth::pipeline::settings::Overrides;
 #[derive(Debug, Parser)]
 #[command(name = "innermouth", version, about)]
 pub struct Cli {
+    /// The `ffmpeg` binary to use (its `ffprobe` is taken from beside it
+    /// when there; without one, files are probed with `ffmpeg -i`)
+    /// [default: $INNERMOUTH_FFMPEG, else `ffmpeg` and `ffprobe` on the PATH]
+    #[arg(long, global = true, value_name = "PATH")]
+    pub ffmpeg: Option<PathBuf>,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
