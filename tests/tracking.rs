@@ -90,3 +90,29 @@ fn smoothing_reduces_jitter_without_lagging() {
     assert!(js < 0.85 * jr, "smoothing removed too little jitter");
     assert!(lag < 2.0, "smoothing lags the mouth opening");
 }
+
+#[test]
+fn the_many_face_tracker_follows_one_face_as_the_one_face_tracker_does() {
+    use innermouth::face::MultiFaceTracker;
+    let Some(clip) = common::shared("data/talking/hdtf_wda_markey.mp4") else {
+        return;
+    };
+    let config = TrackerConfig {
+        redetect_every: 25,
+        ..TrackerConfig::default()
+    };
+    let mut one = FaceTracker::new(DlibLandmarks::new(None).unwrap(), config.clone());
+    let mut many = MultiFaceTracker::new(DlibLandmarks::new(None).unwrap(), config);
+    let mut src = video::open(&clip, FrameRate::new(25, 1)).unwrap();
+    let mut frame = RgbImage::new(1, 1);
+    let mut n = 0;
+    while n < 80 && src.read_frame(&mut frame).unwrap() {
+        let a = one.next_frame(&frame);
+        let faces = many.next_frame(&frame);
+        assert_eq!(faces.len(), 1, "frame {n}");
+        assert_eq!(faces[0].id.0, 0, "frame {n}");
+        assert_eq!(a, Some(faces[0].tracked), "frame {n}");
+        n += 1;
+    }
+    assert_eq!(n, 80);
+}

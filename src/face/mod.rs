@@ -11,13 +11,18 @@
 //!   speed and held to dlib C++'s points by a golden test;
 //! * [`track`]: detect once, then follow the face from its own landmarks,
 //!   re-detecting when the fit is lost and periodically;
+//! * [`multi`]: follow every face that way, each with a name kept across
+//!   frames (faces that cross, leave and come back keep theirs);
+//! * [`choice`]: which of them are processed (`--face`);
 //! * [`smooth`]: optional One-Euro smoothing that does not lag fast motion.
 //!
 //! [`LandmarkDetector`] is the seam the pipeline uses; [`DlibLandmarks`] is
 //! its one real implementation.
 
+pub mod choice;
 pub mod detector;
 pub mod mouth;
+pub mod multi;
 pub mod predictor;
 pub mod smooth;
 #[cfg(test)]
@@ -26,8 +31,10 @@ pub mod track;
 
 use std::path::Path;
 
+pub use choice::{FaceChoice, FaceSelector};
 pub use detector::FaceDetector;
 pub use mouth::{LipThickness, MouthCrop, MouthGeometry};
+pub use multi::{FaceId, IdentifiedFace, IdentityConfig, MultiFaceTracker};
 pub use predictor::{ShapeModel, DEFAULT_MODEL_PATH, MODEL_ENV};
 pub use smooth::OneEuro;
 pub use track::{FaceTracker, FitSource, TrackedFace, TrackerConfig};
