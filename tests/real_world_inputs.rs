@@ -64,16 +64,26 @@ fn inputs() -> Option<&'static (tempfile::TempDir, PathBuf, PathBuf, PathBuf)> {
 
 /// Runs `apply` on `video`; returns (success, stderr).
 fn apply(video: &Path, out: &Path, limit_kb: Option<u32>) -> (bool, String) {
+    apply_with(video, out, limit_kb, &[])
+}
+
+/// Runs `apply` on `video` with franck's teeth and lips and `more`
+/// arguments; returns (success, stderr).
+fn apply_with(video: &Path, out: &Path, limit_kb: Option<u32>, more: &[&str]) -> (bool, String) {
     let (_, _, photo, lips) = inputs().unwrap();
     let bin = assert_cmd::cargo::cargo_bin("innermouth");
     let cmd = format!(
-        "{}exec '{}' apply --video '{}' --teeth '{}' --lips '{}' --out '{}'",
+        "{}exec '{}' apply --video '{}' --teeth '{}' --lips '{}' --out '{}' {}",
         limit_kb.map_or(String::new(), |k| format!("ulimit -f {k}; ")),
         bin.display(),
         video.display(),
         photo.display(),
         lips.display(),
-        out.display()
+        out.display(),
+        more.iter()
+            .map(|a| format!("'{a}'"))
+            .collect::<Vec<_>>()
+            .join(" ")
     );
     let o = Command::new("sh").args(["-c", &cmd]).output().unwrap();
     (
@@ -261,44 +271,197 @@ fn changed_pixels(a: &RgbImage, b: &RgbImage) -> (u64, u64) {
     (l, r)
 }
 
-#[test]
-fn two_faces_side_by_side_are_reported_and_one_is_processed() {
-    let Some((dir, clip, _, _)) = inputs() else {
-        return;
-    };
-    let input = dir.path().join("two.mp4");
-    common::ffmpeg(&[
-        "-i",
-        s(clip),
-        "-ss",
-        "0.3",
-        "-i",
-        s(clip),
-        "-filter_complex",
-        "[0:v][1:v]hstack",
-        "-frames:v",
-        "12",
-        "-c:v",
-        "libx264",
-        "-crf",
-        "16",
-        s(&input),
-    ]);
-    let out = dir.path().join("out_two.mp4");
-    let (ok, err) = apply(&input, &out, None);
-    assert!(ok, "{err}");
-    assert!(err.contains("2 faces were seen"), "{err}");
-    let (a, b) = (common::frames(&input), common::frames(&out));
-    assert_eq!(a.len(), b.len());
+/// The franck clip beside itself 0.3 s later (two talking faces of the
+/// same size), made once.
+fn two_faces() -> Option<&'static Path> {
+    static TWO: OnceLock<Option<PathBuf>> = OnceLock::new();
+    TWO.get_or_init(|| {
+        let (dir, clip, _, _) = inputs()?;
+        let input = dir.path().join("two.mp4");
+        common::ffmpeg(&[
+            "-i",
+            s(clip),
+            "-ss",
+            "0.3",
+            "-i",
+            s(clip),
+            "-filter_complex",
+            "[0:v][1:v]hstack",
+            "-frames:v",
+            "12",
+            "-c:v",
+            "libx264",
+            "-crf",
+            "16",
+            s(&input),
+        ]);
+        Some(input)
+    })
+    .as_deref()
+}
+
+/// `apply` on the two faces with `more` arguments: (stderr, pixels changed
+/// in the left half, in the right half), the run asserted to succeed.
+fn apply_two(name: &str, more: &[&str]) -> Option<(String, u64, u64)> {
+    let input = two_faces()?;
+    let (dir, _, _, _) = inputs()?;
+    let out = dir.path().join(format!("out_two_{name}.mp4"));
+    let (ok, err) = apply_with(input, &out, None, more);
+    assert!(ok, "{name}: {err}");
+    let (a, b) = (common::frames(input), common::frames(&out));
+    assert_eq!(a.len(), b.len(), "{name}: every frame");
     let (mut l, mut r) = (0, 0);
     for (x, y) in a.iter().zip(&b) {
         let (dl, dr) = changed_pixels(x, y);
         l += dl;
         r += dr;
     }
+    eprintln!("{name}: {l} px changed left, {r} right");
+    Some((err, l, r))
+}
+
+#[test]
+fn two_faces_by_default_the_largest_is_processed_and_both_are_reported() {
+    let Some((err, l, r)) = apply_two("largest", &[]) else {
+        return;
+    };
+    assert!(err.contains("2 faces were seen"), "{err}");
+    assert!(err.contains("faces: 2 seen"), "{err}");
     let (more, less) = (l.max(r), l.min(r));
     assert!(
         more > 200 && less * 20 < more,
         "one mouth regenerated, the other kept: {l} vs {r} px changed"
     );
+    // The summary names the one face processed, in all 12 frames.
+    assert!(
+        err.contains("processed: face 0 in 12 frames")
+            || err.contains("processed: face 1 in 12 frames"),
+        "{err}"
+    );
+}
+
+#[test]
+fn two_faces_all_with_the_same_teeth_changes_both_mouths() {
+    let Some((err, l, r)) = apply_two("all", &["--face", "all", "--same-teeth"]) else {
+        return;
+    };
+    assert!(
+        l > 200 && r > 200,
+        "both mouths regenerated: {l} vs {r} px changed"
+    );
+    assert!(
+        err.contains("processed: face 0 in 12 frames, face 1 in 12 frames"),
+        "{err}"
+    );
+    assert!(!err.contains("faces were seen in one frame"), "{err}");
+}
+
+#[test]
+fn two_faces_left_and_right_change_only_their_half() {
+    let Some((_, ll, lr)) = apply_two("left", &["--face", "left"]) else {
+        return;
+    };
+    assert!(
+        ll > 200 && lr * 20 < ll,
+        "--face left: {ll} left vs {lr} right"
+    );
+    let Some((err, rl, rr)) = apply_two("right", &["--face", "right"]) else {
+        return;
+    };
+    assert!(
+        rr > 200 && rl * 20 < rr,
+        "--face right: {rl} left vs {rr} right"
+    );
+    // Face 1 is the right one (numbered left to right).
+    assert!(err.contains("processed: face 1 in 12 frames"), "{err}");
+    let Some((_, nl, nr)) = apply_two("n1", &["--face", "1"]) else {
+        return;
+    };
+    assert!(
+        nr > 200 && nl * 20 < nr,
+        "--face 1: {nl} left vs {nr} right"
+    );
+}
+
+#[test]
+fn two_faces_all_with_one_photo_and_no_same_teeth_is_refused() {
+    let (Some(input), Some((dir, _, _, _))) = (two_faces(), inputs()) else {
+        return;
+    };
+    let out = dir.path().join("out_two_refused.mp4");
+    let (ok, err) = apply_with(input, &out, None, &["--face", "all"]);
+    assert!(!ok, "one photo for two faces must be refused");
+    assert!(
+        err.contains("one teeth photo or database for 2 faces") && err.contains("--same-teeth"),
+        "{err}"
+    );
+    assert!(!out.exists(), "no output written");
+    // A face number or name that is none is refused too, naming it.
+    let (ok, err) = apply_with(input, &out, None, &["--face", "middle"]);
+    assert!(
+        !ok && err.contains("middle") && err.contains("largest, left, right, all"),
+        "{err}"
+    );
+}
+
+#[test]
+fn two_faces_have_distinct_stable_face_ids_in_the_landmarks() {
+    let (Some(input), Some((dir, _, _, _))) = (two_faces(), inputs()) else {
+        return;
+    };
+    let json = dir.path().join("two.json");
+    let o = std::process::Command::new(assert_cmd::cargo::cargo_bin("innermouth"))
+        .args([
+            "landmarks",
+            s(input),
+            "--quiet",
+            "--face",
+            "all",
+            "--out",
+            s(&json),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 12);
+    let half = v["width"].as_i64().unwrap() / 2;
+    for f in frames {
+        let faces = f["faces"].as_array().unwrap();
+        let ids: Vec<i64> = faces
+            .iter()
+            .map(|x| x["face_id"].as_i64().unwrap())
+            .collect();
+        assert_eq!(ids, [0, 1], "frame {}: {ids:?}", f["index"]);
+        // Face 0 stays the left one, face 1 the right one.
+        let right_edge_0 = faces[0]["box"][2].as_i64().unwrap();
+        let left_edge_1 = faces[1]["box"][0].as_i64().unwrap();
+        assert!(
+            right_edge_0 < half && left_edge_1 >= half,
+            "frame {}",
+            f["index"]
+        );
+    }
+    // By default one face per frame, with its id.
+    let o = std::process::Command::new(assert_cmd::cargo::cargo_bin("innermouth"))
+        .args(["landmarks", s(input), "--quiet", "--out", s(&json)])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let ids: Vec<i64> = v["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|f| {
+            f["faces"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x["face_id"].as_i64().unwrap())
+        })
+        .collect();
+    assert_eq!(ids.len(), 12);
+    assert!(ids.iter().all(|i| *i == ids[0]), "{ids:?}");
 }

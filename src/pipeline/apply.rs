@@ -24,7 +24,7 @@ use super::frame_filter::{Anchoring, FilterInputs, FrameFilter, LipsInput, Teeth
 use super::settings::FilterSettings;
 use super::{check_cancel, debug, CancelFlag, Progress};
 use crate::error::{Error, Result};
-use crate::face::Landmarks;
+use crate::face::{FaceChoice, FaceId, Landmarks};
 use crate::output::ensure_not_input;
 use crate::raster::RgbImage;
 use crate::timing::{self, Format};
@@ -86,6 +86,15 @@ pub struct ApplyJob {
     pub debug: Option<PathBuf>,
     /// Stops the job between frames when set (see [`CancelFlag`]).
     pub cancel: Option<CancelFlag>,
+    /// Which faces are processed. Default: [`FaceChoice::Largest`].
+    pub face: FaceChoice,
+    /// With [`FaceChoice::All`], the teeth of the second, third... face,
+    /// left to right at the first frame showing them all (`teeth` is the
+    /// first's).
+    pub more_teeth: Vec<PathBuf>,
+    /// With [`FaceChoice::All`] and one `teeth`, every face gets those
+    /// teeth (without it, one photo for several faces is refused).
+    pub same_teeth: bool,
 }
 
 impl ApplyJob {
@@ -109,7 +118,32 @@ impl ApplyJob {
             settings: FilterSettings::default(),
             debug: None,
             cancel: None,
+            face: FaceChoice::Largest,
+            more_teeth: Vec::new(),
+            same_teeth: false,
         }
+    }
+
+    /// Processing the faces `choice` names.
+    #[must_use]
+    pub fn face(mut self, choice: FaceChoice) -> Self {
+        self.face = choice;
+        self
+    }
+
+    /// With the teeth of this photo or database for the next face, left to
+    /// right, after those given.
+    #[must_use]
+    pub fn more_teeth(mut self, path: impl Into<PathBuf>) -> Self {
+        self.more_teeth.push(path.into());
+        self
+    }
+
+    /// Giving every face the one `teeth` (`true`).
+    #[must_use]
+    pub fn same_teeth(mut self, yes: bool) -> Self {
+        self.same_teeth = yes;
+        self
     }
 
     /// With this timing file, or [`timing::speech::AUTO`].
@@ -222,15 +256,21 @@ pub struct ApplyReport {
     pub frames_failed: Vec<(u64, String)>,
     /// Where the time went.
     pub times: StageTimes,
+    /// Faces seen (named by the tracker), processed or not.
+    pub faces_seen: u32,
+    /// The most faces one detection found in a frame.
+    pub most_faces_in_a_frame: usize,
+    /// Frames each face processed was processed in, by face.
+    pub frames_by_face: Vec<(FaceId, u64)>,
 }
 
 /// Frames in flight between the decoding, rendering and encoding threads.
 const PIPELINE_DEPTH: usize = 2;
 
-/// A decoded frame and its landmarks (None: no face).
+/// A decoded frame and the faces processed in it (none: passed through).
 struct Decoded {
     frame: RgbImage,
-    lm: Option<Landmarks>,
+    faces: Vec<(FaceId, Landmarks)>,
 }
 
 /// A rendered frame, with the input beside it for `--side-by-side`.
@@ -295,6 +335,7 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     );
     inputs.extend(job.lips.iter().cloned());
     inputs.extend(job.teeth.iter().cloned());
+    inputs.extend(job.more_teeth.iter().cloned());
     inputs.extend(job.tongue.iter().cloned());
     ensure_not_input(&job.out, &inputs)?;
     let started = Instant::now();
@@ -336,6 +377,14 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
             reference_frame: job.reference_frame,
         },
         model: job.model.clone(),
+        face: job.face,
+        more_teeth: job
+            .more_teeth
+            .iter()
+            .cloned()
+            .map(TeethInput::from_path)
+            .collect(),
+        same_teeth: job.same_teeth,
     };
     let filter = FrameFilter::open_cancellable(
         &filter_inputs,
@@ -367,7 +416,7 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
     let (w, h) = (info.width, info.height);
     let cancel = job.cancel.clone();
     std::thread::scope(|scope| -> Result<()> {
-        let reader = scope.spawn(move || -> Result<(f64, f64, usize)> {
+        let reader = scope.spawn(move || -> Result<(f64, f64, usize, u32)> {
             let (mut decode, mut landmarks) = (0.0, 0.0);
             let mut tracked = tracked.into_iter();
             loop {
@@ -377,17 +426,22 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
                     break;
                 }
                 let t1 = Instant::now();
-                let lm = match tracked.next() {
-                    Some(lm) => lm,
-                    None => tracker.next_frame(&frame).map(|t| t.face.landmarks),
+                let faces = match tracked.next() {
+                    Some(faces) => faces,
+                    None => tracker.next_frame(&frame),
                 };
                 landmarks += t1.elapsed().as_secs_f64();
                 decode += (t1 - t0).as_secs_f64();
-                if decoded_tx.send(Decoded { frame, lm }).is_err() {
+                if decoded_tx.send(Decoded { frame, faces }).is_err() {
                     break;
                 }
             }
-            Ok((decode, landmarks, tracker.most_faces_seen()))
+            Ok((
+                decode,
+                landmarks,
+                tracker.tracker.most_faces_seen(),
+                tracker.tracker.faces_named(),
+            ))
         });
         let writer = scope.spawn(move || -> Result<(Box<dyn FrameSink>, f64)> {
             let mut encode = 0.0;
@@ -409,26 +463,24 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         let mut index: u64 = 0;
         let mut filter_time = 0.0;
         let rendered: Result<()> = (|| {
-            for Decoded { mut frame, lm } in decoded_rx {
+            for Decoded { mut frame, faces } in decoded_rx {
                 check_cancel(job.cancel.as_ref())?;
                 let original = keep_original.then(|| frame.clone());
-                match lm {
-                    None => {
-                        report.frames_without_face.push(index);
-                        filter.reset();
-                    }
-                    Some(lm) => {
-                        let t0 = Instant::now();
-                        let outcome = filter.frame(&mut frame, index, &lm)?;
-                        filter_time += t0.elapsed().as_secs_f64();
+                let t0 = Instant::now();
+                let outcome = filter.frame(&mut frame, index, &faces)?;
+                filter_time += t0.elapsed().as_secs_f64();
+                match faces.first() {
+                    None => report.frames_without_face.push(index),
+                    Some((_, lm)) => {
                         report.teeth_frames += u64::from(outcome.teeth);
                         if let Some(why) = outcome.failed {
                             report.frames_failed.push((index, why));
                         }
                         report.tongue_frames += u64::from(outcome.tongue.is_some());
-                        if let (Some(d), Some(o)) = (&job.debug, &original) {
+                        if let (Some(d), Some(o), Some(m)) = (&job.debug, &original, filter.first())
+                        {
                             let t1 = Instant::now();
-                            debug::write_frame(d, index, o, &frame, &lm, &filter)?;
+                            debug::write_frame(d, index, o, &frame, lm, m)?;
                             spent.debug += t1.elapsed().as_secs_f64();
                         }
                     }
@@ -451,11 +503,15 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         let read = reader.join().expect("the decoding thread does not panic");
         let written = writer.join().expect("the encoding thread does not panic");
         rendered?;
-        let (decode, landmarks, faces) = read?;
-        if faces > 1 {
+        let (decode, landmarks, most, named) = read?;
+        report.faces_seen = named;
+        report.most_faces_in_a_frame = most;
+        report.frames_by_face = filter.processed();
+        if most > 1 && !job.face.is_all() {
             report.notes.push(format!(
-                "{faces} faces were seen in one frame; one was processed: the largest at the \
-                 start, followed from frame to frame; the others are left as they are"
+                "{most} faces were seen in one frame; --face {} processed one, the others are \
+                 left as they are (--face all processes every face)",
+                job.face
             ));
         }
         let (finished_sink, encode) = written?;
@@ -467,7 +523,7 @@ pub fn run(job: &ApplyJob, progress: &mut dyn FnMut(Progress)) -> Result<ApplyRe
         spent.decode = decode;
         spent.landmarks = landmarks;
         spent.encode = encode + t0.elapsed().as_secs_f64();
-        let r = filter.renderer().times();
+        let r = filter.times();
         spent.composite = r.composite.as_secs_f64();
         spent.synthesis = r.synthesis.as_secs_f64();
         spent.blend = r.blend.as_secs_f64();

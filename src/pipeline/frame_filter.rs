@@ -24,11 +24,12 @@
 //! # Ok(()) }
 //! ```
 
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use super::faces::{FaceFilters, FaceState, FaceTemplate, Measuring};
 use super::filter::{FrameOutcome, MouthFilter};
 use super::render::FrameRenderer;
 use super::settings::FilterSettings;
@@ -36,11 +37,13 @@ use super::tongue_source::TongueSource;
 use super::{check_cancel, CancelFlag};
 use crate::db::Database;
 use crate::error::{Error, Result};
-use crate::face::{DlibLandmarks, FaceTracker, Landmarks, TrackerConfig};
+use crate::face::{
+    DlibLandmarks, FaceChoice, FaceId, FaceSelector, Landmarks, MultiFaceTracker, TrackerConfig,
+};
 use crate::raster::RgbImage;
 use crate::synthesis::LipCrops;
 use crate::teeth::place::AnchorSource;
-use crate::teeth::{self, SkullAnchors, TeethDb, TeethPlacer};
+use crate::teeth::{self, SkullAnchors, TeethDb};
 use crate::timing::{self, Format, Timeline};
 use crate::tongue::TonguePlan;
 use crate::video::{self, frame_dir, FrameRate};
@@ -122,6 +125,16 @@ pub struct FilterInputs {
     /// The landmark model (None: `$INNERMOUTH_LANDMARK_MODEL`, else the
     /// system's).
     pub model: Option<PathBuf>,
+    /// Which faces are processed. Default: [`FaceChoice::Largest`].
+    pub face: FaceChoice,
+    /// With [`FaceChoice::All`], the teeth of the second, third... face
+    /// (left to right at the first frame that shows them all; `teeth` is
+    /// the first's). Default: none.
+    pub more_teeth: Vec<TeethInput>,
+    /// With [`FaceChoice::All`] and one `teeth`, give every face those
+    /// teeth (without it one photo for several faces is refused). Default:
+    /// false.
+    pub same_teeth: bool,
 }
 
 impl FilterInputs {
@@ -185,6 +198,28 @@ impl FilterInputs {
     #[must_use]
     pub fn model(mut self, path: impl Into<PathBuf>) -> Self {
         self.model = Some(path.into());
+        self
+    }
+
+    /// Processing the faces `choice` names.
+    #[must_use]
+    pub fn face(mut self, choice: FaceChoice) -> Self {
+        self.face = choice;
+        self
+    }
+
+    /// With the teeth of this photo or database for the next face (left
+    /// to right) after those given.
+    #[must_use]
+    pub fn more_teeth(mut self, path: impl Into<PathBuf>) -> Self {
+        self.more_teeth.push(TeethInput::from_path(path));
+        self
+    }
+
+    /// Giving every face the one `teeth` (`true`).
+    #[must_use]
+    pub fn same_teeth(mut self, yes: bool) -> Self {
+        self.same_teeth = yes;
         self
     }
 }
@@ -258,28 +293,38 @@ pub fn plan_timeline(
     Ok((plan, notes))
 }
 
-/// The teeth's anchors while they are measured on the frames as they come.
-#[derive(Debug)]
-struct Measuring {
-    db: Arc<TeethDb>,
-    seen: Vec<Option<Landmarks>>,
-}
-
 /// The filter over a stream of frames (see the module docs).
 #[derive(Debug)]
 pub struct FrameFilter {
-    tracker: FaceTracker<DlibLandmarks>,
-    /// Landmarks of the first frames, tracked when the filter was opened.
-    tracked: VecDeque<Option<Landmarks>>,
-    mouth: MouthFilter,
-    measuring: Option<Measuring>,
-    settings: FilterSettings,
+    tracker: FaceTracks,
+    /// The faces processed in the first frames, tracked when the filter
+    /// was opened.
+    tracked: VecDeque<Vec<(FaceId, Landmarks)>>,
+    faces: FaceFilters,
     /// The tracking settings at the stream's frame rate.
     tracker_config: TrackerConfig,
     model: Option<PathBuf>,
     index: u64,
     notes: Vec<String>,
-    most_faces: usize,
+}
+
+/// The faces of a stream and the choice of those processed.
+#[derive(Debug)]
+pub(crate) struct FaceTracks {
+    pub(crate) tracker: MultiFaceTracker<DlibLandmarks>,
+    pub(crate) selector: FaceSelector,
+}
+
+impl FaceTracks {
+    /// The faces processed in the next frame of the stream, `frame`.
+    pub(crate) fn next_frame(&mut self, frame: &RgbImage) -> Vec<(FaceId, Landmarks)> {
+        let faces = self.tracker.next_frame(frame);
+        self.selector
+            .select(faces)
+            .into_iter()
+            .map(|f| (f.id, *f.landmarks()))
+            .collect()
+    }
 }
 
 impl FrameFilter {
@@ -338,84 +383,167 @@ impl FrameFilter {
         renderer: impl FnOnce() -> Result<FrameRenderer>,
     ) -> Result<Self> {
         let mut notes = Vec::new();
-        let style = &settings.tongue_style;
-        let tongue = match &inputs.tongue {
-            Some(p) => TongueSource::database(Database::open(p)?)?
-                .with_look(style.brightness, settings.tongue_hue),
-            None => TongueSource::builtin(style.clone())?.with_look(1.0, settings.tongue_hue),
+        let mut template = FaceTemplate {
+            settings: settings.clone(),
+            lips: None,
+            plan: None,
+            tongue: inputs.tongue.clone(),
         };
+        let tongue = template.tongue_source()?;
         let frames_hint = frames.map_or(0, |f| u32::try_from(f).unwrap_or(u32::MAX));
-        let plan = match &inputs.timeline {
-            Some(tl) => {
-                let (plan, n) = plan_timeline(tl, fps, frames_hint, &tongue)?;
-                notes.extend(n);
-                Some(plan)
-            }
-            None => None,
-        };
+        if let Some(tl) = &inputs.timeline {
+            let (plan, n) = plan_timeline(tl, fps, frames_hint, &tongue)?;
+            notes.extend(n);
+            template.plan = Some(plan);
+        }
         let dlib = DlibLandmarks::new(inputs.model.as_deref())?;
         let mut tracker_config = settings.tracker.clone();
         tracker_config.fps = fps;
-        let mut tracker = FaceTracker::new(dlib, tracker_config.clone());
-        let teeth_db = match &inputs.teeth {
-            Some(TeethInput::Photo(p)) => {
-                // Built at the working scale: the render works in the
-                // face-aligned crop, which normalises the animation's scale.
-                let (db, r) = teeth::build_from_photo(p, tracker.detector_mut(), None)?;
-                notes.extend(r.warnings);
-                Some(Arc::new(db))
-            }
-            Some(TeethInput::Database(p)) => Some(Arc::new(TeethDb::open(p)?)),
-            Some(TeethInput::Opened(db)) => Some(db.clone()),
-            None => None,
+        let mut tracks = FaceTracks {
+            tracker: MultiFaceTracker::new(dlib, tracker_config.clone()),
+            selector: FaceSelector::new(inputs.face),
         };
-        let mut tracked = VecDeque::new();
-        let mut placer = None;
-        let mut measuring = None;
-        if let Some(db) = teeth_db {
+        let mut teeth_dbs = Vec::new();
+        for t in inputs.teeth.iter().chain(&inputs.more_teeth) {
+            teeth_dbs.push(match t {
+                TeethInput::Photo(p) => {
+                    // Built at the working scale: the render works in the
+                    // face-aligned crop, which normalises the animation's scale.
+                    let (db, r) = teeth::build_from_photo(p, tracks.tracker.detector_mut(), None)?;
+                    notes.extend(r.warnings);
+                    Arc::new(db)
+                }
+                TeethInput::Database(p) => Arc::new(TeethDb::open(p)?),
+                TeethInput::Opened(db) => db.clone(),
+            });
+        }
+        check_teeth_count(inputs, teeth_dbs.len(), None)?;
+        if let Some(db) = teeth_dbs.first() {
             notes.extend(
                 settings
                     .teeth_anchoring
                     .describe(&db.meta)
                     .map(String::from),
             );
-            match &inputs.anchoring {
-                Anchoring::AsTheyCome => {
-                    measuring = Some(Measuring {
-                        db,
-                        seen: Vec::new(),
-                    });
+        }
+        let per_face = inputs.face.is_all();
+        let mut tracked = VecDeque::new();
+        // The faces whose filters are made now: (face, teeth, anchors).
+        let mut made: Vec<(FaceId, Option<Arc<TeethDb>>, Option<SkullAnchors>)> = Vec::new();
+        let mut by_face = BTreeMap::new();
+        let mut for_others = None;
+        let mut refuse_second = false;
+        match &inputs.anchoring {
+            _ if teeth_dbs.is_empty() => {
+                if !per_face {
+                    made.push((FaceId(0), None, None));
                 }
-                Anchoring::Video {
-                    path,
-                    reference_frame,
-                } => {
-                    let lms = track_video(path, *reference_frame, &mut tracker, cancel)?;
-                    let measured = measure_anchors(&lms, *reference_frame, &db)
-                        .ok_or_else(|| Error::NoFace { path: path.clone() })?;
-                    notes.push(measured.1);
-                    let anchors = settings.teeth_anchoring.anchors(
-                        measured.0,
-                        &db.meta,
-                        settings.rest_incisal_display,
-                    );
-                    placer = Some(TeethPlacer::with_anchors(db, anchors));
-                    tracked = lms.into();
+            }
+            Anchoring::AsTheyCome if per_face => {
+                for (k, db) in teeth_dbs.iter().enumerate() {
+                    by_face.insert(FaceId(k as u32), db.clone());
                 }
+                if inputs.same_teeth {
+                    for_others = teeth_dbs.first().cloned();
+                }
+                refuse_second = teeth_dbs.len() == 1 && !inputs.same_teeth;
+            }
+            Anchoring::AsTheyCome => made.push((FaceId(0), teeth_dbs.first().cloned(), None)),
+            Anchoring::Video {
+                path,
+                reference_frame,
+            } => {
+                let seen = track_video(path, *reference_frame, &mut tracks, cancel)?;
+                let order = faces_left_to_right(&seen);
+                if per_face {
+                    check_teeth_count(inputs, teeth_dbs.len(), Some(order.len()))?;
+                }
+                let keyed: Vec<(FaceId, Arc<TeethDb>)> = if per_face {
+                    order
+                        .iter()
+                        .enumerate()
+                        .map(|(k, id)| (*id, teeth_dbs[k.min(teeth_dbs.len() - 1)].clone()))
+                        .collect()
+                } else {
+                    vec![(FaceId(0), teeth_dbs[0].clone())]
+                };
+                if keyed.is_empty() {
+                    return Err(Error::NoFace { path: path.clone() });
+                }
+                if inputs.same_teeth {
+                    for_others = teeth_dbs.first().cloned();
+                }
+                for (id, db) in keyed {
+                    // The face's own frames (the face chosen, frame by
+                    // frame, when one is processed).
+                    let lms: Vec<Option<Landmarks>> = seen
+                        .iter()
+                        .map(|f| {
+                            f.iter()
+                                .find(|(i, _)| !per_face || *i == id)
+                                .map(|(_, lm)| *lm)
+                        })
+                        .collect();
+                    match measure_anchors(&lms, *reference_frame, &db) {
+                        Some((anchors, how)) => {
+                            notes.push(if per_face && order.len() > 1 {
+                                format!("face {id}: {how}")
+                            } else {
+                                how
+                            });
+                            made.push((id, Some(db), Some(anchors)));
+                        }
+                        None if !per_face => return Err(Error::NoFace { path: path.clone() }),
+                        None => made.push((id, Some(db), None)),
+                    }
+                }
+                tracked = seen.into();
             }
         }
         let renderer = renderer()?;
+        template.lips = renderer.lips().cloned();
+        // The first face renders with the renderer whose search structures
+        // were built meanwhile (they live in the shared lip database).
+        let mut first = Some((renderer, tongue));
+        let mut states = BTreeMap::new();
+        for (id, db, anchors) in made {
+            let (renderer, tongue) = match first.take() {
+                Some(f) => f,
+                None => (
+                    FrameRenderer::new(settings.render.clone(), template.lips.clone())?,
+                    template.tongue_source()?,
+                ),
+            };
+            let mut state = FaceState {
+                mouth: MouthFilter::new(renderer, None, template.plan.clone(), tongue),
+                measuring: None,
+            };
+            match (db, anchors) {
+                (Some(db), Some(a)) => state.set_anchors(db, a, settings),
+                (Some(db), None) => {
+                    state.measuring = Some(Measuring {
+                        db,
+                        seen: Vec::new(),
+                    })
+                }
+                _ => {}
+            }
+            states.insert(id, state);
+        }
+        let faces = if per_face {
+            FaceFilters::new(template, states, by_face, for_others, refuse_second)
+        } else {
+            let state = states.into_values().next().expect("one face's filter made");
+            FaceFilters::single(template, state)
+        };
         Ok(FrameFilter {
-            tracker,
+            tracker: tracks,
             tracked,
-            mouth: MouthFilter::new(renderer, placer, plan, tongue),
-            measuring,
-            settings: settings.clone(),
+            faces,
             tracker_config,
             model: inputs.model.clone(),
             index: 0,
             notes,
-            most_faces: 0,
         })
     }
 
@@ -433,66 +561,84 @@ impl FrameFilter {
     /// found. [`Error::NoFace`] (naming `source`) when no frame shows a
     /// face. Nothing happens, and `None` is returned, without teeth or once
     /// the anchors are fixed ([`Anchoring::Video`], an earlier call, or the
-    /// first [`REFERENCE_WINDOW`] frames measured as they came).
+    /// first [`REFERENCE_WINDOW`] frames measured as they came). With
+    /// [`FaceChoice::All`] the faces' anchors are measured as they come.
     pub fn anchor_on_frames(
         &mut self,
         frames: &[RgbImage],
         reference_frame: Option<usize>,
         source: &Path,
     ) -> Result<Option<String>> {
-        let Some(m) = self.measuring.take() else {
+        let settings = self.faces.settings().clone();
+        let choice = self.tracker.selector.choice();
+        let Some(state) = self.faces.single_mut() else {
+            return Ok(None);
+        };
+        let Some(m) = state.measuring.take() else {
             return Ok(None);
         };
         // A tracker of its own: the frames given need not be the stream's.
         let dlib = DlibLandmarks::new(self.model.as_deref())?;
-        let mut tracker = FaceTracker::new(dlib, self.tracker_config.clone());
+        let mut tracks = FaceTracks {
+            tracker: MultiFaceTracker::new(dlib, self.tracker_config.clone()),
+            selector: FaceSelector::new(choice),
+        };
         let limit = reference_frame.map_or(REFERENCE_WINDOW, |f| f + 1);
         let lms: Vec<Option<Landmarks>> = frames
             .iter()
             .take(limit)
-            .map(|f| tracker.next_frame(f).map(|t| t.face.landmarks))
+            .map(|f| tracks.next_frame(f).first().map(|(_, lm)| *lm))
             .collect();
         let Some((anchors, how)) = measure_anchors(&lms, reference_frame, &m.db) else {
-            self.measuring = Some(m);
+            state.measuring = Some(m);
             return Err(Error::NoFace {
                 path: source.to_path_buf(),
             });
         };
-        self.set_anchors(m.db, anchors);
+        state.set_anchors(m.db, anchors, &settings);
         Ok(Some(how))
     }
 
-    /// The face's landmarks in `frame`, the next frame of the stream.
-    pub fn track(&mut self, frame: &RgbImage) -> Option<Landmarks> {
+    /// The faces processed in `frame`, the next frame of the stream, with
+    /// their names, in the order of their names.
+    pub fn track_faces(&mut self, frame: &RgbImage) -> Vec<(FaceId, Landmarks)> {
         match self.tracked.pop_front() {
-            Some(lm) => lm,
-            None => {
-                let lm = self.tracker.next_frame(frame).map(|t| t.face.landmarks);
-                self.most_faces = self.most_faces.max(self.tracker.most_faces_seen());
-                lm
-            }
+            Some(faces) => faces,
+            None => self.tracker.next_frame(frame),
         }
+    }
+
+    /// The landmarks of the (first) face processed in `frame`, the next
+    /// frame of the stream.
+    pub fn track(&mut self, frame: &RgbImage) -> Option<Landmarks> {
+        self.track_faces(frame).first().map(|(_, lm)| *lm)
     }
 
     /// Filters the next frame of the stream in place.
     pub fn process(&mut self, frame: &mut RgbImage) -> Result<FrameOutcome> {
-        let lm = self.track(frame);
-        self.render(frame, lm.as_ref())
+        let faces = self.track_faces(frame);
+        self.render_faces(frame, &faces)
     }
 
     /// Filters the next frame of the stream in place, its landmarks `lm`
     /// found already (by [`FrameFilter::track`]; None: no face, the frame
     /// passes through untouched).
     pub fn render(&mut self, frame: &mut RgbImage, lm: Option<&Landmarks>) -> Result<FrameOutcome> {
+        let faces: Vec<(FaceId, Landmarks)> = lm.map(|lm| (FaceId(0), *lm)).into_iter().collect();
+        self.render_faces(frame, &faces)
+    }
+
+    /// Filters the next frame of the stream in place, the faces processed
+    /// in it found already (by [`FrameFilter::track_faces`]; none: the
+    /// frame passes through untouched).
+    pub fn render_faces(
+        &mut self,
+        frame: &mut RgbImage,
+        faces: &[(FaceId, Landmarks)],
+    ) -> Result<FrameOutcome> {
         let index = self.index;
         self.index += 1;
-        let Some(lm) = lm else {
-            self.mouth.reset();
-            self.measure(None);
-            return Ok(FrameOutcome::default());
-        };
-        self.measure(Some(lm));
-        self.mouth.frame(frame, index, lm)
+        self.faces.frame(frame, index, faces)
     }
 
     /// Frames given so far.
@@ -504,58 +650,108 @@ impl FrameFilter {
     /// The most faces seen in one frame so far.
     #[must_use]
     pub fn most_faces_seen(&self) -> usize {
-        self.most_faces.max(self.tracker.most_faces_seen())
+        self.tracker.tracker.most_faces_seen()
     }
 
-    /// The per-frame step, for its layers and renderer.
+    /// The faces named so far, processed or not.
     #[must_use]
-    pub fn mouth(&self) -> &MouthFilter {
-        &self.mouth
+    pub fn faces_seen(&self) -> u32 {
+        self.tracker.tracker.faces_named()
     }
 
-    /// The tracker, the landmarks tracked at opening, and the per-frame
-    /// step, for a caller that tracks on one thread and renders on another.
+    /// Frames each face was processed in so far.
+    #[must_use]
+    pub fn frames_by_face(&self) -> Vec<(FaceId, u64)> {
+        self.faces.processed()
+    }
+
+    /// The per-frame step of the (first) face processed, for its layers and
+    /// renderer (None: no face processed yet with `--face all`).
+    #[must_use]
+    pub fn mouth(&self) -> Option<&MouthFilter> {
+        self.faces.first()
+    }
+
+    /// The trackers, the faces tracked at opening, and the per-face
+    /// filters, for a caller that tracks on one thread and renders on another.
     pub(crate) fn into_parts(
         self,
-    ) -> (
-        FaceTracker<DlibLandmarks>,
-        VecDeque<Option<Landmarks>>,
-        MouthFilter,
-    ) {
-        (self.tracker, self.tracked, self.mouth)
+    ) -> (FaceTracks, VecDeque<Vec<(FaceId, Landmarks)>>, FaceFilters) {
+        (self.tracker, self.tracked, self.faces)
     }
+}
 
-    /// One more frame for the anchors measured as they come.
-    fn measure(&mut self, lm: Option<&Landmarks>) {
-        let Some(m) = &mut self.measuring else {
-            return;
-        };
-        m.seen.push(lm.copied());
-        let done = m.seen.len() >= REFERENCE_WINDOW;
-        if lm.is_some() {
-            if let Some((a, _)) = SkullAnchors::from_clip(&m.seen, m.db.geometry()) {
-                let db = m.db.clone();
-                self.set_anchors_keep_measuring(db, a);
-            }
-        }
-        if done {
-            self.measuring = None;
-        }
-    }
-
-    fn set_anchors(&mut self, db: Arc<TeethDb>, measured: SkullAnchors) {
-        self.set_anchors_keep_measuring(db, measured);
-        self.measuring = None;
-    }
-
-    fn set_anchors_keep_measuring(&mut self, db: Arc<TeethDb>, measured: SkullAnchors) {
-        let anchors = self.settings.teeth_anchoring.anchors(
-            measured,
-            &db.meta,
-            self.settings.rest_incisal_display,
+/// Refuses teeth that do not fit the faces: several without
+/// [`FaceChoice::All`] or with `same_teeth`, and (once the number of faces
+/// `faces` is known) one for several faces without `same_teeth`, or a number
+/// other than the faces'.
+fn check_teeth_count(inputs: &FilterInputs, teeth: usize, faces: Option<usize>) -> Result<()> {
+    let invalid = |value: String, expected: String| {
+        Err(Error::Invalid {
+            what: "teeth",
+            value,
+            expected,
+        })
+    };
+    if teeth > 1 && !inputs.face.is_all() {
+        return invalid(
+            format!(
+                "{teeth} teeth photos or databases for --face {}",
+                inputs.face
+            ),
+            "one, or one per face with --face all".into(),
         );
-        self.mouth.set_teeth(db, anchors);
     }
+    if teeth > 1 && inputs.same_teeth {
+        return invalid(
+            format!("{teeth} teeth photos or databases with --same-teeth"),
+            "one, given to every face".into(),
+        );
+    }
+    match faces {
+        Some(n) if n > 1 && teeth == 1 && !inputs.same_teeth => invalid(
+            format!("one teeth photo or database for {n} faces (--face all)"),
+            format!(
+                "--teeth once per face ({n}, left to right), or --same-teeth to give every \
+                 face the same teeth"
+            ),
+        ),
+        Some(n) if n > 0 && teeth > 1 && teeth != n => invalid(
+            format!("{teeth} teeth photos or databases for {n} faces (--face all)"),
+            format!(
+                "--teeth once per face ({n}, left to right at the first frame showing them all)"
+            ),
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// The faces of the first frames, left to right at the first frame that
+/// shows the most of them, then any others in the order of their names.
+fn faces_left_to_right(seen: &[Vec<(FaceId, Landmarks)>]) -> Vec<FaceId> {
+    let Some(most) = seen.iter().map(Vec::len).max() else {
+        return Vec::new();
+    };
+    let mut order: Vec<(f32, FaceId)> = seen
+        .iter()
+        .find(|f| f.len() == most)
+        .map(|f| {
+            f.iter()
+                .map(|(id, lm)| (lm.get(crate::face::idx::NOSE_TIP).x, *id))
+                .collect()
+        })
+        .unwrap_or_default();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut ids: Vec<FaceId> = order.into_iter().map(|(_, id)| id).collect();
+    let mut others: Vec<FaceId> = seen.iter().flatten().map(|(id, _)| *id).collect();
+    others.sort();
+    others.dedup();
+    for id in others {
+        if !ids.contains(&id) {
+            ids.push(id);
+        }
+    }
+    ids
 }
 
 /// The lip database's renderer, its search structures built until `stop`.
@@ -579,24 +775,24 @@ fn renderer_for(
     Ok(renderer)
 }
 
-/// Landmarks of the first [`REFERENCE_WINDOW`] frames of `path` (up to
-/// `reference_frame` when given).
+/// The faces processed in the first [`REFERENCE_WINDOW`] frames of `path`
+/// (up to `reference_frame` when given).
 fn track_video(
     path: &Path,
     reference_frame: Option<usize>,
-    tracker: &mut FaceTracker<DlibLandmarks>,
+    tracks: &mut FaceTracks,
     cancel: Option<&CancelFlag>,
-) -> Result<Vec<Option<Landmarks>>> {
+) -> Result<Vec<Vec<(FaceId, Landmarks)>>> {
     let mut src = video::open(path, FrameRate::new(25, 1))?;
     let mut frame = RgbImage::new(1, 1);
-    let mut lms = Vec::new();
+    let mut seen = Vec::new();
     let limit = reference_frame.map_or(REFERENCE_WINDOW, |f| f + 1);
-    while lms.len() < limit && src.read_frame(&mut frame)? {
+    while seen.len() < limit && src.read_frame(&mut frame)? {
         // Up to 250 frames of tracking: a Ctrl-C must not wait for them.
         check_cancel(cancel)?;
-        lms.push(tracker.next_frame(&frame).map(|t| t.face.landmarks));
+        seen.push(tracks.next_frame(&frame));
     }
-    Ok(lms)
+    Ok(seen)
 }
 
 /// Skull anchors from the closed-mouth frames among `lms` (the median over

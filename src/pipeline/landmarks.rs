@@ -11,6 +11,7 @@
 //!   "smoothing": false,
 //!   "frames": [
 //!     {"index": 0, "faces": [{
+//!        "face_id": 0,
 //!        "box": [l, t, r, b],
 //!        "source": "detected",
 //!        "landmarks": [[x, y], ... 68 points in dlib's order]}]},
@@ -25,15 +26,23 @@
 //! smoothing is on). `box` is dlib's box with inclusive right and bottom, the
 //! box the landmarks were fitted in; `source` says whether the detector
 //! (`"detected"`) or the previous frame's landmarks (`"tracked"`) gave it.
-//! A video follows one face (the largest at the first detection); a single
-//! image lists every face the detector finds, largest first.
+//! `face_id` names a face for the whole video: 0, 1, ... left to right at
+//! the first frame where each is seen, kept while it moves, crosses another
+//! face or leaves for a while (see [`crate::face::multi`]). A video lists
+//! the faces [`LandmarksJob::face`] chooses (by default the largest at the
+//! first detection, followed), in the order of their ids; a single image
+//! lists every face the detector finds, largest first, its `face_id` its
+//! rank from the left.
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::Progress;
 use crate::error::{Error, Result};
-use crate::face::{DlibLandmarks, Face, FaceTracker, FitSource, TrackerConfig};
+use crate::face::{
+    DlibLandmarks, Face, FaceChoice, FaceId, FaceSelector, FitSource, IdentifiedFace,
+    MultiFaceTracker, TrackedFace, TrackerConfig,
+};
 use crate::output::{ensure_not_input, AtomicOutput};
 use crate::raster::{draw, write_png, Rgb, RgbImage};
 use crate::video::{self, frame_dir, Encoding, FrameRate, FrameSink};
@@ -54,6 +63,9 @@ pub struct LandmarksJob {
     pub tracker: TrackerConfig,
     /// Frame rate given to image inputs. Default: 25.
     pub still_rate: FrameRate,
+    /// The faces listed (None: the largest in a video, every face in an
+    /// image).
+    pub face: Option<FaceChoice>,
 }
 
 impl LandmarksJob {
@@ -67,6 +79,7 @@ impl LandmarksJob {
             model: None,
             tracker: TrackerConfig::default(),
             still_rate: FrameRate::new(25, 1),
+            face: None,
         }
     }
 }
@@ -84,6 +97,8 @@ pub struct LandmarksReport {
     pub width: u32,
     /// Frame size.
     pub height: u32,
+    /// Faces named in the video (listed or not).
+    pub faces_seen: u32,
 }
 
 /// Landmark colours by facial part, for overlays.
@@ -153,11 +168,12 @@ impl JsonStream {
         Ok(s)
     }
 
-    fn frame(&mut self, index: u64, faces: &[(Face, Option<FitSource>)]) -> Result<()> {
+    fn frame(&mut self, index: u64, faces: &[(FaceId, Face, Option<FitSource>)]) -> Result<()> {
         let faces: Vec<serde_json::Value> = faces
             .iter()
-            .map(|(f, src)| {
+            .map(|(id, f, src)| {
                 let mut v = serde_json::json!({
+                    "face_id": id,
                     "box": f.face_box.ltrb(),
                     "landmarks": f.landmarks.to_xy(),
                 });
@@ -192,7 +208,29 @@ impl JsonStream {
 
 enum Finder {
     Image(Box<DlibLandmarks>),
-    Video(Box<FaceTracker<DlibLandmarks>>),
+    Video(Box<MultiFaceTracker<DlibLandmarks>>),
+}
+
+/// The faces of an image (largest first) named by their rank from the
+/// left, in the same order.
+fn name_left_to_right(faces: &[Face]) -> Vec<IdentifiedFace> {
+    let mut lefts: Vec<i64> = faces.iter().map(|f| f.face_box.left).collect();
+    lefts.sort_unstable();
+    faces
+        .iter()
+        .map(|f| IdentifiedFace {
+            id: FaceId(
+                lefts
+                    .iter()
+                    .position(|l| *l == f.face_box.left)
+                    .unwrap_or(0) as u32,
+            ),
+            tracked: TrackedFace {
+                face: *f,
+                source: FitSource::Detected,
+            },
+        })
+        .collect()
 }
 
 /// Runs the job, calling `progress` after every frame. Loads the model
@@ -250,8 +288,14 @@ pub fn run_with(
     } else {
         let mut cfg = job.tracker.clone();
         cfg.fps = info.rate.fps();
-        Finder::Video(Box::new(FaceTracker::new(dlib, cfg)))
+        Finder::Video(Box::new(MultiFaceTracker::new(dlib, cfg)))
     };
+    let default_choice = if single_image {
+        FaceChoice::All
+    } else {
+        FaceChoice::Largest
+    };
+    let mut selector = FaceSelector::new(job.face.unwrap_or(default_choice));
     let mut frame = RgbImage::new(info.width, info.height);
     let mut report = LandmarksReport {
         frames: 0,
@@ -259,23 +303,39 @@ pub fn run_with(
         detected_frames: 0,
         width: info.width,
         height: info.height,
+        faces_seen: 0,
     };
     while source.read_frame(&mut frame)? {
         let index = report.frames;
-        let faces: Vec<(Face, Option<FitSource>)> = match &mut finder {
-            Finder::Image(d) => d.faces(&frame).into_iter().map(|f| (f, None)).collect(),
-            Finder::Video(t) => t
-                .next_frame(&frame)
-                .map(|t| (t.face, Some(t.source)))
-                .into_iter()
-                .collect(),
+        let faces: Vec<(FaceId, Face, Option<FitSource>)> = match &mut finder {
+            Finder::Image(d) => {
+                let found = d.faces(&frame);
+                let named = name_left_to_right(&found);
+                report.faces_seen = report.faces_seen.max(found.len() as u32);
+                let chosen: Vec<FaceId> = selector.select(&named).iter().map(|f| f.id).collect();
+                named
+                    .iter()
+                    .filter(|f| chosen.contains(&f.id))
+                    .map(|f| (f.id, f.tracked.face, None))
+                    .collect()
+            }
+            Finder::Video(t) => {
+                let found = t.next_frame(&frame);
+                let chosen = selector.select(found);
+                let listed = chosen
+                    .iter()
+                    .map(|f| (f.id, f.tracked.face, Some(f.tracked.source)))
+                    .collect();
+                report.faces_seen = t.faces_named();
+                listed
+            }
         };
         if faces.is_empty() {
             report.frames_without_face.push(index);
         }
         if faces
             .iter()
-            .any(|(_, s)| matches!(s, Some(FitSource::Detected) | None))
+            .any(|(_, _, s)| matches!(s, Some(FitSource::Detected) | None))
         {
             report.detected_frames += 1;
         }
@@ -283,7 +343,7 @@ pub fn run_with(
             j.frame(index, &faces)?;
         }
         if sink.is_some() || image_overlay {
-            for (f, s) in &faces {
+            for (_, f, s) in &faces {
                 draw_face(&mut frame, f, *s);
             }
         }

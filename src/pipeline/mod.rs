@@ -30,6 +30,7 @@ pub mod colourspace;
 pub mod debug;
 pub mod deflicker;
 pub mod empty;
+pub(crate) mod faces;
 pub mod filter;
 pub mod frame_filter;
 pub mod landmarks;

@@ -666,6 +666,12 @@ impl FrameRenderer {
         })
     }
 
+    /// The lip database it re-synthesises from (None: no re-synthesis).
+    #[must_use]
+    pub fn lips(&self) -> Option<&Arc<LipCrops>> {
+        self.resynth.as_ref().map(Resynthesizer::database)
+    }
+
     /// Time spent so far in each step.
     #[must_use]
     pub fn times(&self) -> RenderTimes {

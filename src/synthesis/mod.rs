@@ -169,6 +169,12 @@ pub struct Resynthesizer {
 }
 
 impl Resynthesizer {
+    /// The lip database it re-synthesises from.
+    #[must_use]
+    pub fn database(&self) -> &Arc<LipCrops> {
+        &self.db
+    }
+
     /// A re-synthesiser over `db` with `params`.
     pub fn new(db: Arc<LipCrops>, params: SynthesisParams) -> Result<Self> {
         if params.radius > i8::MAX as usize {

@@ -74,9 +74,35 @@ pub struct LandmarksArgs {
     /// Frame rate of image and folder inputs.
     #[arg(long, value_name = "FPS", default_value = "25")]
     pub fps: String,
+    /// The faces listed: `largest` (at the start, followed), `left` or
+    /// `right` (at the first frame with a face), a face's number N (its
+    /// `face_id`), or `all` [default: largest; an image: all].
+    #[arg(long, value_name = "largest|left|right|N|all")]
+    pub face: Option<String>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// `--face`: which faces are processed.
+#[derive(Debug, Args)]
+pub struct FaceArg {
+    /// Which faces: `largest` (at the start, followed), `left` or `right`
+    /// (at the first frame with a face), a face's number N (0-based, left
+    /// to right where the faces are first seen), or `all`.
+    #[arg(
+        long = "face",
+        value_name = "largest|left|right|N|all",
+        default_value = "largest"
+    )]
+    pub face: String,
+}
+
+impl FaceArg {
+    /// The choice.
+    pub fn choice(&self) -> anyhow::Result<innermouth::face::FaceChoice> {
+        Ok(innermouth::face::FaceChoice::parse(&self.face)?)
+    }
 }
 
 /// The filter's settings that `apply` and `eval` share (`eval` gives them

@@ -29,9 +29,15 @@ pub struct ApplyArgs {
     #[arg(long, default_value = "auto")]
     pub format: String,
     /// The teeth: a frontal photo showing them, or a teeth database
-    /// (`innermouth teeth build`).
+    /// (`innermouth teeth build`). With `--face all`, once per face, left
+    /// to right at the first frame showing them all.
     #[arg(long)]
-    pub teeth: Option<PathBuf>,
+    pub teeth: Vec<PathBuf>,
+    /// With `--face all`, give every face the one `--teeth`.
+    #[arg(long)]
+    pub same_teeth: bool,
+    #[command(flatten)]
+    pub face: crate::args::FaceArg,
     /// The closed-mouth frame the teeth are anchored at (default: found).
     #[arg(long)]
     pub reference_frame: Option<usize>,
@@ -87,7 +93,11 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
         .cancel(crate::cancel::flag());
     job.timing = a.timing;
     job.transcript = a.transcript;
-    job.teeth = a.teeth;
+    let mut teeth = a.teeth.into_iter();
+    job.teeth = teeth.next();
+    job.more_teeth = teeth.collect();
+    job.same_teeth = a.same_teeth;
+    job.face = a.face.choice()?;
     job.reference_frame = a.reference_frame;
     job.lips = a.lips;
     job.exclude_person = a.exclude_person;
@@ -107,6 +117,23 @@ pub fn run(a: ApplyArgs) -> anyhow::Result<()> {
             "no face in {} of {} frames (passed through untouched)",
             r.frames_without_face.len(),
             r.frames
+        );
+    }
+    {
+        let processed: Vec<String> = r
+            .frames_by_face
+            .iter()
+            .map(|(id, n)| format!("face {id} in {n} frames"))
+            .collect();
+        eprintln!(
+            "faces: {} seen (at most {} in one frame); processed: {}",
+            r.faces_seen,
+            r.most_faces_in_a_frame,
+            if processed.is_empty() {
+                "none".to_string()
+            } else {
+                processed.join(", ")
+            }
         );
     }
     if !a.quiet {

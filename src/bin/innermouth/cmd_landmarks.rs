@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use innermouth::face::smooth::OneEuroParams;
-use innermouth::face::TrackerConfig;
+use innermouth::face::{FaceChoice, TrackerConfig};
 use innermouth::pipeline::landmarks::{self, LandmarksJob};
 use innermouth::video::FrameRate;
 
@@ -27,6 +27,7 @@ pub fn run(a: LandmarksArgs) -> anyhow::Result<()> {
             fps: 25.0,
         },
         still_rate,
+        face: a.face.as_deref().map(FaceChoice::parse).transpose()?,
     };
     let bar = FrameBar::new("landmarks", a.quiet);
     let started = std::time::Instant::now();
@@ -44,6 +45,9 @@ pub fn run(a: LandmarksArgs) -> anyhow::Result<()> {
             report.frames as f64 / secs.max(1e-9),
             report.detected_frames
         );
+        if report.faces_seen > 1 {
+            eprintln!("{} faces seen", report.faces_seen);
+        }
     }
     if !report.frames_without_face.is_empty() {
         eprintln!(
