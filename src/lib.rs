@@ -13,7 +13,8 @@
 //!    (every timing format normalised into one [`timing::Timeline`] by
 //!    [`timing::load`]), [`phonetics`] (phonemes, tongue-visibility states,
 //!    syllable classes A/B/C/D, the 149 syllable groups);
-//! 2. models: [`face`] (detection, the 68 dlib landmarks, tracking, the
+//! 2. models: [`face`] (detection, the 68 dlib landmarks, tracking every
+//!    face with a name kept across frames, the
 //!    face-aligned [`face::MouthCrop`] every stage works in), [`db`] (the
 //!    memory-mapped `.imdb` image databases, lip database building);
 //! 3. stages: [`teeth`] (teeth database from one photo, skull-constant

@@ -20,6 +20,8 @@ pub struct EmptyArgs {
     /// The dlib 68-point model.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub face: crate::args::FaceArg,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -27,8 +29,11 @@ pub struct EmptyArgs {
 
 pub fn run(a: EmptyArgs) -> anyhow::Result<()> {
     let bar = FrameBar::new("empty", a.quiet);
-    let (n, missing) = empty::run(&a.video, &a.out, a.model.as_deref(), &mut |p| bar.update(p))
-        .with_context(|| format!("emptying the mouth of {}", a.video.display()))?;
+    let face = a.face.choice()?;
+    let (n, missing) = empty::run(&a.video, &a.out, a.model.as_deref(), face, &mut |p| {
+        bar.update(p)
+    })
+    .with_context(|| format!("emptying the mouth of {}", a.video.display()))?;
     bar.finish();
     if missing > 0 {
         eprintln!("no face in {missing} of {n} frames (passed through untouched)");
