@@ -232,3 +232,153 @@ fn a_teeth_photo_without_a_face_is_named_in_the_error() {
     assert!(err.contains("wall.png"), "stderr: {err}");
     assert!(!out.exists());
 }
+
+/// `apply` through the binary on a real clip with its audio, plain output:
+/// every frame comes out, the audio is kept with its codec and length, the
+/// mouth changes, and outside the blended mouth region the frames are the
+/// input's within the codec's noise.
+#[test]
+fn a_real_clip_keeps_its_frames_its_audio_and_everything_outside_the_mouth() {
+    let (Some(clip), Some(teeth), Some(detector)) = (
+        common::shared("data/talking/hdtf_wda_ocasiocortez.mp4"),
+        common::shared("data/teeth/lacamoire_smile.jpg"),
+        common::landmarks(),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.mp4");
+    let s = |p: &Path| p.to_string_lossy().into_owned();
+    // 2 s, stored near-losslessly so the comparison sees our changes and
+    // the output's own encoding, not the input's.
+    common::ffmpeg(&[
+        "-i",
+        &s(&clip),
+        "-t",
+        "2",
+        "-c:v",
+        "libx264",
+        "-crf",
+        "8",
+        "-c:a",
+        "copy",
+        &s(&input),
+    ]);
+    let lips = dir.path().join("lips.imdb");
+    let other = common::shared("data/talking/hdtf_wda_markey.mp4").unwrap();
+    common::lip_db(&other, "markey", &lips);
+    let out = dir.path().join("out.mp4");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["apply", "--quiet", "--video"])
+        .arg(&input)
+        .arg("--teeth")
+        .arg(&teeth)
+        .arg("--lips")
+        .arg(&lips)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let (a, b) = (
+        video::ffmpeg::probe(&input).unwrap(),
+        video::ffmpeg::probe(&out).unwrap(),
+    );
+    assert_eq!(b.audio_codec, a.audio_codec, "the audio codec is kept");
+    let duration = |p: &Path| -> f64 {
+        let o = Command::new("ffprobe")
+            .args([
+                "-v",
+                "error",
+                "-select_streams",
+                "a:0",
+                "-show_entries",
+                "stream=duration",
+            ])
+            .args(["-of", "csv=p=0"])
+            .arg(p)
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&o.stdout).trim().parse().unwrap()
+    };
+    let (da, db) = (duration(&input), duration(&out));
+    assert!((da - db).abs() < 0.05, "audio {da} s in, {db} s out");
+    let (fin, fout) = (common::frames(&input), common::frames(&out));
+    assert_eq!(fin.len(), fout.len(), "every frame comes out");
+    // The codec's noise: the input through the encoder `apply` uses (the
+    // output's differs a little more: its mouth changed, and the encoder
+    // spends its bits and predicts its blocks around that).
+    let plain = dir.path().join("plain.mp4");
+    common::ffmpeg(&[
+        "-i",
+        &s(&input),
+        "-c:v",
+        "libx264",
+        "-preset",
+        "veryfast",
+        "-crf",
+        "18",
+        "-pix_fmt",
+        "yuv420p",
+        &s(&plain),
+    ]);
+    let fplain = common::frames(&plain);
+    let mut tracker =
+        innermouth::face::FaceTracker::new(detector, innermouth::face::TrackerConfig::default());
+    let (mut outside, mut outside_n, mut inside, mut inside_n) = (0f64, 0f64, 0f64, 0f64);
+    let (mut noise, mut worst, mut noise_worst) = (0f64, Vec::new(), Vec::new());
+    for ((i, o), n) in fin.iter().zip(&fout).zip(&fplain) {
+        let Some(lm) = tracker.next_frame(i).map(|t| t.face.landmarks) else {
+            continue;
+        };
+        // The blend ellipse is the outer lip's half-extent times
+        // `ELLIPSE_SCALE` (1.35): well outside it nothing may change.
+        let (c, rx, ry) = innermouth::face::mouth::mouth_ellipse(&lm, 2.6, 8.0);
+        let inner = inner_mouth_mask(i.width(), i.height(), &lm, 0);
+        for (x, y, p) in i.enumerate_pixels() {
+            let q = o.get_pixel(x, y);
+            let d: f64 = (0..3)
+                .map(|k| f64::from(p.0[k].abs_diff(q.0[k])))
+                .sum::<f64>()
+                / 3.0;
+            let (u, v) = ((x as f32 - c.x) / rx, (y as f32 - c.y) / ry);
+            if u * u + v * v > 1.0 {
+                let r = n.get_pixel(x, y);
+                let e: f64 = (0..3)
+                    .map(|k| f64::from(p.0[k].abs_diff(r.0[k])))
+                    .sum::<f64>()
+                    / 3.0;
+                outside += d;
+                noise += e;
+                outside_n += 1.0;
+                worst.push(d);
+                noise_worst.push(e);
+            } else if inner.get_pixel(x, y).0[0] >= 128 {
+                inside += d;
+                inside_n += 1.0;
+            }
+        }
+    }
+    let p999 = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() * 999 / 1000]
+    };
+    let (p, pn) = (p999(&mut worst), p999(&mut noise_worst));
+    let (outside, noise, inside) = (
+        outside / outside_n,
+        noise / outside_n,
+        inside / inside_n.max(1.0),
+    );
+    eprintln!(
+        "outside the mouth: mean {outside:.2} (codec alone {noise:.2}), 99.9th {p:.1} ({pn:.1}); \
+         inside the opening: mean {inside:.2}"
+    );
+    assert!(
+        outside < 1.3 * noise + 0.2 && p < 1.2 * pn + 2.0,
+        "outside the mouth: mean {outside:.2} (codec alone {noise:.2}), 99.9th {p:.1} ({pn:.1})"
+    );
+    assert!(
+        inside > 8.0 * outside,
+        "the mouth changes: {inside:.2} inside vs {outside:.2}"
+    );
+}
