@@ -60,94 +60,13 @@
 //! re-ranks only 170-320 candidates). The query is memory-bound (the first
 //! line of each leaf and the node descent miss the cache).
 //!
-//! ## Measured (paper scale: 2213 crops of 241x201, R = 8)
-//! Index: 102.4M patches, 8 dimensions, 2.19 GB (20 bytes per patch plus
-//! nodes); build (PCA, codes, 750 trees) 36-62 s on the shared 2-core
-//! machine (load average 6-9 during all these runs); 12.6-13.0 s of CPU
-//! since the build was sped up (below).
-//!
-//! `examples/synth_fast_eval.rs`, frames 0, 66, 132 of the held-out person
-//! against cached exact brute force, mouth = keep mask outside a 65 x 45 px
-//! ellipse. The machine was heavily loaded by other builds, so wall times
-//! were 2-5x the CPU time; "ms" below is the CPU time of all threads / 2,
-//! i.e. the wall time on the 2 cores when idle (median of 3 runs, cold /
-//! warm); "wall" is what was measured.
-//!
-//! | leaves / re-rank / iterations | full: ms | gap | mouth: ms | gap | mouth wall |
-//! |------------------------------|---------:|----:|----------:|----:|-----------:|
-//! | 32 / 24 / 1                  | 139 / 146 | 5.8 / 5.2 % | 31 / 31 | 6.6 / 6.5 % | 122 / 119 |
-//! | 48 / 24 / 1                  | 159 / 150 | 4.6 / 4.0 % | 35 / 28 | 4.8 / 4.7 % | 219 / 187 |
-//! | 64 / 32 / 1                  | 169 / 181 | 3.7 / 3.3 % | 39 / 42 | 3.8 / 3.8 % | 150 / 134 |
-//! | 96 / 24 / 1                  | 218 / 193 | 2.8 / 2.4 % | 50 / 37 | 2.6 / 2.5 % | 102 / 76 |
-//! | 96 / 24 / 2                  | 214 / 195 | 2.2 / 2.0 % | 42 / 48 | 2.2 / 2.2 % | 108 / 120 |
-//! | 128 / 24 / 1 (default then)  | 226 / 207 | 2.2 / 1.9 % | 54 / 54 | 1.9 / 1.9 % | 337 / 326 |
-//! | 128 / 32 / 1                 | 262 / 250 | 2.1 / 1.8 % | 64 / 62 | 1.8 / 1.8 % | 204 / 197 |
-//! | 64 / 32 / 0                  | 191 / 155 | 7.8 / 7.4 % | 40 / 37 | 7.0 / 6.8 % | 79 / 76 |
-//! | unlimited (exact)            | 14 s / 11 s | 0 % | 3.4 s / 3.1 s | 0 % | |
-//! | propagation default          | 180 / 157 | 40 / 36 % | 38 / 31 | 62 / 59 % | 171 / 107 |
-//!
-//! The propagation search, measured at 18-19 ms wall under the mouth mask
-//! on a quieter machine, costs 31-38 ms by the same CPU measure in this
-//! load. In ratio to it, 48 leaves cost 0.9x at a 4.7 % gap and the default
-//! 128 leaves 1.45-1.75x at 1.9 %; criterion (`benches/synthesis.rs`, same
-//! loaded machine, one run: propagation mouth 56 / 55 ms cold / warm,
-//! indexed 150 / 141 ms, full crop 622 / 599 ms) puts the default at 2.6x.
-//!
-//! **On the idle machine** (load average 0.9, nothing else running; same
-//! command, `only=mouth` aside, median of 3-5): the default 39.3 / 41.1 ms
-//! wall per frame warm / cold under the mouth mask at a 1.90 / 1.93 % gap
-//! (CPU of both threads 74 / 79 ms); 48 leaves 24.2 / 22.6 ms at 4.7 / 4.8 %;
-//! 64 leaves with 2 iterations 33 ms at 3.4 %; 96 with 2, 45 ms at 2.2 %.
-//! Over the full crop the default takes 210 ms at 1.9-2.2 %. **The 30 ms
-//! budget at a 2 % gap is not met**: the default is 1.3x over it. Since
-//! then a full candidate list tightens the scan's bound (same matches; in
-//! same-minute pairs of runs 5 % less CPU once, within the noise of
-//! +-10 % another time, when the whole machine had become about 1.15x
-//! slower: 45-50 ms for the default), and the cells are built 1.5x
-//! faster (codes projected across the 8 axes as one vector, trees
-//! partitioned over the members in place, the build compiled for AVX2:
-//! 18.8-20.2 s against 12.6-13.0 s of CPU for the whole index, same
-//! minutes, `synth_fast_eval ... build=1`).
-//!
-//! **On more frames** (10 of the held-out person, every 20th, the exact
-//! matches from `synth_exact_cache ... frames=10 search=index`, which are
-//! the brute force's bit for bit on the frame both cover and take 2-3 s per
-//! frame): the default's gap is 2.07 % (per frame 1.62 to 2.85 %), 160
-//! leaves 1.74 %, 192 leaves 1.52 %; the three sampled frames above were
-//! easier than the average. A leaf budget per patch from its seed's SSD
-//! (more leaves where the previous frame's source fits worse) did worse
-//! than a uniform one at the same mean budget (1.90 % at 168 leaves against
-//! 1.74 % at 160). Keeping the codes and the ids in separate arrays (a leaf
-//! scan then reads 16 bytes per member instead of 20) changed nothing
-//! measurable (three alternating pairs of runs, within the +-10 % noise).
-//!
-//! **Leaves against re-ranks** (same 10 frames, warm, mouth mask; three
-//! rounds alternating the settings, `reps=5`, wall ms per frame in the
-//! same minutes): 128 leaves / 24 re-ranks (the default before) 40.2, 38.7,
-//! 35.7 ms at 2.07 %; 120 / 32 34.6, 34.3, 32.9 at 1.99 %; 112 / 40 34.0,
-//! 33.6, 33.1 at 2.03 %; **120 / 40 (the default)** 38.6, 35.5, 32.2 at
-//! 1.89 % (CPU of both threads 0.95x the old default's). A single sweep in
-//! a quieter minute: 128 / 24 31.6 ms, 120 / 32 28.7 ms, 128 / 32 31.4 ms
-//! at 1.87 %, 128 / 48 35.0 ms at 1.72 %, 96 / 24 with 2 iterations 30.8
-//! ms at 2.35 %; 16 re-ranks cost the gap more than the leaves they free
-//! (128 / 16: 2.45 %). More re-ranks of the leaves' best-bounded members
-//! buy more than more leaves: the members a leaf scan bounds well are
-//! mostly found by the first leaves. So the 2 % gap is now met on the mean
-//! of the 10 frames (per frame 1.32 to 2.43 %: four of the ten are above
-//! 2 %, which takes about 160 leaves), at about 30 ms per frame in a quiet
-//! minute and up to 38 in a busy one. Criterion (`cargo bench --bench
-//! synthesis`, one run): the mouth mask warm 28.7 ms [28.0, 29.3], cold
-//! 32.3 ms; the full crop 119 / 138 ms; in the same run the propagation
-//! search 13.7 / 17.0 ms (mouth) and the brute force 48.9 s per full-crop
-//! frame (4 crops timed, x 553): 410x the indexed search's warm full crop.
-//!
-//! What remains is spread out (source-line profile of a mouth run: the
-//! descent's node loads and heap operations 15-20 %, the leaf prefetches 5
-//! %, the code bounds 3-4 %, the exact re-ranking 5 %): no one loop to
-//! speed up. The exact mode
-//! is 7-9x faster than brute force (101 s). 16-dimensional codes (3.8 GB)
-//! gave 6.7 % at 64 leaves and 2.0 % at 256 without propagation, no better
-//! per unit of time; cells of 4 px and leaves of 128 members were worse.
+//! ## Speed
+//! At the paper's scale (2213 crops, 102.4M patches, 2.19 GB of index) the
+//! default budget (120 leaves, 40 re-ranks) finds matches within about 2 %
+//! of the exact search's SSD in about 30 ms per frame under the mouth mask
+//! on two idle cores; the exact mode is 7-9x faster than brute force. The
+//! settings tried, with their figures, are in `docs/measurements.md`
+//! ("Patch index").
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;

@@ -32,47 +32,14 @@
 //! dropped; reaching about 2 ns needs several candidates per call sharing
 //! the query's loads and the horizontal sums.
 //!
-//! ## Measured standing (paper scale: 2213 crops of 241x201, R = 8)
-//! Held-out frames 0, 66 and 132 of another person (`/tmp/im_crops/test`),
-//! mean patch SSD against exact brute force (cached by
-//! `examples/synth_exact_cache.rs`; 16.3k, 10.3k and 9.6k), medians of 3 runs
-//! on the shared 2-core machine (`examples/synth_fast_eval.rs`), "warm" after
-//! the 5 frames before, "mouth" with the keep mask outside a 65 x 45 px
-//! ellipse around the crop centre (about a quarter of the patches searched):
-//!
-//! | search                                  | full: ms | gap    | mouth: ms | gap   |
-//! |-----------------------------------------|---------:|-------:|----------:|------:|
-//! | shortlist k = 4 (cold / warm)           | 109 / 143 | 96 / 78 % | 48 / 54 | 113 / 75 % |
-//! | propagation default (cold / warm)       | 112 / 101 | 40 / 34 % | 18 / 19 | 62 / 58 % |
-//! | propagation, `sweep` 256 at step 8, no `random` | 136 / 169 | 28 / 26 % | 48 / 51 | 50 / 49 % |
-//!
-//! The default (random 64, 4 iterations, 16 jumps) is the setting that meets
-//! the 30 ms budget under the mouth mask; it does **not** reach the 2 % gap
-//! target, and more candidates buy little (random 256 with 4 iterations:
-//! 29 % full, 48 % mouth, at 7x the time). The reason is in the exact field
-//! itself: on these frames only 3 % of horizontally neighbouring patches
-//! share their exact source, the winners come from about 1100 different
-//! crops per frame (the 50 most used cover a quarter of the patches), and
-//! nearly half lie on the border of the +-8 window. The exact minimum of
-//! 640k candidates per patch is an extreme value with no spatial or
-//! crop-level structure that propagation or shortlists could follow;
-//! closing the gap needs a content index over the database's patches (kNN
-//! on projected patches, bucketed by position) or exact lower-bound pruning
-//! of every candidate.
-//!
-//! That index is [`super::index`] ([`SearchMode::Indexed`](super::SearchMode::Indexed)),
-//! now the default: 1.9 % under the mouth mask at 1.5-2.6x this search's
-//! time.
-//!
-//! Even a sweep of 2213 random crops per band (about 63 % of the database)
-//! at the 3x3 offset lattice {-8, 0, 8}^2 plus the iterations stays 16 %
-//! (full) and 29 % (mouth) above exact, at 1.1 s and 0.29 s per frame.
-//!
-//! Criterion (`benches/synthesis.rs`, one run, machine busier than for the
-//! table): brute force on 4 crops 183 ms (x 553 = 101 s per frame), exact
-//! tile search on 16 crops 177 ms (x 138 = 24 s), shortlist k = 4 194 ms,
-//! propagation 221 ms cold / 226 ms warm over the full crop and 36 / 34 ms
-//! under the mouth mask: 460x (full crop) faster than brute force.
+//! ## Standing
+//! At the paper's scale the default (64 random candidates, 4 iterations,
+//! 16 crop jumps) takes about 18 ms per frame under the mouth mask, its
+//! matches 34-62 % above the exact search's SSD: the exact winners have no
+//! spatial or crop-level structure for propagation to follow, which is
+//! what the content index ([`super::index`]) is for. The default preset
+//! uses this search all the same: its output looks alike at half the
+//! time. The figures are in `docs/measurements.md` ("Propagation search").
 //!
 //! Every candidate's SSD is exact (early-terminated row by row once it
 //! exceeds the current best, which cannot change the winner), so the result
