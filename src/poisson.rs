@@ -43,12 +43,12 @@
 //! for AVX2 when the processor has it) reads the operator's arrays once for
 //! three values per cell, while each channel keeps its own CG scalars and
 //! stops on its own (the passes then skip it). The passes split their rows in fixed chunks
-//! over two threads, the solving one and a helper taken from the rayon pool
-//! that spins while the solve runs (`Team`: a pass is picked up in well
-//! under a microsecond, where waking a pool worker that fell asleep during
-//! the coarse grids' serial work cost tens), and their sums add chunk by
-//! chunk in a fixed order, so the result is the same bit for bit on one
-//! core or many, with or without the helper. Each row is
+//! over the rayon pool (the solve runs on one of its workers), and their
+//! sums add chunk by chunk in a fixed order, so the result is the same bit
+//! for bit on one core or many. (A spinning helper thread of the solve's
+//! own, which picked a pass up faster than a sleeping pool worker wakes,
+//! was removed: `apply` ran as fast without it, see `docs/measurements.md`,
+//! "Poisson blend".) Each row is
 //! computed only from its first to its last domain cell (about a fifth of the
 //! box around an ellipse is skipped), and the work vectors are kept between
 //! blends (a `PoissonBlender`'s, and per thread for [`blend_into`]): their
@@ -93,9 +93,6 @@
 // One `unsafe` call: the AVX2 build of the solver, after checking the
 // processor has AVX2 (measured: about twice the baseline's speed).
 #![allow(unsafe_code)]
-
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Mutex, PoisonError};
 
 use rayon::prelude::*;
 
@@ -199,178 +196,6 @@ type PerChannel = [f64; CH];
 const TASK_CELLS: usize = 8192;
 /// Passes over grids smaller than two tasks run on the calling thread.
 const PARALLEL_CELLS: usize = 2 * TASK_CELLS;
-
-/// The second thread of one solve: it spins while the solve runs and takes
-/// tasks of each pass as soon as they are posted. Handing a pass to a rayon
-/// worker that has gone to sleep between passes (the coarse grids' serial
-/// work is long enough for that) costs a wake-up, tens of microseconds on a
-/// virtual machine, about 40 times per solve; a spinning thread picks a
-/// pass up in well under a microsecond. The helper is optional: tasks are
-/// claimed from a counter, so if no second thread joins (a pool of one, or
-/// its other worker busy) the solving thread does them all, and the sums
-/// are added in task order either way (the same result bit for bit).
-struct Team {
-    /// Bumped each time a job is posted.
-    posted: AtomicUsize,
-    /// Set when the solve is over: the helper returns.
-    stop: AtomicBool,
-    /// The job being run, if any.
-    slot: Mutex<Option<JobPtr>>,
-    /// Helpers inside a job (counted under the slot's lock).
-    active: AtomicUsize,
-    /// A job panicked on the helper.
-    panicked: AtomicBool,
-}
-
-/// A job of [`Team::run`] with its lifetime erased.
-#[derive(Clone, Copy)]
-struct JobPtr(*const (dyn Fn() + Sync + 'static));
-
-// SAFETY: the pointee is `Sync` (callable from any thread through a shared
-// reference), and `Team::run` neither returns nor unwinds (so the job is not
-// dropped) until the slot no longer holds it and no helper is inside it.
-unsafe impl Send for JobPtr {}
-
-thread_local! {
-    /// The team of the solve running on this thread (null: none).
-    static CURRENT_TEAM: std::cell::Cell<*const Team> = const { std::cell::Cell::new(std::ptr::null()) };
-}
-
-impl Team {
-    fn new() -> Self {
-        Team {
-            posted: AtomicUsize::new(0),
-            stop: AtomicBool::new(false),
-            slot: Mutex::new(None),
-            active: AtomicUsize::new(0),
-            panicked: AtomicBool::new(false),
-        }
-    }
-
-    /// The team entered on this thread by [`Team::solve`], if any.
-    fn current() -> Option<&'static Team> {
-        let p = CURRENT_TEAM.with(std::cell::Cell::get);
-        // SAFETY: the pointer is set by `Team::solve` for the duration of
-        // its `work` call on this thread and cleared (by a guard, even on a
-        // panic) before the team is dropped; a reference obtained here is
-        // only used inside a pass of that work.
-        (!p.is_null()).then(|| unsafe { &*p })
-    }
-
-    /// Runs `work` on this thread with a helper from the rayon pool.
-    fn solve<T: Send>(work: impl FnOnce() -> T + Send) -> T {
-        /// Leaves the team when the work ends, by returning or by a panic
-        /// (which must still stop the helper, or the join would wait for
-        /// it for ever).
-        struct Entered<'a>(&'a Team);
-        impl Drop for Entered<'_> {
-            fn drop(&mut self) {
-                CURRENT_TEAM.with(|c| c.set(std::ptr::null()));
-                self.0.stop.store(true, Ordering::Release);
-            }
-        }
-        let team = Team::new();
-        let (out, ()) = rayon::join(
-            || {
-                CURRENT_TEAM.with(|c| c.set(&team));
-                let _entered = Entered(&team);
-                work()
-            },
-            || team.help(),
-        );
-        out
-    }
-
-    /// The helper's loop: run each posted job until the solve stops.
-    fn help(&self) {
-        let mut seen = 0;
-        while !self.stop.load(Ordering::Acquire) {
-            let posted = self.posted.load(Ordering::Acquire);
-            if posted == seen {
-                std::hint::spin_loop();
-                continue;
-            }
-            seen = posted;
-            let job = {
-                let slot = self.slot.lock().unwrap_or_else(PoisonError::into_inner);
-                if slot.is_some() {
-                    self.active.fetch_add(1, Ordering::AcqRel);
-                }
-                *slot
-            };
-            if let Some(JobPtr(f)) = job {
-                // SAFETY: `active` was counted while the slot held the job,
-                // so `Team::run` is still waiting and the job alive.
-                let ok =
-                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| unsafe { (*f)() }));
-                if ok.is_err() {
-                    self.panicked.store(true, Ordering::Release);
-                }
-                self.active.fetch_sub(1, Ordering::AcqRel);
-            }
-        }
-    }
-
-    /// Runs `job` here and on the helper; `job` takes work until none is
-    /// left. Returns when every call of it has returned.
-    fn run(&self, job: &(dyn Fn() + Sync)) {
-        // SAFETY: only the lifetime is changed; the job is not used after
-        // this function returns (see `JobPtr`).
-        let ptr = unsafe {
-            std::mem::transmute::<*const (dyn Fn() + Sync + '_), *const (dyn Fn() + Sync + 'static)>(
-                job,
-            )
-        };
-        /// Withdraws the job and waits for the helper to leave it, also
-        /// when the job panics here (the helper must not run it once this
-        /// frame, which owns what it borrows, unwinds).
-        struct Withdraw<'a>(&'a Team);
-        impl Drop for Withdraw<'_> {
-            fn drop(&mut self) {
-                *self.0.slot.lock().unwrap_or_else(PoisonError::into_inner) = None;
-                while self.0.active.load(Ordering::Acquire) != 0 {
-                    std::hint::spin_loop();
-                }
-            }
-        }
-        *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = Some(JobPtr(ptr));
-        let withdraw = Withdraw(self);
-        self.posted.fetch_add(1, Ordering::AcqRel);
-        job();
-        drop(withdraw);
-        assert!(
-            !self.panicked.load(Ordering::Acquire),
-            "a pass of the Poisson solve panicked on the helper thread"
-        );
-    }
-
-    /// `tasks` mapped by `f` (on both threads), in task order.
-    fn map<T: Send, U: Send + Default>(
-        &self,
-        tasks: Vec<T>,
-        f: &(impl Fn(T) -> U + Sync),
-    ) -> Vec<U> {
-        let n = tasks.len();
-        let tasks: Vec<Mutex<Option<T>>> = tasks.into_iter().map(|t| Mutex::new(Some(t))).collect();
-        let out: Vec<Mutex<U>> = (0..n).map(|_| Mutex::new(U::default())).collect();
-        let next = AtomicUsize::new(0);
-        self.run(&|| loop {
-            let t = next.fetch_add(1, Ordering::Relaxed);
-            if t >= n {
-                break;
-            }
-            let task = tasks[t]
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .take()
-                .expect("each task is claimed once");
-            *out[t].lock().unwrap_or_else(PoisonError::into_inner) = f(task);
-        });
-        out.into_iter()
-            .map(|m| m.into_inner().unwrap_or_else(PoisonError::into_inner))
-            .collect()
-    }
-}
 
 /// One grid of the multigrid hierarchy: `nx x ny` cells of the region's box
 /// stored with a one-cell margin of zeros all round, so the stencil loops
@@ -638,8 +463,6 @@ impl Grid {
         };
         let parts: Vec<PerChannel> = if tasks.len() < 2 {
             tasks.into_iter().map(run).collect()
-        } else if let Some(team) = Team::current() {
-            team.map(tasks, &run)
         } else {
             tasks.into_par_iter().map(run).collect()
         };
@@ -2347,7 +2170,7 @@ impl PoissonBlender {
         // (A pool of one thread would only add the hand-overs.)
         let par = self.parallel && rayon::current_num_threads() > 1;
         let solved = if par {
-            Team::solve(|| pcg(mg, w, norm_b, tol, max_it, par))
+            rayon::scope(|_| pcg(mg, w, norm_b, tol, max_it, par))
         } else {
             pcg(mg, w, norm_b, tol, max_it, par)
         };
