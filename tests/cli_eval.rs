@@ -405,3 +405,70 @@ fn a_timing_file_puts_the_tongue_into_the_measured_frames() {
     let msg = String::from_utf8_lossy(&err.get_output().stderr).into_owned();
     assert!(msg.contains("--timing"), "{msg}");
 }
+
+/// `--face` in `eval`: two people side by side; `all` scores each as an
+/// entry of its own, named by face, and the same face chosen alone scores
+/// the same; the default scores one.
+#[test]
+fn eval_scores_the_face_chosen_and_every_face_with_all() {
+    let (Some(a), Some(b)) = (
+        common::shared("data/talking/hdtf_rd_radio2.mp4"),
+        common::shared("data/talking/hdtf_wda_markey.mp4"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let two = dir.path().join("two.mp4");
+    let s = |p: &std::path::Path| p.to_string_lossy().into_owned();
+    common::ffmpeg(&[
+        "-i",
+        &s(&a),
+        "-i",
+        &s(&b),
+        "-filter_complex",
+        "[0:v][1:v]hstack",
+        "-t",
+        "1",
+        "-c:v",
+        "libx264",
+        "-crf",
+        "14",
+        &s(&two),
+    ]);
+    // The fills need no lip database.
+    let lips = dir.path().join("unused.imdb");
+    let run = |face: &str, out: &str| {
+        eval_json(
+            &two,
+            &lips,
+            &["--methods", "telea", "--face", face],
+            &dir.path().join(out),
+        )
+    };
+    let names = |j: &serde_json::Value| -> Vec<String> {
+        j["clips"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["clip"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let psnr = |j: &serde_json::Value, i: usize| {
+        j["clips"][i]["methods"]["telea"]["psnr"].as_f64().unwrap()
+    };
+    let all = run("all", "all");
+    assert_eq!(names(&all), ["two.mp4 (face 0)", "two.mp4 (face 1)"]);
+    assert!(
+        (psnr(&all, 0) - psnr(&all, 1)).abs() > 0.05,
+        "two different mouths scored"
+    );
+    let one = run("1", "one");
+    assert_eq!(names(&one), ["two.mp4 (face 1)"]);
+    assert_eq!(
+        psnr(&one, 0),
+        psnr(&all, 1),
+        "face 1 alone scores as within all"
+    );
+    let largest = run("largest", "largest");
+    assert_eq!(names(&largest), ["two.mp4"]);
+}

@@ -99,7 +99,10 @@ use crate::error::{Error, Result};
 use crate::face::mouth::{
     inner_mouth_mask, mouth_ellipse, mouth_ellipse_mask, EMPTY_COLOUR, EMPTY_DILATION,
 };
-use crate::face::{DlibLandmarks, FaceTracker, Landmarks, MouthCrop, MouthGeometry, TrackerConfig};
+use crate::face::{
+    DlibLandmarks, FaceChoice, FaceId, FaceSelector, FaceTracker, Landmarks, MouthCrop,
+    MouthGeometry, MultiFaceTracker, TrackerConfig,
+};
 use crate::output::write_atomic;
 use crate::pipeline::filter::MouthFilter;
 use crate::pipeline::frame_filter::{plan_tongue, REFERENCE_WINDOW};
@@ -290,6 +293,81 @@ pub struct EvalJob {
     pub dump: Option<PathBuf>,
     /// Stops the job between frames when set.
     pub cancel: Option<CancelFlag>,
+    /// The face scored in each clip (`--face`): `largest` (the default, the
+    /// one-face tracker's), `left`, `right` or a face's number; `all`
+    /// scores every face of a clip as an entry of its own.
+    pub face: FaceChoice,
+}
+
+/// The face a run scores, frame after frame: the one-face tracker for the
+/// largest face (as `apply` follows it by default), else every face
+/// followed by name and the one the choice names picked.
+enum FaceFollower {
+    One(FaceTracker<DlibLandmarks>),
+    Chosen(MultiFaceTracker<DlibLandmarks>, FaceSelector),
+}
+
+impl FaceFollower {
+    fn new(detector: DlibLandmarks, config: TrackerConfig, choice: FaceChoice) -> Self {
+        match choice {
+            FaceChoice::Largest => FaceFollower::One(FaceTracker::new(detector, config)),
+            c => FaceFollower::Chosen(
+                MultiFaceTracker::new(detector, config),
+                FaceSelector::new(c),
+            ),
+        }
+    }
+
+    /// Follows `choice` from the next frame on (the trackers start afresh).
+    fn choose(&mut self, choice: FaceChoice) {
+        self.reset();
+        if let FaceFollower::Chosen(_, sel) = self {
+            *sel = FaceSelector::new(choice);
+        }
+    }
+
+    fn next_frame(&mut self, img: &RgbImage) -> Option<Landmarks> {
+        match self {
+            FaceFollower::One(t) => t.next_frame(img).map(|f| f.face.landmarks),
+            FaceFollower::Chosen(t, sel) => {
+                let faces = t.next_frame(img);
+                sel.select(faces).first().map(|f| *f.landmarks())
+            }
+        }
+    }
+
+    fn reset(&mut self) {
+        match self {
+            FaceFollower::One(t) => t.reset(),
+            FaceFollower::Chosen(t, sel) => {
+                // Each clip is another video: its faces are named afresh.
+                t.restart();
+                *sel = FaceSelector::new(sel.choice());
+            }
+        }
+    }
+
+    fn detector_mut(&mut self) -> &mut DlibLandmarks {
+        match self {
+            FaceFollower::One(t) => t.detector_mut(),
+            FaceFollower::Chosen(t, _) => t.detector_mut(),
+        }
+    }
+}
+
+/// The names of the faces in the first `frames` frames of `clip` (for
+/// `--face all`), 0, 1, ... as [`MultiFaceTracker`] gives them.
+fn faces_of(clip: &EvalClip, frames: u64, detector: DlibLandmarks) -> Result<Vec<FaceId>> {
+    let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
+    let info = src.info().clone();
+    let mut frame = RgbImage::new(info.width, info.height);
+    let mut t = MultiFaceTracker::new(detector, TrackerConfig::default());
+    let mut n = 0;
+    while n < frames && src.read_frame(&mut frame)? {
+        t.next_frame(&frame);
+        n += 1;
+    }
+    Ok((0..t.faces_named()).map(FaceId).collect())
 }
 
 /// The measures of one method on one clip (`NaN`: not measurable, written
@@ -1110,6 +1188,9 @@ impl MouthBox {
     }
 }
 
+/// Frames of a clip in which `--face all` counts the faces.
+pub const FACES_SCANNED: u64 = 50;
+
 /// What the first pass learns about a clip.
 struct Scan {
     lms: Vec<Option<Landmarks>>,
@@ -1130,7 +1211,7 @@ struct Scan {
 fn scan(
     clip: &EvalClip,
     max_frames: Option<u64>,
-    tracker: &mut FaceTracker<DlibLandmarks>,
+    tracker: &mut FaceFollower,
     cancel: Option<&CancelFlag>,
 ) -> Result<Scan> {
     let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
@@ -1143,7 +1224,7 @@ fn scan(
     while max_frames.map_or(true, |m| index < m + TEETH_PHOTO_SCAN) && src.read_frame(&mut frame)? {
         check_cancel(cancel)?;
         let held_out = max_frames.is_some_and(|m| index >= m);
-        let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
+        let lm = tracker.next_frame(&frame);
         if let Some(l) = &lm {
             let o = place::normalized_opening(l);
             let group = &mut widest[usize::from(held_out)];
@@ -1204,7 +1285,7 @@ fn anchors(
 fn teeth_db(
     clip: &EvalClip,
     scan: &Scan,
-    tracker: &mut FaceTracker<DlibLandmarks>,
+    tracker: &mut FaceFollower,
     notes: &mut Vec<String>,
 ) -> Result<(Option<TeethDb>, Option<usize>)> {
     if let Some(p) = &clip.teeth {
@@ -1362,32 +1443,56 @@ pub fn run(job: &EvalJob, progress: &mut dyn FnMut(usize, Progress)) -> Result<E
     } else {
         None
     };
-    let mut tracker = FaceTracker::new(
+    let first = match job.face {
+        FaceChoice::All => FaceChoice::Id(FaceId(0)),
+        c => c,
+    };
+    let mut tracker = FaceFollower::new(
         DlibLandmarks::new(job.model.as_deref())?,
         TrackerConfig::default(),
+        first,
     );
-    let mut filter_tracker = FaceTracker::new(
+    let mut filter_tracker = FaceFollower::new(
         DlibLandmarks::new(job.model.as_deref())?,
         TrackerConfig {
             smoothing: job.overrides.smoothing,
             ..TrackerConfig::default()
         },
+        first,
     );
     let mut clips = Vec::new();
     let mut tiles: Vec<Vec<RgbImage>> = Vec::new();
     let mut tongue_tiles: Vec<Vec<RgbImage>> = Vec::new();
     for (ci, clip) in job.clips.iter().enumerate() {
-        let run = run_clip(
-            job,
-            ci,
-            clip,
-            lip_db.as_ref(),
-            (&mut tracker, &mut filter_tracker),
-            progress,
-        )?;
-        clips.push(run.report);
-        tiles.extend(run.rows);
-        tongue_tiles.extend(run.tongue_rows);
+        // `all`: every face the clip's first frames show, one entry each.
+        let faces = if job.face.is_all() {
+            let ids = faces_of(
+                clip,
+                job.max_frames.unwrap_or(u64::MAX).min(FACES_SCANNED),
+                DlibLandmarks::new(job.model.as_deref())?,
+            )?;
+            ids.into_iter().map(|id| Some(FaceChoice::Id(id))).collect()
+        } else {
+            vec![None]
+        };
+        for face in faces {
+            if let Some(c) = face {
+                tracker.choose(c);
+                filter_tracker.choose(c);
+            }
+            let run = run_clip(
+                job,
+                ci,
+                clip,
+                lip_db.as_ref(),
+                (&mut tracker, &mut filter_tracker),
+                face,
+                progress,
+            )?;
+            clips.push(run.report);
+            tiles.extend(run.rows);
+            tongue_tiles.extend(run.tongue_rows);
+        }
     }
     let settings = format!(
         "{} frames per clip, filter landmarks {}, teeth edges every {} frame(s), lip database {} \
@@ -1447,10 +1552,8 @@ fn run_clip(
     ci: usize,
     clip: &EvalClip,
     lip_db: Option<&Database>,
-    (tracker, filter_tracker): (
-        &mut FaceTracker<DlibLandmarks>,
-        &mut FaceTracker<DlibLandmarks>,
-    ),
+    (tracker, filter_tracker): (&mut FaceFollower, &mut FaceFollower),
+    face: Option<FaceChoice>,
     progress: &mut dyn FnMut(usize, Progress),
 ) -> Result<ClipRun> {
     let cancel = job.cancel.as_ref();
@@ -1630,7 +1733,7 @@ fn run_clip(
         let lm_filter = if needs_filter {
             match job.landmarks {
                 LandmarkSource::Real => Some(lm),
-                LandmarkSource::Emptied => filter_tracker.next_frame(&e).map(|f| f.face.landmarks),
+                LandmarkSource::Emptied => filter_tracker.next_frame(&e),
             }
         } else {
             None
@@ -1754,10 +1857,14 @@ fn run_clip(
     }
     check_cancel(cancel)?;
     tracker.reset();
-    let clip_name = clip.video.file_name().map_or_else(
+    let mut clip_name = clip.video.file_name().map_or_else(
         || clip.video.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
+    match face.unwrap_or(job.face) {
+        FaceChoice::Largest => {}
+        c => clip_name.push_str(&format!(" (face {c})")),
+    }
     let report = ClipReport {
         clip: clip_name,
         person: clip.person.clone(),

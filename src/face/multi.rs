@@ -173,6 +173,14 @@ impl<D: LandmarkDetector> MultiFaceTracker<D> {
         self.current.clear();
     }
 
+    /// Forgets every face and every name given, for another video: its
+    /// faces are named 0, 1, ... again.
+    pub fn restart(&mut self) {
+        self.reset();
+        self.next_id = 0;
+        self.most_faces = 0;
+    }
+
     fn detect(&mut self, img: &RgbImage) -> Vec<FaceBox> {
         let boxes = self.detector.detect(img);
         self.most_faces = self.most_faces.max(boxes.len());

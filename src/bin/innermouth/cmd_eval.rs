@@ -15,6 +15,10 @@ pub struct EvalArgs {
     /// its own frames.
     #[arg(required = true)]
     pub clips: Vec<PathBuf>,
+    /// The face scored in each clip; with `all`, every face the clip's
+    /// first 50 frames show, each as an entry of its own ("clip (face N)").
+    #[command(flatten)]
+    pub face: crate::args::FaceArg,
     /// The lip database (`innermouth db lip build ... --person NAME`); the
     /// entries of each clip's person are left out.
     #[arg(long)]
@@ -136,6 +140,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         overrides: a.filter.overrides()?,
         dump: a.dump.clone(),
         cancel: Some(crate::cancel::flag()),
+        face: a.face.choice()?,
     };
     let started = std::time::Instant::now();
     let mut bar: Option<(usize, FrameBar)> = None;
