@@ -303,14 +303,14 @@ pub struct EvalJob {
 /// largest face (as `apply` follows it by default), else every face
 /// followed by name and the one the choice names picked.
 enum FaceFollower {
-    One(FaceTracker<DlibLandmarks>),
+    One(Box<FaceTracker<DlibLandmarks>>),
     Chosen(MultiFaceTracker<DlibLandmarks>, FaceSelector),
 }
 
 impl FaceFollower {
     fn new(detector: DlibLandmarks, config: TrackerConfig, choice: FaceChoice) -> Self {
         match choice {
-            FaceChoice::Largest => FaceFollower::One(FaceTracker::new(detector, config)),
+            FaceChoice::Largest => FaceFollower::One(Box::new(FaceTracker::new(detector, config))),
             c => FaceFollower::Chosen(
                 MultiFaceTracker::new(detector, config),
                 FaceSelector::new(c),
