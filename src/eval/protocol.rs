@@ -304,7 +304,7 @@ pub struct EvalJob {
 /// followed by name and the one the choice names picked.
 enum FaceFollower {
     One(Box<FaceTracker<DlibLandmarks>>),
-    Chosen(MultiFaceTracker<DlibLandmarks>, FaceSelector),
+    Chosen(Box<MultiFaceTracker<DlibLandmarks>>, FaceSelector),
 }
 
 impl FaceFollower {
@@ -312,7 +312,7 @@ impl FaceFollower {
         match choice {
             FaceChoice::Largest => FaceFollower::One(Box::new(FaceTracker::new(detector, config))),
             c => FaceFollower::Chosen(
-                MultiFaceTracker::new(detector, config),
+                Box::new(MultiFaceTracker::new(detector, config)),
                 FaceSelector::new(c),
             ),
         }
