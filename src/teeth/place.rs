@@ -27,30 +27,13 @@
 //! coordinates, with alpha clipped by the frame's inner-lip polygon so
 //! that teeth never cover the lips.
 //!
-//! ## How well the skull predicts the teeth
-//! Measured on the 200 frames of 5 HDTF and 3 video-retalking clips
-//! (`examples/teeth_edges_dump.rs`: landmarks of the real and of the emptied
-//! frames, and the upper teeth's edge as the segmentation finds it in the
-//! real frame; 1382 frames, 688 with upper teeth):
-//! - The measured edge minus the nose tip, in the face-aligned frame, varies
-//!   within a clip with a standard deviation of 3.3 to 7.4 px (5.4 over all
-//!   clips, after each clip's mean is taken out). The same with the real
-//!   frames' landmarks or the emptied ones': the nose does not depend on
-//!   the mouth.
-//! - On top of that each clip has its own offset: -8 to +6 px from the
-//!   closed frames' lip line plus [`REST_INCISAL_DISPLAY`].
-//! - Part of the within-clip spread follows the lips, not the skull: the
-//!   edge the segmentation sees is lower when the upper lip is (the upper
-//!   lip covers the teeth). A linear fit on the heights of the lip, corner
-//!   and chin points below the nose, fitted on the other clips, leaves
-//!   4.3 px of the 5.4 (4.4 with the outer-lip points only).
-//! - The ceiling of better placement: `innermouth eval` with the teeth
-//!   edges taken from each real frame's segmentation instead of predicted
-//!   raises the default's mean inner-mouth PSNR from 16.72 to 17.07 dB
-//!   (temporal error 28.84 to 28.09); with the real frames' landmarks as
-//!   well, 17.71 dB and 26.19 (Telea: 17.66 and 24.90). A fit that removes
-//!   a fifth of the spread would gain a fraction of the first 0.35 dB, so
-//!   the prediction stays the skull's.
+//! ## How well it predicts
+//! On real footage the measured upper edge minus the nose tip varies within
+//! a clip by 3.3 to 7.4 px (standard deviation, in the face-aligned crop),
+//! with a further
+//! offset of -8 to +6 px per clip; fits on the lips took a fifth of the
+//! spread off, too little to be worth what they add. The figures are in
+//! `docs/measurements.md` ("Teeth placement").
 
 use crate::error::{Error, Result};
 use crate::face::mouth::WORKING_INTER_EYE;
