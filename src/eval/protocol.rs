@@ -356,7 +356,8 @@ impl FaceFollower {
 }
 
 /// The names of the faces in the first `frames` frames of `clip` (for
-/// `--face all`), 0, 1, ... as [`MultiFaceTracker`] gives them.
+/// `--face all`), 0, 1, ... as [`MultiFaceTracker`] gives them; an error
+/// naming the clip when they show none.
 fn faces_of(clip: &EvalClip, frames: u64, detector: DlibLandmarks) -> Result<Vec<FaceId>> {
     let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
     let info = src.info().clone();
@@ -366,6 +367,11 @@ fn faces_of(clip: &EvalClip, frames: u64, detector: DlibLandmarks) -> Result<Vec
     while n < frames && src.read_frame(&mut frame)? {
         t.next_frame(&frame);
         n += 1;
+    }
+    if t.faces_named() == 0 {
+        return Err(Error::NoFace {
+            path: clip.video.clone(),
+        });
     }
     Ok((0..t.faces_named()).map(FaceId).collect())
 }
