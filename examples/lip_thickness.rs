@@ -10,12 +10,14 @@
 use std::path::Path;
 
 use innermouth::eval::protocol::{emptied_region, segment_inner_mouth};
+use innermouth::eval::EMPTY_COLOUR;
+use innermouth::face::mouth::WORKING_INTER_EYE;
 use innermouth::face::{DlibLandmarks, FaceTracker, Landmarks, TrackerConfig};
 use innermouth::raster::RgbImage;
 use innermouth::video::{self, FrameRate};
 
 fn th(l: &Landmarks) -> [f32; 3] {
-    let s = 110.0 / l.inter_eye_distance();
+    let s = WORKING_INTER_EYE / l.inter_eye_distance();
     let y = |i: usize| l.get(i).y * s;
     // upper (51 -> 62), lower (66 -> 57), opening (62 -> 66)
     [y(62) - y(51), y(57) - y(66), y(66) - y(62)]
@@ -50,7 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let mut e = frame.clone();
             for (x, y, p) in hole.enumerate_pixels() {
                 if p.0[0] >= 128 {
-                    e.put_pixel(x, y, image::Rgb([40, 20, 22]));
+                    e.put_pixel(x, y, EMPTY_COLOUR);
                 }
             }
             let Some(le) = empty_t.next_frame(&e).map(|t| t.face.landmarks) else {
