@@ -239,8 +239,9 @@ fn a_teeth_photo_without_a_face_is_named_in_the_error() {
 /// input's within the codec's noise.
 #[test]
 fn a_real_clip_keeps_its_frames_its_audio_and_everything_outside_the_mouth() {
-    let (Some(clip), Some(teeth), Some(detector)) = (
+    let (Some(clip), Some(other), Some(teeth), Some(detector)) = (
         common::shared("data/talking/hdtf_wda_ocasiocortez.mp4"),
+        common::shared("data/talking/hdtf_wda_markey.mp4"),
         common::shared("data/teeth/lacamoire_smile.jpg"),
         common::landmarks(),
     ) else {
@@ -265,7 +266,6 @@ fn a_real_clip_keeps_its_frames_its_audio_and_everything_outside_the_mouth() {
         &s(&input),
     ]);
     let lips = dir.path().join("lips.imdb");
-    let other = common::shared("data/talking/hdtf_wda_markey.mp4").unwrap();
     common::lip_db(&other, "markey", &lips);
     let out = dir.path().join("out.mp4");
     Command::cargo_bin("innermouth")
