@@ -100,8 +100,8 @@ use crate::face::mouth::{
     inner_mouth_mask, mouth_ellipse, mouth_ellipse_mask, EMPTY_COLOUR, EMPTY_DILATION,
 };
 use crate::face::{
-    DlibLandmarks, FaceChoice, FaceId, FaceSelector, FaceTracker, Landmarks, MouthCrop,
-    MouthGeometry, MultiFaceTracker, TrackerConfig,
+    DlibLandmarks, FaceChoice, FaceId, FaceSelector, Landmarks, MouthCrop, MouthGeometry,
+    MultiFaceTracker, TrackerConfig,
 };
 use crate::output::write_atomic;
 use crate::pipeline::filter::MouthFilter;
@@ -299,59 +299,41 @@ pub struct EvalJob {
     pub face: FaceChoice,
 }
 
-/// The face a run scores, frame after frame: the one-face tracker for the
-/// largest face (as `apply` follows it by default), else every face
-/// followed by name and the one the choice names picked.
-enum FaceFollower {
-    One(Box<FaceTracker<DlibLandmarks>>),
-    Chosen(Box<MultiFaceTracker<DlibLandmarks>>, FaceSelector),
+/// The face a run scores, frame after frame: every face followed by name,
+/// as `apply` follows them, and the one `--face` names picked.
+struct FaceFollower {
+    tracker: MultiFaceTracker<DlibLandmarks>,
+    selector: FaceSelector,
 }
 
 impl FaceFollower {
     fn new(detector: DlibLandmarks, config: TrackerConfig, choice: FaceChoice) -> Self {
-        match choice {
-            FaceChoice::Largest => FaceFollower::One(Box::new(FaceTracker::new(detector, config))),
-            c => FaceFollower::Chosen(
-                Box::new(MultiFaceTracker::new(detector, config)),
-                FaceSelector::new(c),
-            ),
+        FaceFollower {
+            tracker: MultiFaceTracker::new(detector, config),
+            selector: FaceSelector::new(choice),
         }
     }
 
-    /// Follows `choice` from the next frame on (the trackers start afresh).
-    fn choose(&mut self, choice: FaceChoice) {
-        self.reset();
-        if let FaceFollower::Chosen(_, sel) = self {
-            *sel = FaceSelector::new(choice);
-        }
+    /// Starts on another clip, following `choice` (None: the same as
+    /// before): its faces are named afresh.
+    fn restart(&mut self, choice: Option<FaceChoice>) {
+        self.tracker.restart();
+        self.selector = FaceSelector::new(choice.unwrap_or(self.selector.choice()));
+    }
+
+    /// Forgets the faces within a clip (a frame without one): the names
+    /// given stay, as the one followed does.
+    fn reset(&mut self) {
+        self.tracker.reset();
     }
 
     fn next_frame(&mut self, img: &RgbImage) -> Option<Landmarks> {
-        match self {
-            FaceFollower::One(t) => t.next_frame(img).map(|f| f.face.landmarks),
-            FaceFollower::Chosen(t, sel) => {
-                let faces = t.next_frame(img);
-                sel.select(faces).first().map(|f| *f.landmarks())
-            }
-        }
-    }
-
-    fn reset(&mut self) {
-        match self {
-            FaceFollower::One(t) => t.reset(),
-            FaceFollower::Chosen(t, sel) => {
-                // Each clip is another video: its faces are named afresh.
-                t.restart();
-                *sel = FaceSelector::new(sel.choice());
-            }
-        }
+        let faces = self.tracker.next_frame(img);
+        self.selector.select(faces).first().map(|f| *f.landmarks())
     }
 
     fn detector_mut(&mut self) -> &mut DlibLandmarks {
-        match self {
-            FaceFollower::One(t) => t.detector_mut(),
-            FaceFollower::Chosen(t, _) => t.detector_mut(),
-        }
+        self.tracker.detector_mut()
     }
 }
 
@@ -1250,7 +1232,7 @@ fn scan(
     }
     let [inside, outside] = widest;
     let widest = if outside.is_empty() { inside } else { outside };
-    tracker.reset();
+    tracker.restart(None);
     if lms.iter().all(Option::is_none) {
         return Err(Error::NoFace {
             path: clip.video.clone(),
@@ -1482,9 +1464,9 @@ pub fn run(job: &EvalJob, progress: &mut dyn FnMut(usize, Progress)) -> Result<E
             vec![None]
         };
         for face in faces {
-            if let Some(c) = face {
-                tracker.choose(c);
-                filter_tracker.choose(c);
+            if face.is_some() {
+                tracker.restart(face);
+                filter_tracker.restart(face);
             }
             let run = run_clip(
                 job,
@@ -1563,7 +1545,7 @@ fn run_clip(
     progress: &mut dyn FnMut(usize, Progress),
 ) -> Result<ClipRun> {
     let cancel = job.cancel.as_ref();
-    filter_tracker.reset();
+    filter_tracker.restart(None);
     let sc = scan(clip, job.max_frames, tracker, cancel)?;
     let mut notes = Vec::new();
     let bx = MouthBox::of_clip(&sc.lms, sc.width, sc.height);
@@ -1862,7 +1844,7 @@ fn run_clip(
         }
     }
     check_cancel(cancel)?;
-    tracker.reset();
+    tracker.restart(None);
     let mut clip_name = clip.video.file_name().map_or_else(
         || clip.video.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
