@@ -98,13 +98,22 @@ pub fn allowed_opening(
     let upper_t = thick([50, 51, 52], lips.upper);
     let lower_t = thick([58, 57, 56], lips.lower);
     let (left, right) = (p(48).x.min(p(54).x), p(48).x.max(p(54).x));
+    // Each column's band, once: the mask is per pixel, the lips per column.
+    let bands: Vec<(f32, f32)> = (0..width)
+        .map(|x| {
+            let xf = x as f32;
+            if xf < left || xf > right {
+                return (f32::NEG_INFINITY, f32::INFINITY);
+            }
+            (
+                along(&upper_outer, xf) + along(&upper_t, xf),
+                along(&lower_outer, xf) - along(&lower_t, xf),
+            )
+        })
+        .collect();
     GrayImage::from_fn(width, height, |x, y| {
-        let (xf, yf) = (x as f32, y as f32);
-        if xf < left || xf > right {
-            return image::Luma([255]);
-        }
-        let top = along(&upper_outer, xf) + along(&upper_t, xf);
-        let bottom = along(&lower_outer, xf) - along(&lower_t, xf);
+        let (top, bottom) = bands[x as usize];
+        let yf = y as f32;
         image::Luma([if yf >= top && yf <= bottom { 255 } else { 0 }])
     })
 }
