@@ -72,9 +72,7 @@ pub fn has_audio_stream(path: &Path) -> Result<bool> {
                 listing.trim().to_string(),
             ));
         }
-        return Ok(listing
-            .lines()
-            .any(|l| l.trim_start().starts_with("Stream #") && l.contains(": Audio: ")));
+        return Ok(super::tools::audio_codec_in(&listing).is_some());
     };
     let out = Command::new(&ffprobe)
         .args([

@@ -125,6 +125,9 @@ fn quarter_turned(stream: &serde_json::Value) -> bool {
 
 /// Reads size, frame rate, frame count and audio codec with `ffprobe`.
 pub fn probe(path: &Path) -> Result<VideoInfo> {
+    let Some(ffprobe) = super::tools::tools().ffprobe else {
+        return probe_with_ffmpeg(path);
+    };
     if !path.exists() {
         return Err(Error::io(
             "opening",
@@ -132,9 +135,6 @@ pub fn probe(path: &Path) -> Result<VideoInfo> {
             std::io::Error::from(ErrorKind::NotFound),
         ));
     }
-    let Some(ffprobe) = super::tools::tools().ffprobe else {
-        return probe_with_ffmpeg(path);
-    };
     let out = spawn(
         "ffprobe",
         Command::new(ffprobe)

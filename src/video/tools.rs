@@ -60,10 +60,6 @@ pub fn ffmpeg() -> PathBuf {
     tools().ffmpeg
 }
 
-fn is_file(p: &Path) -> bool {
-    p.is_file()
-}
-
 /// The lookup itself, on given values of the setting, the environment
 /// variable and `PATH`.
 fn resolve(chosen: Option<PathBuf>, env: Option<OsString>, path: Option<OsString>) -> Tools {
@@ -74,13 +70,16 @@ fn resolve(chosen: Option<PathBuf>, env: Option<OsString>, path: Option<OsString
         } else {
             "ffprobe"
         };
-        let ffprobe = ffmpeg.parent().map(|d| d.join(name)).filter(|p| is_file(p));
+        let ffprobe = ffmpeg
+            .parent()
+            .map(|d| d.join(name))
+            .filter(|p| p.is_file());
         return Tools { ffmpeg, ffprobe };
     }
     let on_path = |name: &str| -> Option<PathBuf> {
         std::env::split_paths(path.as_ref()?)
             .map(|d| d.join(name))
-            .find(|p| is_file(p))
+            .find(|p| p.is_file())
     };
     Tools {
         ffmpeg: on_path("ffmpeg").unwrap_or_else(|| PathBuf::from("ffmpeg")),
@@ -98,7 +97,6 @@ pub fn parse_stream_listing(path: &Path, listing: &str) -> Result<VideoInfo, Str
     let mut duration: Option<f64> = None;
     let mut video: Option<(u32, u32, Option<FrameRate>)> = None;
     let mut turned = false;
-    let mut audio_codec: Option<String> = None;
     while let Some(line) = lines.next() {
         let t = line.trim();
         if let Some(rest) = t.strip_prefix("Duration: ") {
@@ -128,16 +126,10 @@ pub fn parse_stream_listing(path: &Path, listing: &str) -> Result<VideoInfo, Str
                     }
                     lines.next();
                 }
-            } else if let Some(a) = t.split_once(": Audio: ").map(|x| x.1) {
-                if audio_codec.is_none() {
-                    audio_codec = a
-                        .split_whitespace()
-                        .next()
-                        .map(|c| c.trim_end_matches(',').to_string());
-                }
             }
         }
     }
+    let audio_codec = audio_codec_in(listing);
     let Some((width, height, rate)) = video else {
         return Err("no video stream".into());
     };
@@ -159,6 +151,21 @@ pub fn parse_stream_listing(path: &Path, listing: &str) -> Result<VideoInfo, Str
             .map(|d| (d * rate.fps()).round() as u64)
             .filter(|&n| n > 0),
         audio_codec,
+    })
+}
+
+/// The codec of the first audio stream of an `ffmpeg -i` listing (None:
+/// the file has no audio stream).
+pub(super) fn audio_codec_in(listing: &str) -> Option<String> {
+    listing.lines().find_map(|l| {
+        let t = l.trim();
+        let a = t.strip_prefix("Stream #")?.split_once(": Audio: ")?.1;
+        Some(
+            a.split_whitespace()
+                .next()?
+                .trim_end_matches(',')
+                .to_string(),
+        )
     })
 }
 
