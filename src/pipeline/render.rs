@@ -505,7 +505,8 @@ pub const OPENING_TOLERANCE: f32 = 0.45;
 /// teeth and cavity clipped by the polygon then leave a ring of the
 /// input's flat dark between them and the lips, a thick outline no real
 /// mouth has. The inside's colour is the median inside the polygon, the
-/// lips' the median of the band between the two polygons; a pixel joins
+/// lips' the median of the band between the two polygons, of its pixels
+/// unlike the inside (the inside may fill much of the band); a pixel joins
 /// when it is closer to the inside's colour than [`OPENING_TOLERANCE`]
 /// of the two's difference, so a dark mouth grows over dark pixels only
 /// and a mouth whose inside looks like its lips does not grow.
@@ -532,14 +533,28 @@ fn opening_mask(crop: &RgbImage, inner: &GrayImage, outer: &GrayImage) -> GrayIm
     };
     let (ir, or) = (inner.as_raw(), outer.as_raw());
     let mut grown = inner.clone();
-    let (Some(inside), Some(lips)) = (
-        median(&|i| ir[i] >= 128),
-        median(&|i| or[i] >= 128 && ir[i] < 128),
-    ) else {
-        return grown;
-    };
     let dist =
         |p: &[u8; 3], c: &[f32; 3]| -> f32 { (0..3).map(|k| (f32::from(p[k]) - c[k]).abs()).sum() };
+    let band = |i: usize| or[i] >= 128 && ir[i] < 128;
+    let Some(inside) = median(&|i| ir[i] >= 128) else {
+        return grown;
+    };
+    // The band is the lips only where the landmarks found them: an inside
+    // that reaches past the inner lip fills part of it, and its median is
+    // then the inside's own colour. The lips are the band's pixels unlike
+    // the inside: those at least half as far from it as the band's far
+    // end (its 90th percentile).
+    let raw = crop.as_raw();
+    let far_of = |i: usize| dist(&[raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]], &inside);
+    let mut far: Vec<f32> = (0..ir.len()).filter(|&i| band(i)).map(far_of).collect();
+    if far.len() < 8 {
+        return grown;
+    }
+    far.sort_unstable_by(f32::total_cmp);
+    let cut = 0.5 * far[(far.len() - 1) * 9 / 10];
+    let Some(lips) = median(&|i| band(i) && far_of(i) >= cut) else {
+        return grown;
+    };
     let contrast = dist(&inside.map(|v| v.round() as u8), &lips);
     if contrast < 30.0 {
         return grown;
@@ -1191,6 +1206,39 @@ mod tests {
         r.render(&mut unknown, &lm, &MouthLayers::default())
             .unwrap();
         assert!(unknown == kept);
+    }
+
+    #[test]
+    fn the_opening_grows_over_a_dark_inside_that_fills_most_of_the_lips_band() {
+        // Outer lip rows 10..50, the landmarks' inner lip rows 28..32, the
+        // input's dark inside rows 16..44: three quarters of the band
+        // between the two polygons is dark, one quarter lip.
+        let (w, h) = (80, 60);
+        let rect = |y0: f32, y1: f32| {
+            mask::polygon(
+                w,
+                h,
+                &[
+                    Point::new(10.0, y0),
+                    Point::new(70.0, y0),
+                    Point::new(70.0, y1),
+                    Point::new(10.0, y1),
+                ],
+            )
+        };
+        let (outer, inner) = (rect(10.0, 50.0), rect(28.0, 32.0));
+        let crop = RgbImage::from_fn(w, h, |_, y| {
+            if (16..44).contains(&y) {
+                Rgb([40, 20, 22])
+            } else {
+                Rgb([170, 90, 95])
+            }
+        });
+        let grown = opening_mask(&crop, &inner, &outer);
+        for y in 12..48 {
+            let g = grown.get_pixel(40, y).0[0] >= 128;
+            assert_eq!(g, (16..44).contains(&y), "row {y}");
+        }
     }
 
     #[test]
