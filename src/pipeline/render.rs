@@ -45,32 +45,46 @@ pub enum Cavity {
     Flat(Rgb<u8>),
     /// The colours just outside the inner lip carried inward (a harmonic
     /// fill: the inside of the lips, the gums, the tongue's edge are all
-    /// continuations of the lip colour) and darkened with depth, by up to
-    /// `darkening` (0..1) at [`CAVITY_FULL_DEPTH`] px from the lips and beyond. A real
-    /// mouth's inside is mostly mid-dark red, not black; measured with
-    /// `innermouth eval`, this scores better than a flat dark cavity.
-    /// Deep inside it is dark: see [`CAVITY_DARKENING`].
-    Shaded {
-        /// Fraction of the brightness taken away at the deepest point.
-        darkening: f32,
-    },
+    /// continuations of the lip colour), shaded by [`CAVITY_PROFILE`] from
+    /// the top of the opening to its bottom, as real mouths are.
+    Shaded,
 }
 
-/// Darkening of the default [`Cavity::Shaded`].
+/// The colour of a real mouth's inside over its lips' (per sRGB channel,
+/// the ratio of the mean colours) where it shows no teeth, from the top
+/// of the opening to its bottom in six equal bands of each column's
+/// height: dark and red under the upper lip and behind the upper teeth,
+/// lip-coloured at the bottom, where the lower lip's inner side and the
+/// tongue are.
 ///
-/// At 0.2 (the first default, the best inner-mouth PSNR when the evaluation
-/// emptied the landmark polygon only) the inside of a wide-open mouth came
-/// out in the lips' own pink, so the contact sheets showed lips where real
-/// mouths show a dark back behind the teeth (hdtf_wda_ocasiocortez,
-/// hdtf_rd_radio2); 0.6 gives that dark back and keeps a slit's lip colour
-/// (the darkening grows with the depth, [`CAVITY_FULL_DEPTH`]). Chosen
-/// from the sheets: the PSNR prefers the lighter, lip-coloured hedge.
-pub const CAVITY_DARKENING: f32 = 0.6;
+/// Measured by `examples/inner_colour.rs` on the open
+/// frames of nine clips of nine people outside the evaluation's eight
+/// (fgnet_franck, grid_bbaf2n, the three LivePortrait and the four
+/// StyleTalk clips), the median over clips. The inside is what the teeth
+/// segmentation calls tongue or cavity within the inner lip. Each clip's
+/// quartiles spread about ±0.2 around these (a tongue, a dark back).
+/// The flat darkening toward the middle it replaces made a wide-open
+/// mouth's inside 0.4 of its lips all over, where real ones are 0.55 at
+/// the top and as bright as the lips at the bottom.
+pub const CAVITY_PROFILE: [[f32; 3]; 6] = [
+    [0.70, 0.57, 0.54],
+    [0.66, 0.57, 0.54],
+    [0.69, 0.66, 0.66],
+    [0.83, 0.79, 0.85],
+    [0.95, 0.93, 0.95],
+    [1.02, 1.00, 1.05],
+];
 
-/// Depth inside the mouth, px at the working scale, at which the shaded
-/// cavity reaches its full darkening: a slit stays lip-coloured, a wide-open
-/// mouth gets a dark back.
-pub const CAVITY_FULL_DEPTH: f32 = 15.0;
+/// [`CAVITY_PROFILE`] at `t` (0: the top of the opening, 1: its bottom),
+/// linear between the bands' centres.
+#[must_use]
+pub fn cavity_profile(t: f32) -> [f32; 3] {
+    let n = CAVITY_PROFILE.len();
+    let u = (t.clamp(0.0, 1.0) * n as f32 - 0.5).clamp(0.0, (n - 1) as f32);
+    let i = (u.floor() as usize).min(n - 2);
+    let f = u - i as f32;
+    std::array::from_fn(|k| CAVITY_PROFILE[i][k] * (1.0 - f) + CAVITY_PROFILE[i + 1][k] * f)
+}
 
 /// Darkening of the inserted teeth and tongue at the mouth corners: the
 /// back teeth lie deeper in the mouth, in the cheeks' shadow.
@@ -154,8 +168,7 @@ pub struct RenderConfig {
     /// The re-synthesised ellipse's half-axes relative to the blend
     /// ellipse's, in (0, 1]. Default: [`SYNTHESIS_OF_BLEND`].
     pub synthesis_of_blend: f32,
-    /// The back of the mouth. Default: [`Cavity::Shaded`] with
-    /// [`CAVITY_DARKENING`].
+    /// The back of the mouth. Default: [`Cavity::Shaded`].
     pub cavity: Cavity,
     /// Teeth darkened as the mouth closes (None: the photo's brightness in
     /// every frame). Default: None (see [`TeethShading`] for why).
@@ -279,9 +292,7 @@ impl Default for RenderConfig {
             boundary_smoothing: Some(BoundarySmoothing::default()),
             ellipse_scale: ELLIPSE_SCALE,
             synthesis_of_blend: SYNTHESIS_OF_BLEND,
-            cavity: Cavity::Shaded {
-                darkening: CAVITY_DARKENING,
-            },
+            cavity: Cavity::Shaded,
             teeth_shading: None,
             deflicker: Some(Deflicker::default()),
             lip_colour: true,
@@ -704,7 +715,7 @@ impl FrameRenderer {
     }
 
     /// Draws [`Cavity::Shaded`] into the crop under the soft `inner` mask.
-    fn shaded_cavity(&mut self, inner_full: &GrayImage, darkening: f32) -> Result<()> {
+    fn shaded_cavity(&mut self, inner_full: &GrayImage) -> Result<()> {
         // Work on the inner polygon's bounding box grown by the reach and a
         // boundary pixel: the harmonic fill depends only on the region and
         // the pixels around it, and the box is a tenth of the crop.
@@ -746,7 +757,16 @@ impl FrameRenderer {
             true,
             &mut self.depth,
         );
-        let full = 3.0 * CAVITY_FULL_DEPTH;
+        // Each column's top and bottom of the opening, for the profile.
+        let mut span = vec![(u32::MAX, 0u32); w as usize];
+        for (x, y, p) in inner.enumerate_pixels() {
+            if p.0[0] >= 128 {
+                let s = &mut span[x as usize];
+                *s = (s.0.min(y), s.1.max(y));
+            }
+        }
+        // The ring outside the opening keeps the lips' colour at its edge.
+        let ring = 3.0 * (CAVITY_REACH as f32 + 1.0);
         // The whole region is replaced, not only the inner-lip polygon: the
         // landmarks of a poor animation's dark mouth (or of an emptied
         // real one) often sit inside the dark area's edge, and a dark ring
@@ -762,10 +782,17 @@ impl FrameRenderer {
             }
             let (x, y) = (x0 + (i as u32 % w), y0 + (i as u32 / w));
             let d = self.crop.get_pixel_mut(x, y);
-            let shade = 1.0 - darkening * (self.depth[i] as f32 / full).min(1.0);
-            for k in 0..3 {
-                let v = c.0[k] as f32 * shade;
-                d.0[k] = (d.0[k] as f32 * (1.0 - a) + v * a)
+            let (top, bottom) = span[(i as u32 % w) as usize];
+            let t = if top > bottom {
+                0.5
+            } else {
+                ((i as u32 / w) as f32 - top as f32 + 0.5) / ((bottom - top) as f32 + 1.0)
+            };
+            let profile = cavity_profile(t);
+            let reach = (self.depth[i] as f32 / ring).min(1.0);
+            for ((dv, &cv), pk) in d.0.iter_mut().zip(&c.0).zip(profile) {
+                let v = f32::from(cv) * (1.0 - (1.0 - pk) * reach);
+                *dv = (f32::from(*dv) * (1.0 - a) + v * a)
                     .round()
                     .clamp(0.0, 255.0) as u8;
             }
@@ -862,7 +889,7 @@ impl FrameRenderer {
         }
         match self.config.cavity {
             Cavity::Flat(c) => fill_under(&mut self.crop, c, &inner),
-            Cavity::Shaded { darkening } => self.shaded_cavity(&inner, darkening)?,
+            Cavity::Shaded => self.shaded_cavity(&inner)?,
         }
         let shaded = self.config.inner_shade;
         if shaded {
@@ -1164,9 +1191,11 @@ mod tests {
                 Rgb([200, 150, 130])
             }
         });
+        // A flat cavity, so that lip and opening differ in colour.
         let render = |floor: f32| {
             let config = RenderConfig {
                 lip_floor: floor,
+                cavity: Cavity::Flat(CAVITY_COLOUR),
                 ..RenderConfig::default()
             };
             let mut r = FrameRenderer::new(config, None).unwrap();
@@ -1201,7 +1230,11 @@ mod tests {
             "the centre is still open"
         );
         // Without the person's thickness nothing is cut.
-        let mut r = FrameRenderer::new(RenderConfig::default(), None).unwrap();
+        let config = RenderConfig {
+            cavity: Cavity::Flat(CAVITY_COLOUR),
+            ..RenderConfig::default()
+        };
+        let mut r = FrameRenderer::new(config, None).unwrap();
         let mut unknown = frame.clone();
         r.render(&mut unknown, &lm, &MouthLayers::default())
             .unwrap();
@@ -1239,6 +1272,44 @@ mod tests {
             let g = grown.get_pixel(40, y).0[0] >= 128;
             assert_eq!(g, (16..44).contains(&y), "row {y}");
         }
+    }
+
+    #[test]
+    fn the_cavity_is_dark_under_the_upper_lip_and_lip_coloured_at_the_bottom() {
+        let p = |t: f32| cavity_profile(t);
+        assert_eq!(p(-1.0), CAVITY_PROFILE[0]);
+        assert_eq!(p(2.0), CAVITY_PROFILE[5]);
+        let mid = p(0.5);
+        for k in 0..3 {
+            let (a, b) = (CAVITY_PROFILE[2][k], CAVITY_PROFILE[3][k]);
+            assert!((mid[k] - 0.5 * (a + b)).abs() < 1e-5);
+        }
+        // A dark opening 24 px tall between lips 6 px thick.
+        let lm = face(24.0);
+        let (w, h) = (512, 512);
+        let outer = mask::polygon(w, h, &lm.outer_lip());
+        let inner = mask::polygon(w, h, &lm.inner_lip());
+        let lip = [170.0, 90.0, 95.0];
+        let frame = RgbImage::from_fn(w, h, |x, y| {
+            if inner.get_pixel(x, y).0[0] >= 128 {
+                Rgb([40, 20, 22])
+            } else if outer.get_pixel(x, y).0[0] >= 128 {
+                Rgb(lip.map(|v| v as u8))
+            } else {
+                Rgb([200, 150, 130])
+            }
+        });
+        let mut r = FrameRenderer::new(RenderConfig::default(), None).unwrap();
+        let mut out = frame.clone();
+        r.render(&mut out, &lm, &MouthLayers::default()).unwrap();
+        let luma = |y: u32| {
+            let q = out.get_pixel(256, y).0;
+            0.299 * f32::from(q[0]) + 0.587 * f32::from(q[1]) + 0.114 * f32::from(q[2])
+        };
+        let lip_luma = 0.299 * lip[0] + 0.587 * lip[1] + 0.114 * lip[2];
+        let (top, bottom) = (luma(291) / lip_luma, luma(309) / lip_luma);
+        assert!((0.5..0.8).contains(&top), "top {top}");
+        assert!((0.85..1.15).contains(&bottom), "bottom {bottom}");
     }
 
     #[test]
