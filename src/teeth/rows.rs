@@ -10,8 +10,11 @@
 //!   photo's topmost visible pixel to a crown height of [`CROWN_HEIGHT`]
 //!   above its edge, with the column's own texture mirrored upward
 //!   (skipping the top pixel, tinted by the lip or gum it borders; a pixel
-//!   much redder than the column's median enamel takes that median),
-//!   darkened toward the gum;
+//!   much redder than the column's median enamel takes that median), lit
+//!   as the column's best-lit enamel and darkened toward the gum only by
+//!   [`GUM_LIGHT`]: the photo's lip shadow on the top of its teeth belongs
+//!   to the photo's opening, and a crown mirrored from a few shaded rows
+//!   was a dark, striped band;
 //! * **out to the mouth corners**: beyond the photo's outermost teeth
 //!   columns the last [`TOOTH_WIDTH`] of texture is mirrored outward, tooth
 //!   after tooth, each one darker by [`RECEDE`] (back teeth lie deeper in
@@ -297,6 +300,9 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
     };
     let reach = ROW_REACH * s;
     let medians: Vec<[u8; 4]> = (0..w).map(|x| column_median(layer, x)).collect();
+    let lit: Vec<Option<Lit>> = (0..w)
+        .map(|x| lit_enamel(layer, x, medians[x as usize]))
+        .collect();
     let crown_px = crown * s;
     let mut out = RgbaImage::new(w, h);
     let x_from = (centre_x - reach).floor().max(0.0) as u32;
@@ -334,14 +340,15 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
             }
             let k = e - y as f32; // height above the edge
             let mut sy = (e_src - k).round();
-            let mut gum = 1.0;
             // Above what the photo shows, and its top pixel, which borders
             // the gum or lip: the column mirrored about the pixel below.
             let first = (src.top + 1).min(src.bottom) as f32;
-            if sy < first {
+            let above = sy < first;
+            if above {
                 sy = (2.0 * first - sy).min(src.bottom as f32);
-                gum = 1.0 - (1.0 - GUM_LIGHT) * (k / height.max(1.0)).min(1.0);
             }
+            let gum_light = 1.0 - (1.0 - GUM_LIGHT) * (k / height.max(1.0)).min(1.0);
+            let mut shade = if above { gum_light } else { 1.0 };
             let sy = sy.clamp(0.0, h as f32 - 1.0) as u32;
             let mut p = layer.get_pixel(sx, sy).0;
             // A gum- or lip-red pixel inside a teeth column: its enamel.
@@ -359,7 +366,27 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
                     continue;
                 }
             }
-            let light = light_col * gum;
+            if let Some(l) = lit[sx as usize].filter(|l| above || sy < l.y) {
+                // Toward the gum the tooth is lit as its best-lit part,
+                // darkening only by the gum's shade: the photo's own lip
+                // shadow there belongs to the photo's opening, not to the
+                // tooth, and a crown mirrored from a few shaded rows is a
+                // dark band. The copied pixel keeps half its grain, the
+                // fine texture: at most GRAIN of the lit luma.
+                let grain = (0.5 * (luma(p) - luma(medians[sx as usize])))
+                    .clamp(-GRAIN * l.luma, GRAIN * l.luma);
+                let target = ((l.luma + grain) * gum_light).max(1.0);
+                if above || luma(p) < target {
+                    let base = if above { l.colour } else { p };
+                    let r = (target / luma(base).max(1.0)).min(MAX_LIFT);
+                    p = [base[0], base[1], base[2], 255];
+                    for v in &mut p[..3] {
+                        *v = (f32::from(*v) * r).round().clamp(0.0, 255.0) as u8;
+                    }
+                }
+                shade = 1.0;
+            }
+            let light = light_col * shade;
             let top_fade = ((y as f32 - (e - height)) / 2.0).clamp(0.0, 1.0);
             // The incisal edge keeps its own soft alpha inside the photo.
             let edge_alpha = if y == y_bot && beyond == 0.0 {
@@ -395,6 +422,49 @@ fn redness(p: [u8; 4]) -> f32 {
 
 /// How much redder than its column's median enamel a copied pixel may be.
 const PIXEL_REDNESS: f32 = 0.1;
+
+/// The best-lit enamel of a column: the colour at [`LIT_SHARE`] of its
+/// solid, enamel-coloured pixels by luminance, and that pixel's row.
+#[derive(Debug, Clone, Copy)]
+struct Lit {
+    colour: [u8; 4],
+    luma: f32,
+    y: u32,
+}
+
+/// Where in a column's enamel pixels, ordered by luminance, its best-lit
+/// colour lies (not the brightest: a specular glint or a stray pixel).
+const LIT_SHARE: f32 = 0.75;
+
+/// Most a shaded or mirrored pixel is brightened toward its column's lit
+/// enamel.
+const MAX_LIFT: f32 = 2.0;
+
+/// Largest share of the lit luma a relit pixel's own grain may move it by
+/// (enamel's fine texture is a few per cent; more is shade).
+const GRAIN: f32 = 0.1;
+
+fn luma(p: [u8; 4]) -> f32 {
+    0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])
+}
+
+fn lit_enamel(layer: &RgbaImage, x: u32, median: [u8; 4]) -> Option<Lit> {
+    let mut px: Vec<(f32, u32, [u8; 4])> = (0..layer.height())
+        .map(|y| (y, layer.get_pixel(x, y).0))
+        .filter(|(_, p)| p[3] >= SOLID && redness(*p) <= redness(median) + PIXEL_REDNESS)
+        .map(|(y, p)| (luma(p), y, p))
+        .collect();
+    if px.is_empty() {
+        return None;
+    }
+    px.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (l, y, c) = px[((px.len() - 1) as f32 * LIT_SHARE).round() as usize];
+    Some(Lit {
+        colour: [c[0], c[1], c[2], 255],
+        luma: l,
+        y,
+    })
+}
 
 /// The median colour of a column's solid pixels (alpha 255; clear when it
 /// has none), by luminance.
@@ -472,6 +542,33 @@ mod tests {
             lum(90),
             lum(120)
         );
+    }
+
+    #[test]
+    fn a_crown_is_lit_as_the_teeth_not_as_their_shaded_top() {
+        // Teeth 4 px tall (rows 97..=100) whose top two rows lie in the
+        // photo's lip shadow.
+        let mut l = RgbaImage::new(241, 201);
+        for y in 97..=100 {
+            for x in 100..=140 {
+                let v = if y < 99 { 110 } else { 220 };
+                l.put_pixel(x, y, Rgba([v, v, v - 10, 255]));
+            }
+        }
+        let row = whole_upper_row(&l, 120.0, 1.0);
+        let lum = |y: u32| luma(row.get_pixel(120, y).0);
+        // The shaded rows and the crown above them are lit near the teeth's
+        // 220, the crown darkening toward the gum by at most GUM_LIGHT.
+        assert!(lum(98) > 180.0, "shaded row {}", lum(98));
+        for y in [94, 88, 84] {
+            let (v, below) = (lum(y), lum(y + 2));
+            assert!(
+                v >= 220.0 * GUM_LIGHT - 2.0 && v <= below + 1.0,
+                "row {y}: {v}"
+            );
+        }
+        // The lit rows stay the photo's.
+        assert_eq!(row.get_pixel(120, 100), l.get_pixel(120, 100));
     }
 
     #[test]
