@@ -23,6 +23,12 @@
 //! build). One shift per frame keeps the re-synthesised
 //! texture and follows the input's colour from frame to frame.
 //!
+//! Then [`keep_input_colour`] takes the input's local colour (a box mean
+//! of the difference) at every re-synthesised pixel outside the opening:
+//! one shift per frame cannot undo a patch of another person's skin that
+//! is yellower or greener than the frame's (vr_face1_man_suit showed a
+//! yellow-green patch below a mouth corner in every frame).
+//!
 //! ## Measured
 //! `innermouth eval` (the 5 HDTF and 3 video-retalking clips, 40 frames,
 //! 1312-entry lip database), default method: mouth-ellipse PSNR 22.80 dB
@@ -113,6 +119,78 @@ pub fn match_lip_colour(
     Some(shift)
 }
 
+/// Radius of the box over which [`keep_input_colour`] takes the input's
+/// local colour, px at the crop's scale: the re-synthesised detail finer
+/// than about twice this stays the database's.
+pub const LOCAL_RADIUS: usize = 4;
+
+/// Moves `synth` to the input's local colour outside the opening: at every
+/// pixel of `region` (the re-synthesised region, 0-255) outside `opening`,
+/// the mean of `input - synth`, per channel, over the pixels around it
+/// (a box of [`LOCAL_RADIUS`]) that are in the region and outside the
+/// opening, weighted by the region.
+///
+/// The lip database is of other people filmed under other light: a patch
+/// of another person's skin can be yellower or greener than the frame's,
+/// and the one shift per frame of [`match_lip_colour`] cannot undo a local
+/// cast. Around the opening the input is the frame's own lips and skin, so
+/// its low frequencies are kept there and the database gives only the
+/// detail; inside the opening (the filter's own teeth and cavity, the
+/// input's empty mouth) nothing changes.
+pub fn keep_input_colour(
+    input: &RgbImage,
+    synth: &mut RgbImage,
+    opening: &GrayImage,
+    region: &GrayImage,
+) {
+    let (w, h) = (synth.width() as usize, synth.height() as usize);
+    let (o, g) = (opening.as_raw(), region.as_raw());
+    let known = |k: usize| o[k] < 128 && g[k] > 0;
+    // Integral images of the difference and of the count, over the known
+    // pixels.
+    let (a, b) = (input.as_raw(), synth.as_raw());
+    let stride = w + 1;
+    let mut sum = vec![[0f64; 4]; stride * (h + 1)];
+    for y in 0..h {
+        let mut row = [0f64; 4];
+        for x in 0..w {
+            let k = y * w + x;
+            if known(k) {
+                for c in 0..3 {
+                    row[c] += f64::from(a[3 * k + c]) - f64::from(b[3 * k + c]);
+                }
+                row[3] += 1.0;
+            }
+            let above = sum[y * stride + x + 1];
+            sum[(y + 1) * stride + x + 1] = std::array::from_fn(|c| above[c] + row[c]);
+        }
+    }
+    let r = LOCAL_RADIUS;
+    let out = synth.as_mut();
+    for y in 0..h {
+        let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
+        for x in 0..w {
+            let k = y * w + x;
+            if !known(k) {
+                continue;
+            }
+            let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
+            let at = |yy: usize, xx: usize| sum[yy * stride + xx];
+            let (s11, s01, s10, s00) = (at(y1, x1), at(y0, x1), at(y1, x0), at(y0, x0));
+            let box_sum: [f64; 4] = std::array::from_fn(|c| s11[c] - s01[c] - s10[c] + s00[c]);
+            let n = box_sum[3];
+            if n < 1.0 {
+                continue;
+            }
+            let wt = f64::from(g[k]) / 255.0;
+            for c in 0..3 {
+                let v = f64::from(out[3 * k + c]) + wt * box_sum[c] / n;
+                out[3 * k + c] = v.round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+}
+
 /// The chamfer distance of every pixel of a `w x h` window to the nearest
 /// one where `on` holds (nothing beyond the window counts: the window is
 /// larger than any distance that matters).
@@ -135,6 +213,54 @@ mod tests {
                 Point::new(cx + rx * a.cos(), cy + ry * a.sin())
             })
             .collect()
+    }
+
+    #[test]
+    fn a_local_cast_takes_the_inputs_colour_and_keeps_its_detail() {
+        let (w, h) = (60, 40);
+        let skin = [180u8, 140, 120];
+        let input = RgbImage::from_pixel(w, h, Rgb(skin));
+        // The re-synthesis: a checkerboard of +-10 over the skin, a
+        // green-yellow patch at 4..20 x 4..20, and its own opening pixels.
+        let opening = GrayImage::from_fn(w, h, |x, y| {
+            Luma([if (30..50).contains(&x) && (15..25).contains(&y) {
+                255
+            } else {
+                0
+            }])
+        });
+        let synth0 = RgbImage::from_fn(w, h, |x, y| {
+            let t: i32 = if (x + y) % 2 == 0 { 10 } else { -10 };
+            let cast: [i32; 3] = if (4..20).contains(&x) && (4..20).contains(&y) {
+                [-5, 20, -10]
+            } else {
+                [0, 0, 0]
+            };
+            if opening.get_pixel(x, y).0[0] >= 128 {
+                return Rgb([60, 30, 30]);
+            }
+            Rgb(std::array::from_fn(|k| {
+                (i32::from(skin[k]) + t + cast[k]) as u8
+            }))
+        });
+        let region = GrayImage::from_pixel(w, h, Luma([255]));
+        let mut synth = synth0.clone();
+        keep_input_colour(&input, &mut synth, &opening, &region);
+        // The patch's centre: the input's colour on average, the texture kept.
+        let mean = |img: &RgbImage, k: usize| {
+            (10..14)
+                .flat_map(|y| (10..14).map(move |x| (x, y)))
+                .map(|(x, y)| f32::from(img.get_pixel(x, y).0[k]))
+                .sum::<f32>()
+                / 16.0
+        };
+        for (k, &v) in skin.iter().enumerate() {
+            assert!((mean(&synth, k) - f32::from(v)).abs() < 2.0, "channel {k}");
+        }
+        let (a, b) = (synth.get_pixel(11, 11).0[0], synth.get_pixel(12, 11).0[0]);
+        assert!(a.abs_diff(b) >= 15, "the detail is gone: {a} {b}");
+        // The opening is the filter's own.
+        assert_eq!(synth.get_pixel(40, 20), synth0.get_pixel(40, 20));
     }
 
     #[test]

@@ -1020,6 +1020,13 @@ impl FrameRenderer {
                     &inner,
                     &inside,
                 );
+                let near = mask::morph(&inner, super::lipcolour::INNER_MARGIN);
+                super::lipcolour::keep_input_colour(
+                    &self.input_crop,
+                    &mut self.synth,
+                    &near,
+                    &inside,
+                );
             }
             let keep = self.config.teeth_kept;
             if keep > 0.0 {
