@@ -16,9 +16,8 @@
 
 #![allow(clippy::needless_range_loop)] // per-channel loops over 3 values
 
-use super::lipcrops::LipCrops;
-use super::search::{PatchGrid, PatchMatch};
-use super::PATCH_SIZE;
+use super::crops::CropSet;
+use super::patch::{PatchGrid, PatchMatch, PATCH_SIZE};
 
 /// How overlapping patches are joined.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -41,7 +40,7 @@ pub(crate) struct ComposeScratch {
 
 /// The source pixel of patch `m` at in-patch (u, v), if the patch has a match.
 #[inline]
-fn src_px<'a>(db: &'a LipCrops, m: &PatchMatch, x: usize, y: usize) -> &'a [u8] {
+fn src_px<'a>(db: &'a CropSet, m: &PatchMatch, x: usize, y: usize) -> &'a [u8] {
     let w = db.width();
     let sx = (x as isize + m.dx as isize) as usize;
     let sy = (y as isize + m.dy as isize) as usize;
@@ -52,7 +51,7 @@ fn src_px<'a>(db: &'a LipCrops, m: &PatchMatch, x: usize, y: usize) -> &'a [u8] 
 /// Composes `matches` into `out` (interleaved RGB, crop size). Patches with
 /// no match (kept) contribute the input's own pixels.
 pub(crate) fn compose(
-    db: &LipCrops,
+    db: &CropSet,
     input: &[u8],
     grid: &PatchGrid,
     matches: &[PatchMatch],
@@ -67,7 +66,7 @@ pub(crate) fn compose(
 }
 
 fn average(
-    db: &LipCrops,
+    db: &CropSet,
     input: &[u8],
     grid: &PatchGrid,
     matches: &[PatchMatch],
@@ -146,7 +145,7 @@ fn dp_cut(err: &[u32], rows: usize, cols: usize, path: &mut [usize]) {
 }
 
 fn min_error_cut(
-    db: &LipCrops,
+    db: &CropSet,
     input: &[u8],
     grid: &PatchGrid,
     matches: &[PatchMatch],

@@ -1,53 +1,57 @@
-//! [`LipCrops`]: the in-memory view of a lip database that the patch search
-//! runs on.
+//! [`LipCrops`]: a lip database opened for the patch search: its crops
+//! ([`CropSet`]) and what the searches build from them on first use.
 //!
-//! N mouth crops of the same W x H, 8-bit RGB, stored back to back in one
-//! contiguous byte buffer (crop-major, then row-major, channels interleaved:
-//! the layout of [`RgbImage`]). The search reads rows of many crops in tight
-//! loops, so one flat buffer beats a `Vec<RgbImage>` (one bounds-checked
-//! allocation per crop). The buffer is any `AsRef<[u8]>`, so a memory-mapped
-//! on-disk database can be handed over without a copy.
-//!
-//! Beside the pixels it keeps a 3x3-cell mean image per crop (the "coarse"
-//! image, one u8 RGB value per 3x3 block), which the approximate search uses
-//! to shortlist crops per region.
+//! The propagation search's graph of similar crops and the patch index are
+//! made once per database, lazily, and kept with it, so every
+//! `Resynthesizer` over the same `Arc<LipCrops>` (one per face, one per
+//! evaluated method) shares them. The crops themselves and their layout are
+//! [`CropSet`]'s, which the searches take; `LipCrops` dereferences to it.
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
+use super::crops::CropSet;
+use super::index::PatchIndex;
+use super::propagation::CropGraph;
 use crate::db::{Database, LayerKind};
-
 use crate::error::{Error, Result};
 use crate::raster::{read_rgb, RgbImage};
 
-/// Side of the coarse cells in px (the patch step, so patch corners fall on
-/// cell corners).
-pub const COARSE_CELL: usize = 3;
-
-type Storage = Arc<dyn AsRef<[u8]> + Send + Sync>;
-
-/// A lip database in memory: `len()` RGB crops of `width() x height()`.
+/// A lip database in memory: `len()` RGB crops of `width() x height()`
+/// (a [`CropSet`], which it dereferences to), with the searches' caches.
 #[derive(Clone)]
 pub struct LipCrops {
-    width: usize,
-    height: usize,
-    count: usize,
-    pixels: Storage,
-    coarse: Vec<u8>,
-    coarse_w: usize,
-    coarse_h: usize,
-    similar: std::sync::OnceLock<super::propagation::CropGraph>,
-    index: std::sync::OnceLock<Arc<super::index::PatchIndex>>,
+    crops: CropSet,
+    similar: OnceLock<CropGraph>,
+    index: OnceLock<Arc<PatchIndex>>,
 }
 
 impl std::fmt::Debug for LipCrops {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LipCrops")
-            .field("width", &self.width)
-            .field("height", &self.height)
-            .field("count", &self.count)
+            .field("width", &self.width())
+            .field("height", &self.height())
+            .field("count", &self.len())
             .finish_non_exhaustive()
+    }
+}
+
+impl std::ops::Deref for LipCrops {
+    type Target = CropSet;
+
+    fn deref(&self) -> &CropSet {
+        &self.crops
+    }
+}
+
+impl From<CropSet> for LipCrops {
+    fn from(crops: CropSet) -> Self {
+        LipCrops {
+            crops,
+            similar: OnceLock::new(),
+            index: OnceLock::new(),
+        }
     }
 }
 
@@ -160,90 +164,7 @@ impl LipCrops {
         count: usize,
         bytes: impl AsRef<[u8]> + Send + Sync + 'static,
     ) -> Result<Self> {
-        if width < super::PATCH_SIZE || height < super::PATCH_SIZE || count == 0 {
-            return Err(Error::Invalid {
-                what: "lip database shape",
-                value: format!("{count} crops of {width}x{height}"),
-                expected: format!(
-                    "at least one crop of at least {0}x{0} px",
-                    super::PATCH_SIZE
-                ),
-            });
-        }
-        let need = width * height * 3 * count;
-        let got = bytes.as_ref().len();
-        if got != need {
-            return Err(Error::Invalid {
-                what: "lip database byte length",
-                value: got.to_string(),
-                expected: format!("{need} = {count} crops x {width} x {height} x 3"),
-            });
-        }
-        let pixels: Storage = Arc::new(bytes);
-        let coarse_w = width / COARSE_CELL;
-        let coarse_h = height / COARSE_CELL;
-        let mut coarse = vec![0u8; count * coarse_w * coarse_h * 3];
-        let raw: &[u8] = (*pixels).as_ref();
-        for i in 0..count {
-            let img = &raw[i * width * height * 3..(i + 1) * width * height * 3];
-            let dst = &mut coarse[i * coarse_w * coarse_h * 3..(i + 1) * coarse_w * coarse_h * 3];
-            coarse_means(img, width, coarse_w, coarse_h, dst);
-        }
-        Ok(LipCrops {
-            width,
-            height,
-            count,
-            pixels,
-            coarse,
-            coarse_w,
-            coarse_h,
-            similar: std::sync::OnceLock::new(),
-            index: std::sync::OnceLock::new(),
-        })
-    }
-
-    /// Crop width in px.
-    #[must_use]
-    pub fn width(&self) -> usize {
-        self.width
-    }
-
-    /// Crop height in px.
-    #[must_use]
-    pub fn height(&self) -> usize {
-        self.height
-    }
-
-    /// Number of crops.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.count
-    }
-
-    /// Never true (a database has at least one crop); for clippy's sake.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.count == 0
-    }
-
-    /// The RGB bytes of crop `i` (row-major, interleaved).
-    ///
-    /// # Panics
-    /// If `i >= len()`.
-    #[must_use]
-    pub fn crop(&self, i: usize) -> &[u8] {
-        let n = self.width * self.height * 3;
-        &(*self.pixels).as_ref()[i * n..(i + 1) * n]
-    }
-
-    /// Crop `i` as an image (a copy).
-    ///
-    /// # Panics
-    /// If `i >= len()`.
-    #[must_use]
-    pub fn crop_image(&self, i: usize) -> RgbImage {
-        RgbImage::from_raw(self.width as u32, self.height as u32, self.crop(i).to_vec())
-            .expect("crop length matches its dimensions")
+        CropSet::from_bytes(width, height, count, bytes).map(LipCrops::from)
     }
 
     /// A new database holding the crops at `indices` (in that order).
@@ -252,60 +173,25 @@ impl LipCrops {
     /// If an index is out of range.
     #[must_use]
     pub fn subset(&self, indices: &[usize]) -> LipCrops {
-        let mut data = Vec::with_capacity(indices.len() * self.width * self.height * 3);
+        let mut data = Vec::with_capacity(indices.len() * self.width() * self.height() * 3);
         for &i in indices {
             data.extend_from_slice(self.crop(i));
         }
-        LipCrops::from_bytes(self.width, self.height, indices.len(), data)
+        LipCrops::from_bytes(self.width(), self.height(), indices.len(), data)
             .expect("a subset of a valid database is valid")
     }
 
     /// For every crop, the crops most similar to it overall (built on first
     /// use, in parallel, and kept: about a second for 2213 crops).
-    pub fn similar_crops(&self) -> &super::propagation::CropGraph {
-        self.similar
-            .get_or_init(|| super::propagation::CropGraph::build(self))
+    pub fn similar_crops(&self) -> &CropGraph {
+        self.similar.get_or_init(|| CropGraph::build(self))
     }
 
     /// The content index over every patch of the database (made on first
     /// use and kept; each position cell is built when a search first needs
     /// it; see [`super::index`] for the cost of a full one).
-    pub fn patch_index(&self) -> &Arc<super::index::PatchIndex> {
-        self.index
-            .get_or_init(|| Arc::new(super::index::PatchIndex::lazy(self)))
-    }
-
-    /// Width and height of the coarse (3x3-cell mean) images.
-    pub(crate) fn coarse_dims(&self) -> (usize, usize) {
-        (self.coarse_w, self.coarse_h)
-    }
-
-    /// The coarse image of crop `i`.
-    pub(crate) fn coarse(&self, i: usize) -> &[u8] {
-        let n = self.coarse_w * self.coarse_h * 3;
-        &self.coarse[i * n..(i + 1) * n]
-    }
-}
-
-/// Rounded means of the 3x3 cells of an interleaved RGB image of `width` px
-/// rows, written as a `cw x ch` RGB image.
-pub(crate) fn coarse_means(img: &[u8], width: usize, cw: usize, ch: usize, dst: &mut [u8]) {
-    let n = (COARSE_CELL * COARSE_CELL) as u32;
-    for cy in 0..ch {
-        for cx in 0..cw {
-            let mut sum = [0u32; 3];
-            for y in cy * COARSE_CELL..(cy + 1) * COARSE_CELL {
-                for x in cx * COARSE_CELL..(cx + 1) * COARSE_CELL {
-                    let p = (y * width + x) * 3;
-                    for c in 0..3 {
-                        sum[c] += u32::from(img[p + c]);
-                    }
-                }
-            }
-            for c in 0..3 {
-                dst[(cy * cw + cx) * 3 + c] = ((sum[c] + n / 2) / n) as u8;
-            }
-        }
+    pub fn patch_index(&self) -> &Arc<PatchIndex> {
+        self.index.get_or_init(|| Arc::new(PatchIndex::lazy(self)))
     }
 }
 

@@ -10,6 +10,26 @@
 //! "widened" search window), and the winners are composited
 //! ([`Seam::Average`] as in the paper, or [`Seam::MinErrorCut`]).
 //!
+//! ## Files, in reading order
+//! Each uses only the ones before it:
+//! 1. [`kernel`]: the distance loops, and the run-time choice of AVX2 for
+//!    the searches;
+//! 2. [`patch`]: patches (size, step, where they lie in a crop), the winner
+//!    of a patch's search with the tie rule every search keeps, eq. (3);
+//! 3. [`crops`]: the crops every search reads, with their coarse images;
+//! 4. `tiles`: tiles of patches and the coarse shortlist of crops per tile;
+//! 5. [`search`]: the brute-force oracle and the exact and shortlist tile
+//!    searches;
+//! 6. [`propagation`]: the generalised PatchMatch and its graph of similar
+//!    crops;
+//! 7. [`index`]: the content index of every patch and its best-bin-first
+//!    search (`index/codes.rs`: the patch codes and their bound);
+//! 8. [`compose`]: the winners joined into the output crop;
+//! 9. [`lipcrops`]: a lip database opened for the search, its crops and
+//!    what the searches build from them on first use;
+//! 10. this file: the search modes, the parameters and the
+//!     [`Resynthesizer`] that re-generates a frame.
+//!
 //! ## Design
 //! * The search ([`search`]) has an obviously-right [`brute_force`] oracle, an
 //!   exact tile-blocked search ([`SearchMode::Exact`]) and an approximate
@@ -50,30 +70,27 @@
 //!   [`Resynthesizer`].
 
 pub mod compose;
+pub mod crops;
 pub mod index;
 pub mod kernel;
 pub mod lipcrops;
+pub mod patch;
 pub mod propagation;
 pub mod search;
+mod tiles;
 
 use std::sync::Arc;
 
 pub use compose::Seam;
+pub use crops::CropSet;
 pub use index::{IndexParams, PatchIndex};
 pub use lipcrops::LipCrops;
+pub use patch::{PatchGrid, PatchMatch, PATCH_SIZE, PATCH_STEP};
 pub use propagation::PropagationParams;
-pub use search::{brute_force, PatchGrid, PatchMatch, SearchMode};
+pub use search::brute_force;
 
 use crate::error::{Error, Result};
 use crate::raster::{GrayImage, RgbImage};
-
-/// Side of the square patches in px: 6 px, about a third of a tooth
-/// (METHOD.md 4.4).
-pub const PATCH_SIZE: usize = 6;
-
-/// Distance between neighbouring patches in px: 3 px, i.e. 50 % overlap
-/// (METHOD.md 4.4).
-pub const PATCH_STEP: usize = 3;
 
 /// The mouth crops the synthesis works on (METHOD.md 3.1, 3.2).
 pub use crate::face::mouth::{CROP_HEIGHT, CROP_WIDTH};
@@ -93,6 +110,64 @@ pub const DEFAULT_RADIUS: usize = 8;
 
 /// Default shortlist length per tile for [`SearchMode::Shortlist`].
 pub const DEFAULT_SHORTLIST: usize = 4;
+
+/// How the patch search is done.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SearchMode {
+    /// The slow obvious loop ([`brute_force`]); exact.
+    BruteForce,
+    /// Tile search over every database crop; exact (the same matches as
+    /// [`SearchMode::BruteForce`]).
+    Exact,
+    /// Tile search over the `k` crops that are closest to the input over each
+    /// tile at the coarse level (plus the previous frame's crops); approximate.
+    Shortlist {
+        /// Crops searched per tile.
+        k: usize,
+    },
+    /// Generalised PatchMatch over the whole database (see
+    /// [`propagation`]); approximate, with a cost independent of the
+    /// database size beyond its initial shortlist.
+    Propagation(PropagationParams),
+    /// Best-bin-first search of the database's patch index (see
+    /// [`index`]): exact with `max_leaves == 0`, otherwise
+    /// approximate with a bounded number of leaves per patch.
+    Indexed(IndexParams),
+}
+
+impl SearchMode {
+    /// The named searches a user can pick: `indexed` (the library's default:
+    /// within about 2 % of exact), `quick` (the index with 48 leaves: about 5 %,
+    /// faster), `propagation` (PatchMatch: far from exact, no index to
+    /// build) and `exact` (the exact index search; seconds per frame).
+    pub const NAMES: [&'static str; 4] = ["indexed", "quick", "propagation", "exact"];
+
+    /// The search called `name` (see [`SearchMode::NAMES`]).
+    pub fn from_name(name: &str) -> crate::Result<SearchMode> {
+        Ok(match name {
+            "indexed" => SearchMode::Indexed(IndexParams::default()),
+            "quick" => SearchMode::Indexed(IndexParams {
+                max_leaves: 48,
+                max_exact: 24,
+                ..IndexParams::default()
+            }),
+            "propagation" => SearchMode::Propagation(PropagationParams::default()),
+            "exact" => SearchMode::Indexed(IndexParams {
+                max_leaves: 0,
+                max_exact: 0,
+                iterations: 0,
+            }),
+            _ => {
+                return Err(crate::Error::Invalid {
+                    what: "patch search",
+                    value: name.to_string(),
+                    expected: SearchMode::NAMES.join(", "),
+                })
+            }
+        })
+    }
+}
 
 /// The temporal term: keep the previous frame's source of a patch when its
 /// SSD on the current frame is at most `relative` x (new best) + `absolute`.
@@ -341,6 +416,7 @@ impl Resynthesizer {
             SearchMode::Propagation(pp) => {
                 propagation::propagation_search(
                     &self.db,
+                    self.db.similar_crops(),
                     raw,
                     &self.grid,
                     r,
@@ -366,6 +442,7 @@ impl Resynthesizer {
                     let seed = std::mem::take(&mut self.matches);
                     propagation::propagation_search(
                         &self.db,
+                        self.db.similar_crops(),
                         raw,
                         &self.grid,
                         r,
@@ -389,7 +466,7 @@ impl Resynthesizer {
                     continue;
                 }
                 let (x, y) = self.grid.corner(p);
-                let ssd = search::patch_ssd(
+                let ssd = patch::patch_ssd(
                     raw,
                     self.db.crop(q.image as usize),
                     w,

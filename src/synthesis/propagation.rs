@@ -1,7 +1,7 @@
 //! Generalised PatchMatch over the whole lip database
-//! ([`SearchMode::Propagation`](super::SearchMode::Propagation)): an
-//! approximate search of eq. (3) whose cost does not grow with the number of
-//! crops times the window, only with the number of candidates tried per patch.
+//! (`SearchMode::Propagation`): an approximate search of eq. (3) whose cost
+//! does not grow with the number of crops times the window, only with the
+//! number of candidates tried per patch.
 //!
 //! State per patch: its best source so far (crop, dx, dy, SSD). Each frame
 //! starts from
@@ -11,7 +11,7 @@
 //!   default, see below),
 //! * optionally a band sweep (`sweep` random crops per band of 8 patch rows,
 //!   every patch of the band at an offset lattice in each, cache friendly)
-//!   and the per-tile coarse shortlist of [`SearchMode::Shortlist`](super::SearchMode::Shortlist),
+//!   and the per-tile coarse shortlist of `SearchMode::Shortlist`,
 //!
 //! and then runs a few iterations; each visits the patches row by row
 //! (rows in parallel, rayon), alternating left-to-right and right-to-left,
@@ -21,7 +21,7 @@
 //! * a random search over offsets in the same crop, radius halving from R,
 //! * crop jumps: the same displacement in the crops most similar to the
 //!   current crop overall (a graph over the database built once per
-//!   database, [`LipCrops::similar_crops`](super::LipCrops::similar_crops)),
+//!   database, [`CropGraph`], kept by `LipCrops::similar_crops`),
 //!   each refined over its 3x3 offset neighbourhood.
 //!
 //! Candidates are scored by the AVX2 108-value kernel
@@ -37,7 +37,7 @@
 //! 16 crop jumps) takes about 18 ms per frame under the mouth mask, its
 //! matches 34-62 % above the exact search's SSD: the exact winners have no
 //! spatial or crop-level structure for propagation to follow, which is
-//! what the content index ([`super::index`]) is for. The default preset
+//! what the content index (`synthesis::index`) is for. The default preset
 //! uses this search all the same: its output looks alike at half the
 //! time. The figures are in `docs/measurements.md` ("Propagation search").
 //!
@@ -48,12 +48,9 @@
 
 use rayon::prelude::*;
 
-use super::lipcrops::LipCrops;
-use super::search::{PatchGrid, PatchMatch};
-use super::PATCH_SIZE;
-
-/// Bytes in one patch row (6 px x RGB).
-const ROW: usize = PATCH_SIZE * 3;
+use super::crops::CropSet;
+use super::patch::{gather, PatchGrid, PatchMatch, PATCH_SIZE};
+use super::tiles::{shortlist_tile, tiles, Tile};
 
 /// Patch rows per band of the initial sweep (8 rows: a 43-px-high band of a
 /// crop, about 31 KB, stays in L2 while the band's patches use it).
@@ -96,18 +93,9 @@ impl Default for PropagationParams {
     }
 }
 
-/// The query patch as 108 contiguous bytes.
-#[inline(always)]
-pub(super) fn gather(input: &[u8], w: usize, x: usize, y: usize, q: &mut [u8; 108]) {
-    for r in 0..PATCH_SIZE {
-        let s = ((y + r) * w + x) * 3;
-        q[r * ROW..(r + 1) * ROW].copy_from_slice(&input[s..s + ROW]);
-    }
-}
-
 /// Per-patch search context.
 struct Ctx<'a> {
-    db: &'a LipCrops,
+    db: &'a CropSet,
     w: usize,
     h: usize,
     r: isize,
@@ -182,7 +170,8 @@ impl Rng {
 /// Patches with `skip[p]` get [`PatchMatch::NONE`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn propagation_search(
-    db: &LipCrops,
+    db: &CropSet,
+    graph: &CropGraph,
     input: &[u8],
     grid: &PatchGrid,
     radius: usize,
@@ -200,30 +189,20 @@ pub(crate) fn propagation_search(
         h,
         r: radius as isize,
     };
-    let graph = db.similar_crops();
     // Initialisation: previous field, then per-tile coarse shortlists on a
     // sparse offset lattice.
-    let tiles = super::search::tiles(grid);
-    let lists: Vec<(super::search::Tile, Vec<u32>)> = if params.shortlist > 0 {
+    let tiles = tiles(grid);
+    let lists: Vec<(Tile, Vec<u32>)> = if params.shortlist > 0 {
         let (cw, ch) = db.coarse_dims();
         let mut c = vec![0u8; cw * ch * 3];
-        super::lipcrops::coarse_means(input, w, cw, ch, &mut c);
+        super::crops::coarse_means(input, w, cw, ch, &mut c);
         tiles
             .par_iter()
             .map(|&tile| {
                 let mut list = Vec::new();
                 super::kernel::run_fast(
                     #[inline(always)]
-                    || {
-                        super::search::shortlist_tile(
-                            db,
-                            &c,
-                            grid,
-                            tile,
-                            params.shortlist,
-                            &mut list,
-                        )
-                    },
+                    || shortlist_tile(db, &c, grid, tile, params.shortlist, &mut list),
                 );
                 (tile, list)
             })
@@ -429,7 +408,7 @@ pub const CROP_GRAPH_DEGREE: usize = 16;
 impl CropGraph {
     /// Builds the graph of `db` (all pairs of small mean images, in parallel).
     #[must_use]
-    pub fn build(db: &LipCrops) -> Self {
+    pub fn build(db: &CropSet) -> Self {
         let (cw, ch) = db.coarse_dims();
         const POOL: usize = 4;
         let (pw, ph) = (cw / POOL, ch / POOL);

@@ -8,14 +8,14 @@
 //! * [`brute_force`]: the obvious triple loop, one 108-value distance per
 //!   candidate. The oracle for the others; about 3.3e9 distances per frame at
 //!   the paper's scale, so only for tests and for a subset in the benches.
-//! * tile search over all crops ([`SearchMode::Exact`]): the same minimum,
+//! * tile search over all crops (`SearchMode::Exact`): the same minimum,
 //!   computed per tile of patches and per (crop, offset): the per-pixel
 //!   squared differences of the tile's footprint are computed once and summed
 //!   into every patch of the tile, so a pixel shared by four overlapping
 //!   patches is differenced once instead of four times, and the footprint of
 //!   the input and the crop's window stay in L1. Exact, but still
 //!   proportional to crops x offsets.
-//! * tile search over a shortlist ([`SearchMode::Shortlist`]): per tile,
+//! * tile search over a shortlist (`SearchMode::Shortlist`): per tile,
 //!   only the `k` crops whose coarse (3x3-mean) image is closest to the
 //!   input's over the tile at zero offset, plus the crops the previous frame
 //!   used there, are searched, exactly, over the full window. Approximate: the
@@ -25,183 +25,9 @@
 
 use rayon::prelude::*;
 
-use super::lipcrops::{LipCrops, COARSE_CELL};
-use super::PATCH_SIZE;
-
-/// How the patch search is done.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum SearchMode {
-    /// The slow obvious loop ([`brute_force`]); exact.
-    BruteForce,
-    /// Tile search over every database crop; exact (the same matches as
-    /// [`SearchMode::BruteForce`]).
-    Exact,
-    /// Tile search over the `k` crops that are closest to the input over each
-    /// tile at the coarse level (plus the previous frame's crops); approximate.
-    Shortlist {
-        /// Crops searched per tile.
-        k: usize,
-    },
-    /// Generalised PatchMatch over the whole database (see
-    /// [`super::propagation`]); approximate, with a cost independent of the
-    /// database size beyond its initial shortlist.
-    Propagation(super::propagation::PropagationParams),
-    /// Best-bin-first search of the database's patch index (see
-    /// [`super::index`]): exact with `max_leaves == 0`, otherwise
-    /// approximate with a bounded number of leaves per patch.
-    Indexed(super::index::IndexParams),
-}
-
-impl SearchMode {
-    /// The named searches a user can pick: `indexed` (the library's default:
-    /// within about 2 % of exact), `quick` (the index with 48 leaves: about 5 %,
-    /// faster), `propagation` (PatchMatch: far from exact, no index to
-    /// build) and `exact` (the exact index search; seconds per frame).
-    pub const NAMES: [&'static str; 4] = ["indexed", "quick", "propagation", "exact"];
-
-    /// The search called `name` (see [`SearchMode::NAMES`]).
-    pub fn from_name(name: &str) -> crate::Result<SearchMode> {
-        use super::index::IndexParams;
-        Ok(match name {
-            "indexed" => SearchMode::Indexed(IndexParams::default()),
-            "quick" => SearchMode::Indexed(IndexParams {
-                max_leaves: 48,
-                max_exact: 24,
-                ..IndexParams::default()
-            }),
-            "propagation" => {
-                SearchMode::Propagation(super::propagation::PropagationParams::default())
-            }
-            "exact" => SearchMode::Indexed(IndexParams {
-                max_leaves: 0,
-                max_exact: 0,
-                iterations: 0,
-            }),
-            _ => {
-                return Err(crate::Error::Invalid {
-                    what: "patch search",
-                    value: name.to_string(),
-                    expected: SearchMode::NAMES.join(", "),
-                })
-            }
-        })
-    }
-}
-
-/// The winning source of one patch: database crop `image`, displaced by
-/// (`dx`, `dy`) from the patch's own position, at `ssd` (eq. 3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct PatchMatch {
-    /// Index of the database crop; [`PatchMatch::NONE`]'s for a patch that
-    /// was not searched (fully inside the keep mask).
-    pub image: u32,
-    /// Horizontal displacement in px, within +-R.
-    pub dx: i8,
-    /// Vertical displacement in px, within +-R.
-    pub dy: i8,
-    /// Sum over the 36 px and 3 channels of the squared difference.
-    pub ssd: u32,
-}
-
-impl PatchMatch {
-    /// No match (a patch that keeps the input).
-    pub const NONE: PatchMatch = PatchMatch {
-        image: u32::MAX,
-        dx: 0,
-        dy: 0,
-        ssd: u32::MAX,
-    };
-
-    /// Whether this is [`PatchMatch::NONE`].
-    #[must_use]
-    pub fn is_none(&self) -> bool {
-        self.image == u32::MAX
-    }
-
-    /// The tie rule: `self` beats `other` if it has less SSD, or equal SSD and
-    /// a lower (image, dy, dx).
-    #[must_use]
-    pub fn better_than(&self, other: &PatchMatch) -> bool {
-        (self.ssd, self.image, self.dy, self.dx) < (other.ssd, other.image, other.dy, other.dx)
-    }
-}
-
-/// Where the patches of a W x H crop are: top-left corners every
-/// [`super::PATCH_STEP`] px, plus one last row/column flush with the border
-/// when the step does not land there, so every pixel is covered.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct PatchGrid {
-    /// Left edges of the patch columns.
-    pub xs: Vec<usize>,
-    /// Top edges of the patch rows.
-    pub ys: Vec<usize>,
-}
-
-impl PatchGrid {
-    /// The grid for a crop of `width x height` (both at least the patch size).
-    #[must_use]
-    pub fn new(width: usize, height: usize) -> Self {
-        PatchGrid {
-            xs: positions(width),
-            ys: positions(height),
-        }
-    }
-
-    /// Number of patches.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.xs.len() * self.ys.len()
-    }
-
-    /// Never true.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Top-left corner of patch `p` (row-major patch index).
-    #[must_use]
-    pub fn corner(&self, p: usize) -> (usize, usize) {
-        (self.xs[p % self.xs.len()], self.ys[p / self.xs.len()])
-    }
-}
-
-fn positions(len: usize) -> Vec<usize> {
-    let last = len - PATCH_SIZE;
-    let mut v: Vec<usize> = (0..=last).step_by(super::PATCH_STEP).collect();
-    if *v.last().expect("len >= PATCH_SIZE") != last {
-        v.push(last);
-    }
-    v
-}
-
-/// SSD of the 6x6 patch at (x, y) of `a` and at (x + dx, y + dy) of `b`, both
-/// interleaved RGB of `width` px rows. The caller keeps both inside.
-#[inline]
-pub(crate) fn patch_ssd(
-    a: &[u8],
-    b: &[u8],
-    width: usize,
-    x: usize,
-    y: usize,
-    dx: isize,
-    dy: isize,
-) -> u32 {
-    let mut s = 0u32;
-    for r in 0..PATCH_SIZE {
-        let ia = ((y + r) * width + x) * 3;
-        let ib = (((y + r) as isize + dy) as usize * width + (x as isize + dx) as usize) * 3;
-        for (&p, &q) in a[ia..ia + PATCH_SIZE * 3]
-            .iter()
-            .zip(&b[ib..ib + PATCH_SIZE * 3])
-        {
-            let d = i32::from(p) - i32::from(q);
-            s += (d * d) as u32;
-        }
-    }
-    s
-}
+use super::crops::{CropSet, COARSE_CELL};
+use super::patch::{patch_ssd, PatchGrid, PatchMatch, PATCH_SIZE};
+use super::tiles::{shortlist_tile, tiles, Tile, TILE_PATCHES};
 
 /// Whether offset (dx, dy) keeps the patch at (x, y) inside a W x H crop.
 #[inline]
@@ -218,7 +44,7 @@ fn inside(x: usize, y: usize, dx: isize, dy: isize, w: usize, h: usize) -> bool 
 /// `input` is interleaved RGB of the database's crop size.
 #[must_use]
 pub fn brute_force(
-    db: &LipCrops,
+    db: &CropSet,
     input: &[u8],
     grid: &PatchGrid,
     radius: usize,
@@ -258,33 +84,6 @@ pub fn brute_force(
         .collect()
 }
 
-/// Patches per tile side (tiles of 8x8 patches: 27x27 px footprints).
-pub(crate) const TILE_PATCHES: usize = 8;
-
-/// A rectangle of patches: columns `k0..k1`, rows `m0..m1` of the grid.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Tile {
-    pub(crate) k0: usize,
-    pub(crate) k1: usize,
-    pub(crate) m0: usize,
-    pub(crate) m1: usize,
-}
-
-pub(crate) fn tiles(grid: &PatchGrid) -> Vec<Tile> {
-    let mut v = Vec::new();
-    for m0 in (0..grid.ys.len()).step_by(TILE_PATCHES) {
-        for k0 in (0..grid.xs.len()).step_by(TILE_PATCHES) {
-            v.push(Tile {
-                k0,
-                k1: (k0 + TILE_PATCHES).min(grid.xs.len()),
-                m0,
-                m1: (m0 + TILE_PATCHES).min(grid.ys.len()),
-            });
-        }
-    }
-    v
-}
-
 /// Reusable per-thread buffers of the tile search.
 #[derive(Default)]
 struct TileScratch {
@@ -307,7 +106,7 @@ struct TileScratch {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn search_tile(
-    db: &LipCrops,
+    db: &CropSet,
     input: &[u8],
     grid: &PatchGrid,
     tile: Tile,
@@ -413,42 +212,6 @@ fn search_tile(
     }
 }
 
-/// Ranks crops for a tile by the SSD of their coarse images against the
-/// input's coarse image over the tile's cells, at zero offset; returns the
-/// `k` best (ascending index order).
-#[inline(always)]
-pub(crate) fn shortlist_tile(
-    db: &LipCrops,
-    input_coarse: &[u8],
-    grid: &PatchGrid,
-    tile: Tile,
-    k: usize,
-    out: &mut Vec<u32>,
-) {
-    let (cw, ch) = db.coarse_dims();
-    let cx0 = grid.xs[tile.k0] / COARSE_CELL;
-    let cx1 = ((grid.xs[tile.k1 - 1] + PATCH_SIZE) / COARSE_CELL).min(cw);
-    let cy0 = grid.ys[tile.m0] / COARSE_CELL;
-    let cy1 = ((grid.ys[tile.m1 - 1] + PATCH_SIZE) / COARSE_CELL).min(ch);
-    let mut scored: Vec<(u32, u32)> = Vec::with_capacity(db.len());
-    for i in 0..db.len() {
-        let c = db.coarse(i);
-        let mut s = 0u32;
-        for cy in cy0..cy1 {
-            let a = &input_coarse[(cy * cw + cx0) * 3..(cy * cw + cx1) * 3];
-            let b = &c[(cy * cw + cx0) * 3..(cy * cw + cx1) * 3];
-            s += super::kernel::sq_diff_sum(a, b);
-        }
-        scored.push((s, i as u32));
-    }
-    let k = k.min(scored.len());
-    if k < scored.len() {
-        scored.select_nth_unstable(k);
-    }
-    out.clear();
-    out.extend(scored[..k].iter().map(|&(_, i)| i));
-}
-
 /// The tile search (exact over all crops, or over per-tile shortlists).
 /// `seed` holds extra crops per patch (e.g. the previous frame's matches)
 /// that join their tile's shortlist. With a shortlist of `k`, a second pass
@@ -457,7 +220,7 @@ pub(crate) fn shortlist_tile(
 /// a crop that fits one region often fits the next).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn tile_search(
-    db: &LipCrops,
+    db: &CropSet,
     input: &[u8],
     grid: &PatchGrid,
     radius: usize,
@@ -474,7 +237,7 @@ pub(crate) fn tile_search(
         Some(k) => {
             let (cw, ch) = db.coarse_dims();
             let mut c = vec![0u8; cw * ch * 3];
-            super::lipcrops::coarse_means(input, db.width(), cw, ch, &mut c);
+            super::crops::coarse_means(input, db.width(), cw, ch, &mut c);
             tiles
                 .par_iter()
                 .map(|&tile| {
@@ -568,7 +331,7 @@ pub(crate) const PROPAGATION_PASSES: usize = 1;
 /// Searches each tile's list, improving `out` in place.
 #[allow(clippy::too_many_arguments)]
 fn run_pass(
-    db: &LipCrops,
+    db: &CropSet,
     input: &[u8],
     grid: &PatchGrid,
     radius: usize,

@@ -1,19 +1,20 @@
 //! A content index over every patch of the lip database
-//! ([`SearchMode::Indexed`](super::SearchMode::Indexed)): the search of
-//! eq. (3) without visiting the 2213 x 289 candidates of every patch.
+//! (`SearchMode::Indexed`): the search of eq. (3) without visiting the
+//! 2213 x 289 candidates of every patch.
 //!
 //! ## Design
-//! * **Codes with an exact lower bound.** Each database patch (every pixel
-//!   position of every crop, about 102M at the paper's scale) is reduced to
-//!   its 27 2x2-block sums (3x3 blocks x RGB, halved: the coordinates of the
-//!   patch in the orthonormal basis of block indicators / 2) and rotated onto
-//!   the first [`CODE_DIMS`] principal axes of that block space (PCA on a
-//!   sample of the database, a Jacobi eigen-decomposition). The basis is
-//!   orthonormal, so the squared distance between two codes is at most the
-//!   patches' SSD: a lower bound. Codes are stored as `i16` at
-//!   [`CODE_SCALE`] units per coefficient; the bound allows for the rounding
-//!   (one code unit per dimension) and a small relative margin for the f32
-//!   arithmetic, so it never exceeds the true SSD.
+//! * **Codes with an exact lower bound** (`index/codes.rs`). Each database patch
+//!   (every pixel position of every crop, about 102M at the paper's scale)
+//!   is reduced to its 27 2x2-block sums (3x3 blocks x RGB, halved: the
+//!   coordinates of the patch in the orthonormal basis of block indicators
+//!   / 2) and rotated onto the first [`CODE_DIMS`] principal axes of that
+//!   block space (PCA on a sample of the database, a Jacobi
+//!   eigen-decomposition). The basis is orthonormal, so the squared distance
+//!   between two codes is at most the patches' SSD: a lower bound. Codes are
+//!   stored as `i16` at [`CODE_SCALE`] units per coefficient; the bound
+//!   allows for the rounding (one code unit per dimension) and a small
+//!   relative margin for the f32 arithmetic, so it never exceeds the true
+//!   SSD.
 //! * **Position cells.** The search window of a patch is +-R px around its
 //!   own position, so the index is bucketed by source position: cells of
 //!   [`CELL`] x [`CELL`] positions, each holding the patches of every crop
@@ -29,44 +30,35 @@
 //!   result is the brute-force minimum, ties included) or after
 //!   [`IndexParams::max_leaves`] leaves (approximate).
 //! * **Cells are built on first use** ([`PatchIndex::lazy`], what
-//!   [`LipCrops::patch_index`] makes): the filter searches only the cells
-//!   around the mouth, so it pays for a fraction of the full index below
-//!   (210 of the 750 cells for the 200 frames of hdtf_rd_radio2, about 14 ms
-//!   of CPU each). A caller with a core to spare can build them ahead
-//!   ([`PatchIndex::prebuild_around`]: `apply` does while it tracks the
-//!   clip's reference frames). A cell's codes come from its 2x2 box sums
-//!   (computed once per crop, not once per patch), a row of 8 positions per
-//!   vector, with the next crops' pixels prefetched: the same codes, and the
-//!   whole index built in 0.87x the time (16.3-16.4 s against 18.4-19.3 s
-//!   single-threaded, same minutes). The rest of a cell's cost is the tree's
-//!   median selections; a histogram median with a stable partition was
-//!   slower (1.2x), and one tree per 2x2 block of positions (to skip the
-//!   half of a visited leaf's members that lies outside the query's window)
-//!   raised the gap at 64 leaves from 3.6 % to 6.6 %: a block's leaves cover
-//!   16 times the code volume for the same members.
+//!   `LipCrops::patch_index` makes): the filter searches only the cells
+//!   around the mouth, so it pays for a fraction of the full index (210 of
+//!   the 750 cells for the 200 frames of hdtf_rd_radio2). A caller with a
+//!   core to spare can build them ahead ([`PatchIndex::prebuild_around`]:
+//!   `apply` does while it tracks the clip's reference frames). A cell's
+//!   codes come from its 2x2 box sums (computed once per crop, not once per
+//!   patch), a row of 8 positions per vector, with the next crops' pixels
+//!   prefetched; the rest of a cell's cost is the tree's median selections.
 //! * The previous frame's match seeds each patch's best, so that pruning
-//!   starts tight; a few propagation iterations ([`super::propagation`])
-//!   can follow. One halves the gap for about 15 % more time: the index
-//!   finds good sources, and a neighbour's source shifted by the step is
-//!   often better than what the leaf budget reached.
+//!   starts tight; a few propagation iterations can follow (the
+//!   `Resynthesizer` runs them): the index finds
+//!   good sources, and a neighbour's source shifted by the step is often
+//!   better than what the leaf budget reached.
 //!
 //! In the approximate mode the leaves are collected first (their members
 //! prefetched, the bound limit being the seed's during that phase), then
 //! scanned; the `max_exact` members of least bound are re-ranked in
 //! increasing bound order while the bound is at most the best SSD so far.
-//! The code ranking is strong: with unlimited leaves, re-ranking only the 64
-//! least-bound candidates leaves 0.05-0.07 % of gap; what costs is finding
-//! them (the exact search visits about 1800 leaves per patch and still
-//! re-ranks only 170-320 candidates). The query is memory-bound (the first
-//! line of each leaf and the node descent miss the cache).
+//! The code ranking is strong; what costs is finding the candidates. The
+//! query is memory-bound (the first line of each leaf and the node descent
+//! miss the cache).
 //!
 //! ## Speed
 //! At the paper's scale (2213 crops, 102.4M patches, 2.19 GB of index) the
 //! default budget (120 leaves, 40 re-ranks) finds matches within about 2 %
 //! of the exact search's SSD in about 30 ms per frame under the mouth mask
 //! on two idle cores; the exact mode is 7-9x faster than brute force. The
-//! settings tried, with their figures, are in `docs/measurements.md`
-//! ("Patch index").
+//! settings tried and the variants measured, with their figures, are in
+//! `docs/measurements.md` ("Patch index").
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -74,18 +66,13 @@ use std::sync::OnceLock;
 
 use rayon::prelude::*;
 
-use super::lipcrops::LipCrops;
-use super::search::{PatchGrid, PatchMatch};
-use super::PATCH_SIZE;
+mod codes;
 
-/// Dimensions of a patch code (principal axes of the 2x2-block space kept).
-pub const CODE_DIMS: usize = 8;
+use super::crops::CropSet;
+use super::patch::{gather, PatchGrid, PatchMatch, PATCH_SIZE};
+use codes::{block_features, bound_limit, code_bound, pca_axes, project, quantise, Axes, Code};
 
-/// Code units per unit of a block-space coefficient.
-pub const CODE_SCALE: f32 = 2.0;
-
-/// Block-space dimensions: 3x3 blocks of 2x2 px, RGB.
-const BLOCK_DIMS: usize = 27;
+pub use codes::{CODE_DIMS, CODE_SCALE};
 
 /// Side of a position cell in px (at most 16: a member stores its position
 /// in the cell in 4 + 4 bits).
@@ -97,30 +84,22 @@ pub const MAX_CROPS: usize = 1 << 24;
 /// Members per k-d tree leaf (at most).
 pub const LEAF: usize = 32;
 
-/// Patches sampled per crop for the PCA.
-const PCA_SAMPLES_PER_CROP: usize = 64;
-
-/// A patch code.
-type Code = [i16; CODE_DIMS];
-
-/// The code's principal axes, transposed: per block-space dimension, its
-/// coefficient on each axis.
-type Axes = [[f32; CODE_DIMS]; BLOCK_DIMS];
-
 /// Tuning of the indexed search.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct IndexParams {
     /// Leaves visited per patch at most; 0 means no limit (with
     /// `max_exact == 0`: the exact search). Default: 120 (48 is about 2x
-    /// faster at 2.5x the SSD gap; see the module docs).
+    /// faster at 2.5x the SSD gap; see `docs/measurements.md`, "Patch
+    /// index").
     pub max_leaves: usize,
     /// Exact distances per patch at most (candidates in increasing order
-    /// of their lower bound); 0 means no limit. Default: 40 (module docs:
-    /// with 120 leaves, a smaller gap than 128 leaves and 24 re-ranks at
-    /// less time).
+    /// of their lower bound); 0 means no limit. Default: 40 (with 120
+    /// leaves, a smaller gap than 128 leaves and 24 re-ranks at less time;
+    /// `docs/measurements.md`, "Patch index").
     pub max_exact: usize,
     /// Propagation iterations after the index search (neighbours' sources,
-    /// random offsets, crop jumps; [`super::propagation`]). Default: 1.
+    /// random offsets, crop jumps: the propagation search's, run by the
+    /// `Resynthesizer`). Default: 1.
     pub iterations: usize,
 }
 
@@ -163,7 +142,7 @@ struct Cell {
     members: Vec<Member>,
 }
 
-/// The content index of one [`LipCrops`] (see the module docs).
+/// The content index of one [`CropSet`] (see the module docs).
 #[derive(Debug)]
 pub struct PatchIndex {
     width: usize,
@@ -175,49 +154,6 @@ pub struct PatchIndex {
     /// mouth, a fifth to a quarter of the crop, so a lazily built index
     /// costs that fraction of the time and memory of a full one.
     cells: Vec<OnceLock<Cell>>,
-}
-
-/// The 27 halved 2x2-block sums of the patch at byte offset `start` of an
-/// image with `stride`-byte rows.
-#[inline(always)]
-fn block_features(img: &[u8], start: usize, stride: usize) -> [f32; BLOCK_DIMS] {
-    let mut f = [0f32; BLOCK_DIMS];
-    for by in 0..3 {
-        let r0 = start + 2 * by * stride;
-        let r1 = r0 + stride;
-        for bx in 0..3 {
-            for c in 0..3 {
-                let o = 6 * bx + c;
-                let s = u32::from(img[r0 + o])
-                    + u32::from(img[r0 + o + 3])
-                    + u32::from(img[r1 + o])
-                    + u32::from(img[r1 + o + 3]);
-                f[(by * 3 + bx) * 3 + c] = s as f32 * 0.5;
-            }
-        }
-    }
-    f
-}
-
-#[inline(always)]
-fn project(axes: &Axes, f: &[f32; BLOCK_DIMS]) -> Code {
-    // Accumulated across the code's dimensions (one vector of 8 lanes), so
-    // that the compiler vectorises it without reassociating a sum.
-    let mut acc = [0f32; CODE_DIMS];
-    for (fj, a) in f.iter().zip(axes) {
-        for k in 0..CODE_DIMS {
-            acc[k] += a[k] * fj;
-        }
-    }
-    acc.map(quantise)
-}
-
-/// A block-space coefficient in code units, rounded to even on ties.
-#[inline(always)]
-fn quantise(v: f32) -> i16 {
-    (v * CODE_SCALE)
-        .round_ties_even()
-        .clamp(f32::from(i16::MIN), f32::from(i16::MAX)) as i16
 }
 
 /// Box sums one cell's patches read: the cell's side plus the patch's
@@ -252,8 +188,7 @@ fn prefetch_cell(
 /// positions at a time (one 8-lane vector per code dimension). The
 /// arithmetic per patch is the same, in the same order, so the codes are
 /// identical; the sums are made once per crop and cell instead of 27 per
-/// patch (with the prefetch, the whole index builds in 0.87x the time: the
-/// projection's multiply-adds and the trees are most of what is left).
+/// patch.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // a position is a lane of every code dimension
 fn push_cell_codes(
@@ -305,153 +240,6 @@ fn push_cell_codes(
             });
         }
     }
-}
-
-/// Squared code distance with one unit of rounding slack per dimension
-/// (code units squared): a lower bound of `CODE_SCALE^2 x` the SSD.
-#[inline(always)]
-fn code_bound(a: &Code, b: &Code) -> u32 {
-    let mut s = 0u32;
-    for j in 0..CODE_DIMS {
-        let d = (i32::from(a[j]) - i32::from(b[j]))
-            .unsigned_abs()
-            .saturating_sub(1);
-        s += d * d;
-    }
-    s
-}
-
-/// The largest code bound that can still hide a patch of SSD `ssd` (bounds
-/// above it are pruned): `CODE_SCALE^2 x ssd` with a relative margin of
-/// 1/256 and an absolute one of 16 for the f32 rounding of the codes.
-#[inline(always)]
-fn bound_limit(ssd: u32) -> u64 {
-    let s = u64::from(ssd) * (CODE_SCALE * CODE_SCALE) as u64;
-    s + s / 256 + 16
-}
-
-/// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations:
-/// eigenvalues and the matrix whose columns are the eigenvectors.
-#[allow(clippy::needless_range_loop)] // rows p and q updated together
-fn jacobi_eigen(
-    mut a: [[f64; BLOCK_DIMS]; BLOCK_DIMS],
-) -> ([f64; BLOCK_DIMS], [[f64; BLOCK_DIMS]; BLOCK_DIMS]) {
-    const N: usize = BLOCK_DIMS;
-    let mut v = [[0f64; N]; N];
-    for (i, row) in v.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for _sweep in 0..64 {
-        let off: f64 = (0..N)
-            .flat_map(|i| (0..N).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i][j] * a[i][j])
-            .sum();
-        let diag: f64 = (0..N).map(|i| a[i][i] * a[i][i]).sum();
-        if off <= 1e-24 * diag.max(1e-300) {
-            break;
-        }
-        for p in 0..N {
-            for q in p + 1..N {
-                if a[p][q].abs() <= 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for row in a.iter_mut() {
-                    let (akp, akq) = (row[p], row[q]);
-                    row[p] = c * akp - s * akq;
-                    row[q] = s * akp + c * akq;
-                }
-                for k in 0..N {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for row in v.iter_mut() {
-                    let (vkp, vkq) = (row[p], row[q]);
-                    row[p] = c * vkp - s * vkq;
-                    row[q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    let mut e = [0f64; N];
-    for (i, ei) in e.iter_mut().enumerate() {
-        *ei = a[i][i];
-    }
-    (e, v)
-}
-
-/// A small deterministic generator (splitmix64).
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// The principal axes of the block space over a sample of `db`'s patches,
-/// largest variance first.
-fn pca_axes(db: &LipCrops) -> Axes {
-    let (w, h) = (db.width(), db.height());
-    let stride = w * 3;
-    let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
-    let (sum, outer, n) = (0..db.len())
-        .into_par_iter()
-        .map(|i| {
-            let crop = db.crop(i);
-            let mut rng = i as u64 ^ 0x1DE5;
-            let mut sum = [0f64; BLOCK_DIMS];
-            let mut outer = vec![0f64; BLOCK_DIMS * BLOCK_DIMS];
-            for _ in 0..PCA_SAMPLES_PER_CROP {
-                let x = (splitmix(&mut rng) % px as u64) as usize;
-                let y = (splitmix(&mut rng) % py as u64) as usize;
-                let f = block_features(crop, (y * w + x) * 3, stride);
-                for a in 0..BLOCK_DIMS {
-                    sum[a] += f64::from(f[a]);
-                    for b in 0..BLOCK_DIMS {
-                        outer[a * BLOCK_DIMS + b] += f64::from(f[a]) * f64::from(f[b]);
-                    }
-                }
-            }
-            (sum, outer, PCA_SAMPLES_PER_CROP as f64)
-        })
-        .reduce(
-            || ([0f64; BLOCK_DIMS], vec![0f64; BLOCK_DIMS * BLOCK_DIMS], 0.0),
-            |(mut s1, mut o1, n1), (s2, o2, n2)| {
-                for (a, b) in s1.iter_mut().zip(s2) {
-                    *a += b;
-                }
-                for (a, b) in o1.iter_mut().zip(o2) {
-                    *a += b;
-                }
-                (s1, o1, n1 + n2)
-            },
-        );
-    let mut cov = [[0f64; BLOCK_DIMS]; BLOCK_DIMS];
-    for a in 0..BLOCK_DIMS {
-        for b in 0..BLOCK_DIMS {
-            cov[a][b] = outer[a * BLOCK_DIMS + b] / n - sum[a] * sum[b] / (n * n);
-        }
-    }
-    let (e, v) = jacobi_eigen(cov);
-    let mut order: Vec<usize> = (0..BLOCK_DIMS).collect();
-    order.sort_by(|&a, &b| e[b].total_cmp(&e[a]).then(a.cmp(&b)));
-    let mut axes = [[0f32; CODE_DIMS]; BLOCK_DIMS];
-    for (k, &col) in order.iter().take(CODE_DIMS).enumerate() {
-        // Re-normalise in f64 before rounding to f32.
-        let norm = (0..BLOCK_DIMS)
-            .map(|j| v[j][col] * v[j][col])
-            .sum::<f64>()
-            .sqrt();
-        for j in 0..BLOCK_DIMS {
-            axes[j][k] = (v[j][col] / norm) as f32;
-        }
-    }
-    axes
 }
 
 /// Builds the k-d tree over `members`, reordering them into leaf order.
@@ -508,10 +296,10 @@ impl PatchIndex {
     /// Builds the index of `db` (in parallel over cells).
     ///
     /// # Panics
-    /// If `db` has more than [`MAX_CROPS`] crops ([`super::Resynthesizer::new`]
+    /// If `db` has more than [`MAX_CROPS`] crops (`Resynthesizer::new`
     /// returns an error instead).
     #[must_use]
-    pub fn build(db: &LipCrops) -> Self {
+    pub fn build(db: &CropSet) -> Self {
         let index = Self::lazy(db);
         (0..index.cells.len()).into_par_iter().for_each(|ci| {
             let _ = index.cell(db, ci);
@@ -525,7 +313,7 @@ impl PatchIndex {
     /// # Panics
     /// If `db` has more than [`MAX_CROPS`] crops.
     #[must_use]
-    pub fn lazy(db: &LipCrops) -> Self {
+    pub fn lazy(db: &CropSet) -> Self {
         assert!(db.len() <= MAX_CROPS, "at most {MAX_CROPS} crops");
         let (w, h) = (db.width(), db.height());
         let axes = pca_axes(db);
@@ -544,7 +332,7 @@ impl PatchIndex {
 
     /// Cell `ci`, built now if it was not yet. `db` must be the database
     /// the index was made for.
-    fn cell(&self, db: &LipCrops, ci: usize) -> &Cell {
+    fn cell(&self, db: &CropSet, ci: usize) -> &Cell {
         self.cells[ci].get_or_init(|| {
             let (w, h) = (self.width, self.height);
             let (px, py) = (w - PATCH_SIZE + 1, h - PATCH_SIZE + 1);
@@ -587,7 +375,7 @@ impl PatchIndex {
     /// mouth while it tracks the clip's reference frames.
     pub fn prebuild_around(
         &self,
-        db: &LipCrops,
+        db: &CropSet,
         centre: (f32, f32),
         half_axes: (f32, f32),
         stop: &std::sync::atomic::AtomicBool,
@@ -650,7 +438,7 @@ impl PatchIndex {
 
     /// Whether the index was built for a database of this shape.
     #[must_use]
-    pub fn fits(&self, db: &LipCrops) -> bool {
+    pub fn fits(&self, db: &CropSet) -> bool {
         (self.width, self.height, self.count) == (db.width(), db.height(), db.len())
     }
 
@@ -747,7 +535,7 @@ fn scan_leaf(
 /// Re-ranks member candidate `c` exactly against the patch at (x, y).
 #[inline(always)]
 fn evaluate(
-    db: &LipCrops,
+    db: &CropSet,
     index: &PatchIndex,
     q: &[u8; 108],
     x: usize,
@@ -788,7 +576,7 @@ fn evaluate(
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn query(
-    db: &LipCrops,
+    db: &CropSet,
     index: &PatchIndex,
     q: &[u8; 108],
     qc: &Code,
@@ -968,7 +756,7 @@ const QUERY_RUN: usize = 8;
 /// Patches with `skip[p]` get [`PatchMatch::NONE`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn indexed_search(
-    db: &LipCrops,
+    db: &CropSet,
     index: &PatchIndex,
     input: &[u8],
     grid: &PatchGrid,
@@ -999,7 +787,7 @@ pub(crate) fn indexed_search(
                             continue;
                         }
                         let (x, y) = (grid.xs[p % nx], grid.ys[p / nx]);
-                        super::propagation::gather(input, w, x, y, &mut q);
+                        gather(input, w, x, y, &mut q);
                         if let Some(prev) = seed {
                             let s = prev[p];
                             let (dx, dy) = (isize::from(s.dx), isize::from(s.dy));
@@ -1063,6 +851,7 @@ pub(crate) fn indexed_search(
 
 #[cfg(test)]
 mod tests {
+    use super::codes::{splitmix, BLOCK_DIMS};
     use super::*;
     use proptest::prelude::*;
 
@@ -1075,7 +864,7 @@ mod tests {
         let bytes: Vec<u8> = (0..w * h * 3 * n)
             .map(|_| (splitmix(&mut state) >> 56) as u8)
             .collect();
-        let db = LipCrops::from_bytes(w, h, n, bytes).expect("crops");
+        let db = CropSet::from_bytes(w, h, n, bytes).expect("crops");
         let stop = std::sync::atomic::AtomicBool::new(true);
         let index = PatchIndex::lazy(&db);
         assert_eq!(
