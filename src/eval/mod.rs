@@ -10,11 +10,22 @@
 //! alike in colour ([`tongue`]). [`protocol`]
 //! runs it; [`inpaint`] has the classical fills it compares the filter
 //! with.
+//!
+//! The protocol's parts, each using only those before it: `job` (what to
+//! run), `hole` (what is emptied and compared), `measure` (per frame and
+//! per clip), `scan` (the first pass over a clip and what is set up from
+//! it), `report` (`eval.json`, `eval.md`, the contact sheets), then
+//! `protocol` itself, the run, which re-exports the parts' public items.
 
 pub mod c2st;
+mod hole;
 pub mod inpaint;
+mod job;
+mod measure;
 pub mod metrics;
 pub mod protocol;
+mod report;
+mod scan;
 pub mod tongue;
 
 pub use crate::face::mouth::{

@@ -31,7 +31,7 @@
 use image::Rgb;
 use serde::Serialize;
 
-use super::protocol::mouth_search_polygon;
+use super::hole::mouth_search_polygon;
 use crate::face::{Landmarks, MouthCrop, MouthGeometry};
 use crate::raster::{mask, GrayImage, RgbImage};
 use crate::tongue::segment::{segment, srgb_to_lab, MouthClass, SegmentParams};
