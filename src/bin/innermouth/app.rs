@@ -1,19 +1,68 @@
-//! The command line's entry: parse, run, report an error once, exit.
+//! The command line: its commands, and its entry: parse, run, report an
+//! error once, exit.
 //!
 //! Apart from `main.rs` so that the Python package's `innermouth` command
-//! runs this same entry from its extension module.
+//! runs this same entry from its extension module. Each command's
+//! arguments are in its `cmd_*` file, the groups several share in
+//! `args.rs`.
 
 use std::ffi::OsString;
+use std::path::PathBuf;
 
-use clap::Parser;
+use clap::{Parser, Subcommand};
 
-use crate::args;
+/// Photorealistic inner mouth (teeth and a moving tongue) for speech animations.
+#[derive(Debug, Parser)]
+#[command(name = "innermouth", version, about)]
+pub struct Cli {
+    /// The `ffmpeg` binary to use (its `ffprobe` is taken from beside it
+    /// when there; without one, files are probed with `ffmpeg -i`)
+    /// [default: $INNERMOUTH_FFMPEG, else `ffmpeg` and `ffprobe` on the PATH]
+    #[arg(long, global = true, value_name = "PATH")]
+    pub ffmpeg: Option<PathBuf>,
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Find the face and its 68 landmarks in every frame of a video, an image
+    /// or a folder of frames.
+    Landmarks(crate::cmd_landmarks::LandmarksArgs),
+    /// The filter: give a speech animation real teeth, a moving tongue and a
+    /// re-synthesised mouth.
+    Apply(crate::cmd_apply::ApplyArgs),
+    /// Empty the inner mouth of a real talking video (dark flat colour), as a
+    /// poor animation shows it.
+    Empty(crate::cmd_empty::EmptyArgs),
+    /// A mouth contact sheet of a video: every n-th frame zoomed on the
+    /// mouth, side-by-side panels cut alike.
+    Sheet(crate::cmd_sheet::SheetArgs),
+    /// Make a (poor) speech animation from one photo and a timing file, with
+    /// a dark, empty inner mouth: the kind of input the filter fixes.
+    Animate(crate::cmd_animate::AnimateArgs),
+    /// Plan the tongue from a timing file: groups, frames, database images.
+    Plan(crate::cmd_plan::PlanArgs),
+    /// Inspect, view and build image databases (.imdb).
+    Db(crate::cmd_db::DbArgs),
+    /// The teeth database from one photo, teeth placement, contact sheets.
+    Teeth(crate::cmd_teeth::TeethArgs),
+    /// The evaluation protocol: empty the inner mouth of real talking
+    /// videos, re-generate it with each method, compare with the real frames.
+    Eval(crate::cmd_eval::EvalArgs),
+    /// Phones and words with their times, found in the speech of a video
+    /// or audio file (forced alignment of --transcript, or phone
+    /// recognition), as a Praat TextGrid or JSON.
+    Timing(crate::cmd_timing::TimingArgs),
+}
 
 /// Runs the command line `args` (the program name first) and gives the
 /// process's exit code: 0, 1 on an error, 130 when cancelled, 2 on a usage
 /// error (clap prints it).
 pub fn main(args: impl IntoIterator<Item = OsString>) -> u8 {
-    let cli = match args::Cli::try_parse_from(args) {
+    let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
             let code = e.exit_code();
@@ -67,20 +116,20 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
     })
 }
 
-fn run(cli: args::Cli) -> anyhow::Result<()> {
+fn run(cli: Cli) -> anyhow::Result<()> {
     if let Some(p) = &cli.ffmpeg {
         innermouth::video::tools::set_ffmpeg(Some(p.clone()));
     }
     match cli.command {
-        args::Command::Animate(a) => crate::cmd_animate::run(a),
-        args::Command::Apply(a) => crate::cmd_apply::run(a),
-        args::Command::Empty(a) => crate::cmd_empty::run(a),
-        args::Command::Landmarks(a) => crate::cmd_landmarks::run(a),
-        args::Command::Plan(a) => crate::cmd_plan::run(a),
-        args::Command::Sheet(a) => crate::cmd_sheet::run(a),
-        args::Command::Db(a) => crate::cmd_db::run(a),
-        args::Command::Teeth(a) => crate::cmd_teeth::run(a),
-        args::Command::Eval(a) => crate::cmd_eval::run(a),
-        args::Command::Timing(a) => crate::cmd_timing::run(a),
+        Command::Animate(a) => crate::cmd_animate::run(a),
+        Command::Apply(a) => crate::cmd_apply::run(a),
+        Command::Empty(a) => crate::cmd_empty::run(a),
+        Command::Landmarks(a) => crate::cmd_landmarks::run(a),
+        Command::Plan(a) => crate::cmd_plan::run(a),
+        Command::Sheet(a) => crate::cmd_sheet::run(a),
+        Command::Db(a) => crate::cmd_db::run(a),
+        Command::Teeth(a) => crate::cmd_teeth::run(a),
+        Command::Eval(a) => crate::cmd_eval::run(a),
+        Command::Timing(a) => crate::cmd_timing::run(a),
     }
 }

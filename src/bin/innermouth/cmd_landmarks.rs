@@ -1,13 +1,51 @@
 //! `innermouth landmarks`.
 
+use std::path::PathBuf;
+
 use anyhow::Context;
+use clap::Args;
 use innermouth::face::smooth::OneEuroParams;
 use innermouth::face::{FaceChoice, TrackerConfig};
 use innermouth::pipeline::landmarks::{self, LandmarksJob};
 use innermouth::video::FrameRate;
 
-use crate::args::LandmarksArgs;
 use crate::progress::FrameBar;
+
+/// `innermouth landmarks`.
+#[derive(Debug, Args)]
+pub struct LandmarksArgs {
+    /// A video (anything ffmpeg reads), a PNG/JPEG image, or a folder of frames.
+    pub input: PathBuf,
+    /// Write the landmarks as JSON here (schema: the library's
+    /// `pipeline::landmarks` docs).
+    #[arg(long, value_name = "FILE.json")]
+    pub out: Option<PathBuf>,
+    /// Draw the landmarks over the frames: a video (.mp4/.mkv/.mov), a
+    /// folder of PNGs, or a .png for a single-image input.
+    #[arg(long, value_name = "OUT.mp4|DIR")]
+    pub overlay: Option<PathBuf>,
+    /// The dlib 68-point model [default: $INNERMOUTH_LANDMARK_MODEL, else
+    /// /usr/share/dlib/shape_predictor_68_face_landmarks.dat].
+    #[arg(long, value_name = "FILE.dat")]
+    pub model: Option<PathBuf>,
+    /// Smooth landmarks over time (One-Euro filter; off by default).
+    #[arg(long)]
+    pub smooth: bool,
+    /// Re-detect the face every N frames (0: only when tracking is lost).
+    #[arg(long, value_name = "N", default_value_t = 100)]
+    pub redetect_every: u32,
+    /// Frame rate of image and folder inputs.
+    #[arg(long, value_name = "FPS", default_value = "25")]
+    pub fps: String,
+    /// The faces listed: `largest` (at the start, followed), `left` or
+    /// `right` (at the first frame with a face), a face's number N (its
+    /// `face_id`), or `all` [default: largest; an image: all].
+    #[arg(long, value_name = "largest|left|right|N|all")]
+    pub face: Option<String>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
 
 pub fn run(a: LandmarksArgs) -> anyhow::Result<()> {
     let still_rate = FrameRate::parse(&a.fps).with_context(|| {
