@@ -10,12 +10,13 @@ cargo fmt --all -- --check
 cargo clippy --all-targets --all-features --quiet -- -D warnings
 cargo clippy -p innermouth-python --quiet -- -D warnings
 cargo bench --no-run --quiet
-rm -f target/tmp/skipped.log
+skip_log="${CARGO_TARGET_DIR:-target}/tmp/skipped.log"
+rm -f "$skip_log"
 cargo test --all-features --quiet
 skipped=0
-if [ -f target/tmp/skipped.log ]; then
-  skipped=$(cut -d: -f1 target/tmp/skipped.log | sort -u | wc -l)
+if [ -f "$skip_log" ]; then
+  skipped=$(cut -d: -f1 "$skip_log" | sort -u | wc -l)
 fi
 echo "skipped: $skipped tests (inputs absent; under CI=true or INNERMOUTH_REQUIRE_SHARED=1 they fail instead)"
-[ "$skipped" -eq 0 ] || sed 's/^/  /' target/tmp/skipped.log
+[ "$skipped" -eq 0 ] || sed 's/^/  /' "$skip_log"
 scripts/python_test.sh
