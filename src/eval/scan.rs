@@ -25,8 +25,11 @@ pub const FACES_SCANNED: u64 = 50;
 
 /// Frames with the widest openings tried as the teeth photo; the one whose
 /// segmentation finds the most teeth (showing both rows, if any does) is
-/// used.
-pub const TEETH_PHOTO_CANDIDATES: usize = 6;
+/// used. A user's photo shows the teeth plainly; among only the 6 widest
+/// openings a StyleTalk clip's best showed 67 px of teeth (sty_noem) where
+/// its 24 widest hold a frame with 312, and the teeth edges of the four
+/// StyleTalk clips came 5.0 px from the real ones (median) against 8.9.
+pub const TEETH_PHOTO_CANDIDATES: usize = 24;
 
 /// Frames after the evaluated ones scanned for the teeth photo (so that it
 /// is not one of the frames it is measured on; within the evaluated frames
