@@ -93,7 +93,10 @@ use super::tongue::{find_tongue, TongueTally};
 use crate::db::Database;
 use crate::error::{Error, Result};
 use crate::face::mouth::{inner_mouth_mask, mouth_ellipse_mask, EMPTY_COLOUR};
-use crate::face::{DlibLandmarks, FaceChoice, FaceId, MouthCrop, MouthGeometry, TrackerConfig};
+use crate::face::smooth::OneEuroParams;
+use crate::face::{
+    DlibLandmarks, FaceChoice, FaceId, Landmarks, MouthCrop, MouthGeometry, TrackerConfig,
+};
 use crate::pipeline::filter::MouthFilter;
 use crate::pipeline::render::FrameRenderer;
 use crate::pipeline::settings::Preset;
@@ -119,6 +122,67 @@ pub use super::scan::{FACES_SCANNED, TEETH_PHOTO_CANDIDATES, TEETH_PHOTO_SCAN};
 
 struct FilterMethod {
     filter: MouthFilter,
+}
+
+/// The emptied frames' trackers, one per landmark smoothing the filter
+/// methods' settings ask for (the paper preset follows every frame's
+/// landmarks as found, the default smooths them), so that each method
+/// gets the landmarks `apply` would give it.
+struct FilterTrackers {
+    trackers: Vec<(Option<OneEuroParams>, FaceFollower)>,
+    /// Each method's tracker (None: not a filter method).
+    of_method: Vec<Option<usize>>,
+}
+
+impl FilterTrackers {
+    fn new(job: &EvalJob, first: FaceChoice) -> Result<Self> {
+        let mut trackers: Vec<(Option<OneEuroParams>, FaceFollower)> = Vec::new();
+        let mut of_method = Vec::new();
+        for m in &job.methods {
+            let Some(p) = m.preset() else {
+                of_method.push(None);
+                continue;
+            };
+            let smoothing = p.settings().with(&job.overrides).tracker.smoothing;
+            let k = match trackers.iter().position(|(s, _)| *s == smoothing) {
+                Some(k) => k,
+                None => {
+                    let config = TrackerConfig {
+                        smoothing,
+                        ..TrackerConfig::default()
+                    };
+                    let detector = DlibLandmarks::new(job.model.as_deref())?;
+                    trackers.push((smoothing, FaceFollower::new(detector, config, first)));
+                    trackers.len() - 1
+                }
+            };
+            of_method.push(Some(k));
+        }
+        Ok(FilterTrackers {
+            trackers,
+            of_method,
+        })
+    }
+
+    fn restart(&mut self, face: Option<FaceChoice>) {
+        for (_, t) in &mut self.trackers {
+            t.restart(face);
+        }
+    }
+
+    fn reset(&mut self) {
+        for (_, t) in &mut self.trackers {
+            t.reset();
+        }
+    }
+
+    /// Each tracker's landmarks in `img`.
+    fn next_frame(&mut self, img: &RgbImage) -> Vec<Option<Landmarks>> {
+        self.trackers
+            .iter_mut()
+            .map(|(_, t)| t.next_frame(img))
+            .collect()
+    }
 }
 
 /// Runs the protocol. `progress` gets the clip's index and its frames.
@@ -152,14 +216,7 @@ pub fn run(job: &EvalJob, progress: &mut dyn FnMut(usize, Progress)) -> Result<E
         TrackerConfig::default(),
         first,
     );
-    let mut filter_tracker = FaceFollower::new(
-        DlibLandmarks::new(job.model.as_deref())?,
-        TrackerConfig {
-            smoothing: job.overrides.smoothing,
-            ..TrackerConfig::default()
-        },
-        first,
-    );
+    let mut filter_tracker = FilterTrackers::new(job, first)?;
     let mut clips = Vec::new();
     let mut tiles: Vec<Vec<RgbImage>> = Vec::new();
     let mut tongue_tiles: Vec<Vec<RgbImage>> = Vec::new();
@@ -231,7 +288,7 @@ fn run_clip(
     ci: usize,
     clip: &EvalClip,
     lip_db: Option<&Database>,
-    (tracker, filter_tracker): (&mut FaceFollower, &mut FaceFollower),
+    (tracker, filter_tracker): (&mut FaceFollower, &mut FilterTrackers),
     face: Option<FaceChoice>,
     progress: &mut dyn FnMut(usize, Progress),
 ) -> Result<ClipRun> {
@@ -406,15 +463,17 @@ fn run_clip(
             write_png(emptied, &e_box)?;
             write_png(hole_png, &hole)?;
         }
-        let lm_filter = if needs_filter {
+        // The landmarks each tracker finds (their faces are the same, only
+        // their smoothing differs).
+        let lm_filters: Vec<Option<Landmarks>> = if needs_filter {
             match job.landmarks {
-                LandmarkSource::Real => Some(lm),
+                LandmarkSource::Real => vec![Some(lm); filter_tracker.trackers.len()],
                 LandmarkSource::Emptied => filter_tracker.next_frame(&e),
             }
         } else {
-            None
+            Vec::new()
         };
-        if needs_filter && lm_filter.is_none() {
+        if needs_filter && lm_filters.iter().all(Option::is_none) {
             passed += 1;
         }
         let real_sharp = laplacian_variance(&g_box, &eroded);
@@ -457,12 +516,14 @@ fn run_clip(
         if let (true, Some(f)) = (sample, &real_t) {
             tongue_row.push(f.overlay(&lm));
         }
-        for ((m, f), a) in job
+        for (mi, ((m, f), a)) in job
             .methods
             .iter()
             .zip(filters.iter_mut())
             .zip(acc.iter_mut())
+            .enumerate()
         {
+            let lm_filter = filter_tracker.of_method[mi].and_then(|k| lm_filters[k]);
             let o_box = match m {
                 Method::Emptied => e_box.clone(),
                 Method::Harmonic => {

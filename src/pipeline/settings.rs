@@ -35,7 +35,9 @@ pub enum Preset {
     /// seams, the temporal term, boundary smoothing, a re-synthesised
     /// ellipse inside the blend one (so the Poisson boundary lies in the
     /// frame's own pixels), the upper incisors' rest display, the footage's
-    /// light on teeth and tongue.
+    /// light on teeth and tongue, landmarks smoothed over time (One-Euro:
+    /// on the 8-clip evaluation the temporal error fell from 27.4 to 25.9,
+    /// 1.09x Telea's, for 0.07 dB of inner PSNR).
     #[default]
     Improved,
 }
@@ -67,7 +69,10 @@ impl Preset {
                 render: RenderConfig::default(),
                 teeth_anchoring: DEFAULT_TEETH_ANCHORING,
                 rest_incisal_display: REST_INCISAL_DISPLAY,
-                tracker: TrackerConfig::default(),
+                tracker: TrackerConfig {
+                    smoothing: Some(OneEuroParams::default()),
+                    ..TrackerConfig::default()
+                },
                 tongue_style: TongueStyle::default(),
                 tongue_hue: 0.0,
             },
@@ -156,6 +161,9 @@ pub struct Overrides {
     pub no_deflicker: bool,
     /// Smooth the landmarks over time.
     pub smoothing: Option<OneEuroParams>,
+    /// Follow every frame's landmarks as found (no smoothing, whatever
+    /// the preset's).
+    pub no_smoothing: bool,
     /// Brightness of the tongue (1 = as built or captured).
     pub tongue_brightness: Option<f32>,
     /// Hue turn of the tongue in degrees.
@@ -179,6 +187,9 @@ impl Overrides {
         }
         if let Some(o) = self.smoothing {
             s.tracker.smoothing = Some(o);
+        }
+        if self.no_smoothing {
+            s.tracker.smoothing = None;
         }
         if let Some(b) = self.tongue_brightness {
             s.tongue_style.brightness = b;
@@ -222,6 +233,12 @@ mod tests {
         assert!(default.rest_incisal_display > 0.0);
         assert!(paper.render.deflicker.is_none() && default.render.deflicker.is_some());
         assert!(!paper.render.tongue_lit && default.render.tongue_lit);
+        assert!(paper.tracker.smoothing.is_none() && default.tracker.smoothing.is_some());
+        let raw = Overrides {
+            no_smoothing: true,
+            ..Overrides::default()
+        };
+        assert!(default.clone().with(&raw).tracker.smoothing.is_none());
         assert_eq!(Preset::from_name("paper").unwrap(), Preset::Paper);
         assert!(Preset::from_name("papr").is_err());
     }

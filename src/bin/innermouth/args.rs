@@ -37,9 +37,13 @@ pub struct FilterArgs {
     #[arg(long)]
     pub search: Option<String>,
     /// Smooth the landmarks over time (One-Euro filter): less jitter of
-    /// teeth and blend region, a little lag.
-    #[arg(long)]
+    /// teeth and blend region, a little lag [default: on in the default
+    /// preset, off in the paper's]
+    #[arg(long, conflicts_with = "no_smooth")]
     pub smooth: bool,
+    /// Follow every frame's landmarks as found, without smoothing.
+    #[arg(long)]
+    pub no_smooth: bool,
     /// Where the teeth's skull anchors come from: `closed` (the lip line of
     /// the clip's closed-mouth frames, the paper's) or `photo` (nose -> upper
     /// teeth and chin -> lower teeth as measured in the teeth photo: for a
@@ -79,6 +83,7 @@ impl FilterArgs {
         o.smoothing = self
             .smooth
             .then(innermouth::face::smooth::OneEuroParams::default);
+        o.no_smoothing = self.no_smooth;
         Ok(o)
     }
 }
