@@ -31,31 +31,11 @@
 //! ellipse only: outside it the crop is the frame's own.
 //!
 //! ## Measured
-//! `innermouth eval` over 40 frames of each HDTF and video-retalking clip of
-//! ../shared/data/talking (hdtf_rd_radio2, hdtf_rd_radio34, hdtf_wda_markey,
-//! hdtf_wda_menendez, hdtf_wda_ocasiocortez, vr_face1_man_suit,
-//! vr_face2_man_map, vr_face5_woman_glasses; the lip database of the other
-//! people), means over the clips of the `default` method:
-//!
-//! | strength / scale | PSNR (dB) | temporal error | sharpness ratio |
-//! |------------------|----------:|---------------:|----------------:|
-//! | off              | 15.85 | 32.12 | 0.367 |
-//! | 0.7 / 12         | 15.88 | 31.67 | 0.325 |
-//! | 0.5 / 25         | 15.95 | 31.14 | 0.281 |
-//! | 0.7 / 25 (default) | 15.97 | 30.91 | 0.264 |
-//! | 0.85 / 40        | 16.11 | 30.01 | 0.198 |
-//!
-//! (The eval then took the closed-mouth reference for the teeth from the
-//! evaluated frames only; with it from the clips' first 250 frames, as
-//! since: off 16.50 dB, 30.52, 0.288; the default 16.62 dB, 29.41, 0.206.)
-//!
-//! The temporal error fell on every clip (on vr_face1_man_suit from 13.8 to
-//! 11.0, its mean change from 11.7 to 8.1 levels against the real 8.2).
-//! Stronger settings score better still, but the measures reward blur (the
-//! sharpness ratio falls with them, and OpenCV's Telea inpainting, a smooth
-//! fill, scores 0.06 on it): the default stops where a moving mouth (frames
-//! 14-19 of hdtf_wda_markey, the teeth appearing) looks as crisp as without
-//! it and shows no trail.
+//! On the 8-clip evaluation the default (strength 0.7, scale 25) lowers the
+//! temporal error on every clip; stronger settings score better still but
+//! blur the mouth, so the default stops where a moving mouth looks as crisp
+//! as without it and shows no trail. The figures are in
+//! `docs/measurements.md` ("Deflicker").
 
 use crate::error::{Error, Result};
 use crate::raster::{GrayImage, RgbImage};

@@ -30,13 +30,9 @@
 //! yellow-green patch below a mouth corner in every frame).
 //!
 //! ## Measured
-//! `innermouth eval` (the 5 HDTF and 3 video-retalking clips, 40 frames,
-//! 1312-entry lip database), default method: mouth-ellipse PSNR 22.80 dB
-//! without, 22.90 with, no clip worse (+0.00 to +0.38); inner-polygon PSNR
-//! 16.71 -> 16.72 and temporal error 28.86 -> 28.84 (real footage's lips
-//! are close to the database's already). On the SadTalker clip the lips
-//! keep their orange-red where they had turned pink (every 25th frame
-//! looked at, no seam at the feather). The paper preset does without it.
+//! The lips keep their colour where re-synthesis had turned them the
+//! database's (orange-red lips pink on a SadTalker output), and no clip of
+//! the evaluation scores worse (`docs/measurements.md`, "Lip colour").
 
 use crate::raster::{mask, GrayImage, RgbImage};
 

@@ -122,29 +122,11 @@ const CAVITY_REACH: i32 = 4;
 /// near-exact indexed default.
 ///
 /// How close each patch comes to its exact best match does not show in the
-/// filter's output. Measured with `innermouth eval` (the 5 HDTF and 3
-/// video-retalking clips, 40 frames each, leave-one-person-out), means of
-/// the default method, inner-polygon PSNR / temporal error / sharpness
-/// ratio:
-///
-/// | search (patch SSD above exact) | 1312-entry database | 2281 entries |
-/// |---|---:|---:|
-/// | indexed, 128 leaves / 24 re-ranks (2.07 %) | 16.62 / 29.41 / 0.206 | 16.64 / 29.40 / 0.196 |
-/// | indexed, 120 / 40 (1.89 %) | 16.62 / 29.38 / 0.205 | |
-/// | quick (about 5 %) | 16.61 / 29.38 / 0.204 | |
-/// | propagation (40-60 %) | 16.71 / 28.86 / 0.184 | 16.73 / 28.87 / 0.164 |
-///
-/// Without the temporal term the propagation search scores the same
-/// (16.71 / 28.80). What the patches are matched to is itself an estimate
-/// (teeth from a photo, a shaded cavity), and the deflicker and the
-/// Poisson blend follow. Contact sheets of the indexed and propagation
-/// outputs could not be told apart; the propagation search's teeth are a
-/// little softer, as the sharpness ratio says. It takes about half the
-/// time (`apply` on hdtf_rd_radio2, 200 frames, 2281 crops: 16 ms of
-/// synthesis per frame and 32 frames/s against 35 ms and 20 frames/s),
-/// needs no index (none of its memory or build time) and is what makes
-/// `apply` reach 25 frames/s. `--search indexed` stays for near-exact
-/// matches; the paper preset uses it.
+/// filter's output: the 8-clip evaluation scores the propagation search as
+/// well as the indexed one or better, contact sheets of the two cannot be
+/// told apart, and it takes half the time with no index to build
+/// (`docs/measurements.md`, "The filter's patch search"). `--search
+/// indexed` stays for near-exact matches; the paper preset uses it.
 #[must_use]
 pub fn default_search() -> SearchMode {
     SearchMode::Propagation(PropagationParams::default())
@@ -174,7 +156,7 @@ pub struct RenderConfig {
     /// every frame). Default: None (see [`TeethShading`] for why).
     pub teeth_shading: Option<TeethShading>,
     /// Temporal smoothing of the re-synthesised region (None: every frame
-    /// alone). Default: [`Deflicker::default`] (measured: [`super::deflicker`]).
+    /// alone). Default: [`Deflicker::default`] (why: [`super::deflicker`]).
     pub deflicker: Option<Deflicker>,
     /// Keep the input's lip colour through re-synthesis
     /// ([`super::lipcolour`]). Default: true.
@@ -222,26 +204,11 @@ pub struct RenderConfig {
 /// The teeth's colour is scaled by `(opening / photo opening)^exponent`,
 /// between `floor` and 1 (never brightened).
 ///
-/// Measured with `innermouth eval` (40 frames of hdtf_rd_radio34,
-/// hdtf_wda_markey, vr_face5_woman_glasses, vr_face1_man_suit and
-/// hdtf_wda_ocasiocortez, the stand-in teeth photo from each clip): mean
-/// inner-mouth PSNR 14.41 dB with the photo's brightness in every frame,
-/// 14.87 dB with exponent 0.5 and floor 0.85 (the option's values), 15.23 with
-/// floor 0.7, 15.31 with floor 0.5, 15.13 with 1.0 / 0.4; a constant 0.8
-/// gave 15.03. The temporal error falls with the floor (46.8, 43.1, 40.3,
-/// 39.4 on markey for no shading, 0.85, 0.7, 0.5), and so does the
-/// sharpness ratio (Laplacian variance goes with the contrast squared:
-/// 0.37, 0.25, 0.21, 0.21 on average). The floor is not lower because the
-/// teeth then look grey on a generator's output and in the demo's
-/// animation, whose photos smile wide open: the re-synthesis matches the
-/// darkened teeth with lip patches and they fade (seen on
-/// sadtalker_art2_RD_Radio31, frame 75, at 0.7).
-///
-/// It is an option (`apply --teeth-shading`), not the default: even at
-/// 0.85 the teeth of that generator output look duller than with the
-/// photo's brightness, which look right there; and part of what the
-/// measures reward is a hedge (dimmer teeth cost less where they are
-/// misplaced), which the lower sharpness ratio shows.
+/// It is an option (`apply --teeth-shading`), not the default: the
+/// measures prefer darker teeth partly as a hedge (dimmer teeth cost less
+/// where they are misplaced, and the sharpness ratio falls with them), and
+/// on a generator's output the photo's brightness looks right
+/// (`docs/measurements.md`, "Teeth shading").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TeethShading {
     /// How fast the light falls with the opening.
