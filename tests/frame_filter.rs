@@ -77,25 +77,38 @@ fn the_frame_filter_gives_applys_frames() {
         .lips(&lips)
         .timeline(timeline);
     let settings = Preset::Improved.settings();
+    // The stream's frame rate, as apply takes it from the video: the
+    // landmark smoothing depends on it.
+    let fps = innermouth::video::open(&short, innermouth::video::FrameRate::new(25, 1))
+        .unwrap()
+        .info()
+        .rate
+        .fps();
 
     // Anchored on the video when opened, as apply is.
     let inputs = base.clone().anchoring(Anchoring::Video {
         path: short.clone(),
         reference_frame: None,
     });
-    let mut filter = FrameFilter::open(&inputs, &settings, 25.0, Some(FRAMES as u64)).unwrap();
+    let mut filter = FrameFilter::open(&inputs, &settings, fps, Some(FRAMES as u64)).unwrap();
     // Anchored on frames handed over first (a stream's caller).
-    let mut streamed = FrameFilter::open(&base, &settings, 25.0, Some(FRAMES as u64)).unwrap();
+    let mut streamed = FrameFilter::open(&base, &settings, fps, Some(FRAMES as u64)).unwrap();
     let how = streamed
         .anchor_on_frames(&input, None, Path::new("the first frames"))
         .unwrap();
     assert!(how.is_some_and(|h| h.contains("teeth reference")));
     let mut changed = 0;
     for (k, (frame, want)) in input.iter().zip(&applied).enumerate() {
-        for f in [&mut filter, &mut streamed] {
+        for (name, f) in [
+            ("opened on the video", &mut filter),
+            ("streamed", &mut streamed),
+        ] {
             let mut got = frame.clone();
             f.process(&mut got).unwrap();
-            assert!(got == *want, "frame {k} differs from apply's");
+            assert!(
+                got == *want,
+                "frame {k} of the filter {name} differs from apply's"
+            );
         }
         changed += usize::from(want != frame);
     }

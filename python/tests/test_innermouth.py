@@ -109,7 +109,9 @@ def test_the_streaming_filter_gives_the_command_lines_frames(tmp_path: Path, lip
     frames = decode(short)
     assert len(written) == len(frames) == 30
 
-    f = innermouth.Filter(TEETH, lips, fps=25, timing=timing, frames=len(frames),
+    # The clip's own frame rate (StyleTalk clips are 30 frames/s), as the
+    # command line takes it from the video: the landmark smoothing uses it.
+    f = innermouth.Filter(TEETH, lips, fps=30, timing=timing, frames=len(frames),
                           reference=frames)
     tongue = 0
     for k, (frame, want) in enumerate(zip(frames, written)):

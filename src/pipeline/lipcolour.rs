@@ -121,41 +121,54 @@ pub fn match_lip_colour(
 pub const LOCAL_RADIUS: usize = 4;
 
 /// Moves `synth` to the input's local colour outside the opening: at every
-/// pixel of `region` (the re-synthesised region, 0-255) outside `opening`,
-/// the mean of `input - synth`, per channel, over the pixels around it
-/// (a box of [`LOCAL_RADIUS`]) that are in the region and outside the
-/// opening, weighted by the region.
+/// pixel of `region` (the re-synthesised region, 0-255) more than
+/// [`INNER_MARGIN`] px from `inner` (the inner-lip polygon), the mean of
+/// `input - synth`, per channel, over the pixels around it (a box of
+/// [`LOCAL_RADIUS`]) that are as far from the opening and in the region,
+/// weighted by the region.
 ///
 /// The lip database is of other people filmed under other light: a patch
 /// of another person's skin can be yellower or greener than the frame's,
 /// and the one shift per frame of [`match_lip_colour`] cannot undo a local
 /// cast. Around the opening the input is the frame's own lips and skin, so
 /// its low frequencies are kept there and the database gives only the
-/// detail; inside the opening (the filter's own teeth and cavity, the
-/// input's empty mouth) nothing changes.
+/// detail; in and near the opening (the filter's own teeth and cavity, the
+/// input's empty mouth) nothing changes. The work is done in the region's
+/// bounding box.
 pub fn keep_input_colour(
     input: &RgbImage,
     synth: &mut RgbImage,
-    opening: &GrayImage,
+    inner: &GrayImage,
     region: &GrayImage,
 ) {
-    let (w, h) = (synth.width() as usize, synth.height() as usize);
-    let (o, g) = (opening.as_raw(), region.as_raw());
-    let known = |k: usize| o[k] < 128 && g[k] > 0;
+    let fw = synth.width() as usize;
+    let (g, i) = (region.as_raw(), inner.as_raw());
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (k, _) in g.iter().enumerate().filter(|(_, v)| **v > 0) {
+        let (x, y) = (k % fw, k / fw);
+        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+    }
+    if x0 > x1 {
+        return;
+    }
+    let (w, h) = (x1 - x0 + 1, y1 - y0 + 1);
+    let at = |x: usize, y: usize| (y0 + y) * fw + x0 + x;
+    let to_inner = chamfer(w, h, |x, y| i[at(x, y)] >= 128);
+    let known = |k: usize| to_inner[k] > 3 * INNER_MARGIN as u32 && g[at(k % w, k / w)] > 0;
     // Integral images of the difference and of the count, over the known
-    // pixels.
+    // pixels of the window.
     let (a, b) = (input.as_raw(), synth.as_raw());
     let stride = w + 1;
-    let mut sum = vec![[0f64; 4]; stride * (h + 1)];
+    let mut sum = vec![[0i32; 4]; stride * (h + 1)];
     for y in 0..h {
-        let mut row = [0f64; 4];
+        let mut row = [0i32; 4];
         for x in 0..w {
-            let k = y * w + x;
-            if known(k) {
+            if known(y * w + x) {
+                let q = 3 * at(x, y);
                 for c in 0..3 {
-                    row[c] += f64::from(a[3 * k + c]) - f64::from(b[3 * k + c]);
+                    row[c] += i32::from(a[q + c]) - i32::from(b[q + c]);
                 }
-                row[3] += 1.0;
+                row[3] += 1;
             }
             let above = sum[y * stride + x + 1];
             sum[(y + 1) * stride + x + 1] = std::array::from_fn(|c| above[c] + row[c]);
@@ -164,24 +177,24 @@ pub fn keep_input_colour(
     let r = LOCAL_RADIUS;
     let out = synth.as_mut();
     for y in 0..h {
-        let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
+        let (ya, yb) = (y.saturating_sub(r), (y + r + 1).min(h));
         for x in 0..w {
-            let k = y * w + x;
-            if !known(k) {
+            if !known(y * w + x) {
                 continue;
             }
-            let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
-            let at = |yy: usize, xx: usize| sum[yy * stride + xx];
-            let (s11, s01, s10, s00) = (at(y1, x1), at(y0, x1), at(y1, x0), at(y0, x0));
-            let box_sum: [f64; 4] = std::array::from_fn(|c| s11[c] - s01[c] - s10[c] + s00[c]);
-            let n = box_sum[3];
-            if n < 1.0 {
+            let (xa, xb) = (x.saturating_sub(r), (x + r + 1).min(w));
+            let s = |yy: usize, xx: usize| sum[yy * stride + xx];
+            let (s11, s01, s10, s00) = (s(yb, xb), s(ya, xb), s(yb, xa), s(ya, xa));
+            let n = s11[3] - s01[3] - s10[3] + s00[3];
+            if n < 1 {
                 continue;
             }
-            let wt = f64::from(g[k]) / 255.0;
+            let q = at(x, y);
+            let wt = f32::from(g[q]) / 255.0 / n as f32;
             for c in 0..3 {
-                let v = f64::from(out[3 * k + c]) + wt * box_sum[c] / n;
-                out[3 * k + c] = v.round().clamp(0.0, 255.0) as u8;
+                let d = (s11[c] - s01[c] - s10[c] + s00[c]) as f32;
+                let v = f32::from(out[3 * q + c]) + wt * d;
+                out[3 * q + c] = v.round().clamp(0.0, 255.0) as u8;
             }
         }
     }

@@ -987,11 +987,10 @@ impl FrameRenderer {
                     &inner,
                     &inside,
                 );
-                let near = mask::morph(&inner, super::lipcolour::INNER_MARGIN);
                 super::lipcolour::keep_input_colour(
                     &self.input_crop,
                     &mut self.synth,
-                    &near,
+                    &inner,
                     &inside,
                 );
             }
