@@ -473,6 +473,15 @@ fn fill_under(dst: &mut RgbImage, c: Rgb<u8>, clip: &GrayImage) {
 /// inside (see [`RenderConfig::grow_opening`]).
 pub const OPENING_TOLERANCE: f32 = 0.45;
 
+/// Share of the lips band (between the inner and the outer lip polygon)
+/// that looks like the inside beyond which the band counts as filled by
+/// the inside ([`opening_mask`]).
+const BAND_FILLED: f32 = 0.4;
+
+/// Luma of an inside, relative to its lips', below which it is an empty,
+/// dark mouth ([`opening_mask`]).
+const DARK_INSIDE: f32 = 0.5;
+
 /// The input's opening in a crop: the inner-lip polygon, grown over the
 /// pixels connected to it, inside the outer lip, that have the colour of
 /// the inside rather than of the lips.
@@ -483,8 +492,8 @@ pub const OPENING_TOLERANCE: f32 = 0.45;
 /// teeth and cavity clipped by the polygon then leave a ring of the
 /// input's flat dark between them and the lips, a thick outline no real
 /// mouth has. The inside's colour is the median inside the polygon, the
-/// lips' the median of the band between the two polygons, of its pixels
-/// unlike the inside (the inside may fill much of the band); a pixel joins
+/// lips' the median of the band between the two polygons (of its pixels
+/// unlike the inside where a dark inside fills much of it); a pixel joins
 /// when it is closer to the inside's colour than [`OPENING_TOLERANCE`]
 /// of the two's difference, so a dark mouth grows over dark pixels only
 /// and a mouth whose inside looks like its lips does not grow.
@@ -518,10 +527,11 @@ fn opening_mask(crop: &RgbImage, inner: &GrayImage, outer: &GrayImage) -> GrayIm
         return grown;
     };
     // The band is the lips only where the landmarks found them: an inside
-    // that reaches past the inner lip fills part of it, and its median is
-    // then the inside's own colour. The lips are the band's pixels unlike
-    // the inside: those at least half as far from it as the band's far
-    // end (its 90th percentile).
+    // that reaches past the inner lip can fill most of it, and its median
+    // is then the inside's own colour. Then the lips are the band's pixels
+    // unlike the inside: those at least half as far from it as the band's
+    // far end (its 90th percentile). Where such pixels are most of the
+    // band, the band is the lips, shading and all.
     let raw = crop.as_raw();
     let far_of = |i: usize| dist(&[raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]], &inside);
     let mut far: Vec<f32> = (0..ir.len()).filter(|&i| band(i)).map(far_of).collect();
@@ -530,8 +540,18 @@ fn opening_mask(crop: &RgbImage, inner: &GrayImage, outer: &GrayImage) -> GrayIm
     }
     far.sort_unstable_by(f32::total_cmp);
     let cut = 0.5 * far[(far.len() - 1) * 9 / 10];
-    let Some(lips) = median(&|i| band(i) && far_of(i) >= cut) else {
+    let inside_like = far.partition_point(|&d| d < cut) as f32 / far.len() as f32;
+    let (Some(all), Some(unlike)) = (median(&band), median(&|i| band(i) && far_of(i) >= cut))
+    else {
         return grown;
+    };
+    let luma = |c: &[f32; 3]| 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+    // Only a dark inside (an empty mouth) is taken to fill the band: a
+    // real mouth's teeth and tongue can look like its lips' shading.
+    let lips = if inside_like > BAND_FILLED && luma(&inside) < DARK_INSIDE * luma(&unlike) {
+        unlike
+    } else {
+        all
     };
     let contrast = dist(&inside.map(|v| v.round() as u8), &lips);
     if contrast < 30.0 {
