@@ -60,16 +60,8 @@ pub fn match_lip_colour(
     let (fw, fh) = (synth.width() as usize, synth.height() as usize);
     // The window: the outer lip's box grown by the fade's reach (every
     // pixel the shift can touch), so the per-frame work is the mouth's.
-    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
-    for (i, p) in outer.as_raw().iter().enumerate() {
-        if *p >= 128 {
-            let (x, y) = (i % fw, i / fw);
-            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
-        }
-    }
-    if x0 > x1 {
-        return None;
-    }
+    let (x0, y0, x1, y1) = mask::bounds(outer, |v| v >= 128)?;
+    let [x0, y0, x1, y1] = [x0, y0, x1, y1].map(|v| v as usize);
     let m = REACH as usize + 1;
     let (x0, y0) = (x0.saturating_sub(m), y0.saturating_sub(m));
     let (x1, y1) = ((x1 + m).min(fw - 1), (y1 + m).min(fh - 1));
@@ -143,14 +135,10 @@ pub fn keep_input_colour(
 ) {
     let fw = synth.width() as usize;
     let (g, i) = (region.as_raw(), inner.as_raw());
-    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
-    for (k, _) in g.iter().enumerate().filter(|(_, v)| **v > 0) {
-        let (x, y) = (k % fw, k / fw);
-        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
-    }
-    if x0 > x1 {
+    let Some((x0, y0, x1, y1)) = mask::bounds(region, |v| v > 0) else {
         return;
-    }
+    };
+    let [x0, y0, x1, y1] = [x0, y0, x1, y1].map(|v| v as usize);
     let (w, h) = (x1 - x0 + 1, y1 - y0 + 1);
     let at = |x: usize, y: usize| (y0 + y) * fw + x0 + x;
     let to_inner = chamfer(w, h, |x, y| i[at(x, y)] >= 128);

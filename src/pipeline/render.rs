@@ -382,7 +382,7 @@ pub const TONGUE_LIGHT_SMOOTHING: f32 = 0.3;
 /// lips'.
 #[must_use]
 pub fn tongue_light(lips: [f32; 3], reference: [f32; 3]) -> [f32; 3] {
-    let luma = |c: [f32; 3]| 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+    let luma = super::lighting::luma;
     let mut target: [f32; 3] = std::array::from_fn(|k| lips[k] * TONGUE_OF_LIPS[k]);
     let most = TONGUE_MAX_OF_LIPS * luma(lips);
     let l = luma(target);
@@ -545,10 +545,10 @@ fn opening_mask(crop: &RgbImage, inner: &GrayImage, outer: &GrayImage) -> GrayIm
     else {
         return grown;
     };
-    let luma = |c: &[f32; 3]| 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+    let luma = super::lighting::luma;
     // Only a dark inside (an empty mouth) is taken to fill the band: a
     // real mouth's teeth and tongue can look like its lips' shading.
-    let lips = if inside_like > BAND_FILLED && luma(&inside) < DARK_INSIDE * luma(&unlike) {
+    let lips = if inside_like > BAND_FILLED && luma(inside) < DARK_INSIDE * luma(unlike) {
         unlike
     } else {
         all
@@ -707,14 +707,7 @@ impl FrameRenderer {
         // boundary pixel: the harmonic fill depends only on the region and
         // the pixels around it, and the box is a tenth of the crop.
         let (fw, fh) = inner_full.dimensions();
-        let mut bbox: Option<(u32, u32, u32, u32)> = None;
-        for (x, y, p) in inner_full.enumerate_pixels() {
-            if p.0[0] > 0 {
-                let b = bbox.get_or_insert((x, y, x, y));
-                *b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
-            }
-        }
-        let Some((x0, y0, x1, y1)) = bbox else {
+        let Some((x0, y0, x1, y1)) = mask::bounds(inner_full, |v| v > 0) else {
             return Ok(());
         };
         let m = CAVITY_REACH as u32 + 2;

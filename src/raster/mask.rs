@@ -193,10 +193,34 @@ pub fn count(mask: &GrayImage) -> usize {
     mask.pixels().filter(|p| p.0[0] >= 128).count()
 }
 
+/// The bounding box `(x0, y0, x1, y1)` (inclusive) of the pixels whose
+/// value `on` accepts; None when it accepts none.
+#[must_use]
+pub fn bounds(mask: &GrayImage, on: impl Fn(u8) -> bool) -> Option<(u32, u32, u32, u32)> {
+    let mut b: Option<(u32, u32, u32, u32)> = None;
+    for (x, y, p) in mask.enumerate_pixels() {
+        if on(p.0[0]) {
+            let r = b.get_or_insert((x, y, x, y));
+            *r = (r.0.min(x), r.1.min(y), r.2.max(x), r.3.max(y));
+        }
+    }
+    b
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn bounds_box_the_accepted_pixels_only() {
+        let mut m = GrayImage::new(20, 10);
+        assert_eq!(bounds(&m, |v| v > 0), None);
+        m.put_pixel(3, 7, image::Luma([255]));
+        m.put_pixel(12, 2, image::Luma([100]));
+        assert_eq!(bounds(&m, |v| v > 0), Some((3, 2, 12, 7)));
+        assert_eq!(bounds(&m, |v| v >= 128), Some((3, 7, 3, 7)));
+    }
 
     fn inside_polygon(pts: &[Point], x: f32, y: f32) -> bool {
         // Even-odd rule.
