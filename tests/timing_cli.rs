@@ -66,6 +66,75 @@ fn aligns_a_spoken_sentence_into_a_textgrid_and_json() {
     assert!(v["phones"].as_array().unwrap().len() > 5);
 }
 
+/// Slow synthetic speech with gaps between the words (as the README demo
+/// speaks its sentence): every aligned word lies on its own speech, and no
+/// stretch of speech is left as silence between words. Synthetic vowels
+/// can score worse under the transcript's phones than under silence; the
+/// alignment used to squeeze "take" into its burst and call its vowel
+/// silence, and put "a" into the pause after it.
+#[test]
+fn every_word_of_slow_speech_lies_on_its_speech() {
+    let dir = tempfile::tempdir().unwrap();
+    let wav = dir.path().join("slow.wav");
+    let sentence = "I take a yellow book and";
+    let ok = Command::new("espeak-ng")
+        .args(["-v", "en-us", "-s", "100", "-g", "8", "-w"])
+        .arg(&wav)
+        .arg(sentence)
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        common::skip("espeak-ng is not installed (scripts/deps.sh installs it)");
+        return;
+    }
+    let audio = innermouth::video::audio::read(&wav).unwrap();
+    let mut engine = innermouth::timing::speech::Engine::new().unwrap();
+    let transcript = innermouth::timing::speech::Transcript::parse(sentence, "test").unwrap();
+    let timing = engine
+        .align(&audio.samples, &transcript, &mut |_, _| {})
+        .unwrap();
+    // Loud 10 ms frames: within 25 dB of the loudest (espeak's pauses are
+    // digital silence).
+    let level: Vec<f64> = audio
+        .samples
+        .chunks(160)
+        .map(|c| {
+            let e = c.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>() / c.len() as f64;
+            10.0 * (e + 1.0).log10()
+        })
+        .collect();
+    let top = level.iter().copied().fold(0.0, f64::max);
+    let loud: Vec<bool> = level.iter().map(|&l| l > top - 25.0).collect();
+    let loud_share = |s: u32, e: u32| {
+        let r = (s as usize).min(loud.len())..(e as usize).min(loud.len());
+        let n = r.len().max(1);
+        r.filter(|&t| loud[t]).count() as f64 / n as f64
+    };
+    assert_eq!(timing.words.len(), 6, "{:?}", timing.words);
+    let speech_frames = loud.iter().filter(|&&l| l).count() as u32;
+    let mut covered = 0;
+    for w in &timing.words {
+        let share = loud_share(w.start, w.end);
+        assert!(
+            share > 0.6,
+            "{} at {}..{} is {:.0} % speech: {:?}",
+            w.word,
+            w.start,
+            w.end,
+            100.0 * share,
+            timing.words
+        );
+        covered += (w.start..w.end.min(loud.len() as u32))
+            .filter(|&t| loud[t as usize])
+            .count() as u32;
+    }
+    assert!(
+        f64::from(covered) > 0.85 * f64::from(speech_frames),
+        "the words cover {covered} of {speech_frames} speech frames: {:?}",
+        timing.words
+    );
+}
+
 #[test]
 fn bad_inputs_get_clear_messages() {
     let dir = tempfile::tempdir().unwrap();

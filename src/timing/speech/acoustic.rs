@@ -102,6 +102,14 @@ impl SenoneScores {
             .filter(|&c| c != u32::MAX)
     }
 
+    /// Adds `nats` to the cost of `column` at frame `t` (no-op outside the
+    /// table).
+    pub fn add_cost(&mut self, t: usize, column: u32, nats: f32) {
+        if t < self.frames && (column as usize) < self.width {
+            self.cost[t * self.width + column as usize] += nats;
+        }
+    }
+
     /// The costs of frame `t`, by column.
     #[must_use]
     pub fn frame(&self, t: usize) -> &[f32] {
@@ -333,8 +341,9 @@ impl AcousticModel {
                 wanted[c as usize] = s as u16;
             }
         }
-        let mut raw = audio.as_ptr();
-        let mut left = audio.len();
+        let dithered = dither(audio);
+        let mut raw = dithered.as_ptr();
+        let mut left = dithered.len();
         // SAFETY: acmod is live; process_raw reads `left` samples from
         // `raw` (a live slice) and advances both.
         let frames = unsafe {
@@ -426,4 +435,28 @@ impl SenoneScores {
             cost,
         }
     }
+}
+
+/// The audio with one level of noise added to every sample (a fixed
+/// pseudo-random sequence, so a run is repeatable).
+///
+/// The model was trained on recordings, whose silence is never exactly
+/// zero. Synthesised speech (espeak-ng) and edited tracks hold stretches of
+/// digital zeros, whose log energy sits at the front end's floor, far from
+/// any frame the silence model saw: there the silence model lost to any
+/// phone and the phones scored more like silence than like speech, so a
+/// forced alignment put the speech of short words into silence.
+/// PocketSphinx's own `-dither` does the same, with a seed from the clock.
+fn dither(audio: &[i16]) -> Vec<i16> {
+    let mut state: u32 = 0x9e37_79b9;
+    audio
+        .iter()
+        .map(|&s| {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            let d = (state >> 30) as i16 - 1; // -1, 0, 1 or 2
+            s.saturating_add(d.min(1))
+        })
+        .collect()
 }

@@ -206,6 +206,10 @@ pub struct EngineSettings {
     /// A word whose aligned frames cost this many nats per frame more than
     /// the recognised phones' does not match the speech.
     pub mismatch_nats: f32,
+    /// A stretch the alignment calls silence but the recognition finds
+    /// phones in, that costs this many nats per frame more than those
+    /// phones, is speech ([`speech_in_silence`]).
+    pub silence_mismatch_nats: f32,
     /// Frames (10 ms) every time is moved later by: the model's HMM paths
     /// put phone boundaries about 25 ms before where the reference
     /// aligners put them (measured by shifting: agreement peaks at 2-3
@@ -222,6 +226,7 @@ impl Default for EngineSettings {
             bigram_weight: 0.5,
             phone_insertion: 2.0,
             mismatch_nats: 6.0,
+            silence_mismatch_nats: 3.0,
             delay_frames: 3,
         }
     }
@@ -568,7 +573,36 @@ impl Engine {
             beam: self.settings.align_beam,
             acoustic_scale: self.settings.acoustic_scale,
         };
-        let Some(path) = viterbi::best_path(&g, &scores, search) else {
+        let mut scores = scores;
+        let mut path = viterbi::best_path(&g, &scores, search);
+        let rec_phones = recognised.frame_phones();
+        let speech = path.as_ref().map_or_else(Vec::new, |p| {
+            speech_in_silence(
+                &units,
+                p,
+                &rec_phones,
+                &rec_cost,
+                &frame_loudness(audio, scores.frames),
+                self.settings.silence_mismatch_nats,
+            )
+        });
+        if !speech.is_empty() {
+            // Once more, with silence ruled out where it was speech.
+            let columns: Vec<u32> = sil_model
+                .senones
+                .iter()
+                .filter_map(|&s| scores.column(s))
+                .collect();
+            for r in &speech {
+                for t in r.clone() {
+                    for &c in &columns {
+                        scores.add_cost(t, c, SPEECH_NOT_SILENCE_NATS);
+                    }
+                }
+            }
+            path = viterbi::best_path(&g, &scores, search);
+        }
+        let Some(path) = path else {
             warnings.push("the audio is too short to hold the transcript".into());
             let timing = SpeechTiming {
                 warnings,
@@ -808,6 +842,136 @@ pub fn timeline_from_audio(
 /// Words shorter than this many 10 ms frames are not judged for a
 /// mismatch with the speech.
 pub const MIN_JUDGED_FRAMES: usize = 8;
+
+/// What a frame of aligned silence costs more, per frame, where
+/// [`speech_in_silence`] found it to be speech: more than any phone costs
+/// over another, so the second alignment puts the transcript's phones there.
+pub const SPEECH_NOT_SILENCE_NATS: f32 = 40.0;
+
+/// A word aligned in fewer frames per phone than this is squeezed: every
+/// phone near the three frames its HMM needs at least, where speech gives
+/// a phone 60-100 ms.
+pub const SQUEEZED_FRAMES_PER_PHONE: f32 = 4.5;
+
+/// Whether the path's next word from frame `at` on (or the last one up
+/// to it when `forward` is false), across any silence, is squeezed
+/// ([`SQUEEZED_FRAMES_PER_PHONE`]); false when there is none.
+fn squeezed(units: &[Unit], path: &[u32], at: usize, forward: bool) -> bool {
+    let word_at = |t: usize| units[path[t] as usize].word;
+    let found = if forward {
+        (at..path.len()).find(|&t| word_at(t).is_some())
+    } else {
+        (0..=at.min(path.len().saturating_sub(1)))
+            .rev()
+            .find(|&t| word_at(t).is_some())
+    };
+    let Some(at) = found else {
+        return false;
+    };
+    let Some(word) = word_at(at) else {
+        return false;
+    };
+    let in_word = |t: &usize| units[path[*t] as usize].word == Some(word);
+    let span: Vec<usize> = if forward {
+        (at..path.len()).take_while(in_word).collect()
+    } else {
+        (0..=at).rev().take_while(in_word).collect()
+    };
+    let phones = 1 + span.windows(2).filter(|w| path[w[0]] != path[w[1]]).count();
+    (span.len() as f32) / (phones as f32) < SQUEEZED_FRAMES_PER_PHONE
+}
+
+/// How far below the utterance's loud frames (90th percentile) a stretch
+/// may lie and still count as speech in [`speech_in_silence`], dB: a
+/// breath or room noise lies 20-40 dB below the voice.
+pub const SPEECH_LOUDNESS_DB: f32 = 12.0;
+
+/// The level of every 10 ms frame of 16 kHz `audio`, dB of its mean
+/// square (`frames` values; frames past the audio's end are silent).
+fn frame_loudness(audio: &[i16], frames: usize) -> Vec<f32> {
+    const HOP: usize = 160;
+    (0..frames)
+        .map(|t| {
+            let a = &audio[(t * HOP).min(audio.len())..((t + 1) * HOP).min(audio.len())];
+            let e: f64 =
+                a.iter().map(|&x| f64::from(x) * f64::from(x)).sum::<f64>() / a.len().max(1) as f64;
+            (10.0 * (e + 1.0).log10()) as f32
+        })
+        .collect()
+}
+
+/// The stretches (10 ms frames) that a forced alignment `path` calls
+/// silence between two of its words but that hold speech: the free phone
+/// recognition found phones there for at least [`MIN_JUDGED_FRAMES`]
+/// frames in a row, the aligned silence costs more than `excess_nats` per
+/// frame over the recognised phones, and the stretch is as loud as speech
+/// (its median `loudness` within [`SPEECH_LOUDNESS_DB`] of the
+/// utterance's 90th percentile), and a word next to it is squeezed into
+/// its phones' shortest durations ([`squeezed`]).
+///
+/// Synthesised speech (espeak-ng's vowels in particular) can score worse
+/// under the transcript's context-dependent phones than under silence, and
+/// the alignment then squeezes a word into the few frames next to its
+/// burst and calls the vowel silence. A silence that the recogniser scores
+/// this much better as speech is no silence; real pauses, breaths and
+/// noise are recognised as silence, score alike or are quieter, and stay;
+/// a loud noisy pause (an interview's room) can score like speech, but the
+/// words around it then have their own length.
+/// Before the first word and after the last the speech may simply not be
+/// in the transcript (a clip cut in mid-sentence), so those stay too.
+fn speech_in_silence(
+    units: &[Unit],
+    path: &viterbi::Path,
+    rec_phones: &[Option<Phoneme>],
+    rec_cost: &[f32],
+    loudness: &[f32],
+    excess_nats: f32,
+) -> Vec<std::ops::Range<usize>> {
+    let n = path
+        .units
+        .len()
+        .min(rec_phones.len())
+        .min(rec_cost.len())
+        .min(loudness.len());
+    let in_word = |t: usize| units[path.units[t] as usize].word.is_some();
+    let (Some(first), Some(last)) = ((0..n).find(|&t| in_word(t)), (0..n).rfind(|&t| in_word(t)))
+    else {
+        return Vec::new();
+    };
+    let mut sorted = loudness[..n].to_vec();
+    sorted.sort_by(f32::total_cmp);
+    let loud = sorted[n * 9 / 10] - SPEECH_LOUDNESS_DB;
+    let candidate = |t: usize| {
+        t > first
+            && t < last
+            && units[path.units[t] as usize].phone.is_none()
+            && rec_phones[t].is_some()
+    };
+    let mut out = Vec::new();
+    let mut t = 0;
+    while t < n {
+        if !candidate(t) {
+            t += 1;
+            continue;
+        }
+        let s = t;
+        while t < n && candidate(t) {
+            t += 1;
+        }
+        let excess: f32 = (s..t).map(|k| path.frame_cost[k] - rec_cost[k]).sum();
+        let mut level = loudness[s..t].to_vec();
+        level.sort_by(f32::total_cmp);
+        if t - s >= MIN_JUDGED_FRAMES
+            && excess / (t - s) as f32 > excess_nats
+            && level[level.len() / 2] >= loud
+            && ((s > 0 && squeezed(units, &path.units, s - 1, false))
+                || squeezed(units, &path.units, t, true))
+        {
+            out.push(s..t);
+        }
+    }
+    out
+}
 
 /// Audio whose peak sample stays below this (of 32767, about -50 dBFS)
 /// is taken as silence.
