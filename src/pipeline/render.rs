@@ -456,6 +456,30 @@ fn inner_shade_into(
 }
 
 /// Blends the flat colour `c` over `dst` with `clip` as its alpha.
+/// The tongue layer with every pixel below the lower teeth's top edge made
+/// transparent, column by column where the lower teeth show.
+///
+/// The tongue lies behind the lower teeth, and below their edge are their
+/// crowns and the gum in front of it: a tongue seen there, under a short
+/// lower row, read as a purple crescent along the lower lip. Where the
+/// lower lip hides the lower teeth (a column without them) the tongue may
+/// show down to the lip, as in a wide-open mouth.
+fn behind_lower_teeth(tongue: &RgbaImage, lower: Option<&RgbaImage>) -> RgbaImage {
+    let mut out = tongue.clone();
+    let Some(lower) = lower.filter(|l| l.dimensions() == tongue.dimensions()) else {
+        return out;
+    };
+    let (w, h) = tongue.dimensions();
+    for x in 0..w {
+        if let Some(top) = (0..h).find(|&y| lower.get_pixel(x, y).0[3] >= 128) {
+            for y in top..h {
+                out.get_pixel_mut(x, y).0[3] = 0;
+            }
+        }
+    }
+    out
+}
+
 fn fill_under(dst: &mut RgbImage, c: Rgb<u8>, clip: &GrayImage) {
     for (d, m) in dst.pixels_mut().zip(clip.pixels()) {
         let a = m.0[0] as u32;
@@ -945,12 +969,11 @@ impl FrameRenderer {
                 }
             }
         } else {
-            draw(
-                &mut self.crop,
-                &layers.tongue,
-                tongue_light,
-                Some(tongue_cover),
-            );
+            let tongue = layers
+                .tongue
+                .as_ref()
+                .map(|t| behind_lower_teeth(t, layers.lower_teeth.as_ref()));
+            draw(&mut self.crop, &tongue, tongue_light, Some(tongue_cover));
             teeth(&mut self.crop, cover);
         }
         if lit {
@@ -1315,6 +1338,24 @@ mod tests {
         assert_eq!(open_weight(10.0), 1.0);
         let (a, b) = (open_weight(1.5), open_weight(2.0));
         assert!(0.0 < a && a < b && b < 1.0);
+    }
+
+    #[test]
+    fn the_tongue_ends_at_the_lower_teeth_where_they_show() {
+        let (w, h) = (20, 30);
+        let tongue = RgbaImage::from_pixel(w, h, image::Rgba([200, 90, 100, 255]));
+        // Lower teeth from row 18 down in the left half only (the right
+        // half's are behind the lower lip).
+        let lower = RgbaImage::from_fn(w, h, |x, y| {
+            image::Rgba([230, 230, 220, if x < w / 2 && y >= 18 { 255 } else { 0 }])
+        });
+        let out = behind_lower_teeth(&tongue, Some(&lower));
+        for (x, y, p) in out.enumerate_pixels() {
+            let hidden = x < w / 2 && y >= 18;
+            assert_eq!(p.0[3] == 0, hidden, "({x}, {y})");
+        }
+        // Without lower teeth the tongue is kept whole.
+        assert_eq!(behind_lower_teeth(&tongue, None), tongue);
     }
 
     #[test]
