@@ -215,6 +215,11 @@ pub struct EngineSettings {
     /// aligners put them (measured by shifting: agreement peaks at 2-3
     /// frames on every reference clip).
     pub delay_frames: u32,
+    /// Frames a forced alignment's speech is begun earlier after a
+    /// silence ([`speech_widened`]).
+    pub onset_frames: u32,
+    /// Frames a forced alignment's speech is ended later before a silence.
+    pub offset_frames: u32,
 }
 
 impl Default for EngineSettings {
@@ -228,6 +233,8 @@ impl Default for EngineSettings {
             mismatch_nats: 6.0,
             silence_mismatch_nats: 3.0,
             delay_frames: 3,
+            onset_frames: 3,
+            offset_frames: 2,
         }
     }
 }
@@ -698,8 +705,55 @@ impl Engine {
             mode: Mode::Aligned,
             warnings,
         };
-        Ok(delayed(timing, self.settings.delay_frames))
+        let timing = delayed(timing, self.settings.delay_frames);
+        Ok(speech_widened(
+            timing,
+            self.settings.onset_frames,
+            self.settings.offset_frames,
+        ))
     }
+}
+
+/// `timing` with every stretch of speech begun `onset` frames earlier and
+/// ended `offset` frames later, into the silences around it (a silence
+/// keeps at least one frame); the words move with their phones.
+///
+/// The silence model takes in the weak first frames of a word and the
+/// decay of its last: against the reference alignments, a forced
+/// alignment's speech began about 4 frames late after a silence and ended
+/// about 2 early before one (after the delay that puts the boundaries
+/// between phones right, [`EngineSettings::delay_frames`]).
+fn speech_widened(mut timing: SpeechTiming, onset: u32, offset: u32) -> SpeechTiming {
+    let n = timing.phones.len();
+    for i in 0..n {
+        let p = &timing.phones[i];
+        if p.phone.is_some() || p.end - p.start <= 1 {
+            continue;
+        }
+        let room = p.end - p.start - 1;
+        let early = if i + 1 < n { onset.min(room) } else { 0 };
+        let late = if i > 0 { offset.min(room - early) } else { 0 };
+        let (old_start, old_end) = (p.start, p.end);
+        if early > 0 {
+            timing.phones[i].end -= early;
+            timing.phones[i + 1].start -= early;
+            for w in &mut timing.words {
+                if w.start == old_end {
+                    w.start -= early;
+                }
+            }
+        }
+        if late > 0 {
+            timing.phones[i].start += late;
+            timing.phones[i - 1].end += late;
+            for w in &mut timing.words {
+                if w.end == old_start {
+                    w.end += late;
+                }
+            }
+        }
+    }
+    timing
 }
 
 /// `timing` with every time `d` frames later, within `0..frames`.
@@ -980,3 +1034,69 @@ pub const SILENCE_PEAK: u16 = 100;
 /// Audio and video lengths differing by more than this many seconds get a
 /// warning.
 pub const LENGTH_TOLERANCE_S: f64 = 0.2;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn iv(phone: Option<&str>, start: u32, end: u32, word: Option<usize>) -> PhoneInterval {
+        PhoneInterval {
+            phone: phone.and_then(Phoneme::from_arpabet),
+            start,
+            end,
+            word,
+        }
+    }
+
+    #[test]
+    fn speech_is_widened_into_the_silences_around_it_and_its_words_follow() {
+        // silence 0..10, "at" 10..20, silence 20..22, "bee" 22..30, silence 30..40
+        let timing = SpeechTiming {
+            frames: 40,
+            phones: vec![
+                iv(None, 0, 10, None),
+                iv(Some("AE"), 10, 15, Some(0)),
+                iv(Some("T"), 15, 20, Some(0)),
+                iv(None, 20, 22, None),
+                iv(Some("B"), 22, 25, Some(1)),
+                iv(Some("IY"), 25, 30, Some(1)),
+                iv(None, 30, 40, None),
+            ],
+            words: vec![
+                WordInterval {
+                    word: "at".into(),
+                    start: 10,
+                    end: 20,
+                },
+                WordInterval {
+                    word: "bee".into(),
+                    start: 22,
+                    end: 30,
+                },
+            ],
+            mode: Mode::Aligned,
+            warnings: vec![],
+        };
+        let w = speech_widened(timing, 3, 2);
+        let spans: Vec<(u32, u32)> = w.phones.iter().map(|p| (p.start, p.end)).collect();
+        // The first silence gives 3 frames to "at"; the 2-frame pause keeps
+        // one frame and gives its other to "bee"'s onset; the last silence
+        // gives 2 frames to "bee"'s end.
+        assert_eq!(
+            spans,
+            vec![
+                (0, 7),
+                (7, 15),
+                (15, 20),
+                (20, 21),
+                (21, 25),
+                (25, 32),
+                (32, 40)
+            ]
+        );
+        assert_eq!((w.words[0].start, w.words[0].end), (7, 20));
+        assert_eq!((w.words[1].start, w.words[1].end), (21, 32));
+        // Phones still cover the utterance without gaps.
+        assert!(w.phones.windows(2).all(|p| p[0].end == p[1].start));
+    }
+}
