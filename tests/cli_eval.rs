@@ -333,6 +333,52 @@ fn the_hole_covers_the_real_teeth_and_stays_in_the_lips() {
     );
 }
 
+/// On a nearly closed real mouth (hdtf_wda_markey's first 40 frames, lips
+/// a slit apart) the hole takes in little of the lips beyond the dilated
+/// inner-lip polygon: the lower lip's lit body, which the segmentation of a
+/// search polygon holding only lips calls tongue, is not emptied.
+#[test]
+fn the_hole_of_a_nearly_closed_mouth_leaves_the_lips_alone() {
+    let Some(clip) = common::shared("data/talking/hdtf_wda_markey.mp4") else {
+        return;
+    };
+    use innermouth::eval::protocol::{emptied_region, segment_inner_mouth};
+    use innermouth::face::{DlibLandmarks, FaceTracker, TrackerConfig};
+    use innermouth::raster::mask;
+    use innermouth::video::{self, FrameRate};
+    let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
+    let mut src = video::open(&clip, FrameRate::new(25, 1)).unwrap();
+    let mut frame = image::RgbImage::new(1, 1);
+    let (mut band, mut taken) = (0usize, 0usize);
+    for i in 0..40 {
+        assert!(src.read_frame(&mut frame).unwrap());
+        let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
+        if i % 4 != 3 {
+            continue;
+        }
+        let lm = lm.expect("a face");
+        let (w, h) = frame.dimensions();
+        let seg = segment_inner_mouth(&frame, &lm);
+        let hole = emptied_region(w, h, &lm, &seg);
+        let outer = mask::polygon(w, h, &lm.outer_lip());
+        let polygon =
+            innermouth::eval::inner_mouth_mask(w, h, &lm, innermouth::eval::EMPTY_DILATION);
+        for ((o, p), v) in outer.iter().zip(polygon.iter()).zip(hole.iter()) {
+            if *o >= 128 && *p < 128 {
+                band += 1;
+                taken += usize::from(*v >= 128);
+            }
+        }
+    }
+    // With the segmentation's tongue class taken in, about half of the lip
+    // band was emptied; its real dark inside and teeth past the landmarks
+    // take about a sixth.
+    assert!(
+        (taken as f64) < 0.25 * band as f64,
+        "{taken} of {band} lip px emptied"
+    );
+}
+
 #[test]
 fn a_timing_file_puts_the_tongue_into_the_measured_frames() {
     let (Some(clip), Some(timing), Some(other)) = (

@@ -67,20 +67,26 @@ pub fn segment_inner_mouth(frame: &RgbImage, lm: &Landmarks) -> MouthSegmentatio
     )
 }
 
-/// Whether a segmentation class is the inner mouth (not lips, gums or the
-/// outside).
+/// Whether a segmentation class past the inner lip is the real inner
+/// mouth: teeth or the dark cavity.
+///
+/// Not the tongue: a tongue past the inner lip is rare (a /th/, a tongue
+/// stuck out), while on a nearly closed mouth, whose search polygon holds
+/// only lips, the segmentation's tongue class (red tissue mostly inside
+/// the polygon, below its centre) is the lower lip's lit body. Taken in,
+/// it emptied a slit mouth to a wide-open one (hdtf_wda_markey: 300-500
+/// such pixels per frame, lighter than the lips' median), and every method
+/// was asked to fill an opening the real frame did not have. A tongue
+/// within the inner lip is in the hole with the polygon.
 fn inner_mouth_class(c: MouthClass) -> bool {
-    matches!(
-        c,
-        MouthClass::Teeth | MouthClass::Tongue | MouthClass::Cavity
-    )
+    matches!(c, MouthClass::Teeth | MouthClass::Cavity)
 }
 
 /// The region the protocol empties and compares in, as a `width x height`
 /// 0/255 mask for the face `lm` (in the mask's coordinates): the inner-lip
 /// polygon dilated by [`EMPTY_DILATION`], together with the real inner
-/// mouth as `real` (its [`segment_inner_mouth`]) finds it (teeth, tongue,
-/// cavity) inside the outer lip (landmarks 48-59), carried from the crop
+/// mouth as `real` (its [`segment_inner_mouth`]) finds it (teeth and
+/// cavity, [`inner_mouth_class`]) inside the outer lip (landmarks 48-59), carried from the crop
 /// into the mask through the crop's similarity and dilated by
 /// [`HOLE_EDGE_DILATION`].
 #[must_use]

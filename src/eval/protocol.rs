@@ -20,7 +20,7 @@
 //!    G's mouth crop, searched up to [`HOLE_SEARCH_REACH`] of the way from
 //!    the inner lip to the outer lip) and emptied into E: the hole
 //!    ([`emptied_region`]) is the inner-lip polygon (landmarks 60-67)
-//!    dilated by [`EMPTY_DILATION`](crate::face::mouth::EMPTY_DILATION) px, together with the teeth, tongue and
+//!    dilated by [`EMPTY_DILATION`](crate::face::mouth::EMPTY_DILATION) px, together with the teeth and
 //!    cavity the segmentation finds inside the outer lip (landmarks 48-59)
 //!    dilated by [`HOLE_EDGE_DILATION`] px, filled with [`EMPTY_COLOUR`]
 //!    (the polygon alone left real teeth at the hole's border, which every
