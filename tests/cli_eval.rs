@@ -270,55 +270,92 @@ fn frames_without_a_face_are_skipped_and_counted() {
     );
 }
 
-#[test]
-fn the_hole_covers_the_real_teeth_and_stays_in_the_lips() {
-    let Some(clip) = common::shared("data/talking/hdtf_wda_ocasiocortez.mp4") else {
-        return;
-    };
+/// One scored frame's hole, as the evaluation makes it, in frame
+/// coordinates.
+struct HoleFrame {
+    index: usize,
+    lm: innermouth::face::Landmarks,
+    seg: innermouth::teeth::MouthSegmentation,
+    hole: image::GrayImage,
+    outer: image::GrayImage,
+    polygon: image::GrayImage,
+}
+
+/// The holes of the frames `i < frames` of `clip` with `i % every ==
+/// offset` (the landmarks tracked through every frame).
+fn hole_frames(
+    clip: &std::path::Path,
+    frames: usize,
+    every: usize,
+    offset: usize,
+) -> Vec<HoleFrame> {
     use innermouth::eval::protocol::{emptied_region, segment_inner_mouth};
-    use innermouth::face::{DlibLandmarks, FaceTracker, MouthCrop, MouthGeometry, TrackerConfig};
-    use innermouth::raster::{mask, Point};
-    use innermouth::teeth::MouthClass;
+    use innermouth::face::{DlibLandmarks, FaceTracker, TrackerConfig};
+    use innermouth::raster::mask;
     use innermouth::video::{self, FrameRate};
     let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
-    let mut src = video::open(&clip, FrameRate::new(25, 1)).unwrap();
+    let mut src = video::open(clip, FrameRate::new(25, 1)).unwrap();
     let mut frame = image::RgbImage::new(1, 1);
-    let (mut checked, mut outside_polygon) = (0, 0);
-    for i in 0..36 {
+    let mut out = Vec::new();
+    for index in 0..frames {
         assert!(src.read_frame(&mut frame).unwrap());
         let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
-        if i % 6 != 0 {
+        if index % every != offset {
             continue;
         }
         let lm = lm.expect("a face");
         let (w, h) = frame.dimensions();
         let seg = segment_inner_mouth(&frame, &lm);
-        let hole = emptied_region(w, h, &lm, &seg);
-        let outer = mask::polygon(w, h, &lm.outer_lip());
-        let polygon =
-            innermouth::eval::inner_mouth_mask(w, h, &lm, innermouth::eval::EMPTY_DILATION);
-        let to_frame = MouthCrop::new(&lm, MouthGeometry::default()).to_frame();
+        out.push(HoleFrame {
+            index,
+            hole: emptied_region(w, h, &lm, &seg),
+            outer: mask::polygon(w, h, &lm.outer_lip()),
+            polygon: innermouth::eval::inner_mouth_mask(
+                w,
+                h,
+                &lm,
+                innermouth::eval::EMPTY_DILATION,
+            ),
+            lm,
+            seg,
+        });
+    }
+    out
+}
+
+#[test]
+fn the_hole_covers_the_real_teeth_and_stays_in_the_lips() {
+    let Some(clip) = common::shared("data/talking/hdtf_wda_ocasiocortez.mp4") else {
+        return;
+    };
+    use innermouth::face::{MouthCrop, MouthGeometry};
+    use innermouth::raster::{mask, Point};
+    use innermouth::teeth::MouthClass;
+    let (mut checked, mut outside_polygon) = (0, 0);
+    for f in hole_frames(&clip, 36, 6, 0) {
+        let i = f.index;
+        let to_frame = MouthCrop::new(&f.lm, MouthGeometry::default()).to_frame();
         let on = |m: &image::GrayImage, x: u32, y: u32| m.get_pixel(x, y).0[0] >= 128;
-        for (k, c) in seg.class.iter().enumerate() {
+        for (k, c) in f.seg.class.iter().enumerate() {
             if *c != MouthClass::Teeth {
                 continue;
             }
-            let (u, v) = (k as u32 % seg.width, k as u32 / seg.width);
+            let (u, v) = (k as u32 % f.seg.width, k as u32 / f.seg.width);
             let p = to_frame.apply(Point::new(u as f32, v as f32));
             let (x, y) = (p.x.round() as u32, p.y.round() as u32);
-            if !on(&outer, x, y) {
+            if !on(&f.outer, x, y) {
                 continue;
             }
             assert!(
-                on(&hole, x, y),
+                on(&f.hole, x, y),
                 "frame {i}: real teeth at ({x}, {y}) outside the hole"
             );
             checked += 1;
-            outside_polygon += usize::from(!on(&polygon, x, y));
+            outside_polygon += usize::from(!on(&f.polygon, x, y));
         }
         // Never beyond the outer lip, but for its anti-aliased edge.
-        let lips = mask::morph(&outer, innermouth::eval::EMPTY_DILATION);
-        for (x, y, v) in hole.enumerate_pixels() {
+        let lips = mask::morph(&f.outer, innermouth::eval::EMPTY_DILATION);
+        for (x, y, v) in f.hole.enumerate_pixels() {
             assert!(
                 v.0[0] < 128 || on(&lips, x, y),
                 "frame {i}: hole at ({x}, {y})"
@@ -342,28 +379,9 @@ fn the_hole_of_a_nearly_closed_mouth_leaves_the_lips_alone() {
     let Some(clip) = common::shared("data/talking/hdtf_wda_markey.mp4") else {
         return;
     };
-    use innermouth::eval::protocol::{emptied_region, segment_inner_mouth};
-    use innermouth::face::{DlibLandmarks, FaceTracker, TrackerConfig};
-    use innermouth::raster::mask;
-    use innermouth::video::{self, FrameRate};
-    let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
-    let mut src = video::open(&clip, FrameRate::new(25, 1)).unwrap();
-    let mut frame = image::RgbImage::new(1, 1);
     let (mut band, mut taken) = (0usize, 0usize);
-    for i in 0..40 {
-        assert!(src.read_frame(&mut frame).unwrap());
-        let lm = tracker.next_frame(&frame).map(|t| t.face.landmarks);
-        if i % 4 != 3 {
-            continue;
-        }
-        let lm = lm.expect("a face");
-        let (w, h) = frame.dimensions();
-        let seg = segment_inner_mouth(&frame, &lm);
-        let hole = emptied_region(w, h, &lm, &seg);
-        let outer = mask::polygon(w, h, &lm.outer_lip());
-        let polygon =
-            innermouth::eval::inner_mouth_mask(w, h, &lm, innermouth::eval::EMPTY_DILATION);
-        for ((o, p), v) in outer.iter().zip(polygon.iter()).zip(hole.iter()) {
+    for f in hole_frames(&clip, 40, 4, 3) {
+        for ((o, p), v) in f.outer.iter().zip(f.polygon.iter()).zip(f.hole.iter()) {
             if *o >= 128 && *p < 128 {
                 band += 1;
                 taken += usize::from(*v >= 128);
