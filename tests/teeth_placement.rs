@@ -66,8 +66,11 @@ fn eq1_chooses_the_image_of_the_jaw_opening() {
     }
     let mut placer = TeethPlacer::new(db.clone(), &closed);
     let (mut up, mut lo) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
+    // The lower teeth drop a share of the chin's drop: the jaw is opened
+    // by what gives a teeth opening of k px.
+    let of_chin = innermouth::teeth::place::LOWER_TEETH_OF_CHIN;
     for k in 0..=50 {
-        let frame = open_jaw(&closed, g, k as f32);
+        let frame = open_jaw(&closed, g, k as f32 / of_chin);
         let crop = placer.crop_for(&frame);
         let p = placer.place_into(&frame, &crop, &mut up, &mut lo).unwrap();
         assert!((p.opening - k as f32).abs() < 0.05, "k {k}: {p:?}");
@@ -75,7 +78,7 @@ fn eq1_chooses_the_image_of_the_jaw_opening() {
         assert_eq!(p.db_opening, k as f32);
     }
     // Wider than the database: the last image.
-    let frame = open_jaw(&closed, g, 70.0);
+    let frame = open_jaw(&closed, g, 70.0 / of_chin);
     let crop = placer.crop_for(&frame);
     assert_eq!(
         placer
@@ -262,6 +265,7 @@ fn photo_anchors_put_the_teeth_where_the_photo_shows_them() {
         nose_to_upper: Point::new(0.0, 100.0),
         chin_to_lower: Point::new(0.0, -100.0),
         inter_eye: g.inter_eye,
+        rest_chin: None,
     };
     let a = TeethAnchoring::Photo.anchors(off, &meta, 4.6);
     // The photo's face, however it lies in the image, gets its own edges.

@@ -66,7 +66,25 @@ pub struct SkullAnchors {
     pub chin_to_lower: Point,
     /// The crop geometry the vectors were measured in.
     pub inter_eye: f32,
+    /// Nose tip -> chin of the closed mouth the vectors were measured at,
+    /// from which [`SkullAnchors::predict`] measures the jaw's drop (None:
+    /// the chin's whole movement carries the lower teeth).
+    #[serde(default)]
+    pub rest_chin: Option<Point>,
 }
+
+/// How far the lower incisors' edge drops for each px the chin landmark
+/// drops from its closed-mouth place.
+///
+/// The jaw turns about its joints in front of the ears, and the incisors
+/// lie closer to them than the chin; dlib's chin point, on the soft tissue,
+/// also moves with the lips. Carried one to one, the lower teeth came out
+/// lower than the real ones by a share of the opening: against the real
+/// lower-teeth edges the teeth segmentation finds (`teeth place --json`),
+/// the error grew by 0.13-0.45 px per px of predicted gap on the clips
+/// outside the evaluation set (sty_li 0.45, sty_ng 0.37, sty_noem 0.13,
+/// lp_d10_woman 0.21; median about 0.3).
+pub const LOWER_TEETH_OF_CHIN: f32 = 0.7;
 
 /// The two predicted teeth edges of one frame, in its crop coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -123,10 +141,12 @@ impl SkullAnchors {
                 0.5 * (v[n / 2 - 1] + v[n / 2])
             }
         };
+        let rest = |a: &SkullAnchors| a.rest_chin.unwrap_or(Point::new(0.0, 0.0));
         Some(SkullAnchors {
             nose_to_upper: Point::new(med(&|a| a.nose_to_upper.x), med(&|a| a.nose_to_upper.y)),
             chin_to_lower: Point::new(med(&|a| a.chin_to_lower.x), med(&|a| a.chin_to_lower.y)),
             inter_eye: geometry.inter_eye,
+            rest_chin: Some(Point::new(med(&|a| rest(a).x), med(&|a| rest(a).y))),
         })
     }
 
@@ -177,6 +197,7 @@ impl SkullAnchors {
             nose_to_upper: sub(upper, l.get(idx::NOSE_TIP)),
             chin_to_lower: sub(lower, l.get(idx::CHIN)),
             inter_eye: g.inter_eye,
+            rest_chin: Some(sub(l.get(idx::CHIN), l.get(idx::NOSE_TIP))),
         }
     }
 
@@ -194,6 +215,8 @@ impl SkullAnchors {
         self.nose_to_upper = scaled(sub(meta.upper_edge, nose));
         if let Some(lower) = meta.lower_edge {
             self.chin_to_lower = scaled(sub(lower, chin));
+            // Measured at the photo's open jaw, not at a closed one.
+            self.rest_chin = None;
         }
         self
     }
@@ -213,7 +236,11 @@ impl SkullAnchors {
     pub fn predict(&self, lm: &Landmarks, crop: &MouthCrop) -> TeethEdges {
         let l = crop.landmarks_in_crop(lm);
         let upper = add(l.get(idx::NOSE_TIP), self.nose_to_upper);
-        let lower = add(l.get(idx::CHIN), self.chin_to_lower);
+        let mut lower = add(l.get(idx::CHIN), self.chin_to_lower);
+        if let Some(rest) = self.rest_chin {
+            let drop = sub(sub(l.get(idx::CHIN), l.get(idx::NOSE_TIP)), rest).y;
+            lower.y -= (1.0 - LOWER_TEETH_OF_CHIN) * drop.max(0.0);
+        }
         TeethEdges {
             upper,
             lower,
@@ -573,6 +600,65 @@ pub fn composite_into_frame(frame: &mut RgbImage, crop: &MouthCrop, layer: &Rgba
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A frontal face at the working scale (110 px between the eyes), its
+    /// mouth closed, the chin `drop` px below its rest place.
+    fn face(drop: f32) -> Landmarks {
+        let mut p = [Point::new(256.0, 250.0); crate::face::LANDMARK_COUNT];
+        p[36..42].fill(Point::new(201.0, 200.0));
+        p[42..48].fill(Point::new(311.0, 200.0));
+        for (k, q) in p.iter_mut().enumerate().take(17) {
+            *q = Point::new(
+                150.0 + 13.0 * k as f32,
+                380.0 + drop - (k as f32 - 8.0).abs() * 8.0,
+            );
+        }
+        p[idx::NOSE_TIP] = Point::new(256.0, 260.0);
+        for i in 0..12 {
+            let a = i as f32 / 12.0 * std::f32::consts::TAU;
+            p[48 + i] = Point::new(256.0 - 45.0 * a.cos(), 300.0 - 18.0 * a.sin());
+        }
+        for i in 0..8 {
+            let a = i as f32 / 8.0 * std::f32::consts::TAU;
+            p[60 + i] = Point::new(256.0 - 38.0 * a.cos(), 300.0);
+        }
+        Landmarks(p)
+    }
+
+    #[test]
+    fn the_lower_teeth_drop_a_share_of_the_chins_drop() {
+        let g = MouthGeometry::default();
+        let anchors = SkullAnchors::from_closed_mouth(&face(0.0), g);
+        let at = |drop: f32| {
+            let f = face(drop);
+            anchors.predict(&f, &MouthCrop::new(&f, g))
+        };
+        let rest = at(0.0);
+        // Closed: both edges on the lip line.
+        assert!((rest.lower.y - rest.upper.y).abs() < 0.5, "{rest:?}");
+        let open = at(20.0);
+        let moved = open.lower.y - rest.lower.y;
+        assert!(
+            (moved - 20.0 * LOWER_TEETH_OF_CHIN).abs() < 0.5,
+            "lower edge moved {moved} px for a 20 px chin drop"
+        );
+        assert!((open.upper.y - rest.upper.y).abs() < 0.5);
+        // Without a rest chin (anchors from a photo's open jaw) the chin's
+        // whole movement carries the lower teeth.
+        let whole = SkullAnchors {
+            rest_chin: None,
+            ..anchors
+        };
+        let f = face(20.0);
+        let e = whole.predict(&f, &MouthCrop::new(&f, g));
+        assert!((e.lower.y - rest.lower.y - 20.0).abs() < 0.5, "{e:?}");
+        // Anchors read back from JSON written before the rest chin existed.
+        let old: SkullAnchors = serde_json::from_str(
+            r#"{"nose_to_upper":{"x":0,"y":40},"chin_to_lower":{"x":0,"y":-80},"inter_eye":110}"#,
+        )
+        .unwrap();
+        assert_eq!(old.rest_chin, None);
+    }
 
     #[test]
     fn closed_frame_is_the_smallest_window() {
