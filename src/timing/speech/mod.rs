@@ -19,6 +19,11 @@
 //!   phones for a stretch, the transcript does not match the speech there:
 //!   that stretch takes the recognised phones, and a warning names its
 //!   words and times. Nothing fails outright on a wrong transcript.
+//!   Where the alignment calls loud speech silence beside a word squeezed
+//!   into its shortest durations, it runs again with silence ruled out
+//!   there ([`speech_in_silence`]); and the speech of the result begins a
+//!   little earlier and ends a little later into its silences
+//!   ([`speech_widened`]), where the silence model takes in weak onsets.
 //! - **Without a transcript** ([`Engine::recognise`]): a loop over every
 //!   phone with the model's phone bigram (`en-us-phone.lm.bin`).
 //!
