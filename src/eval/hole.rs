@@ -86,7 +86,7 @@ fn inner_mouth_class(c: MouthClass) -> bool {
 /// 0/255 mask for the face `lm` (in the mask's coordinates): the inner-lip
 /// polygon dilated by [`EMPTY_DILATION`], together with the real inner
 /// mouth as `real` (its [`segment_inner_mouth`]) finds it (teeth and
-/// cavity, [`inner_mouth_class`]) inside the outer lip (landmarks 48-59), carried from the crop
+/// cavity, `inner_mouth_class`) inside the outer lip (landmarks 48-59), carried from the crop
 /// into the mask through the crop's similarity and dilated by
 /// [`HOLE_EDGE_DILATION`].
 #[must_use]

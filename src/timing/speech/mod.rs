@@ -21,9 +21,9 @@
 //!   words and times. Nothing fails outright on a wrong transcript.
 //!   Where the alignment calls loud speech silence beside a word squeezed
 //!   into its shortest durations, it runs again with silence ruled out
-//!   there ([`speech_in_silence`]); and the speech of the result begins a
+//!   there (`speech_in_silence`); and the speech of the result begins a
 //!   little earlier and ends a little later into its silences
-//!   ([`speech_widened`]), where the silence model takes in weak onsets.
+//!   (`speech_widened`), where the silence model takes in weak onsets.
 //! - **Without a transcript** ([`Engine::recognise`]): a loop over every
 //!   phone with the model's phone bigram (`en-us-phone.lm.bin`).
 //!
@@ -213,7 +213,7 @@ pub struct EngineSettings {
     pub mismatch_nats: f32,
     /// A stretch the alignment calls silence but the recognition finds
     /// phones in, that costs this many nats per frame more than those
-    /// phones, is speech ([`speech_in_silence`]).
+    /// phones, is speech (`speech_in_silence`).
     pub silence_mismatch_nats: f32,
     /// Frames (10 ms) every time is moved later by: the model's HMM paths
     /// put phone boundaries about 25 ms before where the reference
@@ -221,7 +221,7 @@ pub struct EngineSettings {
     /// frames on every reference clip).
     pub delay_frames: u32,
     /// Frames a forced alignment's speech is begun earlier after a
-    /// silence ([`speech_widened`]).
+    /// silence (`speech_widened`).
     pub onset_frames: u32,
     /// Frames a forced alignment's speech is ended later before a silence.
     pub offset_frames: u32,
@@ -903,7 +903,7 @@ pub fn timeline_from_audio(
 pub const MIN_JUDGED_FRAMES: usize = 8;
 
 /// What a frame of aligned silence costs more, per frame, where
-/// [`speech_in_silence`] found it to be speech: more than any phone costs
+/// `speech_in_silence` found it to be speech: more than any phone costs
 /// over another, so the second alignment puts the transcript's phones there.
 pub const SPEECH_NOT_SILENCE_NATS: f32 = 40.0;
 
@@ -941,7 +941,7 @@ fn squeezed(units: &[Unit], path: &[u32], at: usize, forward: bool) -> bool {
 }
 
 /// How far below the utterance's loud frames (90th percentile) a stretch
-/// may lie and still count as speech in [`speech_in_silence`], dB: a
+/// may lie and still count as speech in `speech_in_silence`, dB: a
 /// breath or room noise lies 20-40 dB below the voice.
 pub const SPEECH_LOUDNESS_DB: f32 = 12.0;
 
