@@ -601,28 +601,21 @@ pub fn composite_into_frame(frame: &mut RgbImage, crop: &MouthCrop, layer: &Rgba
 mod tests {
     use super::*;
 
-    /// A frontal face at the working scale (110 px between the eyes), its
-    /// mouth closed, the chin `drop` px below its rest place.
+    /// A level face (eyes 110 px apart, the working scale), its mouth
+    /// closed, the chin `drop` px below its rest place.
     fn face(drop: f32) -> Landmarks {
-        let mut p = [Point::new(256.0, 250.0); crate::face::LANDMARK_COUNT];
-        p[36..42].fill(Point::new(201.0, 200.0));
-        p[42..48].fill(Point::new(311.0, 200.0));
-        for (k, q) in p.iter_mut().enumerate().take(17) {
-            *q = Point::new(
-                150.0 + 13.0 * k as f32,
-                380.0 + drop - (k as f32 - 8.0).abs() * 8.0,
-            );
-        }
-        p[idx::NOSE_TIP] = Point::new(256.0, 260.0);
-        for i in 0..12 {
-            let a = i as f32 / 12.0 * std::f32::consts::TAU;
-            p[48 + i] = Point::new(256.0 - 45.0 * a.cos(), 300.0 - 18.0 * a.sin());
-        }
-        for i in 0..8 {
-            let a = i as f32 / 8.0 * std::f32::consts::TAU;
-            p[60 + i] = Point::new(256.0 - 38.0 * a.cos(), 300.0);
-        }
-        Landmarks(p)
+        let mut f = crate::face::synthetic::face(
+            256.0,
+            300.0,
+            0.0,
+            crate::face::synthetic::Lips {
+                outer: (45.0, 18.0),
+                inner_half_width: 38.0,
+                eyes: (55.0, 100.0),
+            },
+        );
+        f.0[idx::CHIN].y += drop;
+        f
     }
 
     #[test]

@@ -455,8 +455,9 @@ fn dither(audio: &[i16]) -> Vec<i16> {
             state ^= state << 13;
             state ^= state >> 17;
             state ^= state << 5;
-            let d = (state >> 30) as i16 - 1; // -1, 0, 1 or 2
-            s.saturating_add(d.min(1))
+            // -1, 0, 1 or 1 from the top two bits.
+            let d = ((state >> 30) as i16 - 1).min(1);
+            s.saturating_add(d)
         })
         .collect()
 }

@@ -916,18 +916,15 @@ pub const SQUEEZED_FRAMES_PER_PHONE: f32 = 4.5;
 /// to it when `forward` is false), across any silence, is squeezed
 /// ([`SQUEEZED_FRAMES_PER_PHONE`]); false when there is none.
 fn squeezed(units: &[Unit], path: &[u32], at: usize, forward: bool) -> bool {
-    let word_at = |t: usize| units[path[t] as usize].word;
+    let word_at = |t: usize| units[path[t] as usize].word.map(|w| (t, w));
     let found = if forward {
-        (at..path.len()).find(|&t| word_at(t).is_some())
+        (at..path.len()).find_map(word_at)
     } else {
         (0..=at.min(path.len().saturating_sub(1)))
             .rev()
-            .find(|&t| word_at(t).is_some())
+            .find_map(word_at)
     };
-    let Some(at) = found else {
-        return false;
-    };
-    let Some(word) = word_at(at) else {
+    let Some((at, word)) = found else {
         return false;
     };
     let in_word = |t: &usize| units[path[*t] as usize].word == Some(word);
