@@ -308,7 +308,7 @@ fn hole_frames(
         let seg = segment_inner_mouth(&frame, &lm);
         out.push(HoleFrame {
             index,
-            hole: emptied_region(w, h, &lm, &seg),
+            hole: emptied_region(&frame, &lm, &seg),
             outer: mask::polygon(w, h, &lm.outer_lip()),
             polygon: innermouth::eval::inner_mouth_mask(
                 w,
@@ -393,6 +393,33 @@ fn the_hole_of_a_nearly_closed_mouth_leaves_the_lips_alone() {
     // take about a sixth.
     assert!(
         (taken as f64) < 0.25 * band as f64,
+        "{taken} of {band} lip px emptied"
+    );
+}
+
+/// On dark lipstick (hdtf_wda_ocasiocortez) the segmentation's cavity
+/// class past the inner lip takes in the lips' own shade next to bright
+/// teeth; the hole leaves a lip darker than the teeth but lit alone. With
+/// every cavity-class pixel taken in, 27 % of the lip band of these frames
+/// was emptied (most of the upper lip of the closed ones); with the lit
+/// ones left out, 18 %: the real teeth past the landmarks, and the lower
+/// lip's gloss, which the segmentation calls teeth.
+#[test]
+fn the_hole_leaves_a_dark_lip_alone() {
+    let Some(clip) = common::shared("data/talking/hdtf_wda_ocasiocortez.mp4") else {
+        return;
+    };
+    let (mut band, mut taken) = (0usize, 0usize);
+    for f in hole_frames(&clip, 40, 2, 0) {
+        for ((o, p), v) in f.outer.iter().zip(f.polygon.iter()).zip(f.hole.iter()) {
+            if *o >= 128 && *p < 128 {
+                band += 1;
+                taken += usize::from(*v >= 128);
+            }
+        }
+    }
+    assert!(
+        (taken as f64) < 0.22 * band as f64,
         "{taken} of {band} lip px emptied"
     );
 }

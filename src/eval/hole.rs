@@ -10,6 +10,7 @@ use crate::face::mouth::{inner_mouth_mask, EMPTY_DILATION};
 use crate::face::{Landmarks, MouthCrop, MouthGeometry};
 use crate::raster::{GrayImage, Point, RgbImage};
 use crate::teeth::db::teeth_centre;
+use crate::teeth::lab::LabConverter;
 use crate::teeth::segment::segment_mouth;
 use crate::teeth::{MouthClass, MouthSegmentation, SegmentParams};
 
@@ -26,6 +27,22 @@ pub const HOLE_EDGE_DILATION: i32 = 2;
 /// polygon and the outer lip, stays the segmentation's sample of lip
 /// colour.
 pub const HOLE_SEARCH_REACH: f32 = 0.6;
+
+/// How dark, against the lips, a pixel past the inner lip must be to be
+/// taken as the real cavity: its CIE lightness below this fraction of the
+/// lip band's median (the band between [`mouth_search_polygon`] and the
+/// outer lip).
+///
+/// The segmentation's cavity class is relative to the brightest of the
+/// opening (under 0.45 of its 95th lightness percentile), so next to
+/// bright teeth it takes in a lip in its own shade: on
+/// hdtf_wda_ocasiocortez (dark lipstick) the cavity class past the inner
+/// lip had lightness 20 to 37 (10th to 90th percentile) on closed frames
+/// and a lip band of median 38, and it emptied most of the upper lip of a
+/// closed mouth. A mouth's cavity lies in the lips' shadow, not in their
+/// light: where the mouth was open the cavity past the inner lip had
+/// lightness 1 to 15 against a band of median 34.
+pub const CAVITY_OF_LIP_LIGHTNESS: f32 = 0.5;
 
 /// The outer-lip landmark facing each inner-lip landmark 60-67.
 pub const OUTER_PARTNER: [usize; 8] = [48, 50, 51, 52, 54, 56, 57, 58];
@@ -88,17 +105,28 @@ fn inner_mouth_class(c: MouthClass) -> bool {
 /// mouth as `real` (its [`segment_inner_mouth`]) finds it (teeth and
 /// cavity, `inner_mouth_class`) inside the outer lip (landmarks 48-59), carried from the crop
 /// into the mask through the crop's similarity and dilated by
-/// [`HOLE_EDGE_DILATION`].
+/// [`HOLE_EDGE_DILATION`]. A cavity pixel past the polygon must also be
+/// darker than [`CAVITY_OF_LIP_LIGHTNESS`] of the lips in `image` (the real
+/// frame in the mask's coordinates).
 #[must_use]
-pub fn emptied_region(
-    width: u32,
-    height: u32,
-    lm: &Landmarks,
-    real: &MouthSegmentation,
-) -> GrayImage {
+pub fn emptied_region(image: &RgbImage, lm: &Landmarks, real: &MouthSegmentation) -> GrayImage {
+    let (width, height) = image.dimensions();
     let mut hole = inner_mouth_mask(width, height, lm, EMPTY_DILATION);
     let to_crop = MouthCrop::new(lm, MouthGeometry::default()).to_crop;
     let outer = crate::raster::mask::polygon(width, height, &lm.outer_lip());
+    let search = crate::raster::mask::polygon(width, height, &mouth_search_polygon(lm));
+    let lab = LabConverter::default();
+    let lightness = |x: u32, y: u32| lab.lab(image.get_pixel(x, y).0)[0];
+    let mut band: Vec<f32> = outer
+        .enumerate_pixels()
+        .zip(search.pixels())
+        .filter(|((_, _, o), s)| o.0[0] >= 128 && s.0[0] < 128)
+        .map(|((x, y, _), _)| lightness(x, y))
+        .collect();
+    band.sort_by(f32::total_cmp);
+    let dark = band
+        .get(band.len() / 2)
+        .map_or(f32::INFINITY, |m| CAVITY_OF_LIP_LIGHTNESS * m);
     let mut seen = GrayImage::new(width, height);
     let (cw, ch) = (i64::from(real.width), i64::from(real.height));
     for (x, y, v) in outer.enumerate_pixels() {
@@ -107,10 +135,11 @@ pub fn emptied_region(
         }
         let p = to_crop.apply(Point::new(x as f32, y as f32));
         let (u, w) = (p.x.round() as i64, p.y.round() as i64);
-        if (0..cw).contains(&u)
-            && (0..ch).contains(&w)
-            && inner_mouth_class(real.class[(w * cw + u) as usize])
-        {
+        if !((0..cw).contains(&u) && (0..ch).contains(&w)) {
+            continue;
+        }
+        let class = real.class[(w * cw + u) as usize];
+        if inner_mouth_class(class) && (class != MouthClass::Cavity || lightness(x, y) < dark) {
             seen.put_pixel(x, y, image::Luma([255]));
         }
     }

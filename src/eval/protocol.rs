@@ -22,7 +22,9 @@
 //!    ([`emptied_region`]) is the inner-lip polygon (landmarks 60-67)
 //!    dilated by [`EMPTY_DILATION`](crate::face::mouth::EMPTY_DILATION) px, together with the teeth and
 //!    cavity the segmentation finds inside the outer lip (landmarks 48-59)
-//!    dilated by [`HOLE_EDGE_DILATION`] px, filled with [`EMPTY_COLOUR`]
+//!    dilated by [`HOLE_EDGE_DILATION`] px (cavity only where darker than
+//!    [`CAVITY_OF_LIP_LIGHTNESS`] of the lips: the lips' own shade is not
+//!    the cavity), filled with [`EMPTY_COLOUR`]
 //!    (the polygon alone left real teeth at the hole's border, which every
 //!    method then inherited). Every method re-generates it side by side
 //!    into an output O, and O is compared with G:
@@ -109,8 +111,8 @@ use crate::tongue::procedural::TongueStyle;
 use crate::video::{self, FrameRate};
 
 pub use super::hole::{
-    emptied_region, mouth_search_polygon, segment_inner_mouth, HOLE_EDGE_DILATION,
-    HOLE_SEARCH_REACH, OUTER_PARTNER,
+    emptied_region, mouth_search_polygon, segment_inner_mouth, CAVITY_OF_LIP_LIGHTNESS,
+    HOLE_EDGE_DILATION, HOLE_SEARCH_REACH, OUTER_PARTNER,
 };
 pub use super::job::{EvalClip, EvalJob, LandmarkSource, Method};
 pub use super::measure::{
@@ -442,7 +444,8 @@ fn run_clip(
         // The real inner mouth, segmented in every frame: it shapes the
         // hole, and its teeth edges are the teeth-edge measure's.
         let seg = segment_inner_mouth(&g, &lm);
-        let hole = emptied_region(bx.w, bx.h, &lb, &seg);
+        let g_box = bx.crop(&g);
+        let hole = emptied_region(&g_box, &lb, &seg);
         let ellipse = mouth_ellipse_mask(bx.w, bx.h, &lb);
         let eroded = inner_mouth_mask(bx.w, bx.h, &lb, -SHARPNESS_EROSION);
         // E: the inner mouth emptied (the mask lies inside the box).
@@ -452,7 +455,6 @@ fn run_clip(
                 e.put_pixel(x + bx.x, y + bx.y, EMPTY_COLOUR);
             }
         }
-        let g_box = bx.crop(&g);
         let e_box = bx.crop(&e);
         if let (Some(real), Some(emptied), Some(hole_png)) = (
             dump_path(index, "real"),
