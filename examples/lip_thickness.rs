@@ -48,7 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 continue;
             };
             let seg = segment_inner_mouth(&frame, &lm);
-            let hole = emptied_region(info.width, info.height, &lm, &seg);
+            let hole = emptied_region(&frame, &lm, &seg);
             let mut e = frame.clone();
             for (x, y, p) in hole.enumerate_pixels() {
                 if p.0[0] >= 128 {
