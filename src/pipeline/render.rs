@@ -75,6 +75,55 @@ pub const CAVITY_PROFILE: [[f32; 3]; 6] = [
     [1.02, 1.00, 1.05],
 ];
 
+/// Differences (per channel, 8-bit levels) between the output and the
+/// input, both as resampled from the crop, up to which a pixel counts as
+/// unchanged and takes the frame's own detail back in full, and from which
+/// it counts as new and takes none ([`restore_detail`]).
+pub const DETAIL_KEPT_UNDER: (f32, f32) = (6.0, 20.0);
+
+/// Puts the frame's own fine detail back where the output did not change
+/// the input.
+///
+/// The filter works in a mouth crop at the working scale, so the pixels it
+/// writes back are the crop resampled twice (out of the frame and back
+/// into it): on the evaluation's HDTF clips a round trip through 0.9 of the
+/// size keeps about a third of the variance of the Laplacian. Every pixel
+/// of `source` (the output resampled into the frame box at `at`) whose
+/// input, `resampled` (the crop as extracted, resampled the same way),
+/// differs from it by less than [`DETAIL_KEPT_UNDER`] gets the frame's
+/// detail `frame - resampled` back, fading out toward the changed pixels:
+/// the lips and skin the filter keeps come back as sharp as the input, and
+/// the new inner mouth gets nothing of the input's (an emptied or blurred
+/// mouth's edges would ghost through).
+pub fn restore_detail(
+    source: &mut RgbImage,
+    resampled: &RgbImage,
+    frame: &RgbImage,
+    at: (i32, i32),
+) {
+    let (fw, fh) = (frame.width() as i32, frame.height() as i32);
+    let (lo, hi) = DETAIL_KEPT_UNDER;
+    for (x, y, s) in source.enumerate_pixels_mut() {
+        let (fx, fy) = (at.0 + x as i32, at.1 + y as i32);
+        if fx < 0 || fy < 0 || fx >= fw || fy >= fh {
+            continue;
+        }
+        let r = resampled.get_pixel(x, y).0;
+        let f = frame.get_pixel(fx as u32, fy as u32).0;
+        let change = (0..3)
+            .map(|k| (f32::from(s.0[k]) - f32::from(r[k])).abs())
+            .fold(0.0, f32::max);
+        let w = ((hi - change) / (hi - lo)).clamp(0.0, 1.0);
+        if w == 0.0 {
+            continue;
+        }
+        for k in 0..3 {
+            let d = f32::from(f[k]) - f32::from(r[k]);
+            s.0[k] = (f32::from(s.0[k]) + w * d).round().clamp(0.0, 255.0) as u8;
+        }
+    }
+}
+
 /// [`CAVITY_PROFILE`] at `t` (0: the top of the opening, 1: its bottom),
 /// linear between the bands' centres.
 #[must_use]
@@ -177,6 +226,9 @@ pub struct RenderConfig {
     /// Re-synthesise in the lip database's colour statistics
     /// ([`super::colourspace`]). Default: true.
     pub colour_normalised: bool,
+    /// Put the frame's own fine detail back where the output keeps the
+    /// input ([`restore_detail`]). Default: true.
+    pub native_detail: bool,
     /// Least reach of the upper teeth into an open mouth, as a fraction of
     /// the opening. Default:
     /// [`OPENING_DISPLAY`](crate::teeth::place::OPENING_DISPLAY); the paper
@@ -266,6 +318,7 @@ impl Default for RenderConfig {
             inner_shade: true,
             teeth_kept: TEETH_KEPT,
             colour_normalised: true,
+            native_detail: true,
             grow_opening: true,
             opening_display: crate::teeth::place::OPENING_DISPLAY,
             tongue_placed: true,
@@ -342,6 +395,9 @@ pub struct FrameRenderer {
     synth: RgbImage,
     /// The input crop before compositing (for the lip colour).
     input_crop: RgbImage,
+    /// The crop as extracted from the frame, before anything is drawn
+    /// ([`restore_detail`]).
+    extracted: RgbImage,
     cavity: RgbImage,
     grey: RgbImage,
     depth: Vec<u32>,
@@ -696,6 +752,7 @@ impl FrameRenderer {
             crop: RgbImage::new(1, 1),
             synth: RgbImage::new(1, 1),
             input_crop: RgbImage::new(1, 1),
+            extracted: RgbImage::new(1, 1),
             cavity: RgbImage::new(1, 1),
             grey: RgbImage::new(1, 1),
             depth: Vec::new(),
@@ -861,6 +918,9 @@ impl FrameRenderer {
             return Ok((self.crop.clone(), self.crop.clone()));
         }
         let (cw, ch) = self.crop.dimensions();
+        if self.config.native_detail {
+            self.extracted.clone_from(&self.crop);
+        }
         // 1. The inner mouth in depth order, clipped by the input's opening.
         let polygon = mask::polygon(cw, ch, &lmc.inner_lip());
         let outer = mask::polygon(cw, ch, &lmc.outer_lip());
@@ -1077,6 +1137,11 @@ impl FrameRenderer {
         };
         let box_to_crop = crop.to_crop.compose(&shift);
         crate::raster::warp::warp_into(&self.synth, &mut source, &box_to_crop);
+        if self.config.native_detail {
+            let mut resampled = RgbImage::new(bw, bh);
+            crate::raster::warp::warp_into(&self.extracted, &mut resampled, &box_to_crop);
+            restore_detail(&mut source, &resampled, frame, (bx0, by0));
+        }
         for (x, y, m) in region.enumerate_pixels_mut() {
             let q = box_to_crop.apply(Point::new(x as f32, y as f32));
             let (u, v) = ((q.x - ec.x) / erx, (q.y - ec.y) / ery);
@@ -1101,6 +1166,72 @@ impl FrameRenderer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A textured frame, its box resampled through a crop at 0.9 of its
+    /// size and back (what the renderer writes back), and the output of a
+    /// filter that changed the box's left half only.
+    fn detail_case() -> (RgbImage, RgbImage, RgbImage) {
+        use crate::raster::warp::{warp_into, Similarity};
+        let frame = RgbImage::from_fn(60, 40, |x, y| {
+            let v = 100 + ((x * 37 + y * 91) % 23) as u8 + 20 * ((x / 3 + y / 2) % 2) as u8;
+            Rgb([v, v / 2, v / 3])
+        });
+        let to_frame = Similarity::about(
+            Point::new(30.0, 20.0),
+            0.0,
+            1.0 / 0.9,
+            Point::new(30.0, 20.0),
+        );
+        let mut crop = RgbImage::new(60, 40);
+        warp_into(&frame, &mut crop, &to_frame);
+        let mut resampled = RgbImage::new(60, 40);
+        warp_into(&crop, &mut resampled, &to_frame.inverse());
+        let mut output = resampled.clone();
+        for (x, _, p) in output.enumerate_pixels_mut() {
+            if x < 30 {
+                *p = Rgb([230, 220, 200]);
+            }
+        }
+        (frame, resampled, output)
+    }
+
+    #[test]
+    fn the_frame_keeps_its_own_detail_where_the_output_keeps_the_input() {
+        let (frame, resampled, output) = detail_case();
+        let lost: u32 = (35..60)
+            .flat_map(|x| (0..40).map(move |y| (x, y)))
+            .map(|(x, y)| {
+                u32::from(frame.get_pixel(x, y).0[0].abs_diff(resampled.get_pixel(x, y).0[0]))
+            })
+            .sum();
+        // The round trip alone blurs the texture...
+        assert!(lost > 25 * 40, "{lost}");
+        let mut restored = output.clone();
+        restore_detail(&mut restored, &resampled, &frame, (0, 0));
+        for y in 0..40 {
+            for x in 0..60 {
+                let (r, f) = (restored.get_pixel(x, y), frame.get_pixel(x, y));
+                if x >= 35 {
+                    // ...and the unchanged half comes back as the frame.
+                    assert_eq!(r, f, "({x}, {y})");
+                } else if x < 28 {
+                    // The new half takes nothing of the input's texture.
+                    assert_eq!(r, output.get_pixel(x, y), "({x}, {y})");
+                }
+            }
+        }
+        // Shifted by a box offset, the same.
+        let mut shifted = RgbImage::new(50, 40);
+        image::imageops::replace(
+            &mut shifted,
+            &image::imageops::crop_imm(&output, 10, 0, 50, 40).to_image(),
+            0,
+            0,
+        );
+        let r10 = image::imageops::crop_imm(&resampled, 10, 0, 50, 40).to_image();
+        restore_detail(&mut shifted, &r10, &frame, (10, 0));
+        assert_eq!(shifted.get_pixel(40, 7), frame.get_pixel(50, 7));
+    }
 
     #[test]
     fn the_tongue_is_lit_like_the_lips_and_never_brighter() {

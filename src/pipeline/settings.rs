@@ -92,6 +92,7 @@ impl Preset {
                     inner_shade: false,
                     teeth_kept: 0.0,
                     colour_normalised: false,
+                    native_detail: false,
                     grow_opening: false,
                     opening_display: 0.0,
                     tongue_placed: false,
