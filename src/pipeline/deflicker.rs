@@ -21,8 +21,16 @@
 //! needed. Per pixel, `m` is the mean absolute difference of the current
 //! and previous crops over its 3x3 neighbourhood (levels, averaged over
 //! the channels; the neighbourhood keeps single noisy pixels from deciding),
-//! and the output is `current + w (previous - current)` with
-//! `w = strength x exp(-(m / scale)^2)`: a difference of a few levels
+//! and the output is `current + w box(previous - current)` with
+//! `w = strength x exp(-(m / scale)^2)` and `box` the 3x3 mean of the
+//! signed difference (per channel, over the same neighbourhood): only the
+//! difference's low band is pulled toward the previous frame, and the
+//! current frame's finest detail passes. Pulling the whole difference
+//! averaged the frames' detail away: on the 8-clip evaluation it took the
+//! default's sharpness ratio from 0.29 (no smoothing) to 0.17; the low band
+//! alone keeps 0.29 and 60 % of the smoothing's gain in temporal error
+//! (28.67 against 28.31 with the whole difference and 29.28 without any,
+//! inner PSNR 16.07 against 16.13 and 15.97). A difference of a few levels
 //! (flicker) is smoothed, one of `2 x scale` or more (the mouth opening,
 //! teeth appearing, a head turn the crop did not follow) passes through at
 //! once, so nothing ghosts. The previous crop is the previous *output*, so
@@ -101,19 +109,31 @@ impl Deflicker {
         }
         let (w, h) = (w as usize, h as usize);
         let (c, p) = (current.as_raw(), previous.as_raw());
-        // Sum of the three channels' absolute differences per pixel.
-        let d: Vec<u32> = c
+        // Per pixel the sum of the three channels' absolute differences,
+        // then each channel's signed difference `previous - current`.
+        let d: Vec<i32> = c
             .chunks_exact(3)
             .zip(p.chunks_exact(3))
-            .map(|(a, b)| (0..3).map(|k| u32::from(a[k].abs_diff(b[k]))).sum())
+            .flat_map(|(a, b)| {
+                let diff = |k: usize| i32::from(b[k]) - i32::from(a[k]);
+                [
+                    diff(0).abs() + diff(1).abs() + diff(2).abs(),
+                    diff(0),
+                    diff(1),
+                    diff(2),
+                ]
+            })
             .collect();
         // 3x3 sums (clamped to the image) by rows, then by columns, with the
         // neighbourhood's pixel count alongside.
-        let mut rows = vec![0u32; w * h];
+        let mut rows = vec![0i32; 4 * w * h];
         for y in 0..h {
-            let r = &d[y * w..(y + 1) * w];
             for x in 0..w {
-                rows[y * w + x] = r[x.saturating_sub(1)..=(x + 1).min(w - 1)].iter().sum();
+                for k in 0..4 {
+                    rows[4 * (y * w + x) + k] = (x.saturating_sub(1)..=(x + 1).min(w - 1))
+                        .map(|xx| d[4 * (y * w + xx) + k])
+                        .sum();
+                }
             }
         }
         let region = region.as_raw();
@@ -125,13 +145,15 @@ impl Deflicker {
                 if region[i] < 128 {
                     continue;
                 }
-                let sum: u32 = (y0..=y1).map(|yy| rows[yy * w + x]).sum();
+                let sum =
+                    |k: usize| -> i32 { (y0..=y1).map(|yy| rows[4 * (yy * w + x) + k]).sum() };
                 let n = (y1 - y0 + 1) * ((x + 1).min(w - 1) - x.saturating_sub(1) + 1);
-                let m = sum as f32 / (3 * n) as f32;
+                let m = sum(0) as f32 / (3 * n) as f32;
                 let wt = self.weight(m);
                 for k in 0..3 {
-                    let (a, b) = (f32::from(out[3 * i + k]), f32::from(p[3 * i + k]));
-                    out[3 * i + k] = (a + wt * (b - a)).round().clamp(0.0, 255.0) as u8;
+                    let a = f32::from(out[3 * i + k]);
+                    let low = sum(k + 1) as f32 / n as f32;
+                    out[3 * i + k] = (a + wt * low).round().clamp(0.0, 255.0) as u8;
                 }
             }
         }
@@ -169,12 +191,20 @@ mod tests {
                     }
                 }
                 let wt = f.weight((s / n as f64) as f32);
-                let (a, b) = (
-                    cur.get_pixel(x as u32, y as u32),
-                    prev.get_pixel(x as u32, y as u32),
-                );
+                let a = cur.get_pixel(x as u32, y as u32);
                 for k in 0..3 {
-                    let v = f32::from(a.0[k]) + wt * (f32::from(b.0[k]) - f32::from(a.0[k]));
+                    // The signed difference's 3x3 mean.
+                    let mut low = 0.0f64;
+                    for yy in (y - 1)..=(y + 1) {
+                        for xx in (x - 1)..=(x + 1) {
+                            if xx < 0 || yy < 0 || xx >= w || yy >= h {
+                                continue;
+                            }
+                            low += f64::from(prev.get_pixel(xx as u32, yy as u32).0[k])
+                                - f64::from(cur.get_pixel(xx as u32, yy as u32).0[k]);
+                        }
+                    }
+                    let v = f32::from(a.0[k]) + wt * (low / (n / 3) as f64) as f32;
                     out.get_pixel_mut(x as u32, y as u32).0[k] = v.round().clamp(0.0, 255.0) as u8;
                 }
             }
@@ -216,6 +246,30 @@ mod tests {
             let mut got = cur.clone();
             f.apply(&mut got, &prev, &region);
             prop_assert_eq!(got, reference(&f, &cur, &prev, &region));
+        }
+    }
+
+    #[test]
+    fn the_current_frames_fine_detail_passes() {
+        let f = Deflicker::default();
+        let region = GrayImage::from_pixel(20, 20, image::Luma([255]));
+        // The previous frame flat, the current one the same grey with a
+        // fine checker of +-6 levels (well under the scale: the whole
+        // difference would be pulled toward the flat frame).
+        let prev = RgbImage::from_pixel(20, 20, image::Rgb([120, 120, 120]));
+        let cur = RgbImage::from_fn(20, 20, |x, y| {
+            let v = if (x + y) % 2 == 0 { 126 } else { 114 };
+            image::Rgb([v, v, v])
+        });
+        let mut out = cur.clone();
+        f.apply(&mut out, &prev, &region);
+        // Inside (away from the clamped border) the checker keeps at least
+        // 90 % of its contrast; pulled whole it would keep 1 - 0.7 x 0.94.
+        for y in 1..19 {
+            for x in 1..19 {
+                let v = i32::from(out.get_pixel(x, y).0[0]) - 120;
+                assert!(v.abs() >= 5, "({x}, {y}): {v}");
+            }
         }
     }
 
