@@ -5,10 +5,14 @@
 //! lip) over the lips' mean colour, per sRGB channel, in six bands from
 //! the top of each column of the opening to its bottom (or, with
 //! `--depth`, by the distance into the opening, px at the working scale),
-//! and the teeth's; then the median over the clips.
+//! and the teeth's; then the median over the clips. With `--corners` each
+//! of the six bands is split in three by the distance from the mouth's
+//! centre toward its corners (landmarks 48 and 54): `|x - centre|` under a
+//! third, under two thirds and beyond, of half the corners' distance
+//! (`pipeline::render::CAVITY_PROFILE`).
 //!
 //! ```text
-//! cargo run --release --example inner_colour -- [--depth] VIDEO...
+//! cargo run --release --example inner_colour -- [--depth | --corners] VIDEO...
 //! ```
 use std::path::Path;
 
@@ -20,8 +24,8 @@ use innermouth::video::{self, FrameRate};
 
 /// Depth bands' upper bounds, px (with `--depth`).
 const DEPTHS: [f32; 6] = [2.0, 4.0, 6.0, 9.0, 12.0, f32::MAX];
-/// Bands of the inside, then the teeth.
-const SLOTS: usize = 7;
+/// Most slots: 6 x 3 bands of the inside (`--corners`), then the teeth.
+const SLOTS: usize = 19;
 
 fn luma(c: [f64; 3]) -> f64 {
     0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]
@@ -37,12 +41,13 @@ fn add(sum: &mut [f64; 4], p: [u8; 3]) {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let by_depth = args.iter().any(|a| a == "--depth");
+    let by_corner = args.iter().any(|a| a == "--corners");
     let mut tracker = FaceTracker::new(DlibLandmarks::new(None)?, TrackerConfig::default());
     // Per clip and slot: the sum over frames of the frame's ratio, and the
     // frames counted.
     let mut clips: Vec<[[f64; 4]; SLOTS]> = Vec::new();
     let mut depth = Vec::new();
-    for v in args.iter().filter(|a| *a != "--depth") {
+    for v in args.iter().filter(|a| !a.starts_with("--")) {
         tracker.reset();
         let mut src = video::open(Path::new(v), FrameRate::new(25, 1))?;
         let info = src.info().clone();
@@ -97,6 +102,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let s = &mut span[i % wu];
                 *s = (s.0.min(i / wu), s.1.max(i / wu));
             }
+            let (cl, cr) = (l.get(48), l.get(54));
+            let (cx, half) = (0.5 * (cl.x + cr.x), (0.5 * (cr.x - cl.x).abs()).max(1.0));
             let mut sums = [[0f64; 4]; SLOTS];
             for (i, p) in img.pixels().enumerate() {
                 if !region[i] {
@@ -115,7 +122,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         } else {
                             0.5
                         };
-                        ((t * 6.0) as usize).min(5)
+                        let band = ((t * 6.0) as usize).min(5);
+                        if by_corner {
+                            let u = ((i % wu) as f32 - cx).abs() / half;
+                            3 * band + ((u * 3.0) as usize).min(2)
+                        } else {
+                            band
+                        }
                     }
                     _ => continue,
                 };
