@@ -24,8 +24,11 @@ use innermouth::video::{self, FrameRate};
 
 /// Depth bands' upper bounds, px (with `--depth`).
 const DEPTHS: [f32; 6] = [2.0, 4.0, 6.0, 9.0, 12.0, f32::MAX];
-/// Most slots: 6 x 3 bands of the inside (`--corners`), then the teeth.
-const SLOTS: usize = 19;
+/// Most slots: 6 x 3 bands of the inside (`--corners`), then the teeth
+/// (by the same three bands toward the corners with `--corners`).
+const SLOTS: usize = 21;
+/// The teeth's first slot.
+const TEETH: usize = 18;
 
 fn luma(c: [f64; 3]) -> f64 {
     0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]
@@ -110,7 +113,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     continue;
                 }
                 let slot = match seg.class[i] {
-                    MouthClass::Teeth => SLOTS - 1,
+                    MouthClass::Teeth if by_corner => {
+                        let u = ((i % wu) as f32 - cx).abs() / half;
+                        TEETH + ((u * 3.0) as usize).min(2)
+                    }
+                    MouthClass::Teeth => TEETH,
                     MouthClass::Tongue | MouthClass::Cavity if by_depth => {
                         let d = depth[i] as f32 / 3.0;
                         DEPTHS.iter().position(|&b| d < b).unwrap_or(5)
@@ -147,8 +154,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         let name = |b: usize| {
-            if b == SLOTS - 1 {
-                "teeth".to_string()
+            if b >= TEETH {
+                format!("teeth {}", b - TEETH)
             } else {
                 format!("band {b}")
             }
