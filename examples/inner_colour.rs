@@ -9,7 +9,7 @@
 //! of the six bands is split in three by the distance from the mouth's
 //! centre toward its corners (landmarks 48 and 54): `|x - centre|` under a
 //! third, under two thirds and beyond, of half the corners' distance
-//! (`pipeline::render::CAVITY_PROFILE`).
+//! (`docs/measurements.md`, "Cavity toward the corners").
 //!
 //! ```text
 //! cargo run --release --example inner_colour -- [--depth | --corners] VIDEO...

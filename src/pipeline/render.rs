@@ -51,54 +51,29 @@ pub enum Cavity {
 }
 
 /// The colour of a real mouth's inside over its lips' (per sRGB channel,
-/// the ratio of the mean colours) where it shows no teeth: from the top of
-/// the opening to its bottom in six equal bands of each column's height,
-/// and in each band from the mouth's centre toward its corners in three
-/// (`|x - centre|` under a third, under two thirds and beyond, of half
-/// the distance between the mouth corners, landmarks 48 and 54). Dark and
-/// red under the upper lip and toward the corners, where the cheeks shade
-/// the mouth's sides; lip-coloured at the bottom of the middle, where the
-/// lower lip's inner side and the tongue are.
+/// the ratio of the mean colours) where it shows no teeth, from the top
+/// of the opening to its bottom in six equal bands of each column's
+/// height: dark and red under the upper lip and behind the upper teeth,
+/// lip-coloured at the bottom, where the lower lip's inner side and the
+/// tongue are.
 ///
-/// Measured by `examples/inner_colour.rs --corners` on the open frames of
-/// nine clips of nine people outside the evaluation's eight
+/// Measured by `examples/inner_colour.rs` on the open
+/// frames of nine clips of nine people outside the evaluation's eight
 /// (fgnet_franck, grid_bbaf2n, the three LivePortrait and the four
 /// StyleTalk clips), the median over clips. The inside is what the teeth
-/// segmentation calls tongue or cavity within the inner lip. A profile by
-/// height alone (each band's three values in one) put the corners'
-/// shadow nowhere: real mouths are dark at the top corners in two frames
-/// of three, the fill at a third of that.
-pub const CAVITY_PROFILE: [[[f32; 3]; 3]; 6] = [
-    [[0.79, 0.70, 0.70], [0.68, 0.59, 0.52], [0.64, 0.47, 0.47]],
-    [[0.76, 0.76, 0.72], [0.67, 0.55, 0.53], [0.64, 0.42, 0.40]],
-    [[0.77, 0.81, 0.78], [0.70, 0.63, 0.64], [0.67, 0.49, 0.47]],
-    [[0.91, 0.89, 0.97], [0.80, 0.75, 0.78], [0.71, 0.60, 0.57]],
-    [[1.04, 1.01, 1.12], [0.91, 0.87, 0.93], [0.76, 0.67, 0.69]],
-    [[1.12, 1.08, 1.14], [1.02, 1.00, 1.06], [0.86, 0.79, 0.79]],
+/// segmentation calls tongue or cavity within the inner lip. Each clip's
+/// quartiles spread about ±0.2 around these (a tongue, a dark back).
+/// The flat darkening toward the middle it replaces made a wide-open
+/// mouth's inside 0.4 of its lips all over, where real ones are 0.55 at
+/// the top and as bright as the lips at the bottom.
+pub const CAVITY_PROFILE: [[f32; 3]; 6] = [
+    [0.70, 0.57, 0.54],
+    [0.66, 0.57, 0.54],
+    [0.69, 0.66, 0.66],
+    [0.83, 0.79, 0.85],
+    [0.95, 0.93, 0.95],
+    [1.02, 1.00, 1.05],
 ];
-
-/// Linear position between the centres of `n` equal bands of [0, 1] at
-/// `t`: the lower band and the weight of the next.
-fn band_position(t: f32, n: usize) -> (usize, f32) {
-    let u = (t.clamp(0.0, 1.0) * n as f32 - 0.5).clamp(0.0, (n - 1) as f32);
-    let i = (u.floor() as usize).min(n - 2);
-    (i, u - i as f32)
-}
-
-/// [`CAVITY_PROFILE`] at `t` (0: the top of the opening, 1: its bottom)
-/// and `u` (0: the mouth's centre, 1: a corner), bilinear between the
-/// bands' centres.
-#[must_use]
-pub fn cavity_profile(t: f32, u: f32) -> [f32; 3] {
-    let (i, f) = band_position(t, CAVITY_PROFILE.len());
-    let (j, g) = band_position(u, CAVITY_PROFILE[0].len());
-    let p = |i: usize, j: usize, k: usize| CAVITY_PROFILE[i][j][k];
-    std::array::from_fn(|k| {
-        let top = p(i, j, k) * (1.0 - g) + p(i, j + 1, k) * g;
-        let bottom = p(i + 1, j, k) * (1.0 - g) + p(i + 1, j + 1, k) * g;
-        top * (1.0 - f) + bottom * f
-    })
-}
 
 /// Differences (per channel, 8-bit levels) between the output and the
 /// input, both as resampled from the crop, up to which a pixel counts as
@@ -147,6 +122,17 @@ pub fn restore_detail(
             s.0[k] = (f32::from(s.0[k]) + w * d).round().clamp(0.0, 255.0) as u8;
         }
     }
+}
+
+/// [`CAVITY_PROFILE`] at `t` (0: the top of the opening, 1: its bottom),
+/// linear between the bands' centres.
+#[must_use]
+pub fn cavity_profile(t: f32) -> [f32; 3] {
+    let n = CAVITY_PROFILE.len();
+    let u = (t.clamp(0.0, 1.0) * n as f32 - 0.5).clamp(0.0, (n - 1) as f32);
+    let i = (u.floor() as usize).min(n - 2);
+    let f = u - i as f32;
+    std::array::from_fn(|k| CAVITY_PROFILE[i][k] * (1.0 - f) + CAVITY_PROFILE[i + 1][k] * f)
 }
 
 /// Darkening of the inserted teeth and tongue at the mouth corners: the
@@ -803,7 +789,7 @@ impl FrameRenderer {
     }
 
     /// Draws [`Cavity::Shaded`] into the crop under the soft `inner` mask.
-    fn shaded_cavity(&mut self, inner_full: &GrayImage, corners: (Point, Point)) -> Result<()> {
+    fn shaded_cavity(&mut self, inner_full: &GrayImage) -> Result<()> {
         // Work on the inner polygon's bounding box grown by the reach and a
         // boundary pixel: the harmonic fill depends only on the region and
         // the pixels around it, and the box is a tenth of the crop.
@@ -846,8 +832,6 @@ impl FrameRenderer {
                 *s = (s.0.min(y), s.1.max(y));
             }
         }
-        let cx = 0.5 * (corners.0.x + corners.1.x);
-        let half = (0.5 * (corners.1.x - corners.0.x).abs()).max(1.0);
         // The ring outside the opening keeps the lips' colour at its edge.
         let ring = 3.0 * (CAVITY_REACH as f32 + 1.0);
         // The whole region is replaced, not only the inner-lip polygon: the
@@ -871,8 +855,7 @@ impl FrameRenderer {
             } else {
                 ((i as u32 / w) as f32 - top as f32 + 0.5) / ((bottom - top) as f32 + 1.0)
             };
-            let u = ((x as f32 - cx).abs() / half).min(1.0);
-            let profile = cavity_profile(t, u);
+            let profile = cavity_profile(t);
             let reach = (self.depth[i] as f32 / ring).min(1.0);
             for ((dv, &cv), pk) in d.0.iter_mut().zip(&c.0).zip(profile) {
                 let v = f32::from(cv) * (1.0 - (1.0 - pk) * reach);
@@ -976,13 +959,7 @@ impl FrameRenderer {
         }
         match self.config.cavity {
             Cavity::Flat(c) => fill_under(&mut self.crop, c, &inner),
-            Cavity::Shaded => self.shaded_cavity(
-                &inner,
-                (
-                    lmc.get(crate::face::idx::MOUTH_CORNER_L),
-                    lmc.get(crate::face::idx::MOUTH_CORNER_R),
-                ),
-            )?,
+            Cavity::Shaded => self.shaded_cavity(&inner)?,
         }
         let shaded = self.config.inner_shade;
         if shaded {
@@ -1445,18 +1422,13 @@ mod tests {
 
     #[test]
     fn the_cavity_is_dark_under_the_upper_lip_and_lip_coloured_at_the_bottom() {
-        let p = cavity_profile;
-        assert_eq!(p(-1.0, 0.0), CAVITY_PROFILE[0][0]);
-        assert_eq!(p(2.0, 1.0), CAVITY_PROFILE[5][2]);
-        let mid = p(0.5, 0.5);
+        let p = |t: f32| cavity_profile(t);
+        assert_eq!(p(-1.0), CAVITY_PROFILE[0]);
+        assert_eq!(p(2.0), CAVITY_PROFILE[5]);
+        let mid = p(0.5);
         for k in 0..3 {
-            let (a, b) = (CAVITY_PROFILE[2][1][k], CAVITY_PROFILE[3][1][k]);
+            let (a, b) = (CAVITY_PROFILE[2][k], CAVITY_PROFILE[3][k]);
             assert!((mid[k] - 0.5 * (a + b)).abs() < 1e-5);
-        }
-        // Darker toward the corners, in every band.
-        for t in [0.0, 0.3, 0.6, 1.0] {
-            let (c, e) = (p(t, 0.0), p(t, 1.0));
-            assert!((0..3).all(|k| e[k] < c[k]), "{t}: {c:?} {e:?}");
         }
         // A dark opening 24 px tall between lips 6 px thick.
         let lm = face(24.0);
