@@ -11,8 +11,12 @@
 //! third, under two thirds and beyond, of half the corners' distance
 //! (`docs/measurements.md`, "Cavity toward the corners").
 //!
+//! `--opening=LO,HI` takes the frames whose normalised opening
+//! (`teeth::place::normalized_opening`) lies in `[LO, HI)` instead of
+//! those from 4 on.
+//!
 //! ```text
-//! cargo run --release --example inner_colour -- [--depth | --corners] VIDEO...
+//! cargo run --release --example inner_colour -- [--depth | --corners] [--opening=LO,HI] VIDEO...
 //! ```
 use std::path::Path;
 
@@ -45,6 +49,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let by_depth = args.iter().any(|a| a == "--depth");
     let by_corner = args.iter().any(|a| a == "--corners");
+    // `--opening=LO,HI`: the frames whose normalised opening is in
+    // [LO, HI) (default: from 4 on, the open frames).
+    let (open_lo, open_hi) = args
+        .iter()
+        .find_map(|a| a.strip_prefix("--opening="))
+        .and_then(|v| v.split_once(','))
+        .and_then(|(a, b)| Some((a.parse::<f32>().ok()?, b.parse::<f32>().ok()?)))
+        .unwrap_or((4.0, f32::INFINITY));
     let mut tracker = FaceTracker::new(DlibLandmarks::new(None)?, TrackerConfig::default());
     // Per clip and slot: the sum over frames of the frame's ratio, and the
     // frames counted.
@@ -63,7 +75,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let Some(lm) = tracker.next_frame(&frame).map(|t| t.face.landmarks) else {
                 continue;
             };
-            if innermouth::teeth::place::normalized_opening(&lm) < 4.0 {
+            let opening = innermouth::teeth::place::normalized_opening(&lm);
+            if !(open_lo..open_hi).contains(&opening) {
                 continue;
             }
             let crop = MouthCrop::new(&lm, MouthGeometry::default());
