@@ -370,6 +370,27 @@ fn the_hole_covers_the_real_teeth_and_stays_in_the_lips() {
     );
 }
 
+/// Of the lip band (inside the outer lip, outside the dilated inner-lip
+/// polygon) of `hole_frames(clip, frames, every, offset)`, the pixels the
+/// hole takes in, and all of them.
+fn lip_band_emptied(
+    clip: &std::path::Path,
+    frames: usize,
+    every: usize,
+    offset: usize,
+) -> (usize, usize) {
+    let (mut band, mut taken) = (0usize, 0usize);
+    for f in hole_frames(clip, frames, every, offset) {
+        for ((o, p), v) in f.outer.iter().zip(f.polygon.iter()).zip(f.hole.iter()) {
+            if *o >= 128 && *p < 128 {
+                band += 1;
+                taken += usize::from(*v >= 128);
+            }
+        }
+    }
+    (taken, band)
+}
+
 /// On a nearly closed real mouth (hdtf_wda_markey's first 40 frames, lips
 /// a slit apart) the hole takes in little of the lips beyond the dilated
 /// inner-lip polygon: the lower lip's lit body, which the segmentation of a
@@ -379,15 +400,7 @@ fn the_hole_of_a_nearly_closed_mouth_leaves_the_lips_alone() {
     let Some(clip) = common::shared("data/talking/hdtf_wda_markey.mp4") else {
         return;
     };
-    let (mut band, mut taken) = (0usize, 0usize);
-    for f in hole_frames(&clip, 40, 4, 3) {
-        for ((o, p), v) in f.outer.iter().zip(f.polygon.iter()).zip(f.hole.iter()) {
-            if *o >= 128 && *p < 128 {
-                band += 1;
-                taken += usize::from(*v >= 128);
-            }
-        }
-    }
+    let (taken, band) = lip_band_emptied(&clip, 40, 4, 3);
     // With the segmentation's tongue class taken in, about half of the lip
     // band was emptied; its real dark inside and teeth past the landmarks
     // take about a sixth.
@@ -409,15 +422,7 @@ fn the_hole_leaves_a_dark_lip_alone() {
     let Some(clip) = common::shared("data/talking/hdtf_wda_ocasiocortez.mp4") else {
         return;
     };
-    let (mut band, mut taken) = (0usize, 0usize);
-    for f in hole_frames(&clip, 40, 2, 0) {
-        for ((o, p), v) in f.outer.iter().zip(f.polygon.iter()).zip(f.hole.iter()) {
-            if *o >= 128 && *p < 128 {
-                band += 1;
-                taken += usize::from(*v >= 128);
-            }
-        }
-    }
+    let (taken, band) = lip_band_emptied(&clip, 40, 2, 0);
     assert!(
         (taken as f64) < 0.22 * band as f64,
         "{taken} of {band} lip px emptied"
