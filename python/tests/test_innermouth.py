@@ -176,15 +176,20 @@ def test_ctrl_c_stops_a_long_apply_and_leaves_no_output(tmp_path: Path) -> None:
     need(clip, TEETH)
     out = tmp_path / "long.mp4"
     done: list[int] = []
+    # Ctrl-C half a second after the first frames are reported: the set-up
+    # (databases, landmark model) takes a few seconds, more on a busy
+    # machine, and an interrupt that came before any frame would not show
+    # that a running apply stops.
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
 
-    def interrupt_soon() -> None:
-        os.kill(os.getpid(), signal.SIGINT)
+    def progress(d: int, t: int) -> None:
+        if not done:
+            timer.start()
+        done.append(d)
 
-    timer = threading.Timer(4.0, interrupt_soon)
-    timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            innermouth.apply(clip, TEETH, out, progress=lambda d, t: done.append(d))
+            innermouth.apply(clip, TEETH, out, progress=progress)
     finally:
         timer.cancel()
     assert done and done[-1] < 4800, "stopped before the end"
