@@ -6,7 +6,10 @@
 //!
 //! Everything is done in crop coordinates ([`MouthCrop`]) so the layers
 //! of every database line up with the frame's mouth whatever the head's
-//! roll and scale; only the final blend works in frame coordinates.
+//! roll and scale; only the final blend works in frame coordinates. There
+//! the frame's own fine detail comes back wherever the output kept the
+//! input ([`restore_detail`]): the crop's round trip through the working
+//! scale would blur the lips and skin the filter does not change.
 
 use std::sync::Arc;
 
