@@ -195,7 +195,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         clips.push(acc);
     }
     print!("median over {} clips:", clips.len());
-    for b in 0..SLOTS {
+    // Only the slots this mode fills (without --corners, the six bands
+    // and the teeth).
+    for b in (0..SLOTS).filter(|&b| clips.iter().any(|a| a[b][3] > 0.0)) {
         let m: [f64; 3] = std::array::from_fn(|k| {
             let mut v: Vec<f64> = clips
                 .iter()
