@@ -86,12 +86,18 @@ fn eval_measures_every_method_on_a_real_clip() {
         assert!(v["ssim"].as_f64().unwrap() <= 1.0);
     }
     let p = |m: &str| methods[m]["psnr"].as_f64().unwrap();
+    // On this clip the default's teeth show where the real mouth is dark
+    // (it beats the emptied mouth by 0.30 dB), and the sharper they are
+    // the more that costs: with bilinear resampling it beat it by 0.46 dB
+    // at a sharpness ratio of 0.14, with the cubic kernel by 0.30 at 0.26.
     assert!(
-        p("default") > p("emptied") + 0.5,
+        p("default") > p("emptied") + 0.2,
         "default {:.2} dB vs emptied {:.2} dB",
         p("default"),
         p("emptied")
     );
+    let sharp = methods["default"]["sharpness_ratio"].as_f64().unwrap();
+    assert!(sharp > 0.2, "the default's sharpness ratio is {sharp:.2}");
     // The emptied mouth is flat: no sharpness, and the fills restore some
     // of the real mouth's colour.
     assert!(methods["emptied"]["sharpness_ratio"].as_f64().unwrap() < 0.01);

@@ -11,7 +11,7 @@
 //! the crop stays put while the mouth speaks.
 
 use super::{idx, Landmarks};
-use crate::raster::warp::{warp_into, Similarity};
+use crate::raster::warp::{warp_cubic_into, Similarity};
 use crate::raster::{mask, GrayImage, Point, Rgb, RgbImage};
 
 /// Width of a mouth crop at the working scale (METHOD 3.1: 241x201 px).
@@ -82,12 +82,14 @@ impl MouthCrop {
         self.to_crop.inverse()
     }
 
-    /// Resamples the crop out of `frame` into `out` (resized if needed).
+    /// Resamples the crop out of `frame` into `out` (resized if needed),
+    /// with the cubic kernel (see [`crate::raster::warp`]: bilinear
+    /// sampling would blur every crop the method works in).
     pub fn extract_into(&self, frame: &RgbImage, out: &mut RgbImage) {
         if out.dimensions() != (self.geometry.width, self.geometry.height) {
             *out = RgbImage::new(self.geometry.width, self.geometry.height);
         }
-        warp_into(frame, out, &self.to_frame());
+        warp_cubic_into(frame, out, &self.to_frame());
     }
 
     /// The crop of `frame`.

@@ -1139,10 +1139,10 @@ impl FrameRenderer {
             ..crate::raster::warp::Similarity::IDENTITY
         };
         let box_to_crop = crop.to_crop.compose(&shift);
-        crate::raster::warp::warp_into(&self.synth, &mut source, &box_to_crop);
+        crate::raster::warp::warp_cubic_into(&self.synth, &mut source, &box_to_crop);
         if self.config.native_detail {
             let mut resampled = RgbImage::new(bw, bh);
-            crate::raster::warp::warp_into(&self.extracted, &mut resampled, &box_to_crop);
+            crate::raster::warp::warp_cubic_into(&self.extracted, &mut resampled, &box_to_crop);
             restore_detail(&mut source, &resampled, frame, (bx0, by0));
         }
         for (x, y, m) in region.enumerate_pixels_mut() {

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::face::mouth::WORKING_INTER_EYE;
 use crate::face::{idx, Landmarks, MouthCrop, MouthGeometry};
-use crate::raster::warp::{warp_rect_into, Similarity};
+use crate::raster::warp::{warp_cubic_rect_into, Similarity};
 use crate::raster::{mask, GrayImage, Point, RgbImage, RgbaImage};
 
 use super::rows;
@@ -232,7 +232,8 @@ pub fn soft_layer(img: &RgbImage, teeth: &GrayImage, clip: &GrayImage) -> RgbaIm
     out
 }
 
-/// `layer` moved by `(dx, dy)` px (bilinear).
+/// `layer` moved by `(dx, dy)` px (cubic: a bilinear half-pixel shift
+/// averages neighbouring pixels and blurs the teeth's gaps).
 #[must_use]
 pub fn translated(layer: &RgbaImage, dx: f32, dy: f32) -> RgbaImage {
     let mut out = RgbaImage::new(layer.width(), layer.height());
@@ -251,8 +252,9 @@ pub fn translate_into(layer: &RgbaImage, out: &mut RgbaImage, dx: f32, dy: f32) 
         ty: -dy,
         ..Similarity::IDENTITY
     };
-    // Only the translated box of the layer's visible pixels (and a pixel
-    // around it, the bilinear footprint) can get alpha; the rest is clear.
+    // Only the translated box of the layer's visible pixels (and two
+    // pixels around it, the cubic footprint) can get alpha; the rest is
+    // clear.
     out.fill(0);
     let Some((x0, y0, x1, y1)) = alpha_bounds(layer) else {
         return;
@@ -264,18 +266,18 @@ pub fn translate_into(layer: &RgbaImage, out: &mut RgbaImage, dx: f32, dy: f32) 
         if v == 0 {
             0
         } else {
-            (v as f32 + d - 1.0).floor().max(0.0) as u32
+            (v as f32 + d - 2.0).floor().max(0.0) as u32
         }
     };
     let hi = |v: u32, d: f32, n: u32| {
         if v + 1 >= n {
             u32::MAX
         } else {
-            (v as f32 + d + 2.0).ceil().max(0.0) as u32
+            (v as f32 + d + 3.0).ceil().max(0.0) as u32
         }
     };
     let rect = (lo(x0, dx), lo(y0, dy), hi(x1, dx, w), hi(y1, dy, h));
-    warp_rect_into(layer, out, &t, rect);
+    warp_cubic_rect_into(layer, out, &t, rect);
 }
 
 /// The bounding box `(x0, y0, x1, y1)` (inclusive) of the pixels with
@@ -557,7 +559,7 @@ pub fn teeth_centre(lm_in_crop: &Landmarks) -> Point {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::raster::warp::warp_into;
+    use crate::raster::warp::warp_cubic_into;
     use proptest::prelude::*;
 
     proptest! {
@@ -578,7 +580,7 @@ mod tests {
             let mut fast = RgbaImage::new(w, h);
             translate_into(&layer, &mut fast, dx, dy);
             let mut full = RgbaImage::new(w, h);
-            warp_into(&layer, &mut full, &Similarity { tx: -dx, ty: -dy, ..Similarity::IDENTITY });
+            warp_cubic_into(&layer, &mut full, &Similarity { tx: -dx, ty: -dy, ..Similarity::IDENTITY });
             for (a, b) in fast.pixels().zip(full.pixels()) {
                 prop_assert_eq!(a.0[3], b.0[3]);
                 if b.0[3] > 0 {
