@@ -134,16 +134,55 @@ pub fn warp_rect_into<P>(
 ) where
     P: Pixel<Subpixel = u8>,
 {
-    let c = P::CHANNEL_COUNT as usize;
+    let (c, w) = (P::CHANNEL_COUNT as usize, src.width() as usize);
     let (sw, sh) = (src.width() as i64, src.height() as i64);
+    let s = src.as_raw();
+    walk(dst, dst_to_src, rect, sw, sh, |px, sx, sy| {
+        let (fx0, fy0) = (sx.floor(), sy.floor());
+        let (fx, fy) = (sx - fx0, sy - fy0);
+        let (xi, yi) = (fx0 as i64, fy0 as i64);
+        let (xa, xb, ya, yb) = if xi >= 0 && yi >= 0 && xi + 1 < sw && yi + 1 < sh {
+            (xi as usize, xi as usize + 1, yi as usize, yi as usize + 1)
+        } else {
+            let cx = |v: i64| v.clamp(0, sw - 1) as usize;
+            let cy = |v: i64| v.clamp(0, sh - 1) as usize;
+            (cx(xi), cx(xi + 1), cy(yi), cy(yi + 1))
+        };
+        let (r0, r1) = (ya * w, yb * w);
+        let (i00, i10, i01, i11) = ((r0 + xa) * c, (r0 + xb) * c, (r1 + xa) * c, (r1 + xb) * c);
+        for (k, out) in px.iter_mut().enumerate() {
+            let p00 = s[i00 + k] as f32;
+            let p10 = s[i10 + k] as f32;
+            let p01 = s[i01 + k] as f32;
+            let p11 = s[i11 + k] as f32;
+            let top = p00 + (p10 - p00) * fx;
+            let bot = p01 + (p11 - p01) * fx;
+            *out = (top + (bot - top) * fy).round().clamp(0.0, 255.0) as u8;
+        }
+    });
+}
+
+/// Calls `sample(pixel, sx, sy)` for every pixel of `dst` within `rect`
+/// (clipped to `dst`), with `(sx, sy)` its position in a source of
+/// `sw x sh` pixels under `dst_to_src`; nothing for an empty source.
+fn walk<P, F>(
+    dst: &mut ImageBuffer<P, Vec<u8>>,
+    dst_to_src: &Similarity,
+    rect: (u32, u32, u32, u32),
+    sw: i64,
+    sh: i64,
+    mut sample: F,
+) where
+    P: Pixel<Subpixel = u8>,
+    F: FnMut(&mut [u8], f32, f32),
+{
     if sw == 0 || sh == 0 {
         return;
     }
+    let c = P::CHANNEL_COUNT as usize;
     let (dw, dh) = dst.dimensions();
     let (x0r, y0r) = (rect.0.min(dw), rect.1.min(dh));
     let (x1r, y1r) = (rect.2.min(dw), rect.3.min(dh));
-    let s = src.as_raw();
-    let w = sw as usize;
     let t = *dst_to_src;
     let d = dst.as_mut();
     for y in y0r..y1r {
@@ -152,29 +191,7 @@ pub fn warp_rect_into<P>(
             ..(y as usize * dw as usize + x1r as usize) * c];
         for (px, x) in row.chunks_exact_mut(c).zip(x0r..x1r) {
             let xf = x as f32;
-            let sx = t.a * xf - t.b * yf + t.tx;
-            let sy = t.b * xf + t.a * yf + t.ty;
-            let (fx0, fy0) = (sx.floor(), sy.floor());
-            let (fx, fy) = (sx - fx0, sy - fy0);
-            let (xi, yi) = (fx0 as i64, fy0 as i64);
-            let (xa, xb, ya, yb) = if xi >= 0 && yi >= 0 && xi + 1 < sw && yi + 1 < sh {
-                (xi as usize, xi as usize + 1, yi as usize, yi as usize + 1)
-            } else {
-                let cx = |v: i64| v.clamp(0, sw - 1) as usize;
-                let cy = |v: i64| v.clamp(0, sh - 1) as usize;
-                (cx(xi), cx(xi + 1), cy(yi), cy(yi + 1))
-            };
-            let (r0, r1) = (ya * w, yb * w);
-            let (i00, i10, i01, i11) = ((r0 + xa) * c, (r0 + xb) * c, (r1 + xa) * c, (r1 + xb) * c);
-            for (k, out) in px.iter_mut().enumerate() {
-                let p00 = s[i00 + k] as f32;
-                let p10 = s[i10 + k] as f32;
-                let p01 = s[i01 + k] as f32;
-                let p11 = s[i11 + k] as f32;
-                let top = p00 + (p10 - p00) * fx;
-                let bot = p01 + (p11 - p01) * fx;
-                *out = (top + (bot - top) * fy).round().clamp(0.0, 255.0) as u8;
-            }
+            sample(px, t.a * xf - t.b * yf + t.tx, t.b * xf + t.a * yf + t.ty);
         }
     }
 }
@@ -223,47 +240,31 @@ pub fn warp_cubic_rect_into<P>(
     let c = P::CHANNEL_COUNT as usize;
     assert!(c <= 4, "at most four channels");
     let (sw, sh) = (src.width() as i64, src.height() as i64);
-    if sw == 0 || sh == 0 {
-        return;
-    }
-    let (dw, dh) = dst.dimensions();
-    let (x0r, y0r) = (rect.0.min(dw), rect.1.min(dh));
-    let (x1r, y1r) = (rect.2.min(dw), rect.3.min(dh));
     let s = src.as_raw();
     let stride = sw as usize * c;
-    let t = *dst_to_src;
-    let d = dst.as_mut();
     let mut acc = [0f32; 4];
-    for y in y0r..y1r {
-        let yf = y as f32;
-        let row = &mut d[(y as usize * dw as usize + x0r as usize) * c
-            ..(y as usize * dw as usize + x1r as usize) * c];
-        for (px, x) in row.chunks_exact_mut(c).zip(x0r..x1r) {
-            let xf = x as f32;
-            let sx = t.a * xf - t.b * yf + t.tx;
-            let sy = t.b * xf + t.a * yf + t.ty;
-            let (fx0, fy0) = (sx.floor(), sy.floor());
-            let (wx, wy) = (cubic_weights(sx - fx0), cubic_weights(sy - fy0));
-            let (xi, yi) = (fx0 as i64 - 1, fy0 as i64 - 1);
-            let col = |i: i64| (xi + i).clamp(0, sw - 1) as usize * c;
-            let line = |j: i64| (yi + j).clamp(0, sh - 1) as usize * stride;
-            let cols = [col(0), col(1), col(2), col(3)];
-            acc[..c].fill(0.0);
-            for (j, &wj) in wy.iter().enumerate() {
-                let r = line(j as i64);
-                for (&ci, &wi) in cols.iter().zip(&wx) {
-                    let o = r + ci;
-                    let wji = wj * wi;
-                    for (a, &v) in acc[..c].iter_mut().zip(&s[o..o + c]) {
-                        *a += wji * f32::from(v);
-                    }
+    walk(dst, dst_to_src, rect, sw, sh, |px, sx, sy| {
+        let (fx0, fy0) = (sx.floor(), sy.floor());
+        let (wx, wy) = (cubic_weights(sx - fx0), cubic_weights(sy - fy0));
+        let (xi, yi) = (fx0 as i64 - 1, fy0 as i64 - 1);
+        let col = |i: i64| (xi + i).clamp(0, sw - 1) as usize * c;
+        let line = |j: i64| (yi + j).clamp(0, sh - 1) as usize * stride;
+        let cols = [col(0), col(1), col(2), col(3)];
+        acc[..c].fill(0.0);
+        for (j, &wj) in wy.iter().enumerate() {
+            let r = line(j as i64);
+            for (&ci, &wi) in cols.iter().zip(&wx) {
+                let o = r + ci;
+                let wji = wj * wi;
+                for (a, &v) in acc[..c].iter_mut().zip(&s[o..o + c]) {
+                    *a += wji * f32::from(v);
                 }
             }
-            for (out, &a) in px.iter_mut().zip(&acc[..c]) {
-                *out = a.round().clamp(0.0, 255.0) as u8;
-            }
         }
-    }
+        for (out, &a) in px.iter_mut().zip(&acc[..c]) {
+            *out = a.round().clamp(0.0, 255.0) as u8;
+        }
+    });
 }
 
 /// The RGB value of `img` at the real position `p` (bilinear, border
