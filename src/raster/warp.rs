@@ -19,8 +19,11 @@
 //! (*Cubic convolution interpolation for digital image processing*, IEEE
 //! Trans. ASSP 1981, `a = -1/2`, the Catmull-Rom spline), which passes
 //! through the samples and has a flatter pass band. [`warp_cubic_into`]
-//! costs about four times a bilinear warp per pixel; the masks, whose
-//! edges must not ring, stay bilinear.
+//! reads 16 source pixels per output pixel where [`warp_into`] reads 4;
+//! with it the `apply` bench took about 5 % longer as a whole
+//! (`docs/measurements.md`, "Resampling"). The bilinear warp stays for
+//! whatever must not overshoot: the cubic kernel's negative lobes
+//! overshoot at a step (clamped to `0..=255`).
 
 use image::{ImageBuffer, Pixel};
 
