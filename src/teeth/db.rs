@@ -259,7 +259,7 @@ pub fn translate_into(layer: &RgbaImage, out: &mut RgbaImage, dx: f32, dy: f32) 
     let Some((x0, y0, x1, y1)) = alpha_bounds(layer) else {
         return;
     };
-    // Samples beyond the layer's edge repeat the edge (as in `warp_into`):
+    // Samples beyond the layer's edge repeat the edge (as in `warp_cubic_into`):
     // a box touching an edge extends to the output's edge.
     let (w, h) = layer.dimensions();
     let lo = |v: u32, d: f32| {
