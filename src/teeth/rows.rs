@@ -8,19 +8,25 @@
 //!
 //! * **up to the gum line**: every column of teeth is extended from the
 //!   photo's topmost visible pixel to a crown height of [`CROWN_HEIGHT`]
-//!   above its edge, with the column's own texture mirrored upward
+//!   above its edge, with the column's own texture mirrored upward, back
+//!   and forth when the crown is more than twice what the photo shows
 //!   (skipping the top pixel, tinted by the lip or gum it borders; a pixel
 //!   much redder than the column's median enamel takes that median), lit
-//!   as the column's best-lit enamel and darkened toward the gum only by
-//!   [`GUM_LIGHT`]: the photo's lip shadow on the top of its teeth belongs
-//!   to the photo's opening, and a crown mirrored from a few shaded rows
-//!   was a dark, striped band;
+//!   as the best-lit enamel of the column and its neighbours and darkened
+//!   toward the gum only by [`GUM_LIGHT`]: the photo's lip shadow on the
+//!   top of its teeth belongs to the photo's opening, and a crown mirrored
+//!   from a few shaded rows was a dark, striped band (so was one column's
+//!   edge pixel repeated up the crown, or one column's lit colour);
 //! * **out to the mouth corners**: beyond the photo's outermost teeth
-//!   columns the last [`TOOTH_WIDTH`] of texture is mirrored outward, tooth
-//!   after tooth, each one darker by [`RECEDE`] (back teeth lie deeper in
-//!   the mouth's shadow) and shorter, along the photo's edge curve (a
-//!   quadratic fit of the incisal edge, so the arch rises toward the back),
-//!   until [`ROW_REACH`] from the teeth centre;
+//!   columns, back teeth painted with the enamel of the photo's outermost
+//!   tooth and the copied texture's grain: each [`FORESHORTEN`] as wide
+//!   as the one before it (from [`TOOTH_WIDTH`]), darker toward its sides
+//!   by [`SEPARATION`] and rounded at its corners, darker by [`RECEDE`]
+//!   per tooth width (back teeth lie deeper in the mouth's shadow) and
+//!   shorter, along the photo's edge curve (a quadratic fit of the
+//!   incisal edge, so the arch rises toward the back), until [`ROW_REACH`]
+//!   from the teeth centre. Copying the photo's last tooth outward instead
+//!   repeated its lip-lit pixels and its cut-off shape as a grey plaid;
 //! * **a lower row when the photo shows none**, made from the photo's own
 //!   upper row ([`lower_from_upper`]): mirrored about its edge, narrower by
 //!   [`LOWER_WIDTH`] and darker by [`LOWER_LIGHT`] (the lower incisors are
@@ -300,10 +306,29 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
     };
     let reach = ROW_REACH * s;
     let medians: Vec<[u8; 4]> = (0..w).map(|x| column_median(layer, x)).collect();
-    let lit: Vec<Option<Lit>> = (0..w)
+    let own_lit: Vec<Option<Lit>> = (0..w)
         .map(|x| lit_enamel(layer, x, medians[x as usize]))
         .collect();
+    // The photo's shaded pixels are lifted toward their own column's light
+    // (its texture across the row stays), the crown above is painted with
+    // the neighbourhood's.
+    let lit = smoothed_lit(&own_lit, (LIT_SPAN * s).round().max(1.0) as usize);
     let crown_px = crown * s;
+    // The enamel the back teeth are painted with on each side: the lit
+    // enamel of the photo's outermost tooth there.
+    let end_enamel = |from: u32, to: u32| -> ([f32; 3], f32) {
+        let near: Vec<Lit> = (from..=to).filter_map(|x| lit[x as usize]).collect();
+        let n = near.len().max(1) as f32;
+        let mut c = [0f32; 3];
+        for q in &near {
+            for (v, q) in c.iter_mut().zip(q.colour) {
+                *v += f32::from(q) / n;
+            }
+        }
+        (c, near.iter().map(|q| q.luma).sum::<f32>() / n)
+    };
+    let end_l = end_enamel(xl, (xl + tooth as u32).min(xr));
+    let end_r = end_enamel(xr.saturating_sub(tooth as u32).max(xl), xr);
     let mut out = RgbaImage::new(w, h);
     let x_from = (centre_x - reach).floor().max(0.0) as u32;
     let x_to = ((centre_x + reach).ceil() as u32).min(w - 1);
@@ -342,10 +367,10 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
             let mut sy = (e_src - k).round();
             // Above what the photo shows, and its top pixel, which borders
             // the gum or lip: the column mirrored about the pixel below.
-            let first = (src.top + 1).min(src.bottom) as f32;
-            let above = sy < first;
+            let first = (src.top + 1).min(src.bottom);
+            let above = sy < first as f32;
             if above {
-                sy = (2.0 * first - sy).min(src.bottom as f32);
+                sy = mirror_into(sy, first, src.bottom);
             }
             let gum_light = 1.0 - (1.0 - GUM_LIGHT) * (k / height.max(1.0)).min(1.0);
             let mut shade = if above { gum_light } else { 1.0 };
@@ -366,7 +391,33 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
                     continue;
                 }
             }
-            if let Some(l) = lit[sx as usize].filter(|l| above || sy < l.y) {
+            if beyond > 0.0 {
+                // A back tooth: the row's end enamel, shaded across the
+                // tooth and toward the gum, with the copied pixel's grain.
+                let (colour, lit_luma) = if x < xl { end_l } else { end_r };
+                let t = tooth_phase(beyond, tooth);
+                let round = 1.0 - (std::f32::consts::PI * t).sin();
+                if k < -0.5 + CORNER * s * round {
+                    // Below this tooth's rounded corner: the gap between
+                    // two teeth's edges.
+                    continue;
+                }
+                let across = 1.0 - SEPARATION * round * round;
+                let grain = (0.5 * (luma(p) - luma(medians[sx as usize])))
+                    .clamp(-GRAIN * lit_luma, GRAIN * lit_luma);
+                let f = (across * gum_light * (1.0 + grain / lit_luma.max(1.0))).max(0.0);
+                for (v, c) in p[..3].iter_mut().zip(colour) {
+                    *v = (c * f).round().clamp(0.0, 255.0) as u8;
+                }
+                p[3] = 255;
+                shade = 1.0;
+            } else if let Some(l) = if above {
+                lit[sx as usize]
+            } else {
+                own_lit[sx as usize]
+            }
+            .filter(|l| above || sy < l.y)
+            {
                 // Toward the gum the tooth is lit as its best-lit part,
                 // darkening only by the gum's shade: the photo's own lip
                 // shadow there belongs to the photo's opening, not to the
@@ -481,6 +532,78 @@ fn column_median(layer: &RgbaImage, x: u32) -> [u8; 4] {
     [m[0], m[1], m[2], 255]
 }
 
+/// `y` mirrored back and forth into `lo..=hi` (reflection about each end,
+/// the end pixels not repeated): a crown taller than twice what the photo
+/// shows of a column keeps that column's texture, where clamping would
+/// repeat its one edge pixel up the crown as a vertical stripe.
+fn mirror_into(y: f32, lo: u32, hi: u32) -> f32 {
+    if hi <= lo {
+        return lo as f32;
+    }
+    let (lo, hi) = (lo as f32, hi as f32);
+    let period = 2.0 * (hi - lo);
+    let m = (y - lo).rem_euclid(period);
+    lo + if m <= hi - lo { m } else { period - m }
+}
+
+/// How much darker a back tooth is at its sides than at its middle (the
+/// interdental shadow between two teeth, which the row's end would
+/// otherwise not show: copied texture there repeated the photo's last
+/// tooth, lip pixels and all, as a plaid).
+pub const SEPARATION: f32 = 0.35;
+/// Width of each back tooth relative to the one in front of it: the arch
+/// turns away from the viewer, so the teeth are seen ever more edge-on.
+pub const FORESHORTEN: f32 = 0.9;
+
+/// Where `d` px beyond the photo's outermost teeth falls across its back
+/// tooth, 0 to 1, the first of them `tooth` px wide and each further one
+/// [`FORESHORTEN`] as wide as the one before.
+fn tooth_phase(d: f32, tooth: f32) -> f32 {
+    let (mut start, mut width) = (0.0, tooth.max(1.0));
+    while d >= start + width && width > 1.0 {
+        start += width;
+        width *= FORESHORTEN;
+    }
+    ((d - start) / width).clamp(0.0, 1.0)
+}
+/// How far a back tooth's incisal corners are rounded up, px at the working
+/// scale.
+pub const CORNER: f32 = 1.5;
+
+/// Half-width, px at the working scale, of the window over which the
+/// columns' best-lit enamel is averaged ([`smoothed_lit`]).
+const LIT_SPAN: f32 = 2.0;
+
+/// Every column's best-lit enamel averaged with its neighbours' within
+/// `span` columns: one column's is an order statistic of a few pixels, and
+/// the crown above the photo's teeth is painted from it, so unsmoothed
+/// its noise became a vertical stripe per column. The row keeps the lit
+/// pixel's `y` of its own column; a column without enamel stays `None`.
+fn smoothed_lit(lit: &[Option<Lit>], span: usize) -> Vec<Option<Lit>> {
+    (0..lit.len())
+        .map(|x| {
+            let own = lit[x]?;
+            let near = lit[x.saturating_sub(span)..(x + span + 1).min(lit.len())]
+                .iter()
+                .flatten();
+            let (mut c, mut l, mut n) = ([0f32; 3], 0f32, 0f32);
+            for q in near {
+                for (v, q) in c.iter_mut().zip(q.colour) {
+                    *v += f32::from(q);
+                }
+                l += q.luma;
+                n += 1.0;
+            }
+            let v = |k: usize| (c[k] / n).round() as u8;
+            Some(Lit {
+                colour: [v(0), v(1), v(2), 255],
+                luma: l / n,
+                y: own.y,
+            })
+        })
+        .collect()
+}
+
 /// The source column for column `x` beyond the photo's outermost teeth
 /// column `end` (left of it when `left`): the last `tooth` px of texture,
 /// mirrored back and forth.
@@ -560,15 +683,117 @@ mod tests {
         // The shaded rows and the crown above them are lit near the teeth's
         // 220, the crown darkening toward the gum by at most GUM_LIGHT.
         assert!(lum(98) > 180.0, "shaded row {}", lum(98));
+        // (The crown keeps the mirrored rows' grain, at most GRAIN.)
         for y in [94, 88, 84] {
-            let (v, below) = (lum(y), lum(y + 2));
+            let v = lum(y);
             assert!(
-                v >= 220.0 * GUM_LIGHT - 2.0 && v <= below + 1.0,
+                v >= 220.0 * GUM_LIGHT * (1.0 - GRAIN) - 2.0 && v <= lum(100) + 1.0,
                 "row {y}: {v}"
             );
         }
+        assert!(lum(84) < lum(94), "darker toward the gum");
         // The lit rows stay the photo's.
         assert_eq!(row.get_pixel(120, 100), l.get_pixel(120, 100));
+    }
+
+    #[test]
+    fn mirroring_goes_back_and_forth_without_repeating_an_end() {
+        // Inside the range: unchanged.
+        assert_eq!(mirror_into(12.0, 10, 14), 12.0);
+        // Above it (smaller y): reflected about 10, then about 14.
+        assert_eq!(mirror_into(9.0, 10, 14), 11.0);
+        assert_eq!(mirror_into(6.0, 10, 14), 14.0);
+        assert_eq!(mirror_into(5.0, 10, 14), 13.0);
+        assert_eq!(mirror_into(2.0, 10, 14), 10.0);
+        // Every value stays in range; a one-pixel range is that pixel.
+        for y in -40..40 {
+            let m = mirror_into(y as f32, 10, 14);
+            assert!((10.0..=14.0).contains(&m), "{y} -> {m}");
+        }
+        assert_eq!(mirror_into(-3.0, 7, 7), 7.0);
+    }
+
+    #[test]
+    fn a_tall_crown_keeps_the_photos_texture_not_one_pixel_per_column() {
+        // Teeth only 3 rows tall (97..=99), each row its own level: a crown
+        // of 20 px above them is mostly beyond twice what the photo shows.
+        let mut l = RgbaImage::new(241, 201);
+        for y in 97..=99 {
+            for x in 100..=140 {
+                let v = [225, 205, 240][(y - 97) as usize];
+                l.put_pixel(x, y, Rgba([v, v, v - 10, 255]));
+            }
+        }
+        let row = whole_upper_row(&l, 120.0, 1.0);
+        // High in the crown (5 to 15 px above the photo's top) the rows
+        // still alternate as the photo's do: a repeated edge pixel would
+        // give a smooth ramp whose second differences vanish.
+        let lum = |y: u32| luma(row.get_pixel(120, y).0);
+        let curvature: f32 = (82..92)
+            .map(|y| (lum(y - 1) - 2.0 * lum(y) + lum(y + 1)).abs())
+            .sum::<f32>()
+            / 10.0;
+        assert!(curvature > 2.0, "crown rows are a smooth ramp: {curvature}");
+    }
+
+    #[test]
+    fn the_lit_enamel_is_averaged_across_neighbouring_columns() {
+        let lit: Vec<Option<Lit>> = (0..20)
+            .map(|x| {
+                let v = if x % 2 == 0 { 200 } else { 240 };
+                (x != 15).then_some(Lit {
+                    colour: [v, v, v, 255],
+                    luma: f32::from(v),
+                    y: x,
+                })
+            })
+            .collect();
+        let s = smoothed_lit(&lit, 2);
+        for (x, q) in s.iter().enumerate().take(13).skip(3) {
+            let q = q.unwrap();
+            assert!((q.luma - 220.0).abs() <= 8.0, "column {x}: {}", q.luma);
+            assert!((i32::from(q.colour[0]) - 220).abs() <= 8);
+            assert_eq!(q.y, x as u32, "the lit row stays the column's own");
+        }
+        assert!(s[15].is_none());
+    }
+
+    #[test]
+    fn back_teeth_are_separate_teeth_not_the_photos_last_one_repeated() {
+        // Flat enamel whose outermost columns hold a pinkish run, lip
+        // light a segmentation lets in at the corners (not red enough to
+        // be replaced as a lip pixel).
+        let mut l = RgbaImage::new(241, 201);
+        for y in 90..=100 {
+            for x in 100..=140 {
+                let pink = x >= 134 && (92..=95).contains(&y);
+                let p = if pink {
+                    [230, 205, 200, 255]
+                } else {
+                    [240, 240, 220, 255]
+                };
+                l.put_pixel(x, y, Rgba(p));
+            }
+        }
+        let row = whole_upper_row(&l, 120.0, 1.0);
+        let enamel = redness([240, 240, 220, 255]);
+        for x in 141..186 {
+            for y in 80..=100 {
+                let p = row.get_pixel(x, y).0;
+                if p[3] >= SOLID {
+                    assert!(redness(p) <= enamel + 0.05, "({x}, {y}) {p:?}");
+                }
+            }
+        }
+        // Along the row the light dips between teeth: at least three
+        // separations on the 45 px beyond the photo, and it recedes.
+        let lum: Vec<f32> = (141..186).map(|x| luma(row.get_pixel(x, 97).0)).collect();
+        let dips = (1..lum.len() - 1)
+            .filter(|&i| lum[i] < lum[i - 1] && lum[i] <= lum[i + 1])
+            .count();
+        assert!(dips >= 3, "{dips} separations: {lum:?}");
+        let mean = |r: std::ops::Range<usize>| lum[r.clone()].iter().sum::<f32>() / r.len() as f32;
+        assert!(mean(30..45) < 0.7 * mean(0..15), "{lum:?}");
     }
 
     #[test]
