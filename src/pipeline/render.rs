@@ -140,7 +140,19 @@ pub fn cavity_profile(t: f32) -> [f32; 3] {
 
 /// Darkening of the inserted teeth and tongue at the mouth corners: the
 /// back teeth lie deeper in the mouth, in the cheeks' shadow.
-pub const CORNER_SHADE: f32 = 0.35;
+///
+/// Measured (`examples/teeth_light.rs --all`: every pixel of the opening
+/// over the frame's best-lit central teeth, by the distance toward the
+/// corners in thirds of the corners' half-distance, median over
+/// hdtf_rd_radio2, radio34, markey, ocasiocortez and vr_face2): 2 to 9 px
+/// into the opening real mouths show 0.66-0.76 in the middle third,
+/// 0.42-0.56 in the outer-middle one and 0.06-0.20 in the corner third,
+/// the dark buccal corridors. The filter's output of the same clips
+/// (teeth from each clip's own frame) showed 0.80-0.88, 0.63-0.78 and
+/// 0.44-0.63 with 0.35; with 1 (black at the corners), 0.79-0.88,
+/// 0.58-0.69 and 0.35-0.38. The rest of the difference is the cavity and
+/// the lips, which this does not shade.
+pub const CORNER_SHADE: f32 = 1.0;
 
 /// Darkening right under the inner lip (the lips' shadow and the ambient
 /// light the mouth's walls block), fading with the distance into the
@@ -458,7 +470,8 @@ pub fn tongue_light(lips: [f32; 3], reference: [f32; 3]) -> [f32; 3] {
 }
 
 /// `layer` over `dst` where `clip` allows, its colours scaled by `light`
-/// per channel and by `shade` per pixel (when given, one value per pixel);
+/// per channel and by `shade` per pixel (when given, one value per pixel;
+/// a warm shade, [`crate::teeth::shade::warm`]);
 /// the alpha drawn is raised into `coverage` (when given).
 fn over(
     dst: &mut RgbImage,
@@ -474,8 +487,8 @@ fn over(
         if a == 0 {
             continue;
         }
-        let sh = shade.map_or(1.0, |m| m[i]);
-        for ((dv, &sv), l) in d.0.iter_mut().zip(&s.0[..3]).zip(light) {
+        let sh = crate::teeth::shade::warm(shade.map_or(1.0, |m| m[i]));
+        for (((dv, &sv), l), sh) in d.0.iter_mut().zip(&s.0[..3]).zip(light).zip(sh) {
             let v = (f32::from(sv) * l * sh).round().clamp(0.0, 255.0) as u32;
             *dv = ((*dv as u32 * (255 - a) + v * a + 127) / 255) as u8;
         }

@@ -19,7 +19,9 @@
 //!   crop frame) and [`TeethPlacer`], which picks the image by eq. (1) and
 //!   writes one frame's two layers in its mouth crop, clipped by the inner
 //!   lips;
-//! * [`accuracy`]: predicted against segmented teeth edges on real footage.
+//! * [`accuracy`]: predicted against segmented teeth edges on real footage;
+//! * [`shade`]: shade inside the mouth is warm ([`shade::warm`]), for every
+//!   stage that darkens teeth or tongue.
 //!
 //! # Use
 //!
@@ -48,6 +50,7 @@ pub mod lab;
 pub mod place;
 pub mod rows;
 pub mod segment;
+pub mod shade;
 pub mod sheet;
 pub mod store;
 

@@ -248,11 +248,12 @@ pub fn lower_from_upper(upper: &RgbaImage, centre_x: f32, edge_y: f32, scale: f3
             if p[3] == 0 {
                 continue;
             }
-            let l = |v: u8| (v as f32 * LOWER_LIGHT).round() as u8;
+            let f = super::shade::warm(LOWER_LIGHT);
+            let l = |k: usize| (f32::from(p[k]) * f[k]).round().clamp(0.0, 255.0) as u8;
             out.put_pixel(
                 x,
                 y,
-                image::Rgba([l(p[0]), l(p[1]), l(p[2]), (p[3] as f32 * fade) as u8]),
+                image::Rgba([l(0), l(1), l(2), (p[3] as f32 * fade) as u8]),
             );
         }
     }
@@ -446,11 +447,12 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
                 1.0
             };
             let alpha = 255.0 * top_fade * end_fade * edge_alpha;
-            let l = |v: u8| (v as f32 * light).round().clamp(0.0, 255.0) as u8;
+            let f = super::shade::warm(light);
+            let l = |k: usize| (f32::from(p[k]) * f[k]).round().clamp(0.0, 255.0) as u8;
             out.put_pixel(
                 x,
                 y as u32,
-                image::Rgba([l(p[0]), l(p[1]), l(p[2]), alpha.round() as u8]),
+                image::Rgba([l(0), l(1), l(2), alpha.round() as u8]),
             );
         }
     }
@@ -776,12 +778,24 @@ mod tests {
             }
         }
         let row = whole_upper_row(&l, 120.0, 1.0);
-        let enamel = redness([240, 240, 220, 255]);
+        // No redder than the enamel in the same (warm) shade.
+        let enamel = [240u8, 240, 220, 255];
         for x in 141..186 {
             for y in 80..=100 {
                 let p = row.get_pixel(x, y).0;
                 if p[3] >= SOLID {
-                    assert!(redness(p) <= enamel + 0.05, "({x}, {y}) {p:?}");
+                    let f = super::super::shade::warm(luma(p) / luma(enamel));
+                    let shaded = [0, 1, 2, 3].map(|k| {
+                        if k == 3 {
+                            255
+                        } else {
+                            (f32::from(enamel[k]) * f[k]).round() as u8
+                        }
+                    });
+                    assert!(
+                        redness(p) <= redness(shaded) + 0.05,
+                        "({x}, {y}) {p:?} against {shaded:?}"
+                    );
                 }
             }
         }
