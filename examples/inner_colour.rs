@@ -20,8 +20,11 @@
 //! ```
 use std::path::Path;
 
-use innermouth::eval::protocol::segment_inner_mouth;
-use innermouth::face::{DlibLandmarks, FaceTracker, MouthCrop, MouthGeometry, TrackerConfig};
+#[path = "common/open_mouth.rs"]
+mod common;
+
+use common::{inside_class, open_mouth, OpenMouth};
+use innermouth::face::{DlibLandmarks, FaceTracker, TrackerConfig};
 use innermouth::raster::{mask, RgbImage};
 use innermouth::teeth::segment::MouthClass;
 use innermouth::video::{self, FrameRate};
@@ -79,20 +82,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if !(open_lo..open_hi).contains(&opening) {
                 continue;
             }
-            let crop = MouthCrop::new(&lm, MouthGeometry::default());
-            let img = crop.extract(&frame);
-            let seg = segment_inner_mouth(&frame, &lm);
-            let l = crop.landmarks_in_crop(&lm);
-            let (w, h) = img.dimensions();
-            let (wu, hu) = (w as usize, h as usize);
-            let outer = mask::polygon(w, h, &l.outer_lip());
-            let inner = mask::polygon(w, h, &l.inner_lip());
-            let inside_class = |c: MouthClass| {
-                matches!(
-                    c,
-                    MouthClass::Teeth | MouthClass::Tongue | MouthClass::Cavity
-                )
-            };
+            let OpenMouth {
+                img,
+                seg,
+                lmc: l,
+                outer,
+                inner,
+                region,
+            } = open_mouth(&frame, &lm);
+            let (wu, hu) = (img.width() as usize, img.height() as usize);
             let mut lips = [0f64; 4];
             for (i, p) in img.pixels().enumerate() {
                 if outer.as_raw()[i] >= 128
@@ -106,12 +104,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 continue;
             }
             let lips: [f64; 3] = std::array::from_fn(|k| lips[k] / lips[3]);
-            let region: Vec<bool> = (0..wu * hu)
-                .map(|i| {
-                    (inside_class(seg.class[i]) || inner.as_raw()[i] >= 128)
-                        && outer.as_raw()[i] >= 128
-                })
-                .collect();
             mask::chamfer_distance_into(wu, hu, |k| !region[k], true, &mut depth);
             let mut span = vec![(usize::MAX, 0usize); wu];
             for (i, _) in region.iter().enumerate().filter(|(_, r)| **r) {

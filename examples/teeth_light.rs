@@ -22,8 +22,12 @@
 //! ```
 use std::path::Path;
 
-use innermouth::eval::protocol::segment_inner_mouth;
-use innermouth::face::{DlibLandmarks, FaceTracker, MouthCrop, MouthGeometry, TrackerConfig};
+#[path = "common/open_mouth.rs"]
+#[allow(dead_code)] // the lip polygons are inner_colour's
+mod common;
+
+use common::{open_mouth, OpenMouth};
+use innermouth::face::{DlibLandmarks, FaceTracker, TrackerConfig};
 use innermouth::raster::{mask, RgbImage};
 use innermouth::teeth::segment::MouthClass;
 use innermouth::video::{self, FrameRate};
@@ -69,23 +73,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if innermouth::teeth::place::normalized_opening(&lm) < 4.0 {
                 continue;
             }
-            let crop = MouthCrop::new(&lm, MouthGeometry::default());
-            let img = crop.extract(&frame);
-            let seg = segment_inner_mouth(&frame, &lm);
-            let l = crop.landmarks_in_crop(&lm);
-            let (w, h) = img.dimensions();
-            let (wu, hu) = (w as usize, h as usize);
-            let outer = mask::polygon(w, h, &l.outer_lip());
-            let inner = mask::polygon(w, h, &l.inner_lip());
-            let region: Vec<bool> = (0..wu * hu)
-                .map(|i| {
-                    let inside = matches!(
-                        seg.class[i],
-                        MouthClass::Teeth | MouthClass::Tongue | MouthClass::Cavity
-                    );
-                    (inside || inner.as_raw()[i] >= 128) && outer.as_raw()[i] >= 128
-                })
-                .collect();
+            let OpenMouth {
+                img,
+                seg,
+                lmc: l,
+                region,
+                ..
+            } = open_mouth(&frame, &lm);
+            let (wu, hu) = (img.width() as usize, img.height() as usize);
             mask::chamfer_distance_into(wu, hu, |k| !region[k], true, &mut depth);
             let (cl, cr) = (l.get(48), l.get(54));
             let (cx, half) = (0.5 * (cl.x + cr.x), (0.5 * (cr.x - cl.x).abs()).max(1.0));
