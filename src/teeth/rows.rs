@@ -317,17 +317,7 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
     let crown_px = crown * s;
     // The enamel the back teeth are painted with on each side: the lit
     // enamel of the photo's outermost tooth there.
-    let end_enamel = |from: u32, to: u32| -> ([f32; 3], f32) {
-        let near: Vec<Lit> = (from..=to).filter_map(|x| lit[x as usize]).collect();
-        let n = near.len().max(1) as f32;
-        let mut c = [0f32; 3];
-        for q in &near {
-            for (v, q) in c.iter_mut().zip(q.colour) {
-                *v += f32::from(q) / n;
-            }
-        }
-        (c, near.iter().map(|q| q.luma).sum::<f32>() / n)
-    };
+    let end_enamel = |from: u32, to: u32| mean_lit(&lit[from as usize..=to as usize]);
     let end_l = end_enamel(xl, (xl + tooth as u32).min(xr));
     let end_r = end_enamel(xr.saturating_sub(tooth as u32).max(xl), xr);
     let mut out = RgbaImage::new(w, h);
@@ -556,6 +546,9 @@ pub const SEPARATION: f32 = 0.35;
 /// Width of each back tooth relative to the one in front of it: the arch
 /// turns away from the viewer, so the teeth are seen ever more edge-on.
 pub const FORESHORTEN: f32 = 0.9;
+/// How far a back tooth's incisal corners are rounded up, px at the working
+/// scale.
+pub const CORNER: f32 = 1.5;
 
 /// Where `d` px beyond the photo's outermost teeth falls across its back
 /// tooth, 0 to 1, the first of them `tooth` px wide and each further one
@@ -568,9 +561,6 @@ fn tooth_phase(d: f32, tooth: f32) -> f32 {
     }
     ((d - start) / width).clamp(0.0, 1.0)
 }
-/// How far a back tooth's incisal corners are rounded up, px at the working
-/// scale.
-pub const CORNER: f32 = 1.5;
 
 /// Half-width, px at the working scale, of the window over which the
 /// columns' best-lit enamel is averaged ([`smoothed_lit`]).
@@ -585,25 +575,30 @@ fn smoothed_lit(lit: &[Option<Lit>], span: usize) -> Vec<Option<Lit>> {
     (0..lit.len())
         .map(|x| {
             let own = lit[x]?;
-            let near = lit[x.saturating_sub(span)..(x + span + 1).min(lit.len())]
-                .iter()
-                .flatten();
-            let (mut c, mut l, mut n) = ([0f32; 3], 0f32, 0f32);
-            for q in near {
-                for (v, q) in c.iter_mut().zip(q.colour) {
-                    *v += f32::from(q);
-                }
-                l += q.luma;
-                n += 1.0;
-            }
-            let v = |k: usize| (c[k] / n).round() as u8;
+            let (c, luma) = mean_lit(&lit[x.saturating_sub(span)..(x + span + 1).min(lit.len())]);
+            let v = |k: usize| c[k].round() as u8;
             Some(Lit {
                 colour: [v(0), v(1), v(2), 255],
-                luma: l / n,
+                luma,
                 y: own.y,
             })
         })
         .collect()
+}
+
+/// The mean colour and luma of the columns of `lit` that have enamel
+/// (black when none has).
+fn mean_lit(lit: &[Option<Lit>]) -> ([f32; 3], f32) {
+    let (mut c, mut l, mut n) = ([0f32; 3], 0f32, 0f32);
+    for q in lit.iter().flatten() {
+        for (v, q) in c.iter_mut().zip(q.colour) {
+            *v += f32::from(q);
+        }
+        l += q.luma;
+        n += 1.0;
+    }
+    let n = n.max(1.0);
+    (c.map(|v| v / n), l / n)
 }
 
 /// The source column for column `x` beyond the photo's outermost teeth
