@@ -119,6 +119,9 @@ pub struct RowEdges {
     pub signed: f64,
     /// Sum of the absolute differences.
     pub abs: f64,
+    /// Sum of the output's edge minus the real one over the columns where
+    /// the output shows the row (the placement, apart from visibility).
+    pub shown_signed: f64,
 }
 
 impl RowEdges {
@@ -128,6 +131,9 @@ impl RowEdges {
         self.missing += usize::from(out.is_none());
         self.signed += d;
         self.abs += d.abs();
+        if out.is_some() {
+            self.shown_signed += d;
+        }
     }
 
     fn add(&mut self, o: &RowEdges, scale: f64) {
@@ -135,6 +141,7 @@ impl RowEdges {
         self.missing += o.missing;
         self.signed += o.signed * scale;
         self.abs += o.abs * scale;
+        self.shown_signed += o.shown_signed * scale;
     }
 
     fn score(&self) -> RowScore {
@@ -145,6 +152,11 @@ impl RowEdges {
             bias_px: of(self.signed),
             error_px: of(self.abs),
             missing: of(self.missing as f64),
+            shown_bias_px: if self.columns > self.missing {
+                self.shown_signed / (self.columns - self.missing) as f64
+            } else {
+                f64::NAN
+            },
         }
     }
 }
@@ -171,6 +183,9 @@ pub struct RowScore {
     pub error_px: f64,
     /// Share of the columns where the output shows none of the row.
     pub missing: f64,
+    /// Mean of the output's edge minus the real one over the columns where
+    /// the output shows the row (`NaN`: it shows it in none).
+    pub shown_bias_px: f64,
 }
 
 /// The teeth-edge error of a method on a clip by row.
@@ -548,6 +563,24 @@ pub(crate) mod tests {
         let (u, l) = (acc.upper.score(), acc.lower.score());
         assert_eq!((u.bias_px, u.error_px, u.missing), (28.0, 28.0, 0.0));
         assert_eq!((l.bias_px, l.missing), (8.0, 1.0));
+        // The shown bias leaves the missing columns out: the upper row's is
+        // its bias, the lower row shows nowhere.
+        assert_eq!(u.shown_bias_px, 28.0);
+        assert!(l.shown_bias_px.is_nan());
+        // Half the lower columns missing (counted 4 px low), half shown 1 px
+        // high: the bias mixes both, the shown bias is the placement's.
+        let mut half = seg(10, 30, Some(16), Some(25));
+        for y in 0..40 {
+            for x in 15..25 {
+                half.lower.put_pixel(x, y, image::Luma([0]));
+            }
+        }
+        let l = teeth_edge_rows(&real, &half).lower.score();
+        assert_eq!((l.columns, l.missing), (20, 0.5));
+        assert_eq!(
+            (l.bias_px, l.shown_bias_px),
+            ((10.0 * 4.0 - 10.0) / 20.0, -1.0)
+        );
         // Nothing measured: no score.
         assert!(RowEdges::default().score().bias_px.is_nan());
         // The total is the one teeth_edge_error gives.

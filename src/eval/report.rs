@@ -388,14 +388,19 @@ impl EvalReport {
             s,
             "\nTeeth edges by row (frame px; bias: the output's edge minus the real one, \
              positive when lower in the image; missing: columns where the output shows \
-             none of the row):\n"
+             none of the row, counted from the opening's top, resp. bottom; shown bias: \
+             the bias over the other columns):\n"
         );
         let _ = writeln!(
             s,
             "| clip | method | upper columns | upper bias | upper error | upper missing \
-             | lower columns | lower bias | lower error | lower missing |"
+             | upper shown bias | lower columns | lower bias | lower error | lower missing \
+             | lower shown bias |"
         );
-        let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        let _ = writeln!(
+            s,
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        );
         for c in &self.clips {
             for (m, v) in &c.methods {
                 let Some(t) = v.teeth_rows else {
@@ -403,17 +408,19 @@ impl EvalReport {
                 };
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                     c.clip,
                     m.name(),
                     t.upper.columns,
                     f(t.upper.bias_px, 1),
                     f(t.upper.error_px, 1),
                     pct(t.upper.missing),
+                    f(t.upper.shown_bias_px, 1),
                     t.lower.columns,
                     f(t.lower.bias_px, 1),
                     f(t.lower.error_px, 1),
                     pct(t.lower.missing),
+                    f(t.lower.shown_bias_px, 1),
                 );
             }
         }
