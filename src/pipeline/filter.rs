@@ -82,6 +82,7 @@ impl MouthFilter {
         if let Some(p) = &mut placer {
             p.set_opening_display(self.renderer.config().opening_display);
             p.set_unclipped(self.renderer.config().grow_opening);
+            p.set_occlusal_shade(self.renderer.config().occlusal_shade);
         }
         let photo_light = placer.as_ref().and_then(|p| {
             let m = &p.db().meta;

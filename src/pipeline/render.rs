@@ -249,6 +249,10 @@ pub struct RenderConfig {
     /// [`OPENING_DISPLAY`](crate::teeth::place::OPENING_DISPLAY); the paper
     /// preset's is 0 (the skull's prediction alone).
     pub opening_display: f32,
+    /// Shade the lower teeth under the upper teeth's edge
+    /// ([`OCCLUSAL_LIGHT`](crate::teeth::place::OCCLUSAL_LIGHT)). Default:
+    /// true.
+    pub occlusal_shade: bool,
     /// Place the built-in tongue between the frame's teeth edges
     /// ([`Placement`](crate::tongue::procedural::Placement)) rather than
     /// where the canonical crop has it. Default: true.
@@ -336,6 +340,7 @@ impl Default for RenderConfig {
             native_detail: true,
             grow_opening: true,
             opening_display: crate::teeth::place::OPENING_DISPLAY,
+            occlusal_shade: true,
             tongue_placed: true,
             tongue_lit: true,
             lip_floor: super::lip_floor::LIP_FLOOR,
@@ -1032,9 +1037,10 @@ impl FrameRenderer {
         let tongue_cover = &mut self.tongue_cover;
         tongue_cover.clear();
         tongue_cover.resize((cw * ch) as usize, 0);
+        // The upper incisors stand in front of the lower ones.
         let teeth = |img: &mut RgbImage, cover: &mut [u8]| {
-            draw(img, &layers.upper_teeth, teeth_light, Some(&mut *cover));
-            draw(img, &layers.lower_teeth, teeth_light, Some(cover));
+            draw(img, &layers.lower_teeth, teeth_light, Some(&mut *cover));
+            draw(img, &layers.upper_teeth, teeth_light, Some(cover));
         };
         if layers.tongue_over_lower_teeth {
             teeth(&mut self.crop, cover);
@@ -1576,6 +1582,53 @@ mod tests {
             ..RenderConfig::default()
         });
         assert!(luma(unlit) > lips, "{unlit:?}");
+    }
+
+    #[test]
+    fn the_upper_teeth_stand_in_front_of_the_lower_ones() {
+        let lm = face(24.0);
+        let (w, h) = (512, 512);
+        let inner = mask::polygon(w, h, &lm.inner_lip());
+        let frame = RgbImage::from_fn(w, h, |x, y| {
+            if inner.get_pixel(x, y).0[0] >= 128 {
+                Rgb([30, 12, 14])
+            } else {
+                Rgb([200, 160, 140])
+            }
+        });
+        let g = MouthGeometry::default();
+        // Both rows over the whole crop: where they overlap the upper row
+        // is what shows.
+        let row = |c: [u8; 3]| {
+            RgbaImage::from_pixel(g.width, g.height, image::Rgba([c[0], c[1], c[2], 255]))
+        };
+        let render = |layers: &MouthLayers| {
+            let mut r = FrameRenderer::new(RenderConfig::default(), None).unwrap();
+            let mut out = frame.clone();
+            r.render(&mut out, &lm, layers).unwrap();
+            out
+        };
+        let upper_only = render(&MouthLayers {
+            upper_teeth: Some(row([230, 228, 220])),
+            ..MouthLayers::default()
+        });
+        let both = render(&MouthLayers {
+            upper_teeth: Some(row([230, 228, 220])),
+            lower_teeth: Some(row([90, 90, 200])),
+            ..MouthLayers::default()
+        });
+        let differ =
+            |a: &RgbImage, b: &RgbImage| a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
+        // Inside the opening (its soft rim blends both rows by coverage).
+        let centre =
+            |img: &RgbImage| RgbImage::from_fn(40, 8, |x, y| *img.get_pixel(236 + x, 296 + y));
+        assert_eq!(differ(&centre(&both), &centre(&upper_only)), 0);
+        // The lower row alone does show.
+        let lower_only = render(&MouthLayers {
+            lower_teeth: Some(row([90, 90, 200])),
+            ..MouthLayers::default()
+        });
+        assert!(differ(&lower_only, &upper_only) > 1000);
     }
 
     #[test]

@@ -95,6 +95,7 @@ impl Preset {
                     native_detail: false,
                     grow_opening: false,
                     opening_display: 0.0,
+                    occlusal_shade: false,
                     tongue_placed: false,
                     tongue_lit: false,
                     lip_floor: 0.0,

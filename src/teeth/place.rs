@@ -384,6 +384,7 @@ pub struct TeethPlacer {
     clip: GrayImage,
     opening_display: f32,
     unclipped: bool,
+    occlusal_shade: bool,
 }
 
 /// How far into an open mouth the upper teeth's edge reaches at least, as a
@@ -399,6 +400,50 @@ pub struct TeethPlacer {
 /// upper teeth their edge lies at a median 0.68 of the opening below the
 /// inner upper lip, and at 0.33 or more in three frames out of four.
 pub const OPENING_DISPLAY: f32 = 0.25;
+
+/// How dark the lower teeth are just under the upper teeth's edge: the
+/// light kept there (see [`shade_under_upper`]).
+///
+/// The lower incisors stand 2 to 3 mm behind the upper ones (the overjet)
+/// and their tops lie in the upper row's shadow, so a real mouth shows a
+/// dark line between the rows even where they touch. Rows drawn edge to
+/// edge without it read as one tall band of teeth, which the segmentation
+/// reads the same way (the lower row was missing in 85-100 % of the real
+/// lower-teeth columns on 4 of the 7 HDTF and video-retalking clips).
+pub const OCCLUSAL_LIGHT: f32 = 0.1;
+/// How far below the upper teeth's edge their shadow on the lower teeth
+/// reaches, px at the working scale (about 1.5 mm, the upper incisors'
+/// thickness at the edge seen past the overjet).
+pub const OCCLUSAL_REACH: f32 = 3.0;
+
+/// Darkens the lower teeth of `lower` just below the upper teeth of
+/// `upper` (layers of the same size, placed): column by column, a lower
+/// pixel `d` px below the lowest solid upper pixel keeps `light + (1 -
+/// light) d / reach` of its colour, and one farther down all of it.
+/// Columns without upper teeth are left alone.
+pub fn shade_under_upper(upper: &RgbaImage, lower: &mut RgbaImage, light: f32, reach: f32) {
+    let (w, h) = upper.dimensions();
+    if lower.dimensions() != (w, h) || reach <= 0.0 {
+        return;
+    }
+    for x in 0..w {
+        let Some(edge) = (0..h).rev().find(|&y| upper.get_pixel(x, y).0[3] >= 128) else {
+            continue;
+        };
+        let end = ((edge as f32 + reach).ceil() as u32).min(h - 1);
+        for y in edge + 1..=end {
+            let d = (y - edge) as f32;
+            if d >= reach {
+                break;
+            }
+            let k = light + (1.0 - light) * d / reach;
+            let p = lower.get_pixel_mut(x, y);
+            for c in &mut p.0[..3] {
+                *c = (f32::from(*c) * k).round() as u8;
+            }
+        }
+    }
+}
 
 impl TeethPlacer {
     /// The teeth database it places.
@@ -425,6 +470,7 @@ impl TeethPlacer {
             anchors,
             opening_display: 0.0,
             unclipped: false,
+            occlusal_shade: false,
         }
     }
 
@@ -434,6 +480,12 @@ impl TeethPlacer {
     /// inside).
     pub fn set_unclipped(&mut self, unclipped: bool) {
         self.unclipped = unclipped;
+    }
+
+    /// Shades the lower teeth under the upper teeth's edge (`true`, see
+    /// [`OCCLUSAL_LIGHT`]) or draws the rows as the database has them.
+    pub fn set_occlusal_shade(&mut self, on: bool) {
+        self.occlusal_shade = on;
     }
 
     /// Shows the upper teeth at least `fraction` of the inner-lip opening
@@ -518,6 +570,10 @@ impl TeethPlacer {
             edges.lower.x - im.lower_edge.x,
             edges.lower.y - im.lower_edge.y,
         );
+        if self.occlusal_shade {
+            let k = g.inter_eye / WORKING_INTER_EYE;
+            shade_under_upper(upper, lower, OCCLUSAL_LIGHT, OCCLUSAL_REACH * k);
+        }
         if !self.unclipped {
             mask::fill_polygon_into(&mut self.clip, &l.inner_lip());
             for layer in [&mut *upper, &mut *lower] {
@@ -600,6 +656,36 @@ pub fn composite_into_frame(frame: &mut RgbImage, crop: &MouthCrop, layer: &Rgba
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_lower_teeth_are_dark_right_under_the_upper_teeths_edge() {
+        let (w, h) = (6, 30);
+        // Upper teeth down to row 10 in columns 0..4, none in columns 4..6.
+        let upper = RgbaImage::from_fn(w, h, |x, y| {
+            image::Rgba([220, 220, 220, if x < 4 && y <= 10 { 255 } else { 0 }])
+        });
+        let mut lower = RgbaImage::from_pixel(w, h, image::Rgba([200, 200, 200, 255]));
+        let before = lower.clone();
+        shade_under_upper(&upper, &mut lower, 0.1, 4.0);
+        let v = |x: u32, y: u32| lower.get_pixel(x, y).0[0];
+        // Right under the edge: the light kept, rising to all of it at the
+        // reach; above the edge (behind the upper teeth) and farther down
+        // unchanged.
+        assert_eq!(v(0, 11), (200.0f32 * (0.1 + 0.9 / 4.0)).round() as u8);
+        assert!(v(0, 11) < v(0, 12) && v(0, 12) < v(0, 13) && v(0, 13) < v(0, 14));
+        assert_eq!(v(0, 13), (200.0f32 * (0.1 + 0.9 * 3.0 / 4.0)).round() as u8);
+        for y in (0..=10).chain(14..30) {
+            assert_eq!(lower.get_pixel(2, y), before.get_pixel(2, y), "row {y}");
+        }
+        // A column without upper teeth is left alone.
+        for y in 0..30 {
+            assert_eq!(lower.get_pixel(5, y), before.get_pixel(5, y));
+        }
+        // Other sizes: nothing happens.
+        let mut small = RgbaImage::from_pixel(3, 3, image::Rgba([200, 200, 200, 255]));
+        shade_under_upper(&upper, &mut small, 0.1, 4.0);
+        assert_eq!(small.get_pixel(1, 1).0[0], 200);
+    }
 
     /// A level face (eyes 110 px apart, the working scale), its mouth
     /// closed, the chin `drop` px below its rest place.
