@@ -58,8 +58,9 @@ pub const RECEDE: f32 = 0.8;
 /// wider than the widest smile's inner lips (about 55 px) so that the lips,
 /// not the row's end, bound what is seen.
 pub const ROW_REACH: f32 = 66.0;
-/// Darkening toward the gum line: the light at the crown's top.
-pub const GUM_LIGHT: f32 = 0.7;
+/// Darkening toward the gum line: the light at the crown's top, falling
+/// from 1 where the photo's teeth end.
+pub const GUM_LIGHT: f32 = 0.8;
 /// Width of a lower row made from the upper one, relative to it.
 pub const LOWER_WIDTH: f32 = 0.86;
 /// Light of a lower row made from the upper one, relative to it.
@@ -345,6 +346,7 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
             edge_of(x)
         };
         let e_src = edge_of(sx);
+        let first = (src.top + 1).min(src.bottom);
         let height = crown_px * (1.0 - 0.25 * (beyond / reach.max(1.0)).min(1.0));
         // Alpha fading out over half a tooth at the row's ends.
         let end_fade = ((reach - (x as f32 - centre_x).abs()) / (0.5 * tooth)).clamp(0.0, 1.0);
@@ -358,12 +360,17 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
             let mut sy = (e_src - k).round();
             // Above what the photo shows, and its top pixel, which borders
             // the gum or lip: the column mirrored about the pixel below.
-            let first = (src.top + 1).min(src.bottom);
             let above = sy < first as f32;
             if above {
                 sy = mirror_into(sy, first, src.bottom);
             }
-            let gum_light = 1.0 - (1.0 - GUM_LIGHT) * (k / height.max(1.0)).min(1.0);
+            // The crown darkens toward the gum from where the photo's
+            // teeth end, not from their edge: the part the photo shows is
+            // lit as it is, and a ramp from the edge made the whole crown
+            // above it a grey slab.
+            let shown = (e_src - first as f32).clamp(0.0, height);
+            let toward_gum = ((k - shown) / (height - shown).max(1.0)).clamp(0.0, 1.0);
+            let gum_light = 1.0 - (1.0 - GUM_LIGHT) * toward_gum;
             let mut shade = if above { gum_light } else { 1.0 };
             let sy = sy.clamp(0.0, h as f32 - 1.0) as u32;
             let mut p = layer.get_pixel(sx, sy).0;
@@ -691,6 +698,24 @@ mod tests {
         assert!(lum(84) < lum(94), "darker toward the gum");
         // The lit rows stay the photo's.
         assert_eq!(row.get_pixel(120, 100), l.get_pixel(120, 100));
+    }
+
+    #[test]
+    fn the_crown_darkens_toward_the_gum_from_where_the_photos_teeth_end() {
+        // Teeth 15 px tall (rows 86..=100): most of the crown is the
+        // photo's, and the few rows above it continue its light.
+        let mut l = RgbaImage::new(241, 201);
+        for y in 86..=100 {
+            for x in 100..=140 {
+                l.put_pixel(x, y, Rgba([220, 220, 210, 255]));
+            }
+        }
+        let row = whole_upper_row(&l, 120.0, 1.0);
+        let lum = |y: u32| luma(row.get_pixel(120, y).0);
+        assert!(lum(85) >= 0.9 * lum(92), "{} {}", lum(85), lum(92));
+        // Down to GUM_LIGHT at the gum line.
+        let top = (81..86).find(|&y| solid(&row, 120, y)).unwrap();
+        assert!(lum(top) < lum(85) && lum(top) >= 220.0 * GUM_LIGHT - 3.0);
     }
 
     #[test]
