@@ -407,9 +407,11 @@ pub const OPENING_DISPLAY: f32 = 0.25;
 /// The lower incisors stand 2 to 3 mm behind the upper ones (the overjet)
 /// and their tops lie in the upper row's shadow, so a real mouth shows a
 /// dark line between the rows even where they touch. Rows drawn edge to
-/// edge without it read as one tall band of teeth, which the segmentation
-/// reads the same way (the lower row was missing in 85-100 % of the real
-/// lower-teeth columns on 4 of the 7 HDTF and video-retalking clips).
+/// edge without it read as one tall band of teeth. On the 8-clip
+/// evaluation it raised the inner mouth's sharpness ratio on each of the
+/// 5 HDTF clips (by 0.03 to 0.21, to 0.27-0.51), at 0.13 dB of mean
+/// inner PSNR; the lower row stays unseen in most columns, where the
+/// teeth lie too low for it (`docs/measurements.md`).
 pub const OCCLUSAL_LIGHT: f32 = 0.1;
 /// How far below the upper teeth's edge their shadow on the lower teeth
 /// reaches, px at the working scale (about 1.5 mm, the upper incisors'
