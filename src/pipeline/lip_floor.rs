@@ -21,6 +21,9 @@
 //! landmarks give the thickness ([`LipThickness::of_crop_landmarks`],
 //! recorded in the teeth database). In each frame the opening is then cut
 //! where it would leave a lip thinner than [`LIP_FLOOR`] of the photo's,
+//! or than the frame's own landmarks give it ([`kept_thickness`]: the
+//! opening grows over dark pixels only up to the landmarks' inner lip
+//! where they see the lips thicker),
 //! and the cut-off part of the input's opening is filled from the
 //! surrounding lip ([`fill_from_outside`]) so that re-synthesis makes lip
 //! of it. Where the input's lips are thick enough nothing changes.
@@ -41,6 +44,34 @@ use crate::raster::{GrayImage, Point, RgbImage};
 
 /// The least share of the photo's lip thickness a frame's lips keep.
 pub const LIP_FLOOR: f32 = 0.8;
+
+/// The thickness a frame's lips keep, per measured point: [`LIP_FLOOR`]
+/// (`floor`) of the photo's (`photo`, when the database recorded it), and
+/// never less than the frame's own landmarks give them (`own`).
+///
+/// Growing the opening over the input's dark pixels
+/// ([`RenderConfig::grow_opening`](super::render::RenderConfig::grow_opening))
+/// is for a dark region that reaches past the landmarks' inner lip, and
+/// it has to stop at the lips: where the dark region eats into lips the
+/// landmarks still see as lips, the part past the inner lip is lip the
+/// input has lost, not mouth. With the photo's floor alone, a photo with
+/// thin lips (a wide smile stretches them) let the opening eat a few px
+/// of each lip. On the 8-clip evaluation (40 frames, default) keeping the
+/// landmarks' own thickness as well moved the mean inner-mouth PSNR from
+/// 15.80 to 16.19 dB and the temporal error from 30.16 to 28.59, and
+/// hdtf_wda_markey from 11.76 to 13.40 dB; keeping 1.15 of it, past the
+/// landmarks, gave 16.23 dB but a worse teeth-edge median (9.2 px against
+/// 7.4), so the landmarks' inner lip is where the opening stops.
+#[must_use]
+pub fn kept_thickness(photo: Option<LipThickness>, own: LipThickness, floor: f32) -> LipThickness {
+    let keep = |p: Option<[f32; 3]>, o: [f32; 3]| -> [f32; 3] {
+        std::array::from_fn(|i| o[i].max(p.map_or(0.0, |p| floor * p[i])))
+    };
+    LipThickness {
+        upper: keep(photo.map(|p| p.upper), own.upper),
+        lower: keep(photo.map(|p| p.lower), own.lower),
+    }
+}
 
 /// `y` of the polyline `pts` (sorted by x) at `x`, the end values beyond
 /// its ends.
@@ -170,6 +201,23 @@ pub fn fill_from_outside(img: &mut RgbImage, band: &GrayImage, known: impl Fn(us
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_lips_keep_the_photos_floor_and_at_least_their_own_thickness() {
+        let photo = LipThickness {
+            upper: [10.0, 10.0, 10.0],
+            lower: [20.0, 5.0, 20.0],
+        };
+        let own = LipThickness {
+            upper: [9.0, 7.0, 2.0],
+            lower: [12.0, 12.0, 1.0],
+        };
+        let k = kept_thickness(Some(photo), own, 0.8);
+        assert_eq!(k.upper, [9.0, 8.0, 8.0]);
+        assert_eq!(k.lower, [16.0, 12.0, 16.0]);
+        // No photo thickness: the frame's own.
+        assert_eq!(kept_thickness(None, own, 0.8), own);
+    }
 
     /// A mouth 60 px wide: outer upper lip at y 90, outer lower at y 120,
     /// inner lips at 95 and 115, corners at y 105.

@@ -262,8 +262,10 @@ pub struct RenderConfig {
     /// it through re-synthesis as the teeth are. Default: true.
     pub tongue_lit: bool,
     /// The least share of the person's lip thickness (the teeth photo's)
-    /// a frame's lips keep: the opening is cut where it would leave them
-    /// thinner, and the cut-off part filled as lip ([`super::lip_floor`]).
+    /// a frame's lips keep, and they keep at least what the frame's
+    /// landmarks give them ([`kept_thickness`](super::lip_floor::kept_thickness)):
+    /// the opening is cut where it would leave them thinner, and the
+    /// cut-off part filled as lip ([`super::lip_floor`]).
     /// 0: the input's opening as it is. Default:
     /// [`LIP_FLOOR`](super::lip_floor::LIP_FLOOR).
     pub lip_floor: f32,
@@ -950,17 +952,13 @@ impl FrameRenderer {
         } else {
             polygon
         };
-        if let Some(lips) = layers.lips.filter(|_| self.config.lip_floor > 0.0) {
+        if self.config.lip_floor > 0.0 {
             // The lips keep the person's thickness: what the opening would
             // take of them becomes lip again.
-            let allowed = super::lip_floor::allowed_opening(
-                cw,
-                ch,
-                &lmc,
-                &lips,
-                scale,
-                self.config.lip_floor,
-            );
+            let own =
+                crate::face::LipThickness::of_crop_landmarks(&lmc, self.config.geometry.inter_eye);
+            let lips = super::lip_floor::kept_thickness(layers.lips, own, self.config.lip_floor);
+            let allowed = super::lip_floor::allowed_opening(cw, ch, &lmc, &lips, scale, 1.0);
             let mut band = GrayImage::new(cw, ch);
             let mut cut = false;
             for ((b, m), a) in band.iter_mut().zip(inner.iter_mut()).zip(allowed.iter()) {
@@ -1397,16 +1395,49 @@ mod tests {
             cut.get_pixel(256, 300).0[0] < 100,
             "the centre is still open"
         );
-        // Without the person's thickness nothing is cut.
-        let config = RenderConfig {
-            cavity: Cavity::Flat(CAVITY_COLOUR),
-            ..RenderConfig::default()
+    }
+
+    #[test]
+    fn a_dark_ring_past_the_inner_lip_becomes_lip_again() {
+        // Lips 8 px thick at the centre by the landmarks, and the input's
+        // dark inside reaching 3 px past their inner lip; no photo
+        // thickness known.
+        let lm = face(20.0);
+        let (w, h) = (512, 512);
+        let outer = mask::polygon(w, h, &lm.outer_lip());
+        let dark = crate::face::mouth::inner_mouth_mask(w, h, &lm, 3);
+        let frame = RgbImage::from_fn(w, h, |x, y| {
+            if dark.get_pixel(x, y).0[0] >= 128 {
+                Rgb([40, 20, 22])
+            } else if outer.get_pixel(x, y).0[0] >= 128 {
+                Rgb([170, 90, 95])
+            } else {
+                Rgb([200, 150, 130])
+            }
+        });
+        let render = |floor: f32| {
+            let config = RenderConfig {
+                lip_floor: floor,
+                cavity: Cavity::Flat(CAVITY_COLOUR),
+                ..RenderConfig::default()
+            };
+            let mut r = FrameRenderer::new(config, None).unwrap();
+            let mut out = frame.clone();
+            r.render(&mut out, &lm, &MouthLayers::default()).unwrap();
+            out
         };
-        let mut r = FrameRenderer::new(config, None).unwrap();
-        let mut unknown = frame.clone();
-        r.render(&mut unknown, &lm, &MouthLayers::default())
-            .unwrap();
-        assert!(unknown == kept);
+        let (kept, grown) = (render(crate::pipeline::lip_floor::LIP_FLOOR), render(0.0));
+        let redness = |img: &RgbImage, y: u32| {
+            let p = img.get_pixel(256, y).0;
+            i32::from(p[0]) - i32::from(p[1])
+        };
+        // 2 px past the inner lip, above and below: lip again with the
+        // floor, the opening without it; the centre stays open.
+        for y in [288, 312] {
+            let (k, g) = (redness(&kept, y), redness(&grown, y));
+            assert!(k > 50 && k - g >= 40, "row {y}: kept {k}, grown {g}");
+        }
+        assert!(kept.get_pixel(256, 300).0[0] < 100);
     }
 
     #[test]
