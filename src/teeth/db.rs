@@ -29,6 +29,47 @@ use crate::raster::{mask, GrayImage, Point, RgbImage, RgbaImage};
 use super::rows;
 use super::segment::{segment_mouth, MouthSegmentation, SegmentParams};
 
+/// Redness ([`rows::redness`]) from which a row's median colour is lip,
+/// not enamel: enamel lies about 0 (shaded or warm-lit teeth up to about
+/// 0.27 on the 11 photos and stand-in frames looked at), lips and gums at
+/// 0.3 and more.
+pub const LIP_REDNESS: f32 = 0.3;
+
+/// How much redder than the photo's upper teeth its lower teeth must be,
+/// besides lip-red, to be taken for lip.
+///
+/// On a photo whose teeth meet behind nearly closed lips
+/// (vr_face2_man_map's frame 71, at that clip's scale) the segmentation
+/// took the lower lip inside the landmarks' inner lip for lower teeth
+/// (median redness 0.40 against the upper teeth's 0.22), and every frame
+/// then showed a band of lip between the rows. Real lower rows of the
+/// other photos measured 0.05-0.27; one frame whose upper row was as red
+/// as lips (vr_face5, 0.59) had a lower row at 0.36, not redder than it.
+pub const LOWER_TEETH_REDNESS: f32 = 0.1;
+
+/// `Some((lower, upper))`, the medians of the redness of the lower and the
+/// upper teeth pixels, when the lower ones are lip-red ([`LIP_REDNESS`])
+/// and redder than the upper ones by more than [`LOWER_TEETH_REDNESS`];
+/// None when they look like teeth or either row is missing.
+fn lip_red_lower_teeth(img: &RgbImage, seg: &MouthSegmentation) -> Option<(f32, f32)> {
+    seg.lower_edge?;
+    let median = |m: &GrayImage| -> Option<f32> {
+        let mut v: Vec<f32> = img
+            .pixels()
+            .zip(m.pixels())
+            .filter(|(_, a)| a.0[0] >= 128)
+            .map(|(p, _)| rows::redness([p.0[0], p.0[1], p.0[2], 255]))
+            .collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f32::total_cmp);
+        Some(v[v.len() / 2])
+    };
+    let (lower, upper) = (median(&seg.lower)?, median(&seg.upper)?);
+    (lower >= LIP_REDNESS && lower > upper + LOWER_TEETH_REDNESS).then_some((lower, upper))
+}
+
 /// Number of database images N (METHOD 4.1: openings 0..50 px in 1 px steps).
 pub const TEETH_DB_LEN: usize = 51;
 /// Largest opening at the working scale, px (METHOD 4.1).
@@ -387,13 +428,21 @@ impl TeethDb {
             });
         }
         let centre_x = (config.geometry.width as f32 - 1.0) / 2.0;
-        let seg = segment_mouth(
+        let mut seg = segment_mouth(
             &crop_img,
             &lmc.inner_lip(),
             &lmc.outer_lip(),
             centre_x,
             &SegmentParams::at_scale(s),
         );
+        if let Some((lower, upper)) = lip_red_lower_teeth(&crop_img, &seg) {
+            seg.lower_edge = None;
+            seg.lower = GrayImage::new(seg.lower.width(), seg.lower.height());
+            report.warnings.push(format!(
+                "the lower teeth found in the photo are lip-red (redness {lower:.2} against \
+                 the upper teeth's {upper:.2}): taken for lip, not teeth"
+            ));
+        }
         report.upper_area = seg.upper_area();
         report.lower_area = seg.lower_area();
         let Some(upper_edge) = seg.upper_edge else {
@@ -588,6 +637,41 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn lower_teeth_as_red_as_lips_are_taken_for_lip() {
+        // Upper teeth rows 0..10, lower "teeth" rows 10..20 of a 20x20 crop.
+        let mask = |rows: std::ops::Range<u32>| {
+            GrayImage::from_fn(20, 20, |_, y| {
+                Luma([if rows.contains(&y) { 255 } else { 0 }])
+            })
+        };
+        let seg = |lower_edge: Option<Point>| MouthSegmentation {
+            width: 20,
+            height: 20,
+            class: vec![crate::teeth::segment::MouthClass::Teeth; 400],
+            region: vec![u32::MAX; 400],
+            regions: 0,
+            upper: mask(0..10),
+            lower: mask(10..20),
+            upper_edge: Some(Point::new(10.0, 9.5)),
+            lower_edge,
+            opening_area: 400,
+        };
+        let photo = |lower: [u8; 3]| {
+            RgbImage::from_fn(20, 20, |_, y| {
+                image::Rgb(if y < 10 { [225, 215, 205] } else { lower })
+            })
+        };
+        let s = seg(Some(Point::new(10.0, 10.5)));
+        // Lip-red below enamel: lip.
+        let (l, u) = lip_red_lower_teeth(&photo([170, 90, 95]), &s).unwrap();
+        assert!(l >= LIP_REDNESS && u < 0.1, "{l} {u}");
+        // Shaded, warm lower teeth: teeth.
+        assert_eq!(lip_red_lower_teeth(&photo([120, 105, 98]), &s), None);
+        // No lower row: nothing to judge.
+        assert_eq!(lip_red_lower_teeth(&photo([170, 90, 95]), &seg(None)), None);
     }
 
     #[test]

@@ -465,7 +465,7 @@ fn whole_row(layer: &RgbaImage, centre_x: f32, scale: f32, crown: f32) -> RgbaIm
 
 /// `(r - (g + b) / 2) / luminance` of a pixel: about 0 for enamel, 0.3 and
 /// more for lips and gums.
-fn redness(p: [u8; 4]) -> f32 {
+pub(super) fn redness(p: [u8; 4]) -> f32 {
     let (r, g, b) = (f32::from(p[0]), f32::from(p[1]), f32::from(p[2]));
     (r - 0.5 * (g + b)) / (0.299 * r + 0.587 * g + 0.114 * b).max(1.0)
 }
