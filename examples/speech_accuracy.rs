@@ -94,6 +94,10 @@ fn main() -> innermouth::Result<()> {
                 let mut conf: Vec<_> = aa.phone_confusion.iter().collect();
                 conf.sort_by(|a, b| b.1.cmp(a.1));
                 eprintln!("  confusions {:?}", &conf[..conf.len().min(8)]);
+                eprintln!(
+                    "  classes [reference][hypothesis] vowel visible consonant silence: {:?}",
+                    aa.class_confusion
+                );
             }
             for w in &al.warnings {
                 eprintln!("  {w}");
