@@ -1339,53 +1339,66 @@ mod tests {
         assert!(next != frame, "the next frame is rendered");
     }
 
+    /// A 512x512 frame of `lm`'s face: dark where `dark` is set, lip
+    /// (170, 90, 95) elsewhere inside the outer lip, skin outside.
+    fn dark_mouth_frame(lm: &Landmarks, dark: &GrayImage) -> RgbImage {
+        let outer = mask::polygon(512, 512, &lm.outer_lip());
+        RgbImage::from_fn(512, 512, |x, y| {
+            if dark.get_pixel(x, y).0[0] >= 128 {
+                Rgb([40, 20, 22])
+            } else if outer.get_pixel(x, y).0[0] >= 128 {
+                Rgb([170, 90, 95])
+            } else {
+                Rgb([200, 150, 130])
+            }
+        })
+    }
+
+    /// `frame` rendered with the lips' floor `floor` and a flat cavity (so
+    /// that lip and opening differ in colour).
+    fn render_with_floor(
+        frame: &RgbImage,
+        lm: &Landmarks,
+        floor: f32,
+        layers: &MouthLayers,
+    ) -> RgbImage {
+        let config = RenderConfig {
+            lip_floor: floor,
+            cavity: Cavity::Flat(CAVITY_COLOUR),
+            ..RenderConfig::default()
+        };
+        let mut r = FrameRenderer::new(config, None).unwrap();
+        let mut out = frame.clone();
+        r.render(&mut out, lm, layers).unwrap();
+        out
+    }
+
+    /// Red against green at the mouth's centre column, row `y`: 80 for the
+    /// lips, 18 for the dark opening.
+    fn redness_at(img: &RgbImage, y: u32) -> i32 {
+        let p = img.get_pixel(256, y).0;
+        i32::from(p[0]) - i32::from(p[1])
+    }
+
     #[test]
     fn a_dark_opening_that_eats_the_lips_leaves_them_their_thickness() {
         // Lips 3 px thick at the centre around a dark opening 30 px tall,
         // for a person whose lips are 10 px thick.
         let lm = face(30.0);
-        let (w, h) = (512, 512);
-        let outer = mask::polygon(w, h, &lm.outer_lip());
-        let inner = mask::polygon(w, h, &lm.inner_lip());
-        let lip = Rgb([170, 90, 95]);
-        let frame = RgbImage::from_fn(w, h, |x, y| {
-            if inner.get_pixel(x, y).0[0] >= 128 {
-                Rgb([40, 20, 22])
-            } else if outer.get_pixel(x, y).0[0] >= 128 {
-                lip
-            } else {
-                Rgb([200, 150, 130])
-            }
-        });
-        // A flat cavity, so that lip and opening differ in colour.
-        let render = |floor: f32| {
-            let config = RenderConfig {
-                lip_floor: floor,
-                cavity: Cavity::Flat(CAVITY_COLOUR),
-                ..RenderConfig::default()
-            };
-            let mut r = FrameRenderer::new(config, None).unwrap();
-            let layers = MouthLayers {
-                lips: Some(crate::face::LipThickness {
-                    upper: [10.0; 3],
-                    lower: [10.0; 3],
-                }),
-                ..MouthLayers::default()
-            };
-            let mut out = frame.clone();
-            r.render(&mut out, &lm, &layers).unwrap();
-            out
+        let frame = dark_mouth_frame(&lm, &mask::polygon(512, 512, &lm.inner_lip()));
+        let layers = MouthLayers {
+            lips: Some(crate::face::LipThickness {
+                upper: [10.0; 3],
+                lower: [10.0; 3],
+            }),
+            ..MouthLayers::default()
         };
-        let (kept, cut) = (render(0.0), render(crate::pipeline::lip_floor::LIP_FLOOR));
-        // Red against green: 80 for the lips, 18 for the dark opening.
-        let redness = |img: &RgbImage, y: u32| {
-            let p = img.get_pixel(256, y).0;
-            i32::from(p[0]) - i32::from(p[1])
-        };
+        let kept = render_with_floor(&frame, &lm, 0.0, &layers);
+        let cut = render_with_floor(&frame, &lm, crate::pipeline::lip_floor::LIP_FLOOR, &layers);
         // 4 px inside the inner lips, above and below: lip with the floor,
         // not without it; the centre stays the opening.
         for y in [289, 311] {
-            let (k, c) = (redness(&kept, y), redness(&cut, y));
+            let (k, c) = (redness_at(&kept, y), redness_at(&cut, y));
             assert!(
                 c >= 60 && c > k + 20,
                 "at {y}: {c} with the floor, {k} without"
@@ -1395,49 +1408,6 @@ mod tests {
             cut.get_pixel(256, 300).0[0] < 100,
             "the centre is still open"
         );
-    }
-
-    #[test]
-    fn a_dark_ring_past_the_inner_lip_becomes_lip_again() {
-        // Lips 8 px thick at the centre by the landmarks, and the input's
-        // dark inside reaching 3 px past their inner lip; no photo
-        // thickness known.
-        let lm = face(20.0);
-        let (w, h) = (512, 512);
-        let outer = mask::polygon(w, h, &lm.outer_lip());
-        let dark = crate::face::mouth::inner_mouth_mask(w, h, &lm, 3);
-        let frame = RgbImage::from_fn(w, h, |x, y| {
-            if dark.get_pixel(x, y).0[0] >= 128 {
-                Rgb([40, 20, 22])
-            } else if outer.get_pixel(x, y).0[0] >= 128 {
-                Rgb([170, 90, 95])
-            } else {
-                Rgb([200, 150, 130])
-            }
-        });
-        let render = |floor: f32| {
-            let config = RenderConfig {
-                lip_floor: floor,
-                cavity: Cavity::Flat(CAVITY_COLOUR),
-                ..RenderConfig::default()
-            };
-            let mut r = FrameRenderer::new(config, None).unwrap();
-            let mut out = frame.clone();
-            r.render(&mut out, &lm, &MouthLayers::default()).unwrap();
-            out
-        };
-        let (kept, grown) = (render(crate::pipeline::lip_floor::LIP_FLOOR), render(0.0));
-        let redness = |img: &RgbImage, y: u32| {
-            let p = img.get_pixel(256, y).0;
-            i32::from(p[0]) - i32::from(p[1])
-        };
-        // 2 px past the inner lip, above and below: lip again with the
-        // floor, the opening without it; the centre stays open.
-        for y in [288, 312] {
-            let (k, g) = (redness(&kept, y), redness(&grown, y));
-            assert!(k > 50 && k - g >= 40, "row {y}: kept {k}, grown {g}");
-        }
-        assert!(kept.get_pixel(256, 300).0[0] < 100);
     }
 
     #[test]
@@ -1471,6 +1441,25 @@ mod tests {
             let g = grown.get_pixel(40, y).0[0] >= 128;
             assert_eq!(g, (16..44).contains(&y), "row {y}");
         }
+    }
+
+    #[test]
+    fn a_dark_ring_past_the_inner_lip_becomes_lip_again() {
+        // Lips 8 px thick at the centre by the landmarks, and the input's
+        // dark inside reaching 3 px past their inner lip; no photo
+        // thickness known.
+        let lm = face(20.0);
+        let frame = dark_mouth_frame(&lm, &crate::face::mouth::inner_mouth_mask(512, 512, &lm, 3));
+        let none = MouthLayers::default();
+        let kept = render_with_floor(&frame, &lm, crate::pipeline::lip_floor::LIP_FLOOR, &none);
+        let grown = render_with_floor(&frame, &lm, 0.0, &none);
+        // 2 px past the inner lip, above and below: lip again with the
+        // floor, the opening without it; the centre stays open.
+        for y in [288, 312] {
+            let (k, g) = (redness_at(&kept, y), redness_at(&grown, y));
+            assert!(k > 50 && k - g >= 40, "row {y}: kept {k}, grown {g}");
+        }
+        assert!(kept.get_pixel(256, 300).0[0] < 100);
     }
 
     #[test]
