@@ -409,7 +409,7 @@ pub const OPENING_DISPLAY: f32 = 0.25;
 /// dark line between the rows even where they touch. Rows drawn edge to
 /// edge without it read as one tall band of teeth. On the 8-clip
 /// evaluation it raised the inner mouth's sharpness ratio on each of the
-/// 5 HDTF clips (by 0.03 to 0.21, to 0.27-0.51), at 0.13 dB of mean
+/// 5 HDTF clips (by 0.02 to 0.20, to 0.24-0.52), at 0.13 dB of mean
 /// inner PSNR; the lower row stays unseen in most columns, where the
 /// teeth lie too low for it (`docs/measurements.md`).
 pub const OCCLUSAL_LIGHT: f32 = 0.1;
