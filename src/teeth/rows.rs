@@ -13,7 +13,9 @@
 //!   (skipping the top pixel, tinted by the lip or gum it borders; a pixel
 //!   much redder than the column's median enamel takes that median), lit
 //!   as the best-lit enamel of the column and its neighbours and darkened
-//!   toward the gum only by [`GUM_LIGHT`]: the photo's lip shadow on the
+//!   toward the gum only by [`GUM_LIGHT`], from where the photo's teeth
+//!   end (a ramp from the incisal edge made the crown a grey slab over
+//!   them): the photo's lip shadow on the
 //!   top of its teeth belongs to the photo's opening, and a crown mirrored
 //!   from a few shaded rows was a dark, striped band (so was one column's
 //!   edge pixel repeated up the crown, or one column's lit colour);
