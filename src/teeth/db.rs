@@ -29,13 +29,14 @@ use crate::raster::{mask, GrayImage, Point, RgbImage, RgbaImage};
 use super::rows;
 use super::segment::{segment_mouth, MouthSegmentation, SegmentParams};
 
-/// Redness ([`rows::redness`]) from which a row's median colour is lip,
-/// not enamel: enamel lies about 0 (shaded or warm-lit teeth up to about
+/// Redness (`(r - (g + b) / 2) / luminance`) from which a row's median
+/// colour is lip, not enamel: enamel lies about 0 (shaded or warm-lit teeth up to about
 /// 0.27 on the 11 photos and stand-in frames looked at), lips and gums at
 /// 0.3 and more.
 pub const LIP_REDNESS: f32 = 0.3;
 
-/// How much redder than the photo's upper teeth its lower teeth must be,
+/// How much redder than the photo's upper teeth its lower teeth must be
+/// (in the redness of [`LIP_REDNESS`]),
 /// besides lip-red, to be taken for lip.
 ///
 /// On a photo whose teeth meet behind nearly closed lips
