@@ -1607,15 +1607,7 @@ mod tests {
     #[test]
     fn the_upper_teeth_stand_in_front_of_the_lower_ones() {
         let lm = face(24.0);
-        let (w, h) = (512, 512);
-        let inner = mask::polygon(w, h, &lm.inner_lip());
-        let frame = RgbImage::from_fn(w, h, |x, y| {
-            if inner.get_pixel(x, y).0[0] >= 128 {
-                Rgb([30, 12, 14])
-            } else {
-                Rgb([200, 160, 140])
-            }
-        });
+        let frame = dark_mouth_frame(&lm, &mask::polygon(512, 512, &lm.inner_lip()));
         let g = MouthGeometry::default();
         // Both rows over the whole crop: where they overlap the upper row
         // is what shows.

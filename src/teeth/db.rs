@@ -54,20 +54,16 @@ pub const LOWER_TEETH_REDNESS: f32 = 0.1;
 /// None when they look like teeth or either row is missing.
 fn lip_red_lower_teeth(img: &RgbImage, seg: &MouthSegmentation) -> Option<(f32, f32)> {
     seg.lower_edge?;
-    let median = |m: &GrayImage| -> Option<f32> {
-        let mut v: Vec<f32> = img
-            .pixels()
-            .zip(m.pixels())
-            .filter(|(_, a)| a.0[0] >= 128)
-            .map(|(p, _)| rows::redness([p.0[0], p.0[1], p.0[2], 255]))
-            .collect();
-        if v.is_empty() {
-            return None;
-        }
-        v.sort_by(f32::total_cmp);
-        Some(v[v.len() / 2])
+    let redness = |m: &GrayImage| -> Option<f32> {
+        super::segment::median(
+            img.pixels()
+                .zip(m.pixels())
+                .filter(|(_, a)| a.0[0] >= 128)
+                .map(|(p, _)| rows::redness([p.0[0], p.0[1], p.0[2], 255]))
+                .collect(),
+        )
     };
-    let (lower, upper) = (median(&seg.lower)?, median(&seg.upper)?);
+    let (lower, upper) = (redness(&seg.lower)?, redness(&seg.upper)?);
     (lower >= LIP_REDNESS && lower > upper + LOWER_TEETH_REDNESS).then_some((lower, upper))
 }
 

@@ -616,7 +616,9 @@ fn unify_side_by_side_rows(upper: &mut GrayImage, lower: &mut GrayImage) {
     }
 }
 
-fn median(mut v: Vec<f32>) -> Option<f32> {
+/// The median of `v` (the mean of the middle two for an even count), None
+/// for none.
+pub(super) fn median(mut v: Vec<f32>) -> Option<f32> {
     if v.is_empty() {
         return None;
     }
