@@ -163,6 +163,23 @@ pub const LIP_SHADE: f32 = 0.25;
 /// at the working scale.
 pub const LIP_SHADE_REACH: f32 = 3.0;
 
+/// Width of the lips' inner edge over the opening, px at the working
+/// scale: the inside drawn in the opening fades in from the lip's own
+/// colour over this distance from the opening's edge ([`soften_lip_edge`]).
+///
+/// The inner lip is not a cut: it rolls into the mouth, and the opening
+/// found in a frame (landmarks grown over the input's dark pixels, cut
+/// where the lips keep their thickness) is a hard, pixel-stepped mask a
+/// pixel or two off the real edge from frame to frame. Teeth and cavity
+/// drawn hard up to it gave the jagged dark outline around the opening,
+/// and the outer pixels of the opening were where the output lost most
+/// to the real frames: over the eval's compared hole, the 3 px next to
+/// its edge scored 2 to 5 dB below Telea's fill on every one of the 8
+/// clips, while the rest of the hole scored above it on 5. Measured on
+/// the 8-clip evaluation (`docs/measurements.md`, "The lips' inner
+/// edge").
+pub const LIP_EDGE: f32 = 2.0;
+
 /// Inner-lip openings (px at the working scale) below which a frame's
 /// mouth counts as closed and the frame is left as it is, and from which
 /// it is fully re-generated; in between the two are mixed. A closed mouth
@@ -269,6 +286,10 @@ pub struct RenderConfig {
     /// 0: the input's opening as it is. Default:
     /// [`LIP_FLOOR`](super::lip_floor::LIP_FLOOR).
     pub lip_floor: f32,
+    /// The lips' inner edge over the opening, px at the working scale
+    /// ([`LIP_EDGE`], [`soften_lip_edge`]); 0: the opening's hard edge.
+    /// Default: [`LIP_EDGE`].
+    pub lip_edge: f32,
 }
 
 /// Teeth darkened by the light a narrower opening lets in: the teeth photo
@@ -346,6 +367,7 @@ impl Default for RenderConfig {
             tongue_placed: true,
             tongue_lit: true,
             lip_floor: super::lip_floor::LIP_FLOOR,
+            lip_edge: LIP_EDGE,
         }
     }
 }
@@ -423,6 +445,9 @@ pub struct FrameRenderer {
     cavity: RgbImage,
     grey: RgbImage,
     depth: Vec<u32>,
+    /// Scratch buffers of [`soften_lip_edge`].
+    edge_band: GrayImage,
+    edge_lips: RgbImage,
     /// The inner shade of the current frame ([`inner_shade_into`]).
     shade: Vec<f32>,
     /// The teeth's alpha drawn in the current frame's composite (and the
@@ -537,6 +562,51 @@ fn inner_shade_into(
         // Chamfer units are 3 per px.
         let d = depth[i] as f32 / 3.0;
         *o = (1.0 - CORNER_SHADE * t * t) * (1.0 - LIP_SHADE * (-d / reach).exp());
+    }
+}
+
+/// Fades what is drawn inside the opening `inner` of `crop` into the lips
+/// around it: a pixel `d` px into the opening (`d` from its centre to the
+/// opening's edge, by the chamfer distances `depth`, 3 per px, to the
+/// pixels outside) keeps `min(1, d / reach)` of its colour and takes the
+/// rest from the lips, the pixels outside the opening carried in
+/// ([`fill_from_outside`](super::lip_floor::fill_from_outside) into the
+/// band, in `lips`). `band` and `lips` are scratch buffers.
+fn soften_lip_edge(
+    crop: &mut RgbImage,
+    inner: &GrayImage,
+    depth: &[u32],
+    reach: f32,
+    band: &mut GrayImage,
+    lips: &mut RgbImage,
+) {
+    let (w, h) = crop.dimensions();
+    if reach <= 0.0 || inner.dimensions() != (w, h) || depth.len() != (w * h) as usize {
+        return;
+    }
+    let raw = inner.as_raw();
+    let kept = |i: usize| ((depth[i] as f32 / 3.0 - 0.5) / reach).clamp(0.0, 1.0);
+    if band.dimensions() != (w, h) {
+        *band = GrayImage::new(w, h);
+    }
+    for (i, b) in band.iter_mut().enumerate() {
+        *b = if raw[i] >= 128 && kept(i) < 1.0 {
+            255
+        } else {
+            0
+        };
+    }
+    lips.clone_from(crop);
+    super::lip_floor::fill_from_outside(lips, band, |i| raw[i] < 128);
+    let edge = band.as_raw();
+    for (i, (p, l)) in crop.pixels_mut().zip(lips.pixels()).enumerate() {
+        if edge[i] < 128 {
+            continue;
+        }
+        let k = kept(i);
+        for (c, &lc) in p.0.iter_mut().zip(&l.0) {
+            *c = (f32::from(*c) * k + f32::from(lc) * (1.0 - k)).round() as u8;
+        }
     }
 }
 
@@ -779,6 +849,8 @@ impl FrameRenderer {
             cavity: RgbImage::new(1, 1),
             grey: RgbImage::new(1, 1),
             depth: Vec::new(),
+            edge_band: GrayImage::new(1, 1),
+            edge_lips: RgbImage::new(1, 1),
             shade: Vec::new(),
             teeth_cover: Vec::new(),
             tongue_cover: Vec::new(),
@@ -1068,6 +1140,26 @@ impl FrameRenderer {
             for (c, &t) in cover.iter_mut().zip(tongue_cover.iter()) {
                 *c = (*c).max(t);
             }
+        }
+        if self.config.lip_edge > 0.0 {
+            if !shaded {
+                let raw = inner.as_raw();
+                mask::chamfer_distance_into(
+                    cw as usize,
+                    ch as usize,
+                    |k| raw[k] < 128,
+                    true,
+                    &mut self.depth,
+                );
+            }
+            soften_lip_edge(
+                &mut self.crop,
+                &inner,
+                &self.depth,
+                self.config.lip_edge * scale,
+                &mut self.edge_band,
+                &mut self.edge_lips,
+            );
         }
         let composited = self.crop.clone();
         let t1 = std::time::Instant::now();
@@ -1362,9 +1454,11 @@ mod tests {
         floor: f32,
         layers: &MouthLayers,
     ) -> RgbImage {
+        // The opening's own edge, hard: only the floor moves it.
         let config = RenderConfig {
             lip_floor: floor,
             cavity: Cavity::Flat(CAVITY_COLOUR),
+            lip_edge: 0.0,
             ..RenderConfig::default()
         };
         let mut r = FrameRenderer::new(config, None).unwrap();
@@ -1460,6 +1554,47 @@ mod tests {
             assert!(k > 50 && k - g >= 40, "row {y}: kept {k}, grown {g}");
         }
         assert!(kept.get_pixel(256, 300).0[0] < 100);
+    }
+
+    #[test]
+    fn the_opening_fades_in_from_the_lips_over_the_lip_edge() {
+        // Lip red around a black opening of rows 4..16.
+        let (w, h) = (20, 20);
+        let inner = GrayImage::from_fn(w, h, |_, y| {
+            image::Luma([if (4..16).contains(&y) { 255 } else { 0 }])
+        });
+        let lip = Rgb([200, 100, 100]);
+        let img = RgbImage::from_fn(w, h, |x, y| {
+            if inner.get_pixel(x, y).0[0] >= 128 {
+                Rgb([0, 0, (x * 10) as u8])
+            } else {
+                lip
+            }
+        });
+        let raw = inner.as_raw();
+        let mut depth = Vec::new();
+        mask::chamfer_distance_into(w as usize, h as usize, |k| raw[k] < 128, false, &mut depth);
+        let (mut band, mut lips) = (GrayImage::new(1, 1), RgbImage::new(1, 1));
+        let mut out = img.clone();
+        soften_lip_edge(&mut out, &inner, &depth, 2.0, &mut band, &mut lips);
+        // Outside: untouched; first row in: a quarter of its own colour,
+        // second: three quarters; from the third on: its own.
+        for x in 0..w {
+            assert_eq!(out.get_pixel(x, 3), &lip);
+            assert_eq!(out.get_pixel(x, 4).0[0], 150, "x {x}");
+            assert_eq!(out.get_pixel(x, 5).0[0], 50, "x {x}");
+            for y in 6..14 {
+                assert_eq!(out.get_pixel(x, y), img.get_pixel(x, y), "({x}, {y})");
+            }
+            assert_eq!(out.get_pixel(x, 15).0[0], 150, "x {x}");
+        }
+        // The inside's own colour keeps its share at the edge.
+        assert_eq!(out.get_pixel(0, 4).0[2], 75);
+        assert_eq!(out.get_pixel(19, 5).0[2], 168);
+        // No reach: the hard edge.
+        let mut hard = img.clone();
+        soften_lip_edge(&mut hard, &inner, &depth, 0.0, &mut band, &mut lips);
+        assert_eq!(hard, img);
     }
 
     #[test]

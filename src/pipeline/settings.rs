@@ -99,6 +99,7 @@ impl Preset {
                     tongue_placed: false,
                     tongue_lit: false,
                     lip_floor: 0.0,
+                    lip_edge: 0.0,
                     ..RenderConfig::default()
                 },
                 teeth_anchoring: TeethAnchoring::Closed,
