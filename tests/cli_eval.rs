@@ -106,6 +106,14 @@ fn eval_measures_every_method_on_a_real_clip() {
     // A flat dark hole is told from a real mouth almost always.
     let c2st = methods["emptied"]["c2st_accuracy"].as_f64().unwrap();
     assert!(c2st > 0.9, "emptied c2st {c2st}");
+    // Its scale: the real frames against themselves a little changed are
+    // told apart less often than from a flat hole, but not at chance.
+    let references = json["clips"][0]["c2st_references"].as_object().unwrap();
+    assert_eq!(references.len(), 2, "{references:?}");
+    for (name, v) in references {
+        let v = v.as_f64().unwrap();
+        assert!(v < c2st && v > 0.3, "{name}: {v} (emptied {c2st})");
+    }
     // The means over the clips: one clip, so its own scores.
     for m in METHODS {
         let mean = &json["means"][m];
@@ -124,6 +132,10 @@ fn eval_measures_every_method_on_a_real_clip() {
         "{md}"
     );
     assert!(md.contains("Mean over clips"), "{md}");
+    assert!(
+        md.contains("| real moved 2 px down | real 10 % darker |"),
+        "{md}"
+    );
     assert!(md.contains("| default | 1 |"), "{md}");
     // The skull anchors come from the closed-mouth frames of the clip's
     // first 250 frames (all its 200), as `apply` finds them, not only of

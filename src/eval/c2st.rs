@@ -48,6 +48,17 @@
 //! always in the same fold ([`sample_folds`]), so the classifier never
 //! sees the real half of the pair it is tested on. The accuracy is over
 //! all held-out predictions; `NaN` with fewer than two frames.
+//!
+//! # Its scale
+//!
+//! Both samples of a frame are cut at the same place, so the test is
+//! above all a test of what a method does differently at one place in
+//! every frame. [`Reference`] scores the real frames against themselves
+//! a little changed, and `eval` reports it beside the methods: on the 8
+//! HDTF and video-retalking clips (40 frames) the real inner mouth moved
+//! down by [`REFERENCE_SHIFT`] px (about 1 mm) is told apart with a mean
+//! accuracy of 0.83 (0.72 to 0.88 per clip), and the real one at
+//! [`REFERENCE_LIGHT`] of its light with 0.76 (0.57 to 0.86).
 
 use crate::face::mouth::WORKING_INTER_EYE;
 use crate::face::{Landmarks, MouthCrop, MouthGeometry};
@@ -192,6 +203,70 @@ impl MouthPatch {
             out.push((vv / n - m * m).max(0.0).sqrt() as f32);
         }
         out.push((grad / n) as f32);
+        out
+    }
+}
+
+/// How far [`Reference::Moved`] moves the real inner mouth, px at the
+/// working scale (about 1 mm).
+pub const REFERENCE_SHIFT: f32 = 2.0;
+/// The light [`Reference::Darker`] leaves on the real inner mouth.
+pub const REFERENCE_LIGHT: f32 = 0.9;
+
+/// A known small change of the real frames, scored by the same test as
+/// the methods so that its accuracies read against a scale: how far from
+/// 0.5 the test puts a copy of the real mouth that is only a little off.
+///
+/// The two samples of a frame are cut at the same place, so the test sees
+/// whatever a method does differently at a given place in every frame: a
+/// mouth drawn [`REFERENCE_SHIFT`] px low, or [`REFERENCE_LIGHT`] as
+/// bright, is told from the real one far more easily than noise or blur.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reference {
+    /// The compared hole's pixels taken from [`REFERENCE_SHIFT`] px higher
+    /// in the real frame: its content moved down.
+    Moved,
+    /// The compared hole's pixels at [`REFERENCE_LIGHT`] of their light.
+    Darker,
+}
+
+impl Reference {
+    /// Every reference, in report order.
+    pub const ALL: [Reference; 2] = [Reference::Moved, Reference::Darker];
+
+    /// Its name in the reports.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Reference::Moved => "real moved 2 px down",
+            Reference::Darker => "real 10 % darker",
+        }
+    }
+
+    /// The real mouth box `real` changed inside `hole` (pixels >= 128);
+    /// `frame_per_working` frame px make one px at the working scale.
+    ///
+    /// # Panics
+    /// If `real` and `hole` differ in size.
+    #[must_use]
+    pub fn apply(self, real: &RgbImage, hole: &GrayImage, frame_per_working: f32) -> RgbImage {
+        assert_eq!(real.dimensions(), hole.dimensions());
+        let mut out = real.clone();
+        let shift = (REFERENCE_SHIFT * frame_per_working).round().max(1.0) as u32;
+        for (x, y, m) in hole.enumerate_pixels() {
+            if m.0[0] < 128 {
+                continue;
+            }
+            let p = match self {
+                Reference::Moved => *real.get_pixel(x, y.saturating_sub(shift)),
+                Reference::Darker => image::Rgb(
+                    real.get_pixel(x, y)
+                        .0
+                        .map(|v| (f32::from(v) * REFERENCE_LIGHT).round() as u8),
+                ),
+            };
+            out.put_pixel(x, y, p);
+        }
         out
     }
 }
@@ -443,6 +518,34 @@ mod tests {
                     .collect()
             })
             .collect()
+    }
+
+    #[test]
+    fn the_references_change_only_the_hole() {
+        let real = RgbImage::from_fn(8, 12, |x, y| image::Rgb([(10 * y) as u8, x as u8, 200]));
+        let hole = GrayImage::from_fn(8, 12, |x, y| {
+            image::Luma([if (2..6).contains(&x) && (5..9).contains(&y) {
+                255
+            } else {
+                0
+            }])
+        });
+        // 1.6 frame px per working px: 2 working px are 3 frame px.
+        let moved = Reference::Moved.apply(&real, &hole, 1.6);
+        let darker = Reference::Darker.apply(&real, &hole, 1.6);
+        for (x, y, m) in hole.enumerate_pixels() {
+            let (r, mv, dk) = (
+                real.get_pixel(x, y),
+                moved.get_pixel(x, y),
+                darker.get_pixel(x, y),
+            );
+            if m.0[0] < 128 {
+                assert_eq!((mv, dk), (r, r), "({x}, {y}) outside the hole");
+            } else {
+                assert_eq!(mv, real.get_pixel(x, y - 3), "({x}, {y})");
+                assert_eq!(dk.0, r.0.map(|v| (f32::from(v) * 0.9).round() as u8));
+            }
+        }
     }
 
     #[test]

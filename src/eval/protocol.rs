@@ -85,7 +85,7 @@
 
 use std::sync::Arc;
 
-use super::c2st::MouthPatch;
+use super::c2st::{c2st_accuracy, MouthPatch, Reference};
 use super::inpaint::{harmonic_fill, telea, TELEA_RADIUS};
 use super::measure::{Accumulator, MouthBox, RealFrame};
 use super::metrics::laplacian_variance;
@@ -391,6 +391,7 @@ fn run_clip(
     let mut real_tongue = plan.is_some().then(TongueTally::default);
     let mut tongue_rows: Vec<Vec<RgbImage>> = Vec::new();
     let mut c2st_real: Vec<Vec<f32>> = Vec::new();
+    let mut c2st_references: Vec<Vec<Vec<f32>>> = vec![Vec::new(); Reference::ALL.len()];
     let (mut frames, mut skipped, mut passed) = (0u64, 0u64, 0u64);
     let (mut teeth_frames, mut tongue_frames) = (0u64, 0u64);
     let mut src = video::open(&clip.video, FrameRate::new(25, 1))?;
@@ -489,6 +490,9 @@ fn run_clip(
                 .scale();
         let patch = MouthPatch::new(&lb);
         c2st_real.push(patch.features(&g_box, &hole));
+        for (r, v) in Reference::ALL.iter().zip(c2st_references.iter_mut()) {
+            v.push(patch.features(&r.apply(&g_box, &hole, frame_per_crop), &hole));
+        }
         let real = RealFrame {
             frame: &g,
             landmarks: &lm,
@@ -604,6 +608,11 @@ fn run_clip(
             .iter()
             .zip(&acc)
             .map(|(m, a)| (*m, a.scores(&c2st_real)))
+            .collect(),
+        c2st_references: Reference::ALL
+            .iter()
+            .zip(&c2st_references)
+            .map(|(r, v)| (*r, c2st_accuracy(&c2st_real, v)))
             .collect(),
     };
     Ok(ClipRun {

@@ -8,6 +8,7 @@ use std::path::Path;
 use serde::ser::{SerializeMap, SerializeStruct};
 use serde::{Serialize, Serializer};
 
+use super::c2st::{Reference, REFERENCE_LIGHT, REFERENCE_SHIFT};
 use super::job::Method;
 use super::measure::{Mean, MethodScores};
 use super::tongue::{TONGUE_MIN_PIXELS, TONGUE_VISIBLE_FRACTION};
@@ -43,6 +44,9 @@ pub struct ClipReport {
     pub notes: Vec<String>,
     /// Scores per method, in the job's order.
     pub methods: Vec<(Method, MethodScores)>,
+    /// The realism test's accuracy on known small changes of the real
+    /// frames ([`Reference`]), the scale its methods' accuracies read on.
+    pub c2st_references: Vec<(Reference, f64)>,
 }
 
 struct MethodMap<'a, T>(&'a [(Method, T)]);
@@ -59,7 +63,7 @@ impl<T: Serialize> Serialize for MethodMap<'_, T> {
 
 impl Serialize for ClipReport {
     fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
-        let mut st = s.serialize_struct("ClipReport", 11)?;
+        let mut st = s.serialize_struct("ClipReport", 12)?;
         st.serialize_field("clip", &self.clip)?;
         st.serialize_field("person", &self.person)?;
         st.serialize_field("frames", &self.frames)?;
@@ -74,6 +78,12 @@ impl Serialize for ClipReport {
         st.serialize_field("lip_crops", &self.lip_crops)?;
         st.serialize_field("notes", &self.notes)?;
         st.serialize_field("methods", &MethodMap(&self.methods))?;
+        let references: std::collections::BTreeMap<&str, f64> = self
+            .c2st_references
+            .iter()
+            .map(|(r, v)| (r.name(), *v))
+            .collect();
+        st.serialize_field("c2st_references", &references)?;
         st.end()
     }
 }
@@ -274,6 +284,7 @@ impl EvalReport {
                 f(v.c2st_accuracy, 2),
             );
         }
+        self.c2st_references_markdown(&mut s);
         self.teeth_rows_markdown(&mut s);
         if self.clips.iter().any(|c| c.real_tongue_frames.is_some()) {
             self.tongue_markdown(&mut s);
@@ -309,6 +320,46 @@ impl EvalReport {
             }
         }
         s
+    }
+
+    /// The realism test's scale in [`Self::markdown`]: its accuracy on the
+    /// real frames against themselves a little changed.
+    fn c2st_references_markdown(&self, s: &mut String) {
+        if self.clips.iter().all(|c| c.c2st_references.is_empty()) {
+            return;
+        }
+        let _ = writeln!(
+            s,
+            "\nThe c2st's scale: its accuracy on the real frames against themselves with the \
+             compared hole a little changed (moved {REFERENCE_SHIFT} px down at the working \
+             scale, or at {REFERENCE_LIGHT} of its light). The two crops of a frame are cut at \
+             the same place, so what a method does differently at one place in every frame \
+             is what the test sees:\n"
+        );
+        let _ = write!(s, "| clip |");
+        for r in Reference::ALL {
+            let _ = write!(s, " {} |", r.name());
+        }
+        let _ = writeln!(s, "\n|---|{}", "---:|".repeat(Reference::ALL.len()));
+        let mut means: Vec<Mean> = Reference::ALL.iter().map(|_| Mean::default()).collect();
+        for c in &self.clips {
+            let _ = write!(s, "| {} |", c.clip);
+            for (r, m) in Reference::ALL.iter().zip(means.iter_mut()) {
+                let v = c
+                    .c2st_references
+                    .iter()
+                    .find(|(k, _)| k == r)
+                    .map_or(f64::NAN, |(_, v)| *v);
+                m.push(v);
+                let _ = write!(s, " {} |", table_cell(v, 2));
+            }
+            let _ = writeln!(s);
+        }
+        let _ = write!(s, "| mean |");
+        for m in &means {
+            let _ = write!(s, " {} |", table_cell(m.get(), 2));
+        }
+        let _ = writeln!(s);
     }
 
     /// The tongue tables of [`Self::markdown`].
