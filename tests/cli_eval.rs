@@ -109,7 +109,7 @@ fn eval_measures_every_method_on_a_real_clip() {
     // Its scale: the real frames against themselves a little changed are
     // told apart less often than from a flat hole, but not at chance.
     let references = json["clips"][0]["c2st_references"].as_object().unwrap();
-    assert_eq!(references.len(), 2, "{references:?}");
+    assert_eq!(references.len(), 3, "{references:?}");
     for (name, v) in references {
         let v = v.as_f64().unwrap();
         assert!(v < c2st && v > 0.3, "{name}: {v} (emptied {c2st})");
@@ -133,7 +133,7 @@ fn eval_measures_every_method_on_a_real_clip() {
     );
     assert!(md.contains("Mean over clips"), "{md}");
     assert!(
-        md.contains("| real moved 2 px down | real 10 % darker |"),
+        md.contains("| real moved 1 px down | real moved 2 px down | real 10 % darker |"),
         "{md}"
     );
     assert!(md.contains("| default | 1 |"), "{md}");

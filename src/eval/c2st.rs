@@ -210,6 +210,8 @@ impl MouthPatch {
 /// How far [`Reference::Moved`] moves the real inner mouth, px at the
 /// working scale (about 1 mm).
 pub const REFERENCE_SHIFT: f32 = 2.0;
+/// How far [`Reference::Nudged`] moves it (about 0.5 mm).
+pub const REFERENCE_NUDGE: f32 = 1.0;
 /// The light [`Reference::Darker`] leaves on the real inner mouth.
 pub const REFERENCE_LIGHT: f32 = 0.9;
 
@@ -223,6 +225,9 @@ pub const REFERENCE_LIGHT: f32 = 0.9;
 /// bright, is told from the real one far more easily than noise or blur.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reference {
+    /// The compared hole's pixels taken from [`REFERENCE_NUDGE`] px higher
+    /// in the real frame.
+    Nudged,
     /// The compared hole's pixels taken from [`REFERENCE_SHIFT`] px higher
     /// in the real frame: its content moved down.
     Moved,
@@ -232,12 +237,13 @@ pub enum Reference {
 
 impl Reference {
     /// Every reference, in report order.
-    pub const ALL: [Reference; 2] = [Reference::Moved, Reference::Darker];
+    pub const ALL: [Reference; 3] = [Reference::Nudged, Reference::Moved, Reference::Darker];
 
     /// Its name in the reports.
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
+            Reference::Nudged => "real moved 1 px down",
             Reference::Moved => "real moved 2 px down",
             Reference::Darker => "real 10 % darker",
         }
@@ -252,13 +258,18 @@ impl Reference {
     pub fn apply(self, real: &RgbImage, hole: &GrayImage, frame_per_working: f32) -> RgbImage {
         assert_eq!(real.dimensions(), hole.dimensions());
         let mut out = real.clone();
-        let shift = (REFERENCE_SHIFT * frame_per_working).round().max(1.0) as u32;
+        let by = if self == Reference::Nudged {
+            REFERENCE_NUDGE
+        } else {
+            REFERENCE_SHIFT
+        };
+        let shift = (by * frame_per_working).round().max(1.0) as u32;
         for (x, y, m) in hole.enumerate_pixels() {
             if m.0[0] < 128 {
                 continue;
             }
             let p = match self {
-                Reference::Moved => *real.get_pixel(x, y.saturating_sub(shift)),
+                Reference::Nudged | Reference::Moved => *real.get_pixel(x, y.saturating_sub(shift)),
                 Reference::Darker => image::Rgb(
                     real.get_pixel(x, y)
                         .0
@@ -533,6 +544,7 @@ mod tests {
         // 1.6 frame px per working px: 2 working px are 3 frame px.
         let moved = Reference::Moved.apply(&real, &hole, 1.6);
         let darker = Reference::Darker.apply(&real, &hole, 1.6);
+        let nudged = Reference::Nudged.apply(&real, &hole, 1.6);
         for (x, y, m) in hole.enumerate_pixels() {
             let (r, mv, dk) = (
                 real.get_pixel(x, y),
@@ -543,6 +555,11 @@ mod tests {
                 assert_eq!((mv, dk), (r, r), "({x}, {y}) outside the hole");
             } else {
                 assert_eq!(mv, real.get_pixel(x, y - 3), "({x}, {y})");
+                assert_eq!(
+                    nudged.get_pixel(x, y),
+                    real.get_pixel(x, y - 2),
+                    "({x}, {y})"
+                );
                 assert_eq!(dk.0, r.0.map(|v| (f32::from(v) * 0.9).round() as u8));
             }
         }

@@ -8,7 +8,7 @@ use std::path::Path;
 use serde::ser::{SerializeMap, SerializeStruct};
 use serde::{Serialize, Serializer};
 
-use super::c2st::{Reference, REFERENCE_LIGHT, REFERENCE_SHIFT};
+use super::c2st::{Reference, REFERENCE_LIGHT, REFERENCE_NUDGE, REFERENCE_SHIFT};
 use super::job::Method;
 use super::measure::{Mean, MethodScores};
 use super::tongue::{TONGUE_MIN_PIXELS, TONGUE_VISIBLE_FRACTION};
@@ -331,8 +331,8 @@ impl EvalReport {
         let _ = writeln!(
             s,
             "\nThe c2st's scale: its accuracy on the real frames against themselves with the \
-             compared hole a little changed (moved {REFERENCE_SHIFT} px down at the working \
-             scale, or at {REFERENCE_LIGHT} of its light). The two crops of a frame are cut at \
+             compared hole a little changed (moved {REFERENCE_NUDGE} or {REFERENCE_SHIFT} px \
+             down at the working scale, or at {REFERENCE_LIGHT} of its light). The two crops of a frame are cut at \
              the same place, so what a method does differently at one place in every frame \
              is what the test sees:\n"
         );
