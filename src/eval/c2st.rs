@@ -56,9 +56,10 @@
 //! every frame. [`Reference`] scores the real frames against themselves
 //! a little changed, and `eval` reports it beside the methods: on the 8
 //! HDTF and video-retalking clips (40 frames) the real inner mouth moved
-//! down by [`REFERENCE_SHIFT`] px (about 1 mm) is told apart with a mean
-//! accuracy of 0.83 (0.72 to 0.88 per clip), and the real one at
-//! [`REFERENCE_LIGHT`] of its light with 0.76 (0.57 to 0.86).
+//! down by [`REFERENCE_NUDGE`] px (about 0.5 mm) is told apart with a
+//! mean accuracy of 0.70 (0.62 to 0.79 per clip), moved by
+//! [`REFERENCE_SHIFT`] px (about 1 mm) with 0.83 (0.72 to 0.88), and the
+//! real one at [`REFERENCE_LIGHT`] of its light with 0.76 (0.57 to 0.86).
 
 use crate::face::mouth::WORKING_INTER_EYE;
 use crate::face::{Landmarks, MouthCrop, MouthGeometry};
