@@ -165,7 +165,7 @@ pub const LIP_SHADE_REACH: f32 = 3.0;
 
 /// Width of the lips' inner edge over the opening, px at the working
 /// scale: the inside drawn in the opening fades in from the lip's own
-/// colour over this distance from the opening's edge ([`soften_lip_edge`]).
+/// colour over this distance from the opening's edge.
 ///
 /// The inner lip is not a cut: it rolls into the mouth, and the opening
 /// found in a frame (landmarks grown over the input's dark pixels, cut
@@ -287,7 +287,7 @@ pub struct RenderConfig {
     /// [`LIP_FLOOR`](super::lip_floor::LIP_FLOOR).
     pub lip_floor: f32,
     /// The lips' inner edge over the opening, px at the working scale
-    /// ([`LIP_EDGE`], [`soften_lip_edge`]); 0: the opening's hard edge.
+    /// ([`LIP_EDGE`]); 0: the opening's hard edge.
     /// Default: [`LIP_EDGE`].
     pub lip_edge: f32,
 }
