@@ -547,7 +547,7 @@ fn inner_shade_into(
 ) {
     let (w, h) = inner.dimensions();
     let raw = inner.as_raw();
-    mask::chamfer_distance_into(w as usize, h as usize, |k| raw[k] < 128, true, depth);
+    depth_into(inner, depth);
     out.clear();
     out.resize((w * h) as usize, 1.0);
     let cx = 0.5 * (corners.0.x + corners.1.x);
@@ -563,6 +563,14 @@ fn inner_shade_into(
         let d = depth[i] as f32 / 3.0;
         *o = (1.0 - CORNER_SHADE * t * t) * (1.0 - LIP_SHADE * (-d / reach).exp());
     }
+}
+
+/// Each pixel's chamfer distance (3 per px) to the outside of the mask
+/// `region` (pixels < 128), the image's edge counting as outside.
+fn depth_into(region: &GrayImage, depth: &mut Vec<u32>) {
+    let (w, h) = region.dimensions();
+    let raw = region.as_raw();
+    mask::chamfer_distance_into(w as usize, h as usize, |k| raw[k] < 128, true, depth);
 }
 
 /// Fades what is drawn inside the opening `inner` of `crop` into the lips
@@ -911,14 +919,7 @@ impl FrameRenderer {
             .blend_into(&mut self.cavity, &self.grey, (0, 0), &region)?;
         // Each pixel's chamfer distance to the region's outside (the
         // image's edge counting as outside), 3 units per px.
-        let raw = region.as_raw();
-        mask::chamfer_distance_into(
-            w as usize,
-            h as usize,
-            |k| raw[k] < 128,
-            true,
-            &mut self.depth,
-        );
+        depth_into(&region, &mut self.depth);
         // Each column's top and bottom of the opening, for the profile.
         let mut span = vec![(u32::MAX, 0u32); w as usize];
         for (x, y, p) in inner.enumerate_pixels() {
@@ -1143,14 +1144,7 @@ impl FrameRenderer {
         }
         if self.config.lip_edge > 0.0 {
             if !shaded {
-                let raw = inner.as_raw();
-                mask::chamfer_distance_into(
-                    cw as usize,
-                    ch as usize,
-                    |k| raw[k] < 128,
-                    true,
-                    &mut self.depth,
-                );
+                depth_into(&inner, &mut self.depth);
             }
             soften_lip_edge(
                 &mut self.crop,
