@@ -1,4 +1,5 @@
-//! Never worse than the input: footage with a colour cast keeps its lips'
+//! Never worse than the input: a generator's output keeps the teeth it
+//! shows, and footage with a colour cast keeps its lips'
 //! colour and gets teeth of its own light (that a closed mouth is left as
 //! it is, bit for bit, is a unit test in `pipeline::render`). Real footage (an HDTF clip pushed to a purple-blue cast with
 //! ffmpeg inside the test), a teeth photo from the same clip before the
@@ -165,5 +166,75 @@ fn a_colour_cast_keeps_the_lips_colour_and_cools_the_teeth() {
     assert!(
         teeth_rb <= skin_rb * 1.05,
         "teeth R/B {teeth_rb:.3} against the skin's {skin_rb:.3}: warm teeth in a cold face"
+    );
+}
+
+/// A talking-head generator's output keeps its teeth: where its opening
+/// shows teeth under the upper lip, the output's does too (SadTalker's
+/// painted face, whose skull-placed teeth sit behind the lips).
+#[test]
+fn a_generators_teeth_are_not_taken_away() {
+    let (Some(clip), Some(photo), Some(other)) = (
+        common::shared("data/synthetic/sadtalker_art2_RD_Radio31.mp4"),
+        common::shared("data/teeth/lacamoire_smile.jpg"),
+        common::shared("data/talking/vr_face5_woman_glasses.mp4"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let lipsrc = dir.path().join("other.mp4");
+    common::ffmpeg(&[
+        "-i",
+        &s(&other),
+        "-t",
+        "4",
+        "-c:v",
+        "libx264",
+        "-crf",
+        "14",
+        &s(&lipsrc),
+    ]);
+    let lips = dir.path().join("lips.imdb");
+    common::lip_db(&lipsrc, "other", &lips);
+    let out = dir.path().join("out.mp4");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["apply", "--quiet", "--video"])
+        .arg(&clip)
+        .arg("--teeth")
+        .arg(&photo)
+        .arg("--lips")
+        .arg(&lips)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let (input, output) = (common::frames(&clip), common::frames(&out));
+    assert_eq!(input.len(), output.len());
+    let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
+    let (mut shown, mut kept) = (0usize, 0usize);
+    let mut lost = Vec::new();
+    for (f, (i, o)) in input.iter().zip(&output).enumerate() {
+        let Some(lm): Option<Landmarks> = tracker.next_frame(i).map(|t| t.face.landmarks) else {
+            continue;
+        };
+        let crop =
+            innermouth::face::MouthCrop::new(&lm, innermouth::face::MouthGeometry::default());
+        if innermouth::teeth::place::input_upper_edge(i, &crop, &lm).is_some() {
+            shown += 1;
+            if innermouth::teeth::place::input_upper_edge(o, &crop, &lm).is_some() {
+                kept += 1;
+            } else {
+                lost.push(f);
+            }
+        }
+    }
+    eprintln!("frames whose teeth the output lost: {lost:?}");
+    eprintln!("input teeth in {shown} frames, output teeth in {kept} of them");
+    assert!(shown >= 20, "the input shows teeth in {shown} frames");
+    assert!(
+        kept * 10 >= shown * 8,
+        "output teeth in {kept} of the input's {shown} frames"
     );
 }

@@ -151,6 +151,14 @@ impl MouthFilter {
                     .layers
                     .lower_teeth
                     .get_or_insert_with(|| RgbaImage::new(g.width, g.height));
+                let input = self
+                    .renderer
+                    .config()
+                    .input_teeth
+                    .then(|| crate::teeth::place::input_upper_edge(frame, &crop, lm))
+                    .flatten();
+                self.layers.input_teeth = input.is_some();
+                p.set_input_edge(input);
                 edges = Some(p.place_into(lm, &crop, upper, lower)?.edges);
                 self.layers.teeth_light = self.renderer.config().teeth_shading.map_or(1.0, |s| {
                     s.light(
@@ -163,6 +171,7 @@ impl MouthFilter {
             None => {
                 self.layers.upper_teeth = None;
                 self.layers.lower_teeth = None;
+                self.layers.input_teeth = false;
             }
         }
         let tongue_image = self.plan.as_ref().and_then(|p| {

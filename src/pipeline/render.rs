@@ -290,6 +290,12 @@ pub struct RenderConfig {
     /// ([`LIP_EDGE`]); 0: the opening's hard edge.
     /// Default: [`LIP_EDGE`].
     pub lip_edge: f32,
+    /// Show the upper teeth at least where the input's opening shows
+    /// teeth of its own, and keep the opening's edge there hard
+    /// ([`input_upper_edge`](crate::teeth::place::input_upper_edge),
+    /// [`MouthLayers::input_teeth`]): a talking-head generator's output
+    /// keeps the teeth it shows. Default: true.
+    pub input_teeth: bool,
 }
 
 /// Teeth darkened by the light a narrower opening lets in: the teeth photo
@@ -368,6 +374,7 @@ impl Default for RenderConfig {
             tongue_lit: true,
             lip_floor: super::lip_floor::LIP_FLOOR,
             lip_edge: LIP_EDGE,
+            input_teeth: true,
         }
     }
 }
@@ -398,6 +405,11 @@ pub struct MouthLayers {
     /// The person's lip thickness (see [`RenderConfig::lip_floor`]; None:
     /// unknown, the input's opening as it is).
     pub lips: Option<crate::face::LipThickness>,
+    /// The input shows teeth of its own in this frame
+    /// ([`input_upper_edge`](crate::teeth::place::input_upper_edge)): its
+    /// opening's edge is then the input's, kept hard
+    /// ([`RenderConfig::lip_edge`] is not applied).
+    pub input_teeth: bool,
 }
 
 impl Default for MouthLayers {
@@ -412,6 +424,7 @@ impl Default for MouthLayers {
             light: [1.0; 3],
             tongue_reference: None,
             lips: None,
+            input_teeth: false,
         }
     }
 }
@@ -1142,7 +1155,9 @@ impl FrameRenderer {
                 *c = (*c).max(t);
             }
         }
-        if self.config.lip_edge > 0.0 {
+        // Teeth the input shows of its own meet its lips as the input
+        // draws them: no edge is guessed there.
+        if self.config.lip_edge > 0.0 && !layers.input_teeth {
             if !shaded {
                 depth_into(&inner, &mut self.depth);
             }

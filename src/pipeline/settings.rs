@@ -100,6 +100,7 @@ impl Preset {
                     tongue_lit: false,
                     lip_floor: 0.0,
                     lip_edge: 0.0,
+                    input_teeth: false,
                     ..RenderConfig::default()
                 },
                 teeth_anchoring: TeethAnchoring::Closed,

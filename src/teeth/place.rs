@@ -393,6 +393,7 @@ pub struct TeethPlacer {
     opening_display: f32,
     unclipped: bool,
     occlusal_shade: bool,
+    input_edge: Option<f32>,
 }
 
 /// How far into an open mouth the upper teeth's edge reaches at least, as a
@@ -408,6 +409,104 @@ pub struct TeethPlacer {
 /// upper teeth their edge lies at a median 0.68 of the opening below the
 /// inner upper lip, and at 0.33 or more in three frames out of four.
 pub const OPENING_DISPLAY: f32 = 0.25;
+
+/// How much brighter than the lips a pixel of the input's opening must be
+/// to count as teeth there ([`input_upper_edge`]).
+pub const INPUT_TEETH_LIGHT: f32 = 1.15;
+/// The share of the lips' redness below which a pixel of the input's
+/// opening counts as teeth there ([`input_upper_edge`]): enamel's redness
+/// is about 0, lips' 0.3 and more ([`super::rows`]).
+pub const INPUT_TEETH_REDNESS: f32 = 0.5;
+
+/// Where the input itself shows upper teeth: the lower edge of the teeth
+/// its opening shows under the upper lip, in the crop coordinates of
+/// `crop` (the face `lm` of `frame`), or None when it shows none.
+///
+/// A talking-head generator's output often has teeth of its own, blurred
+/// but white, where the skull puts the person's teeth behind the lips; the
+/// output must not then show less teeth than the input did. Column by
+/// column within [`EDGE_HALF_WIDTH`](super::segment::EDGE_HALF_WIDTH) of
+/// the mouth's centre, the pixels from the inner upper lip down are teeth
+/// while they are [`INPUT_TEETH_LIGHT`] times as bright as the lips and
+/// less than [`INPUT_TEETH_REDNESS`] of their redness; the edge is the
+/// median over the columns where such teeth start within 3 px of the lip,
+/// if at least half of them do. The lips are sampled on the upper lip's
+/// centre line. An emptied or dark input shows none, so the evaluation,
+/// whose input is emptied, is not moved by it.
+#[must_use]
+pub fn input_upper_edge(frame: &RgbImage, crop: &MouthCrop, lm: &Landmarks) -> Option<f32> {
+    use crate::raster::warp::sample_bilinear;
+    let l = crop.landmarks_in_crop(lm);
+    let to_frame = crop.to_frame();
+    let k = crop.geometry.inter_eye / WORKING_INTER_EYE;
+    let at = |x: f32, y: f32| {
+        let p = sample_bilinear(frame, to_frame.apply(Point::new(x, y))).0;
+        let (r, g, b) = (f32::from(p[0]), f32::from(p[1]), f32::from(p[2]));
+        let luma = 0.299 * r + 0.587 * g + 0.114 * b;
+        (luma, (r - 0.5 * (g + b)) / luma.max(1.0))
+    };
+    // The upper lip's own colour: its centre line between the outer and
+    // the inner contour.
+    let (outer, inner) = (l.get(51), l.get(idx::INNER_UPPER_MID));
+    let (mut lip_luma, mut lip_red) = (0.0, 0.0);
+    for i in 1..=3 {
+        let t = i as f32 / 4.0;
+        let (y, r) = at(
+            outer.x + t * (inner.x - outer.x),
+            outer.y + t * (inner.y - outer.y),
+        );
+        lip_luma += y / 3.0;
+        lip_red += r / 3.0;
+    }
+    if lip_red <= 0.0 {
+        return None;
+    }
+    let centre = super::db::teeth_centre(&l);
+    let half = super::segment::EDGE_HALF_WIDTH * k;
+    let along = |pts: [usize; 3], x: f32| -> f32 {
+        let p: Vec<Point> = pts.iter().map(|&i| l.get(i)).collect();
+        let (a, b) = if x <= p[1].x {
+            (p[0], p[1])
+        } else {
+            (p[1], p[2])
+        };
+        let t = if (b.x - a.x).abs() > 1e-3 {
+            ((x - a.x) / (b.x - a.x)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        a.y + t * (b.y - a.y)
+    };
+    let (mut edges, mut columns) = (Vec::new(), 0usize);
+    let mut x = centre.x - half;
+    while x <= centre.x + half {
+        columns += 1;
+        // The inner lips at this column: 61-62-63 above, 67-66-65 below.
+        let (top, bottom) = (along([61, 62, 63], x), along([67, 66, 65], x));
+        let is_teeth = |y: f32| {
+            let (luma, red) = at(x, y);
+            luma >= INPUT_TEETH_LIGHT * lip_luma && red < INPUT_TEETH_REDNESS * lip_red
+        };
+        // Teeth must start within 3 px of the lip (a lip edge drawn soft
+        // covers the first ones).
+        let start = (0..3)
+            .map(|i| top + (0.5 + i as f32) * k)
+            .find(|&y| y < bottom && is_teeth(y));
+        if let Some(start) = start {
+            let mut y = start;
+            while y + 1.0 <= bottom && is_teeth(y + 1.0) {
+                y += 1.0;
+            }
+            edges.push(y);
+        }
+        x += 1.0;
+    }
+    if edges.len() * 2 < columns.max(1) {
+        return None;
+    }
+    edges.sort_by(f32::total_cmp);
+    Some(edges[edges.len() / 2])
+}
 
 /// How dark the lower teeth are just under the upper teeth's edge: the
 /// light kept there (see [`shade_under_upper`]).
@@ -481,6 +580,7 @@ impl TeethPlacer {
             opening_display: 0.0,
             unclipped: false,
             occlusal_shade: false,
+            input_edge: None,
         }
     }
 
@@ -503,6 +603,13 @@ impl TeethPlacer {
     /// skull puts them).
     pub fn set_opening_display(&mut self, fraction: f32) {
         self.opening_display = fraction.clamp(0.0, 1.0);
+    }
+
+    /// Shows the upper teeth of the next frame placed at least down to
+    /// `edge` (crop px; [`input_upper_edge`]: where the input shows teeth),
+    /// or where the skull puts them (None).
+    pub fn set_input_edge(&mut self, edge: Option<f32>) {
+        self.input_edge = edge;
     }
 
     /// The anchors in use.
@@ -562,6 +669,12 @@ impl TeethPlacer {
             let gap = l.get(idx::INNER_LOWER_MID).y - top;
             let least = top + self.opening_display * gap;
             if gap > 0.0 && edges.upper.y < least {
+                edges.upper.y = least;
+                edges.opening = (edges.lower.y - edges.upper.y).max(0.0);
+            }
+        }
+        if let Some(least) = self.input_edge.take() {
+            if edges.upper.y < least {
                 edges.upper.y = least;
                 edges.opening = (edges.lower.y - edges.upper.y).max(0.0);
             }
@@ -666,6 +779,107 @@ pub fn composite_into_frame(frame: &mut RgbImage, crop: &MouthCrop, layer: &Rgba
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A frontal face 110 px between the eyes (the working scale) whose
+    /// inner lips are `opening` px apart, and its frame: skin, red lips,
+    /// and inside the opening white teeth down to `teeth_to` (frame y)
+    /// over a dark cavity.
+    fn mouth_frame(opening: f32, teeth_to: u32) -> (Landmarks, RgbImage) {
+        let mut p = [Point::new(256.0, 250.0); crate::face::LANDMARK_COUNT];
+        p[36..42].fill(Point::new(201.0, 200.0));
+        p[42..48].fill(Point::new(311.0, 200.0));
+        for (k, q) in p.iter_mut().enumerate().take(17) {
+            *q = Point::new(
+                150.0 + 13.0 * k as f32,
+                380.0 - (k as f32 - 8.0).abs() * 8.0,
+            );
+        }
+        p[idx::NOSE_TIP] = Point::new(256.0, 260.0);
+        for i in 0..12 {
+            let a = i as f32 / 12.0 * std::f32::consts::TAU;
+            p[48 + i] = Point::new(256.0 - 45.0 * a.cos(), 300.0 - 18.0 * a.sin());
+        }
+        for i in 0..8 {
+            let a = i as f32 / 8.0 * std::f32::consts::TAU;
+            p[60 + i] = Point::new(256.0 - 38.0 * a.cos(), 300.0 - opening / 2.0 * a.sin());
+        }
+        let lm = Landmarks(p);
+        let outer = mask::polygon(512, 512, &lm.outer_lip());
+        let inner = mask::polygon(512, 512, &lm.inner_lip());
+        let frame = RgbImage::from_fn(512, 512, |x, y| {
+            if inner.get_pixel(x, y).0[0] >= 128 {
+                if y <= teeth_to {
+                    image::Rgb([235, 230, 220])
+                } else {
+                    image::Rgb([40, 20, 22])
+                }
+            } else if outer.get_pixel(x, y).0[0] >= 128 {
+                image::Rgb([170, 90, 95])
+            } else {
+                image::Rgb([210, 160, 140])
+            }
+        });
+        (lm, frame)
+    }
+
+    #[test]
+    fn the_inputs_own_teeth_are_found_under_its_upper_lip() {
+        // Opening 290..310; white teeth down to row 297.
+        let (lm, frame) = mouth_frame(20.0, 297);
+        let crop = MouthCrop::new(&lm, MouthGeometry::default());
+        let want = crop.to_crop.apply(Point::new(256.0, 297.5)).y;
+        let got = input_upper_edge(&frame, &crop, &lm).expect("teeth in the input");
+        assert!((got - want).abs() <= 1.5, "edge {got}, teeth end at {want}");
+        // A dark (emptied) opening shows none.
+        let (lm, dark) = mouth_frame(20.0, 0);
+        assert_eq!(input_upper_edge(&dark, &crop, &lm), None);
+    }
+
+    #[test]
+    fn the_upper_teeth_reach_down_to_where_the_input_shows_teeth() {
+        // The skull puts the edge on the closed lip line (row 300); the
+        // input's teeth reach row 307.
+        let (lm, frame) = mouth_frame(20.0, 307);
+        let photo = mouth_frame(20.0, 300).1;
+        let db = TeethDb::build(
+            &photo,
+            &lm,
+            &super::super::db::TeethDbConfig::default(),
+            "test",
+        )
+        .expect("a teeth photo")
+        .0;
+        let mut placer = TeethPlacer::with_anchors(
+            db,
+            SkullAnchors::from_closed_mouth(&lm, MouthGeometry::default()),
+        );
+        let crop = placer.crop_for(&lm);
+        let (mut up, mut low) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
+        let skull = placer
+            .place_into(&lm, &crop, &mut up, &mut low)
+            .unwrap()
+            .edges
+            .upper
+            .y;
+        let edge = input_upper_edge(&frame, &crop, &lm).unwrap();
+        assert!(edge > skull + 5.0, "input {edge}, skull {skull}");
+        placer.set_input_edge(Some(edge));
+        let shown = placer
+            .place_into(&lm, &crop, &mut up, &mut low)
+            .unwrap()
+            .edges
+            .upper
+            .y;
+        assert_eq!(shown, edge);
+        // Once: the next frame is placed by the skull again.
+        let next = placer
+            .place_into(&lm, &crop, &mut up, &mut low)
+            .unwrap()
+            .edges
+            .upper
+            .y;
+        assert_eq!(next, skull);
+    }
 
     #[test]
     fn the_lower_teeth_are_dark_right_under_the_upper_teeths_edge() {
