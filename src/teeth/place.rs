@@ -445,8 +445,8 @@ pub fn input_upper_edge(frame: &RgbImage, crop: &MouthCrop, lm: &Landmarks) -> O
         let luma = 0.299 * r + 0.587 * g + 0.114 * b;
         (luma, (r - 0.5 * (g + b)) / luma.max(1.0))
     };
-    // The upper lip's own colour: its centre line between the outer and
-    // the inner contour.
+    // The upper lip's own colour: its centre line between the outer
+    // contour's top (landmark 51) and the inner one's.
     let (outer, inner) = (l.get(51), l.get(idx::INNER_UPPER_MID));
     let (mut lip_luma, mut lip_red) = (0.0, 0.0);
     for i in 1..=3 {
