@@ -66,6 +66,28 @@ fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
     Some((clip, photo, lips))
 }
 
+/// `innermouth apply` of `clip` with the teeth `photo` and the lip
+/// database `lips` (its output in `dir`): the input's and the output's
+/// frames.
+fn apply(dir: &Path, clip: &Path, photo: &Path, lips: &Path) -> (Vec<RgbImage>, Vec<RgbImage>) {
+    let out = dir.join("out.mp4");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["apply", "--quiet", "--video"])
+        .arg(clip)
+        .arg("--teeth")
+        .arg(photo)
+        .arg("--lips")
+        .arg(lips)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let (input, output) = (common::frames(clip), common::frames(&out));
+    assert_eq!(input.len(), output.len());
+    (input, output)
+}
+
 /// Mean (Cb, Cr) of `img` where `m` is set.
 fn chroma(img: &RgbImage, m: &innermouth::raster::GrayImage) -> Option<(f64, f64)> {
     let (mut cb, mut cr, mut n) = (0.0, 0.0, 0.0);
@@ -95,21 +117,7 @@ fn a_colour_cast_keeps_the_lips_colour_and_cools_the_teeth() {
     let Some((clip, photo, lips)) = inputs(dir.path()) else {
         return;
     };
-    let out = dir.path().join("out.mp4");
-    Command::cargo_bin("innermouth")
-        .unwrap()
-        .args(["apply", "--quiet", "--video"])
-        .arg(&clip)
-        .arg("--teeth")
-        .arg(&photo)
-        .arg("--lips")
-        .arg(&lips)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
-    let (input, output) = (common::frames(&clip), common::frames(&out));
-    assert_eq!(input.len(), output.len());
+    let (input, output) = apply(dir.path(), &clip, &photo, &lips);
     let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
     let (mut d_lips, mut n_lips) = (0.0f64, 0usize);
     let (mut teeth_rb, mut skin_rb, mut n_open) = (0.0f32, 0.0f32, 0usize);
@@ -197,21 +205,7 @@ fn a_generators_teeth_are_not_taken_away() {
     ]);
     let lips = dir.path().join("lips.imdb");
     common::lip_db(&lipsrc, "other", &lips);
-    let out = dir.path().join("out.mp4");
-    Command::cargo_bin("innermouth")
-        .unwrap()
-        .args(["apply", "--quiet", "--video"])
-        .arg(&clip)
-        .arg("--teeth")
-        .arg(&photo)
-        .arg("--lips")
-        .arg(&lips)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
-    let (input, output) = (common::frames(&clip), common::frames(&out));
-    assert_eq!(input.len(), output.len());
+    let (input, output) = apply(dir.path(), &clip, &photo, &lips);
     let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
     let (mut shown, mut kept) = (0usize, 0usize);
     let mut lost = Vec::new();

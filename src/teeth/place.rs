@@ -785,25 +785,12 @@ mod tests {
     /// and inside the opening white teeth down to `teeth_to` (frame y)
     /// over a dark cavity.
     fn mouth_frame(opening: f32, teeth_to: u32) -> (Landmarks, RgbImage) {
-        let mut p = [Point::new(256.0, 250.0); crate::face::LANDMARK_COUNT];
-        p[36..42].fill(Point::new(201.0, 200.0));
-        p[42..48].fill(Point::new(311.0, 200.0));
-        for (k, q) in p.iter_mut().enumerate().take(17) {
-            *q = Point::new(
-                150.0 + 13.0 * k as f32,
-                380.0 - (k as f32 - 8.0).abs() * 8.0,
-            );
-        }
-        p[idx::NOSE_TIP] = Point::new(256.0, 260.0);
-        for i in 0..12 {
-            let a = i as f32 / 12.0 * std::f32::consts::TAU;
-            p[48 + i] = Point::new(256.0 - 45.0 * a.cos(), 300.0 - 18.0 * a.sin());
-        }
-        for i in 0..8 {
-            let a = i as f32 / 8.0 * std::f32::consts::TAU;
-            p[60 + i] = Point::new(256.0 - 38.0 * a.cos(), 300.0 - opening / 2.0 * a.sin());
-        }
-        let lm = Landmarks(p);
+        let lips = crate::face::synthetic::Lips {
+            outer: (45.0, 8.0),
+            inner_half_width: 38.0,
+            eyes: (55.0, 100.0),
+        };
+        let lm = crate::face::synthetic::face(256.0, 300.0, opening, lips);
         let outer = mask::polygon(512, 512, &lm.outer_lip());
         let inner = mask::polygon(512, 512, &lm.inner_lip());
         let frame = RgbImage::from_fn(512, 512, |x, y| {
