@@ -49,10 +49,16 @@ fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
         "1",
         &s(&photo),
     ]);
+    Some((clip, photo, other_lips(dir, &other)))
+}
+
+/// A lip database of another person (in `dir`): the first 4 s of `other`.
+fn other_lips(dir: &Path, other: &Path) -> PathBuf {
+    let s = |p: &Path| p.to_str().unwrap().to_string();
     let lipsrc = dir.join("other.mp4");
     common::ffmpeg(&[
         "-i",
-        &s(&other),
+        &s(other),
         "-t",
         "4",
         "-c:v",
@@ -63,7 +69,7 @@ fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
     ]);
     let lips = dir.join("lips.imdb");
     common::lip_db(&lipsrc, "other", &lips);
-    Some((clip, photo, lips))
+    lips
 }
 
 /// `innermouth apply` of `clip` with the teeth `photo` and the lip
@@ -190,21 +196,7 @@ fn a_generators_teeth_are_not_taken_away() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let s = |p: &Path| p.to_str().unwrap().to_string();
-    let lipsrc = dir.path().join("other.mp4");
-    common::ffmpeg(&[
-        "-i",
-        &s(&other),
-        "-t",
-        "4",
-        "-c:v",
-        "libx264",
-        "-crf",
-        "14",
-        &s(&lipsrc),
-    ]);
-    let lips = dir.path().join("lips.imdb");
-    common::lip_db(&lipsrc, "other", &lips);
+    let lips = other_lips(dir.path(), &other);
     let (input, output) = apply(dir.path(), &clip, &photo, &lips);
     let mut tracker = FaceTracker::new(DlibLandmarks::new(None).unwrap(), TrackerConfig::default());
     let (mut shown, mut kept) = (0usize, 0usize);
