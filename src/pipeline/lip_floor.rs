@@ -40,7 +40,7 @@
 //! from 31.77 to 30.89; a floor of 1 would have given 16.08 dB and 30.46.
 
 use crate::face::{Landmarks, LipThickness};
-use crate::raster::{GrayImage, Point, RgbImage};
+use crate::raster::{polyline_y, GrayImage, Point, RgbImage};
 
 /// The least share of the photo's lip thickness a frame's lips keep.
 pub const LIP_FLOOR: f32 = 0.8;
@@ -71,29 +71,6 @@ pub fn kept_thickness(photo: Option<LipThickness>, own: LipThickness, floor: f32
         upper: keep(photo.map(|p| p.upper), own.upper),
         lower: keep(photo.map(|p| p.lower), own.lower),
     }
-}
-
-/// `y` of the polyline `pts` (sorted by x) at `x`, the end values beyond
-/// its ends.
-fn along(pts: &[Point], x: f32) -> f32 {
-    let Some(first) = pts.first() else {
-        return 0.0;
-    };
-    if x <= first.x {
-        return first.y;
-    }
-    for w in pts.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        if x <= b.x {
-            let t = if b.x > a.x {
-                (x - a.x) / (b.x - a.x)
-            } else {
-                0.0
-            };
-            return a.y + t * (b.y - a.y);
-        }
-    }
-    pts[pts.len() - 1].y
 }
 
 /// Where the opening may lie in a crop of `width` x `height` whose
@@ -137,8 +114,8 @@ pub fn allowed_opening(
                 return (f32::NEG_INFINITY, f32::INFINITY);
             }
             (
-                along(&upper_outer, xf) + along(&upper_t, xf),
-                along(&lower_outer, xf) - along(&lower_t, xf),
+                polyline_y(&upper_outer, xf) + polyline_y(&upper_t, xf),
+                polyline_y(&lower_outer, xf) - polyline_y(&lower_t, xf),
             )
         })
         .collect();

@@ -48,6 +48,30 @@ impl Point {
     }
 }
 
+/// `y` of the polyline `pts` (sorted by x) at `x`, the end values beyond
+/// its ends (0 for no points).
+#[must_use]
+pub fn polyline_y(pts: &[Point], x: f32) -> f32 {
+    let Some(first) = pts.first() else {
+        return 0.0;
+    };
+    if x <= first.x {
+        return first.y;
+    }
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if x <= b.x {
+            let t = if b.x > a.x {
+                (x - a.x) / (b.x - a.x)
+            } else {
+                0.0
+            };
+            return a.y + t * (b.y - a.y);
+        }
+    }
+    pts[pts.len() - 1].y
+}
+
 /// Reads a PNG or JPEG file as 8-bit RGB (alpha is dropped, grey expanded).
 pub fn read_rgb(path: impl AsRef<Path>) -> Result<RgbImage> {
     let path = path.as_ref();
@@ -77,4 +101,23 @@ where
             source,
         })?;
     out.commit()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_polyline_is_interpolated_inside_and_held_beyond_its_ends() {
+        let pts = [
+            Point::new(0.0, 10.0),
+            Point::new(10.0, 20.0),
+            Point::new(20.0, 0.0),
+        ];
+        assert_eq!(polyline_y(&pts, -5.0), 10.0);
+        assert_eq!(polyline_y(&pts, 5.0), 15.0);
+        assert_eq!(polyline_y(&pts, 15.0), 10.0);
+        assert_eq!(polyline_y(&pts, 30.0), 0.0);
+        assert_eq!(polyline_y(&[], 3.0), 0.0);
+    }
 }

@@ -440,10 +440,9 @@ pub fn input_upper_edge(frame: &RgbImage, crop: &MouthCrop, lm: &Landmarks) -> O
     let to_frame = crop.to_frame();
     let k = crop.geometry.inter_eye / WORKING_INTER_EYE;
     let at = |x: f32, y: f32| {
-        let p = sample_bilinear(frame, to_frame.apply(Point::new(x, y))).0;
-        let (r, g, b) = (f32::from(p[0]), f32::from(p[1]), f32::from(p[2]));
-        let luma = 0.299 * r + 0.587 * g + 0.114 * b;
-        (luma, (r - 0.5 * (g + b)) / luma.max(1.0))
+        let [r, g, b] = sample_bilinear(frame, to_frame.apply(Point::new(x, y))).0;
+        let p = [r, g, b, 255];
+        (super::rows::luma(p), super::rows::redness(p))
     };
     // The upper lip's own colour: its centre line between the outer
     // contour's top (landmark 51) and the inner one's.
@@ -463,20 +462,7 @@ pub fn input_upper_edge(frame: &RgbImage, crop: &MouthCrop, lm: &Landmarks) -> O
     }
     let centre = super::db::teeth_centre(&l);
     let half = super::segment::EDGE_HALF_WIDTH * k;
-    let along = |pts: [usize; 3], x: f32| -> f32 {
-        let p: Vec<Point> = pts.iter().map(|&i| l.get(i)).collect();
-        let (a, b) = if x <= p[1].x {
-            (p[0], p[1])
-        } else {
-            (p[1], p[2])
-        };
-        let t = if (b.x - a.x).abs() > 1e-3 {
-            ((x - a.x) / (b.x - a.x)).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        a.y + t * (b.y - a.y)
-    };
+    let along = |pts: [usize; 3], x: f32| crate::raster::polyline_y(&pts.map(|i| l.get(i)), x);
     let (mut edges, mut columns) = (Vec::new(), 0usize);
     let mut x = centre.x - half;
     while x <= centre.x + half {

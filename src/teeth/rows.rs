@@ -496,7 +496,8 @@ const MAX_LIFT: f32 = 2.0;
 /// (enamel's fine texture is a few per cent; more is shade).
 const GRAIN: f32 = 0.1;
 
-fn luma(p: [u8; 4]) -> f32 {
+/// The luma of a pixel (Rec. 601 weights).
+pub(super) fn luma(p: [u8; 4]) -> f32 {
     0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])
 }
 
