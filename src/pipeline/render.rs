@@ -1158,6 +1158,7 @@ impl FrameRenderer {
         // Teeth the input shows of its own meet its lips as the input
         // draws them: no edge is guessed there.
         if self.config.lip_edge > 0.0 && !layers.input_teeth {
+            // The inner shade has already measured the opening's depths.
             if !shaded {
                 depth_into(&inner, &mut self.depth);
             }
