@@ -27,6 +27,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let cells: Vec<String> = row.iter().map(|&v| c(v)).collect();
         println!("    [{}],", cells.join(", "));
     }
-    println!("],\ngrain: {:.4},\nphotos: {},", l.grain, l.photos);
+    let outline: Vec<String> = l.outline.iter().map(|v| format!("{v:.3}")).collect();
+    println!("],\noutline: [{}],\ntexture: [", outline.join(", "));
+    for b in l.texture {
+        println!(
+            "    Band {{ contrast: {:.4}, colour: {} }},",
+            b.contrast,
+            c(b.colour)
+        );
+    }
+    println!("],\nphotos: {},", l.photos);
     Ok(())
 }

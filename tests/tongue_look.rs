@@ -6,7 +6,10 @@ mod common;
 
 use image::Luma;
 use innermouth::raster::{GrayImage, RgbImage};
-use innermouth::tongue::learn::{learn, measure_photo, LAYOUT_ACROSS, LAYOUT_ALONG, LEARNED};
+use innermouth::tongue::learn::{
+    learn, measure_photo, measure_texture, LAYOUT_ACROSS, LAYOUT_ALONG, LEARNED, OUTLINE_BINS,
+    TEXTURE_WIDTH,
+};
 use innermouth::tongue::procedural::{render, Pose, TongueStyle};
 
 const PHOTOS: [&str; 4] = ["2018101001_0", "276786_0", "276850_0", "277000_0"];
@@ -39,13 +42,30 @@ fn the_learned_constants_are_what_the_photos_measure() {
             }
         }
     }
-    assert!(close(l.grain, LEARNED.grain), "{}", l.grain);
+    for i in 0..OUTLINE_BINS {
+        assert!(
+            close(l.outline[i], LEARNED.outline[i]),
+            "outline {:?}",
+            l.outline
+        );
+    }
+    for (b, (got, want)) in l.texture.iter().zip(&LEARNED.texture).enumerate() {
+        assert!(close(got.contrast, want.contrast), "band {b}: {got:?}");
+        for k in 0..3 {
+            assert!(close(got.colour[k], want.colour[k]), "band {b}: {got:?}");
+        }
+    }
     // What the figures say about real tongues: bluer than the lips, redder
-    // at the tip than in the middle, a faint grain.
+    // at the tip than in the middle, a faint and pale detail, a tip that
+    // tapers over about half the tongue's width.
     assert!(l.of_lips[2] > l.of_lips[0]);
     let rg = |c: [f32; 3]| c[0] / c[1];
     assert!(rg(l.layout[0][0]) > rg(l.layout[2][0]));
-    assert!((0.02..0.1).contains(&l.grain));
+    for b in &l.texture {
+        assert!((0.01..0.06).contains(&b.contrast), "{b:?}");
+        assert!(b.colour[0] < 1.0 && b.colour[1] > 1.0, "{b:?}");
+    }
+    assert!(l.outline[0] < 0.4 && l.outline[4] > 0.6 && l.outline[OUTLINE_BINS - 1] > 0.9);
 }
 
 #[test]
@@ -68,16 +88,28 @@ fn the_built_in_tongue_measures_like_the_photos() {
         }])
     });
     let look = measure_photo(&img, &mask).unwrap();
-    eprintln!(
-        "built-in grain {:.4}, layout at the tip {:?}",
-        look.grain, look.layout[0][0]
-    );
-    assert!(
-        (0.5 * LEARNED.grain..2.0 * LEARNED.grain).contains(&look.grain),
-        "grain {} against the photos' {}",
-        look.grain,
-        LEARNED.grain
-    );
+    let texture = measure_texture(&img, &mask, TEXTURE_WIDTH).unwrap();
+    eprintln!("built-in texture {texture:?}, outline {:?}", look.outline);
+    for (b, (got, want)) in texture.iter().zip(&LEARNED.texture).enumerate() {
+        assert!(
+            (0.6 * want.contrast..1.6 * want.contrast).contains(&got.contrast),
+            "band {b}: {got:?} against the photos' {want:?}"
+        );
+        assert!(
+            got.colour[0] < 1.0 && got.colour[1] > 1.0,
+            "band {b}: pale specks, as on the photos: {got:?}"
+        );
+    }
+    // The tip's taper is the photos': within 0.1 of their outline where
+    // the built-in's crop shows the tongue whole.
+    for i in 0..OUTLINE_BINS / 2 {
+        assert!(
+            (look.outline[i] - LEARNED.outline[i]).abs() < 0.1,
+            "outline {:?} against {:?}",
+            look.outline,
+            LEARNED.outline
+        );
+    }
     let rg = |c: [f32; 3]| c[0] / c[1];
     assert!(
         rg(look.layout[0][0]) > rg(look.layout[LAYOUT_ALONG - 1][0]),

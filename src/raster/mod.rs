@@ -8,6 +8,7 @@
 //! crate's name.
 
 pub mod draw;
+pub mod filter;
 pub mod mask;
 pub mod warp;
 

@@ -18,16 +18,28 @@
 //!   distance from the midline over the half-width; along: the distance
 //!   from the tip over the tongue's width), so the tip and margins come
 //!   out redder and the middle paler where real tongues are;
-//! * [`TongueLook::grain`]: the standard deviation of the luma's fine
-//!   detail (the luma over its 5x5 box mean) inside the tongue, the
-//!   papillae's contrast.
+//! * [`TongueLook::outline`]: the tongue's half-width, over its widest,
+//!   at each distance from the tip, so the built-in's tip has a real
+//!   tongue's long, rounded taper rather than a thumb's flat cap;
+//! * [`TongueLook::texture`]: the surface's detail in three bands of size
+//!   (box means of radius 0/1, 1/4 and 4/13 px, measured with the photo
+//!   resampled so the tongue is [`TEXTURE_WIDTH`] wide, the built-in's
+//!   width): per band the detail's contrast, and how much of it each sRGB
+//!   channel carries ([`Band`]). The built-in synthesises its surface from
+//!   these figures with the same box means ([`super::procedural`]), so it
+//!   measures as the photos do.
 //!
 //! Measured: the tongue is bluer than its lips (over the lips' colour, R
 //! 1.09, G 1.13, B 1.34: more magenta, as the segmentation's hue prior also
 //! finds), its tip and margins redder than the middle (R/G 1.10 at the tip,
-//! 1.15 at the margins, 0.92 in the coated middle), and its grain is fine
-//! and faint, 4-6 % of the luma on every photo, where the old procedural
-//! papillae had about three times that and a specular gloss no photo shows.
+//! 1.15 at the margins, 0.92 in the coated middle), and its detail is
+//! faint, 2-3 % of the luma per band, and pale: a brighter speck is less
+//! red than the surface around it and a darker one redder (red carries
+//! 0.56-0.76 of a band's luma detail, green 1.17-1.30), the whitish
+//! filiform papillae on a red ground. The tip tapers over about half the
+//! tongue's width: a fortieth of a width from the tip it is a quarter as
+//! wide as at its widest, at a quarter of a width three quarters, where the
+//! old procedural cap reached full width within a quarter.
 //!
 //! The figures the built-in uses are [`LEARNED`], measured by [`learn`] on
 //! the four labelled TongueSeg photos of `shared/data/tongue` (a test
@@ -44,6 +56,29 @@ pub const LAYOUT_ALONG: usize = 4;
 /// How far back the layout reaches, in tongue widths from the tip.
 pub const LAYOUT_REACH: f32 = 0.8;
 
+/// Bins of the outline, from the tip back.
+pub const OUTLINE_BINS: usize = 12;
+/// How far back the outline reaches, in tongue widths from the tip.
+pub const OUTLINE_REACH: f32 = 0.6;
+
+/// The tongue width (px) the texture is measured at: the built-in /e/
+/// tongue's in the 241x201 crop.
+pub const TEXTURE_WIDTH: f32 = 124.0;
+/// The texture's bands: box-mean radii (inner, outer) in px at
+/// [`TEXTURE_WIDTH`]; a band's detail is the inner mean over the outer
+/// mean, less one.
+pub const TEXTURE_BANDS: [(usize, usize); 3] = [(0, 1), (1, 4), (4, 13)];
+
+/// One band of a tongue's surface detail.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Band {
+    /// Standard deviation of the luma's detail in this band.
+    pub contrast: f32,
+    /// Per sRGB channel, the least-squares slope of the channel's detail on
+    /// the luma's: how much of a brighter speck each channel carries.
+    pub colour: [f32; 3],
+}
+
 /// A tongue's look, as measured on real photos.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TongueLook {
@@ -51,8 +86,12 @@ pub struct TongueLook {
     pub of_lips: [f32; 3],
     /// Local mean colour over the tongue's mean, `[along][across]`.
     pub layout: [[[f32; 3]; LAYOUT_ACROSS]; LAYOUT_ALONG],
-    /// Standard deviation of the luma over its 5x5 box mean.
-    pub grain: f32,
+    /// The half-width over the widest row's, per distance from the tip
+    /// (bin `i` holds the rows from `i` to `i + 1` twelfths of
+    /// [`OUTLINE_REACH`] widths).
+    pub outline: [f32; OUTLINE_BINS],
+    /// The surface detail per band of [`TEXTURE_BANDS`].
+    pub texture: [Band; 3],
     /// Photos the figures are the median over.
     pub photos: usize,
 }
@@ -87,11 +126,45 @@ pub const LEARNED: TongueLook = TongueLook {
             [0.929, 0.845, 0.844],
         ],
     ],
-    grain: 0.0493,
+    outline: [
+        0.258, 0.475, 0.583, 0.661, 0.733, 0.784, 0.834, 0.889, 0.924, 0.943, 0.961, 0.966,
+    ],
+    texture: [
+        Band {
+            contrast: 0.0265,
+            colour: [0.757, 1.167, 1.118],
+        },
+        Band {
+            contrast: 0.0218,
+            colour: [0.564, 1.299, 1.164],
+        },
+        Band {
+            contrast: 0.0287,
+            colour: [0.660, 1.226, 1.165],
+        },
+    ],
     photos: 4,
 };
 
 impl TongueLook {
+    /// The outline's half-width ratio `along` tongue widths from the tip:
+    /// 0 at the tip, linear between bin centres, the last bin's beyond.
+    #[must_use]
+    pub fn outline_at(&self, along: f32) -> f32 {
+        let step = OUTLINE_REACH / OUTLINE_BINS as f32;
+        let f = along.max(0.0) / step - 0.5;
+        if f < 0.0 {
+            // a rounded tip: the half-width of a circle-like end
+            return self.outline[0] * (along.max(0.0) / (0.5 * step)).sqrt();
+        }
+        let i = f.floor() as usize;
+        if i + 1 >= OUTLINE_BINS {
+            return self.outline[OUTLINE_BINS - 1];
+        }
+        let t = f - i as f32;
+        self.outline[i] + (self.outline[i + 1] - self.outline[i]) * t
+    }
+
     /// The layout's colour ratio at `across` (|u|, 0..1) and `along`
     /// (tongue widths from the tip), bilinear between bin centres.
     #[must_use]
@@ -115,7 +188,7 @@ impl TongueLook {
 }
 
 /// One photo's measurement: the tongue's mean colour, its layout, its
-/// grain, and the lips' mean colour (None when the photo shows too few lip
+/// outline and texture, and the lips' mean colour (None when the photo shows too few lip
 /// pixels around the tongue).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhotoLook {
@@ -125,8 +198,11 @@ pub struct PhotoLook {
     pub lips: Option<[f32; 3]>,
     /// As [`TongueLook::layout`].
     pub layout: [[[f32; 3]; LAYOUT_ACROSS]; LAYOUT_ALONG],
-    /// As [`TongueLook::grain`].
-    pub grain: f32,
+    /// As [`TongueLook::outline`].
+    pub outline: [f32; OUTLINE_BINS],
+    /// As [`TongueLook::texture`] (None: too little tongue away from its
+    /// edge to measure it).
+    pub texture: Option<[Band; 3]>,
 }
 
 /// Measures one photo of a tongue whose mask is `mask` (non-zero: tongue).
@@ -160,17 +236,22 @@ pub fn measure_photo(img: &RgbImage, mask: &GrayImage) -> Option<PhotoLook> {
     // The tip is the end farther from the widest row.
     let tip_at_bottom = bottom - widest_y > widest_y - top;
     let tip = if tip_at_bottom { bottom } else { top };
-    let luma =
-        |p: [u8; 3]| 0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2]);
     let mut sum = [0f64; 3];
     let mut cells = [[([0f64; 3], 0u32); LAYOUT_ACROSS]; LAYOUT_ALONG];
-    let mut grain = Vec::new();
+    let mut outline = [(0f64, 0u32); OUTLINE_BINS];
     for y in 0..h {
         let Some((x0, x1)) = rows[y as usize] else {
             continue;
         };
         let centre = 0.5 * (x0 + x1) as f32;
         let half = (0.5 * (x1 - x0 + 1) as f32).max(1.0);
+        let row_along = (y as f32 - tip).abs() / width;
+        if row_along < OUTLINE_REACH {
+            let i =
+                ((row_along / OUTLINE_REACH * OUTLINE_BINS as f32) as usize).min(OUTLINE_BINS - 1);
+            outline[i].0 += f64::from(2.0 * half / width);
+            outline[i].1 += 1;
+        }
         for x in x0..=x1 {
             if !inside(x, y) {
                 continue;
@@ -191,22 +272,6 @@ pub fn measure_photo(img: &RgbImage, mask: &GrayImage) -> Option<PhotoLook> {
                 }
                 c.1 += 1;
             }
-            // The grain: the luma over its 5x5 mean, where the box lies in
-            // the tongue.
-            if x >= 2 && y >= 2 && x + 2 < w && y + 2 < h {
-                let mut m = 0.0;
-                let mut all = true;
-                for dy in 0..5 {
-                    for dx in 0..5 {
-                        let (qx, qy) = (x + dx - 2, y + dy - 2);
-                        all &= inside(qx, qy);
-                        m += luma(img.get_pixel(qx, qy).0);
-                    }
-                }
-                if all && m > 0.0 {
-                    grain.push(luma(p) / (m / 25.0) - 1.0);
-                }
-            }
         }
     }
     let tongue = sum.map(|s| (s / count as f64) as f32);
@@ -219,13 +284,16 @@ pub fn measure_photo(img: &RgbImage, mask: &GrayImage) -> Option<PhotoLook> {
             }
         })
     });
-    let grain = if grain.is_empty() {
-        0.0
-    } else {
-        let n = grain.len() as f32;
-        let mean = grain.iter().sum::<f32>() / n;
-        (grain.iter().map(|g| (g - mean).powi(2)).sum::<f32>() / n).sqrt()
-    };
+    // A bin without rows (a tongue shorter than the reach) takes the one
+    // before it.
+    let mut last = 0.0f32;
+    let outline = outline.map(|(s, n)| {
+        if n > 0 {
+            last = (s / f64::from(n)) as f32;
+        }
+        last
+    });
+    let texture = measure_texture(img, mask, width);
     // The lips: what the segmentation calls lips, outside the tongue.
     let seg = segment(img, &SegmentParams::default());
     let mut lip_sum = [0f64; 3];
@@ -245,8 +313,81 @@ pub fn measure_photo(img: &RgbImage, mask: &GrayImage) -> Option<PhotoLook> {
         tongue,
         lips,
         layout,
-        grain,
+        outline,
+        texture,
     })
+}
+
+/// The texture of the tongue `mask` in `img`, whose widest row is `width`
+/// px: the photo resampled to [`TEXTURE_WIDTH`], then per band of
+/// [`TEXTURE_BANDS`] the detail over the pixels whose outer box lies wholly
+/// in the tongue. None when fewer than 200 do.
+pub fn measure_texture(img: &RgbImage, mask: &GrayImage, width: f32) -> Option<[Band; 3]> {
+    use crate::raster::filter::box_mean;
+    use image::imageops::{resize, FilterType};
+    let k = TEXTURE_WIDTH / width.max(1.0);
+    let (w, h) = img.dimensions();
+    let (nw, nh) = (
+        ((w as f32 * k).round() as u32).max(1),
+        ((h as f32 * k).round() as u32).max(1),
+    );
+    let small = resize(img, nw, nh, FilterType::Triangle);
+    let binary = GrayImage::from_fn(w, h, |x, y| {
+        image::Luma([if mask.get_pixel(x, y).0[0] > 0 {
+            255
+        } else {
+            0
+        }])
+    });
+    let small_mask = resize(&binary, nw, nh, FilterType::Triangle);
+    let (nw, nh) = (nw as usize, nh as usize);
+    let inside: Vec<f32> = small_mask
+        .pixels()
+        .map(|p| f32::from(u8::from(p.0[0] > 127)))
+        .collect();
+    let outer = TEXTURE_BANDS.iter().map(|b| b.1).max().unwrap_or(0);
+    let whole = box_mean(&inside, nw, nh, outer);
+    let keep: Vec<usize> = (0..whole.len()).filter(|&i| whole[i] > 0.999).collect();
+    if keep.len() < 200 {
+        return None;
+    }
+    let plane =
+        |f: &dyn Fn([u8; 3]) -> f32| -> Vec<f32> { small.pixels().map(|p| f(p.0)).collect() };
+    let luma =
+        plane(&|p| 0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2]));
+    let channels: [Vec<f32>; 3] = std::array::from_fn(|c| plane(&|p| f32::from(p[c])));
+    let detail = |v: &[f32], (inner, outer): (usize, usize)| -> Vec<f32> {
+        let a = box_mean(v, nw, nh, inner);
+        let b = box_mean(v, nw, nh, outer);
+        keep.iter().map(|&i| a[i] / b[i].max(1.0) - 1.0).collect()
+    };
+    Some(TEXTURE_BANDS.map(|band| {
+        let d = detail(&luma, band);
+        let n = d.len() as f64;
+        let mean = d.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+        let var = d
+            .iter()
+            .map(|&v| (f64::from(v) - mean).powi(2))
+            .sum::<f64>()
+            / n;
+        let colour = std::array::from_fn(|c| {
+            let dc = detail(&channels[c], band);
+            let (mut xy, mut xx) = (0f64, 0f64);
+            for (&l, &v) in d.iter().zip(&dc) {
+                xy += f64::from(l - mean as f32) * f64::from(v);
+                xx += f64::from(l - mean as f32).powi(2);
+            }
+            if xx > 0.0 {
+                (xy / xx) as f32
+            } else {
+                1.0
+            }
+        });
+        Band {
+            contrast: var.sqrt() as f32,
+            colour,
+        }
+    }))
 }
 
 /// The look over several photos: the median of each figure (the tongue
@@ -278,10 +419,21 @@ pub fn learn(photos: &[PhotoLook]) -> TongueLook {
             std::array::from_fn(|k| median(photos.iter().map(|p| p.layout[v][u][k]).collect()))
         })
     });
+    let outline = std::array::from_fn(|i| median(photos.iter().map(|p| p.outline[i]).collect()));
+    let textures: Vec<&[Band; 3]> = photos.iter().filter_map(|p| p.texture.as_ref()).collect();
+    let texture = std::array::from_fn(|b| Band {
+        contrast: if textures.is_empty() {
+            0.0
+        } else {
+            median(textures.iter().map(|t| t[b].contrast).collect())
+        },
+        colour: std::array::from_fn(|c| median(textures.iter().map(|t| t[b].colour[c]).collect())),
+    });
     TongueLook {
         of_lips,
         layout,
-        grain: median(photos.iter().map(|p| p.grain).collect()),
+        outline,
+        texture,
         photos: photos.len(),
     }
 }
@@ -324,15 +476,55 @@ mod tests {
         let tip = look.layout[0][0];
         let back = look.layout[LAYOUT_ALONG - 1][0];
         assert!(tip[0] > back[0] && tip[1] < back[1], "{tip:?} vs {back:?}");
+        // A rectangle is as wide at its tip as anywhere (the first row,
+        // one widened by 10 px, is the widest).
         assert!(
-            look.grain < 0.05,
-            "flat colours have little grain: {}",
-            look.grain
+            look.outline.iter().all(|&w| (w - 0.8).abs() < 0.01),
+            "{:?}",
+            look.outline
         );
         assert!(look.lips.is_none(), "grey border is not lips");
         let learned = learn(&[look.clone(), look]);
         assert_eq!(learned.of_lips, [1.0; 3]);
         assert_eq!(learned.photos, 2);
+    }
+
+    #[test]
+    fn a_flat_tongue_has_no_texture_and_a_speckled_one_pale_specks() {
+        let mask = GrayImage::from_fn(160, 160, |x, y| {
+            Luma([if (20..140).contains(&x) && (20..140).contains(&y) {
+                255
+            } else {
+                0
+            }])
+        });
+        let flat = RgbImage::from_pixel(160, 160, Rgb([170, 100, 110]));
+        let t = measure_photo(&flat, &mask).unwrap().texture.unwrap();
+        assert!(t.iter().all(|b| b.contrast < 1e-3), "{t:?}");
+        // Every fourth pixel a pale speck: whiter, so less red than the
+        // ground in proportion.
+        let speckled = RgbImage::from_fn(160, 160, |x, y| {
+            if (x * 7 + y * 13) % 4 == 0 {
+                Rgb([190, 140, 150])
+            } else {
+                Rgb([170, 100, 110])
+            }
+        });
+        let t = measure_photo(&speckled, &mask).unwrap().texture.unwrap();
+        assert!(t[0].contrast > 0.02, "{t:?}");
+        assert!(t[0].colour[0] < 1.0 && t[0].colour[1] > 1.0, "{t:?}");
+    }
+
+    #[test]
+    fn the_outline_is_zero_at_the_tip_and_interpolated() {
+        let mut look = LEARNED.clone();
+        look.outline = std::array::from_fn(|i| (i + 1) as f32 / OUTLINE_BINS as f32);
+        assert_eq!(look.outline_at(0.0), 0.0);
+        let step = OUTLINE_REACH / OUTLINE_BINS as f32;
+        assert!((look.outline_at(0.5 * step) - look.outline[0]).abs() < 1e-6);
+        let between = look.outline_at(2.0 * step);
+        assert!(between > look.outline[1] && between < look.outline[2]);
+        assert_eq!(look.outline_at(10.0), look.outline[OUTLINE_BINS - 1]);
     }
 
     #[test]

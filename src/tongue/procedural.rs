@@ -3,22 +3,27 @@
 //!
 //! For users without a tongue capture, the project renders its own tongue
 //! database. The tongue is seen from the front, as through a mouth held open,
-//! in the 241x201 crop of the other databases. It is a parametric surface:
+//! in the 241x201 crop of the other databases. Its shape moves through the
+//! poses of Table 3, so it is a parametric surface, but what it looks like
+//! is measured on photos of real tongues ([`crate::tongue::learn`]):
 //!
 //! * **body**: a dome whose cross-section is elliptical, spanning the mouth
 //!   width and running down out of the crop (towards the lower teeth);
-//! * **blade and tip**: the top of the silhouette, an elliptical cap whose
-//!   height ([`Pose::tip_y`]), half-width and roundness move per pose;
+//! * **blade and tip**: the top of the silhouette, a real tongue's outline
+//!   from its tip (a long, rounded taper), whose height ([`Pose::tip_y`]),
+//!   width and taper length move per pose;
 //! * **underside**: when the tip is raised (/t/) or curled back (/r/) the
 //!   camera sees the smooth, redder underside with the frenulum and the two
 //!   lingual veins ([`Pose::underside`] blends the two materials).
 //!
-//! Shading is computed from the surface's height field: a diffuse term, a
-//! tight Blinn-Phong specular highlight broken up by noise (the moist look),
-//! a median groove (a shallow valley along the middle of the dorsum), a
-//! papillae texture (fine filiform grain plus sparse redder fungiform dots,
-//! denser towards the tip and margins) and occlusion darkening at the margins
-//! and for poses deep in the mouth. All noise is a deterministic hash of
+//! The surface's colour is the photos' layout (redder tip and margins, a
+//! paler coated middle) and their texture, synthesised from the figures
+//! measured on them with the filters that measured them (pale specks on a
+//! red ground, three bands of size). Shading is computed from the surface's
+//! height field: a diffuse term, a faint Blinn-Phong highlight broken up by
+//! noise (the moist look), a median groove (a shallow valley along the
+//! middle of the dorsum) and occlusion darkening at the margins and for
+//! poses deep in the mouth. All noise is a deterministic hash of
 //! coordinates in the tongue's own frame, so the texture moves with the
 //! tongue and the database is reproducible.
 //!
@@ -42,7 +47,7 @@ use std::path::Path;
 use crate::db::{DbSummary, DbWriter, Entry, LayerKind, CROP_HEIGHT, CROP_WIDTH};
 use crate::error::{Error, Result};
 use crate::raster::{Rgba, RgbaImage};
-use crate::tongue::learn::LEARNED;
+use crate::tongue::learn::{LEARNED, OUTLINE_REACH};
 
 /// Frames of one rendered syllable group: about 2 s (METHOD 3.1) at 30 fps.
 pub const FRAMES_PER_GROUP: usize = 60;
@@ -319,8 +324,10 @@ pub struct Pose {
     pub tip_y: f32,
     /// Half-width of the body at the bottom of the cap, px.
     pub half_width: f32,
-    /// Vertical extent of the rounded cap (tip/blade), px: small = blunt and
-    /// flat, large = pointed.
+    /// Length of the tip's taper, px: the outline learned from real
+    /// tongues ([`crate::tongue::learn::TongueLook::outline`]) is drawn over
+    /// it, which on a real tongue is about 1.2 half-widths; shorter is
+    /// blunter.
     pub cap_height: f32,
     /// 0 = the dorsum (upper surface) faces the camera, 1 = the underside.
     pub underside: f32,
@@ -338,7 +345,7 @@ impl Pose {
     pub const HIDDEN: Pose = Pose {
         tip_y: 172.0,
         half_width: 64.0,
-        cap_height: 22.0,
+        cap_height: 77.0,
         underside: 0.0,
         depth_shade: 0.45,
         doming: 0.6,
@@ -348,7 +355,7 @@ impl Pose {
     pub const VELAR: Pose = Pose {
         tip_y: 150.0,
         half_width: 58.0,
-        cap_height: 34.0,
+        cap_height: 70.0,
         underside: 0.0,
         depth_shade: 0.5,
         doming: 1.0,
@@ -358,7 +365,7 @@ impl Pose {
     pub const VOWEL_E: Pose = Pose {
         tip_y: 100.0,
         half_width: 62.0,
-        cap_height: 34.0,
+        cap_height: 74.0,
         underside: 0.0,
         depth_shade: 0.12,
         doming: 0.8,
@@ -368,7 +375,7 @@ impl Pose {
     pub const DENTAL: Pose = Pose {
         tip_y: 78.0,
         half_width: 60.0,
-        cap_height: 34.0,
+        cap_height: 72.0,
         underside: 0.0,
         depth_shade: 0.0,
         doming: 0.55,
@@ -379,7 +386,7 @@ impl Pose {
     pub const ALVEOLAR: Pose = Pose {
         tip_y: 64.0,
         half_width: 50.0,
-        cap_height: 40.0,
+        cap_height: 60.0,
         underside: 0.65,
         depth_shade: 0.08,
         doming: 0.75,
@@ -389,7 +396,7 @@ impl Pose {
     pub const RETROFLEX: Pose = Pose {
         tip_y: 70.0,
         half_width: 46.0,
-        cap_height: 36.0,
+        cap_height: 55.0,
         underside: 1.0,
         depth_shade: 0.15,
         doming: 0.9,
@@ -399,7 +406,7 @@ impl Pose {
     pub const PALATAL: Pose = Pose {
         tip_y: 84.0,
         half_width: 66.0,
-        cap_height: 46.0,
+        cap_height: 79.0,
         underside: 0.0,
         depth_shade: 0.05,
         doming: 1.0,
@@ -428,8 +435,6 @@ pub struct TongueStyle {
     /// sRGB colour of the dorsum. Default: (153, 98, 103), the mean of the
     /// four labelled tongue photos ([`crate::tongue::learn`]).
     pub dorsum: [u8; 3],
-    /// sRGB colour of the fungiform papillae (redder). Default: (165, 86, 94).
-    pub margin: [u8; 3],
     /// sRGB colour of the underside. Default: (150, 78, 96).
     pub underside: [u8; 3],
     /// Brightness multiplier of the whole tongue (METHOD 5 changes it to
@@ -438,7 +443,8 @@ pub struct TongueStyle {
     /// Strength of the moist specular highlight, 0..=1. Default: 0.15 (the
     /// tongues of the photos and of speech footage show little gloss).
     pub specular: f32,
-    /// Strength of the papillae texture, 0..=1. Default: 1.0.
+    /// Strength of the surface texture learned from real tongues
+    /// ([`crate::tongue::learn::TongueLook::texture`]), 0..=1. Default: 1.0.
     pub papillae: f32,
     /// Depth of the median groove, 0..=1. Default: 1.0.
     pub groove: f32,
@@ -450,7 +456,6 @@ impl Default for TongueStyle {
     fn default() -> Self {
         TongueStyle {
             dorsum: [153, 98, 103],
-            margin: [165, 86, 94],
             underside: [150, 78, 96],
             brightness: 1.0,
             specular: 0.15,
@@ -488,7 +493,7 @@ impl TongueStyle {
     /// and texture are kept.
     #[must_use]
     pub fn with_hue_shift(mut self, degrees: f32) -> Self {
-        for c in [&mut self.dorsum, &mut self.margin, &mut self.underside] {
+        for c in [&mut self.dorsum, &mut self.underside] {
             *c = shift_hue(*c, degrees);
         }
         self
@@ -575,26 +580,6 @@ fn fbm(x: f32, y: f32, cell: f32, seed: u32) -> f32 {
         + 0.35 * value_noise(x + 17.3, y - 9.1, cell * 0.45, seed ^ 0x3c)
 }
 
-/// Fungiform papillae: sparse round dots of radius ~1.2 px; returns 0..1.
-fn fungiform(x: f32, y: f32, density: f32, seed: u32) -> f32 {
-    const CELL: f32 = 5.0;
-    let (cx, cy) = ((x / CELL).floor() as i32, (y / CELL).floor() as i32);
-    let mut best: f32 = 0.0;
-    for dy in -1..=1 {
-        for dx in -1..=1 {
-            let (gx, gy) = (cx + dx, cy + dy);
-            if hash(gx, gy, seed ^ 0x55) > density {
-                continue;
-            }
-            let px = (gx as f32 + hash(gx, gy, seed ^ 0x77)) * CELL;
-            let py = (gy as f32 + hash(gx, gy, seed ^ 0x99)) * CELL;
-            let d = ((x - px).powi(2) + (y - py).powi(2)).sqrt();
-            best = best.max((1.0 - d / 1.3).clamp(0.0, 1.0));
-        }
-    }
-    best
-}
-
 fn srgb_to_linear(c: u8) -> f32 {
     let c = f32::from(c) / 255.0;
     if c <= 0.04045 {
@@ -626,20 +611,89 @@ fn mix3(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
     ]
 }
 
-/// The grain's amplitude for [`LEARNED`]'s grain: the two octaves of value
-/// noise have a standard deviation of about 0.12 in linear light, and
-/// linear light is about twice as contrasted as the sRGB luma the grain
-/// was measured in (checked by measuring the rendered tongue in
-/// `tests/tongue_look.rs`).
-const GRAIN_GAIN: f32 = 8.0;
+/// Side of the square texture tile, canonical crop px: wider than any
+/// pose's tongue and taller than the crop, so no pose samples its edge.
+const TILE: usize = 256;
+
+/// The surface detail of the built-in tongue, per canonical crop px of the
+/// tongue's own frame (x: `TILE / 2` on the midline, y: down from the
+/// tip): per sRGB channel, the detail to multiply the colour by one plus.
+///
+/// It is [`LEARNED`]'s texture synthesised with the filters that measured
+/// it: white noise, split into the bands of
+/// [`TEXTURE_BANDS`](crate::tongue::learn::TEXTURE_BANDS) by the same box
+/// means, each band scaled to the photos' contrast and shared among the
+/// channels as the photos share it (pale specks, red hollows). Measured
+/// back on a rendered tongue, it gives the photos' figures
+/// (`tests/tongue_look.rs`).
+struct Texture {
+    detail: Vec<[f32; 3]>,
+}
+
+impl Texture {
+    fn new(seed: u32) -> Texture {
+        use crate::raster::filter::box_mean;
+        use crate::tongue::learn::TEXTURE_BANDS;
+        let noise: Vec<f32> = (0..TILE * TILE)
+            .map(|i| hash((i % TILE) as i32, (i / TILE) as i32, seed ^ 0x7e57) - 0.5)
+            .collect();
+        let mut detail = vec![[0f32; 3]; TILE * TILE];
+        for (band, look) in TEXTURE_BANDS.iter().zip(&LEARNED.texture) {
+            let inner = box_mean(&noise, TILE, TILE, band.0);
+            let outer = box_mean(&noise, TILE, TILE, band.1);
+            let f: Vec<f32> = inner.iter().zip(&outer).map(|(a, b)| a - b).collect();
+            let n = f.len() as f32;
+            let mean = f.iter().sum::<f32>() / n;
+            let sd = (f.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / n)
+                .sqrt()
+                .max(1e-9);
+            for (d, v) in detail.iter_mut().zip(&f) {
+                let z = (v - mean) / sd * look.contrast;
+                for (dc, k) in d.iter_mut().zip(look.colour) {
+                    *dc += z * k;
+                }
+            }
+        }
+        Texture { detail }
+    }
+
+    /// The texture of `seed`, built once per seed in the process.
+    fn of(seed: u32) -> std::sync::Arc<Texture> {
+        use std::sync::{Arc, Mutex, OnceLock};
+        type Cache = Mutex<Vec<(u32, Arc<Texture>)>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
+        let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+        let mut cache = cache
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((_, t)) = cache.iter().find(|(s, _)| *s == seed) {
+            return Arc::clone(t);
+        }
+        let t = Arc::new(Texture::new(seed));
+        cache.push((seed, Arc::clone(&t)));
+        t
+    }
+
+    /// The detail at `dx` px from the midline and `v` px below the tip,
+    /// bilinear, the tile's edge beyond it.
+    fn at(&self, dx: f32, v: f32) -> [f32; 3] {
+        let fx = (dx + (TILE / 2) as f32).clamp(0.0, (TILE - 1) as f32);
+        let fy = v.clamp(0.0, (TILE - 1) as f32);
+        let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+        let (x1, y1) = ((x0 + 1).min(TILE - 1), (y0 + 1).min(TILE - 1));
+        let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
+        let p = |x: usize, y: usize| self.detail[y * TILE + x];
+        let (a, b, c, d) = (p(x0, y0), p(x1, y0), p(x0, y1), p(x1, y1));
+        std::array::from_fn(|k| {
+            let top = a[k] + (b[k] - a[k]) * tx;
+            let bottom = c[k] + (d[k] - c[k]) * tx;
+            top + (bottom - top) * ty
+        })
+    }
+}
 
 /// Horizontal centre of the tongue in the crop.
 const CENTRE_X: f32 = (CROP_WIDTH as f32 - 1.0) / 2.0;
-
-/// Exponent of the superellipse of the tip's outline (2 = ellipse).
-const CAP_EXPONENT: f32 = 2.1;
-/// Relative widening of the body per px below the cap.
-const BODY_FLARE: f32 = 0.005;
 
 /// Geometry of one pose: silhouette and height field.
 struct Shape {
@@ -655,46 +709,36 @@ impl Shape {
             return None;
         }
         if v < p.cap_height {
-            // superellipse cap: broad and slightly flattened, like a real tip
-            let t = 1.0 - v / p.cap_height;
-            Some(p.half_width * (1.0 - t.powf(CAP_EXPONENT)).powf(1.0 / CAP_EXPONENT))
+            // the cap: a real tongue's outline from its tip, over the
+            // pose's cap height
+            let along = v / p.cap_height * OUTLINE_REACH;
+            Some(p.half_width * LEARNED.outline_at(along) / LEARNED.outline_at(OUTLINE_REACH))
         } else {
-            // the body widens towards the front of the mouth
-            Some(p.half_width * (1.0 + BODY_FLARE * (v - p.cap_height)))
+            Some(p.half_width)
         }
     }
 
-    /// Coverage in 0..1 (1 px anti-aliasing) and the normalised cross
-    /// coordinate u in -1..1 and distance down from the top v (px).
+    /// Coverage in 0..1 (anti-aliased over four rows within the pixel
+    /// and 1 px across) and the normalised cross coordinate u in -1..1
+    /// and distance down from the top v (px).
     fn sample(&self, x: f32, y: f32) -> Option<(f32, f32, f32)> {
         let dx = x - CENTRE_X;
-        let hw = self.half_width(y + 0.5).unwrap_or(0.0);
-        if hw <= 0.0 {
-            return None;
-        }
-        let side = (hw - dx.abs() + 0.5).clamp(0.0, 1.0);
-        // vertical anti-aliasing at the top of the cap
-        let top = {
-            let p = &self.pose;
-            let u = (dx / p.half_width).abs().min(1.0);
-            let y_top = p.tip_y
-                + p.cap_height
-                    * (1.0
-                        - (1.0 - u.powf(CAP_EXPONENT))
-                            .max(0.0)
-                            .powf(1.0 / CAP_EXPONENT));
-            (y - y_top + 0.5).clamp(0.0, 1.0)
-        };
-        let cov = side.min(top);
+        let side = |hw: f32| (hw - dx.abs() + 0.5).clamp(0.0, 1.0);
+        let cov = [-0.375f32, -0.125, 0.125, 0.375]
+            .iter()
+            .map(|o| self.half_width(y + o).map_or(0.0, side))
+            .sum::<f32>()
+            / 4.0;
         if cov <= 0.0 {
             return None;
         }
+        let hw = self.half_width(y).unwrap_or(0.0).max(0.5);
         Some((cov, (dx / hw).clamp(-1.0, 1.0), y - self.pose.tip_y))
     }
 
-    /// Height of the surface towards the camera (px), including the groove
-    /// and papillae bumps; used for normals.
-    fn height(&self, x: f32, y: f32, style: &TongueStyle, with_bumps: bool) -> f32 {
+    /// Height of the surface towards the camera (px), including the groove;
+    /// used for normals.
+    fn height(&self, x: f32, y: f32, style: &TongueStyle) -> f32 {
         let p = &self.pose;
         let Some(hw) = self.half_width(y) else {
             return 0.0;
@@ -718,12 +762,7 @@ impl Shape {
             * ((v - 22.0) / 25.0).clamp(0.0, 1.0)
             * 2.0
             * (-(dx * dx) / (2.0 * 2.0 * 2.0)).exp();
-        let bumps = f32::from(u8::from(with_bumps))
-            * style.papillae
-            * dorsum
-            * 0.18
-            * (value_noise(dx, v, 1.3, style.seed) - 0.5);
-        dome * cap - groove + frenulum + bumps
+        dome * cap - groove + frenulum
     }
 }
 
@@ -830,7 +869,7 @@ pub fn render_placed_into(
     let shape = Shape { pose: *pose };
     let tip_y = placement.tip_y(pose);
     let dorsum_c = lin3(style.dorsum);
-    let margin_c = lin3(style.margin);
+    let texture = Texture::of(style.seed);
     let under_c = lin3(style.underside);
     let vein_c = lin3([96, 60, 112]);
     let light = normalize([0.0, -0.45, 1.0]);
@@ -842,37 +881,26 @@ pub fn render_placed_into(
             *px = Rgba([0, 0, 0, 0]);
             continue;
         };
-        // normal from the height field
-        let grad = |bumps: bool| {
-            let hx =
-                shape.height(xf + 0.5, yf, style, bumps) - shape.height(xf - 0.5, yf, style, bumps);
-            let hy =
-                shape.height(xf, yf + 0.5, style, bumps) - shape.height(xf, yf - 0.5, style, bumps);
+        // normal from the height field (the surface's detail is in its
+        // colour, as the photos measure it, not in the normal)
+        let n_smooth = {
+            let hx = shape.height(xf + 0.5, yf, style) - shape.height(xf - 0.5, yf, style);
+            let hy = shape.height(xf, yf + 0.5, style) - shape.height(xf, yf - 0.5, style);
             normalize([-hx, -hy, 1.0])
         };
-        // the bumpy normal shades the papillae, the smooth one carries the
-        // wet film's highlight
-        let n = grad(true);
-        let n_smooth = grad(false);
-        let diffuse = dot(n, light).max(0.0);
+        let diffuse = dot(n_smooth, light).max(0.0);
         let dx = xf - CENTRE_X;
         let under = pose.underside;
         // material colour: the learned layout of real tongues (redder tip
-        // and margins, paler coated middle) and their fine grain
+        // and margins, paler coated middle) and their texture, in sRGB
+        // ratios (hence the powers of 2.2 in linear light)
         let along = v / (2.0 * pose.half_width).max(1.0);
         let layout = LEARNED.layout_at(u, along);
-        let mut c: [f32; 3] = std::array::from_fn(|k| dorsum_c[k] * layout[k].powf(2.2));
-        let grain = (value_noise(dx, v, 0.9, seed ^ 11) - 0.5)
-            + 0.5 * (value_noise(dx, v, 2.2, seed ^ 13) - 0.5);
-        let fung = fungiform(
-            dx,
-            v,
-            0.08 + 0.2 * (u.abs().powi(3) + (1.0 - v / 40.0).clamp(0.0, 1.0)).min(1.0),
-            seed,
-        );
         let tex = style.papillae * (1.0 - pose.underside);
-        c = c.map(|k| k * (1.0 + GRAIN_GAIN * LEARNED.grain * grain * tex));
-        c = mix3(c, margin_c, 0.25 * fung * tex);
+        let detail = texture.at(dx, v);
+        let mut c: [f32; 3] = std::array::from_fn(|k| {
+            dorsum_c[k] * (layout[k] * (1.0 + tex * detail[k]).max(0.0)).powf(2.2)
+        });
         // underside: smooth, with two lingual veins either side of the middle
         let mut uc = under_c;
         let vein = {
@@ -940,11 +968,10 @@ pub fn write_database(
     style.validate()?;
     let description = format!(
         "built-in procedural tongue: {} groups x {FRAMES_PER_GROUP} frames at {FPS} fps; \
-         dorsum {:?}, margin {:?}, underside {:?}, brightness {}, specular {}, papillae {}, \
+         dorsum {:?}, underside {:?}, brightness {}, specular {}, papillae {}, \
          groove {}, seed {}",
         groups.len(),
         style.dorsum,
-        style.margin,
         style.underside,
         style.brightness,
         style.specular,

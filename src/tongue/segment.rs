@@ -188,7 +188,12 @@ pub fn segment(img: &RgbImage, params: &SegmentParams) -> Segmentation {
         }
     }
     for ch in &mut lab {
-        *ch = box_blur(ch, w as usize, h as usize, params.blur_radius as usize);
+        *ch = crate::raster::filter::box_mean(
+            ch,
+            w as usize,
+            h as usize,
+            params.blur_radius as usize,
+        );
     }
     let hue: Vec<f32> = (0..n)
         .map(|i| lab[2][i].atan2(lab[1][i]).to_degrees())
@@ -319,30 +324,6 @@ fn otsu(values: &[f32], lo: f32, hi: f32, bins: usize) -> Option<f32> {
     best.map(|(_, k)| lo + k as f32 * step)
 }
 
-/// Mean over a (2r+1)^2 box, edges clamped; separable running sums.
-fn box_blur(src: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
-    if r == 0 {
-        return src.to_vec();
-    }
-    let pass = |src: &[f32], len: usize, count: usize, stride: usize, step: usize| {
-        let mut out = vec![0f32; src.len()];
-        for line in 0..count {
-            let at = |k: isize| {
-                let k = k.clamp(0, len as isize - 1) as usize;
-                src[line * stride + k * step]
-            };
-            let mut acc: f32 = (-(r as isize)..=r as isize).map(at).sum();
-            for k in 0..len {
-                out[line * stride + k * step] = acc / (2 * r + 1) as f32;
-                acc += at(k as isize + r as isize + 1) - at(k as isize - r as isize);
-            }
-        }
-        out
-    };
-    let horizontal = pass(src, w, h, w, 1);
-    pass(&horizontal, h, w, 1, w)
-}
-
 /// Binary erosion with a (2r+1)^2 square; outside the image counts as set
 /// (so regions touching the border are not eaten from it).
 fn erode(m: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
@@ -471,24 +452,6 @@ mod tests {
             .collect()
     }
 
-    fn blur_slow(src: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
-        let r = r as isize;
-        (0..src.len())
-            .map(|i| {
-                let (x, y) = ((i % w) as isize, (i / w) as isize);
-                let mut s = 0.0;
-                for dy in -r..=r {
-                    for dx in -r..=r {
-                        let nx = (x + dx).clamp(0, w as isize - 1) as usize;
-                        let ny = (y + dy).clamp(0, h as isize - 1) as usize;
-                        s += src[ny * w + nx];
-                    }
-                }
-                s / ((2 * r + 1) * (2 * r + 1)) as f32
-            })
-            .collect()
-    }
-
     proptest! {
         #[test]
         fn dilation_matches_brute_force(
@@ -496,18 +459,6 @@ mod tests {
         ) {
             let m: Vec<bool> = bits[..w * h].to_vec();
             prop_assert_eq!(dilate(&m, w, h, r), dilate_slow(&m, w, h, r));
-        }
-
-        #[test]
-        fn blur_matches_brute_force(
-            w in 1usize..10, h in 1usize..10, r in 0usize..4, vals in prop::collection::vec(0f32..100.0, 100)
-        ) {
-            let v = &vals[..w * h];
-            let fast = box_blur(v, w, h, r);
-            let slow = blur_slow(v, w, h, r);
-            for (a, b) in fast.iter().zip(&slow) {
-                prop_assert!((a - b).abs() < 1e-2, "{} vs {}", a, b);
-            }
         }
     }
 
