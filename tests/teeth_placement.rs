@@ -301,3 +301,45 @@ fn photo_anchors_put_the_teeth_where_the_photo_shows_them() {
     meta.photo_nose_chin = None;
     assert_eq!(TeethAnchoring::Photo.anchors(off, &meta, 0.0), off);
 }
+
+#[test]
+fn a_photo_without_lower_teeth_keeps_them_behind_its_lower_lip() {
+    let Some((db, lm)) = photo_db().map(|(d, l)| (d, *l)) else {
+        return;
+    };
+    let g = db.geometry();
+    // The franck photo: an open, laughing mouth, upper teeth only.
+    assert!(!db.meta.has_lower && db.meta.photo_lower_lip.is_some());
+    // Anchors from the photo's own face with its lips closed onto their
+    // centre line, as a clip of this face would give them.
+    let mut closed = lm;
+    for (u, l) in [(61, 67), (62, 66), (63, 65)] {
+        let m = closed.0[u].midpoint(closed.0[l]);
+        closed.0[u] = m;
+        closed.0[l] = m;
+    }
+    let anchors = SkullAnchors::from_closed_mouth(&closed, g);
+    let crop = MouthCrop::new(&lm, g);
+    let lip = crop.landmarks_in_crop(&lm).get(66).y;
+    // The closed lip line puts the lower teeth in view at the photo's
+    // opening, where the photo shows none.
+    let before = anchors.predict(&lm, &crop).lower.y;
+    assert!(before < lip - 2.0, "lower edge {before:.1} vs lip {lip:.1}");
+    let bounded = anchors.with_lower_hidden_as_in(&db.meta);
+    let after = bounded.predict(&lm, &crop).lower.y;
+    assert!(
+        (after - lip).abs() < 0.05,
+        "lower edge {after:.2} vs lip {lip:.2}"
+    );
+    // Lower already, or with lower teeth in the photo: unchanged.
+    assert_eq!(bounded.with_lower_hidden_as_in(&db.meta), bounded);
+    let mut with_lower = db.meta.clone();
+    with_lower.has_lower = true;
+    assert_eq!(anchors.with_lower_hidden_as_in(&with_lower), anchors);
+    // The default preset bounds them, the paper's does not.
+    use innermouth::pipeline::settings::Preset;
+    let default = Preset::Improved.settings().teeth_anchors(anchors, &db.meta);
+    assert!(default.chin_to_lower.y > anchors.chin_to_lower.y);
+    let paper = Preset::Paper.settings().teeth_anchors(anchors, &db.meta);
+    assert_eq!(paper.chin_to_lower, anchors.chin_to_lower);
+}

@@ -358,11 +358,7 @@ fn run_clip(
                 let placer = match (&teeth, anchors) {
                     (Some(db), Some(a)) => Some(TeethPlacer::with_anchors(
                         db.clone(),
-                        settings.teeth_anchoring.anchors(
-                            a,
-                            &db.meta,
-                            settings.rest_incisal_display,
-                        ),
+                        settings.teeth_anchors(a, &db.meta),
                     )),
                     _ => None,
                 };

@@ -63,10 +63,7 @@ impl FaceState {
         measured: SkullAnchors,
         settings: &FilterSettings,
     ) {
-        let anchors =
-            settings
-                .teeth_anchoring
-                .anchors(measured, &db.meta, settings.rest_incisal_display);
+        let anchors = settings.teeth_anchors(measured, &db.meta);
         self.mouth.set_teeth(db, anchors);
     }
 }

@@ -69,6 +69,7 @@ impl Preset {
                 render: RenderConfig::default(),
                 teeth_anchoring: DEFAULT_TEETH_ANCHORING,
                 rest_incisal_display: REST_INCISAL_DISPLAY,
+                lower_hidden_as_in_photo: true,
                 tracker: TrackerConfig {
                     smoothing: Some(OneEuroParams::default()),
                     ..TrackerConfig::default()
@@ -105,6 +106,7 @@ impl Preset {
                 },
                 teeth_anchoring: TeethAnchoring::Closed,
                 rest_incisal_display: 0.0,
+                lower_hidden_as_in_photo: false,
                 tracker: TrackerConfig::default(),
                 tongue_style: TongueStyle::default(),
                 tongue_hue: 0.0,
@@ -125,6 +127,12 @@ pub struct FilterSettings {
     /// Upper teeth shown below the closed lip line, px at the working scale
     /// (see [`REST_INCISAL_DISPLAY`]; 0 is the paper's setting).
     pub rest_incisal_display: f32,
+    /// Keep the lower teeth as hidden as a teeth photo without lower teeth
+    /// shows them at its opening
+    /// ([`SkullAnchors::with_lower_hidden_as_in`](crate::teeth::place::SkullAnchors::with_lower_hidden_as_in));
+    /// off in the paper's setting, whose lower teeth start at the closed
+    /// lip line.
+    pub lower_hidden_as_in_photo: bool,
     /// Face tracking (its frame rate is the video's, set by the job).
     pub tracker: TrackerConfig,
     /// Look of the built-in tongue; its brightness also scales a tongue
@@ -132,6 +140,26 @@ pub struct FilterSettings {
     pub tongue_style: TongueStyle,
     /// Hue turn of the tongue in degrees (METHOD 5), built-in or database.
     pub tongue_hue: f32,
+}
+
+impl FilterSettings {
+    /// The skull anchors the teeth of `meta` are placed with, from the
+    /// anchors `measured` on the clip's closed frames.
+    #[must_use]
+    pub fn teeth_anchors(
+        &self,
+        measured: crate::teeth::place::SkullAnchors,
+        meta: &crate::teeth::db::TeethDbMeta,
+    ) -> crate::teeth::place::SkullAnchors {
+        let a = self
+            .teeth_anchoring
+            .anchors(measured, meta, self.rest_incisal_display);
+        if self.lower_hidden_as_in_photo {
+            a.with_lower_hidden_as_in(meta)
+        } else {
+            a
+        }
+    }
 }
 
 impl Default for FilterSettings {

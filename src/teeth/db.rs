@@ -166,6 +166,13 @@ pub struct TeethDbMeta {
     /// written before they were recorded.
     #[serde(default)]
     pub photo_nose_chin: Option<(Point, Point)>,
+    /// The photo's inner lower lip (landmark 66) in the crop: where a photo
+    /// without lower teeth shows that the person's lower teeth lie behind
+    /// the lower lip at the photo's opening
+    /// ([`crate::teeth::place::SkullAnchors::with_lower_hidden_as_in`]).
+    /// `None` for a database written before it was recorded.
+    #[serde(default)]
+    pub photo_lower_lip: Option<Point>,
     /// The photo's skin colour around the mouth (RGB,
     /// [`crate::face::mouth::skin_around_mouth`]): the teeth are lit by the
     /// footage's skin against it. `None` for a database written before it
@@ -536,6 +543,7 @@ impl TeethDb {
                     lmc.get(crate::face::idx::NOSE_TIP),
                     lmc.get(crate::face::idx::CHIN),
                 )),
+                photo_lower_lip: Some(lmc.get(crate::face::idx::INNER_LOWER_MID)),
                 photo_skin: None,
                 photo_sclera: None,
                 photo_lips: Some(crate::face::LipThickness::of_crop_landmarks(

@@ -229,6 +229,38 @@ impl SkullAnchors {
         self
     }
 
+    /// The anchors with the lower teeth no higher than a photo without
+    /// lower teeth allows: the photo shows the person's lower teeth behind
+    /// the lower lip at its own opening, so at the photo's jaw drop the
+    /// predicted lower edge is moved down to the photo's inner lower lip
+    /// if it was above it. `self` unchanged when the photo shows lower
+    /// teeth or the database did not record the photo's landmarks.
+    ///
+    /// The closed frames put the lower edge at the closed lip line and the
+    /// jaw lowers it with the chin; a photo of an open, smiling mouth with
+    /// no lower teeth in it (the demo's franck_04117.jpg: a 24 px opening,
+    /// upper teeth and a dark mouth) says this person's lower teeth sit
+    /// lower than that. Without the bound the filter gave such a person a
+    /// row of lower teeth in every open frame and no room for the tongue.
+    #[must_use]
+    pub fn with_lower_hidden_as_in(mut self, meta: &super::db::TeethDbMeta) -> Self {
+        if meta.has_lower {
+            return self;
+        }
+        let (Some((nose, chin)), Some(lip)) = (meta.photo_nose_chin, meta.photo_lower_lip) else {
+            return self;
+        };
+        let k = self.inter_eye / meta.inter_eye;
+        let chin_below_nose = (chin.y - nose.y) * k;
+        let lip_below_nose = (lip.y - nose.y) * k;
+        let drop = self
+            .rest_chin
+            .map_or(0.0, |r| (chin_below_nose - r.y).max(0.0));
+        let least = lip_below_nose - chin_below_nose + (1.0 - LOWER_TEETH_OF_CHIN) * drop;
+        self.chin_to_lower.y = self.chin_to_lower.y.max(least);
+        self
+    }
+
     /// The anchors with the upper teeth's edge `px` lower than measured
     /// (see [`REST_INCISAL_DISPLAY`]), scaled from the working scale to the
     /// anchors' geometry.
