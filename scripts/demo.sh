@@ -48,8 +48,11 @@ ffmpeg -v error -y -i "$out/real_emptied.mp4" -i "$out/real_output.mp4" -i "$out
 
 echo "== b. the paper's setting: a poor animation of \"I take a yellow book and\""
 sentence="I take a yellow book and"
-# Slow and with gaps between words, so that every word aligns.
-espeak-ng -s 100 -g 8 -w "$out/sentence.wav" "$sentence"
+# Slow and with gaps between words, so that every word aligns; the US
+# voice, as the aligner's acoustic model and dictionary are US English
+# (with the default British voice "and" aligns as AH N D, its weak form,
+# and the tongue of its /ae/ is not planned).
+espeak-ng -v en-us -s 100 -g 10 -w "$out/sentence.wav" "$sentence"
 "$bin" timing "$out/sentence.wav" --transcript "$sentence" --out "$out/sentence.TextGrid"
 # A clearly articulating speaker: 1.6x the median opening.
 "$bin" animate --photo "$photo" --timing "$out/sentence.TextGrid" --articulation 1.6 \

@@ -427,6 +427,11 @@ pub struct OpeningStats {
     pub opening_q3: f32,
     /// Median mouth width over the neutral's.
     pub width_ratio: f32,
+    /// Median drop of the chin from the neutral, inter-eye distances.
+    pub chin_drop: f32,
+    /// Median drop of the inner lower lip from the neutral, inter-eye
+    /// distances.
+    pub lower_drop: f32,
 }
 
 impl OpeningStats {
@@ -435,12 +440,16 @@ impl OpeningStats {
     pub fn of(samples: &[&PhonemeSample]) -> Option<OpeningStats> {
         let open: Vec<f32> = samples.iter().map(|s| s.opening).collect();
         let width: Vec<f32> = samples.iter().map(|s| s.width_ratio).collect();
+        let chin: Vec<f32> = samples.iter().map(|s| s.chin_drop).collect();
+        let lower: Vec<f32> = samples.iter().map(|s| s.lower_drop).collect();
         Some(OpeningStats {
             runs: samples.len(),
             opening: quantile(&open, 0.5)?,
             opening_q1: quantile(&open, 0.25)?,
             opening_q3: quantile(&open, 0.75)?,
             width_ratio: quantile(&width, 0.5)?,
+            chin_drop: quantile(&chin, 0.5)?,
+            lower_drop: quantile(&lower, 0.5)?,
         })
     }
 
@@ -555,31 +564,35 @@ impl PhonemeOpenings {
     pub fn markdown(&self) -> String {
         use std::fmt::Write as _;
         let mut s = String::from(
-            "| class | runs | median opening | quartiles | width / neutral |\n|---|---:|---:|---:|---:|\n",
+            "| class | runs | median opening | quartiles | width / neutral | chin drop | lower-lip drop |\n|---|---:|---:|---:|---:|---:|---:|\n",
         );
         for (c, st) in &self.classes {
             let _ = writeln!(
                 s,
-                "| {} | {} | {:.3} | {:.3}-{:.3} | {:.3} |",
+                "| {} | {} | {:.3} | {:.3}-{:.3} | {:.3} | {:.3} | {:.3} |",
                 c.name(),
                 st.runs,
                 st.opening,
                 st.opening_q1,
                 st.opening_q3,
-                st.width_ratio
+                st.width_ratio,
+                st.chin_drop,
+                st.lower_drop
             );
         }
-        s.push_str("\n| phoneme | runs | median opening | quartiles | width / neutral |\n|---|---:|---:|---:|---:|\n");
+        s.push_str("\n| phoneme | runs | median opening | quartiles | width / neutral | chin drop | lower-lip drop |\n|---|---:|---:|---:|---:|---:|---:|\n");
         for (p, st) in &self.phonemes {
             let _ = writeln!(
                 s,
-                "| {} | {} | {:.3} | {:.3}-{:.3} | {:.3} |",
+                "| {} | {} | {:.3} | {:.3}-{:.3} | {:.3} | {:.3} | {:.3} |",
                 p.arpabet(),
                 st.runs,
                 st.opening,
                 st.opening_q1,
                 st.opening_q3,
-                st.width_ratio
+                st.width_ratio,
+                st.chin_drop,
+                st.lower_drop
             );
         }
         if let Some(j) = self.jaw {

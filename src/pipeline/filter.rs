@@ -175,7 +175,8 @@ impl MouthFilter {
             }
         }
         let tongue_image = self.plan.as_ref().and_then(|p| {
-            let ft = p.at_frame(u32::try_from(index).ok()?)?;
+            let mapping = self.renderer.config().tongue_mapping;
+            let ft = p.at_frame_by(u32::try_from(index).ok()?, mapping)?;
             let g = &p.groups[ft.group];
             Some((g.entry.clone(), ft.image, g.used.tip_between_teeth()))
         });

@@ -296,6 +296,11 @@ pub struct RenderConfig {
     /// [`MouthLayers::input_teeth`]): a talking-head generator's output
     /// keeps the teeth it shows. Default: true.
     pub input_teeth: bool,
+    /// How a tongue group's images follow its syllables
+    /// ([`Mapping`](crate::tongue::plan::Mapping)): by slot, each slot
+    /// while its own syllables are said; the paper's spreads them over
+    /// the group's span. Default: by slot.
+    pub tongue_mapping: crate::tongue::plan::Mapping,
 }
 
 /// Teeth darkened by the light a narrower opening lets in: the teeth photo
@@ -372,6 +377,7 @@ impl Default for RenderConfig {
             occlusal_shade: true,
             tongue_placed: true,
             tongue_lit: true,
+            tongue_mapping: crate::tongue::plan::Mapping::Slots,
             lip_floor: super::lip_floor::LIP_FLOOR,
             lip_edge: LIP_EDGE,
             input_teeth: true,

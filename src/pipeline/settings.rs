@@ -102,6 +102,7 @@ impl Preset {
                     lip_floor: 0.0,
                     lip_edge: 0.0,
                     input_teeth: false,
+                    tongue_mapping: crate::tongue::plan::Mapping::Group,
                     ..RenderConfig::default()
                 },
                 teeth_anchoring: TeethAnchoring::Closed,

@@ -16,7 +16,18 @@
 //!    replaced by the nearest held one ([`Catalogue::nearest`]: same form
 //!    and neighbouring places first) and reported as a [`Substitution`];
 //! 5. maps the span's I_N frames onto the group's D_N images with eq. 2,
-//!    `N_n = ceil(n * D_N / I_N)`, n = 1..I_N ([`eq2_image`]).
+//!    `N_n = ceil(n * D_N / I_N)`, n = 1..I_N ([`eq2_image`]);
+//! 6. and, beyond the paper, maps them slot by slot ([`Mapping::Slots`]):
+//!    the group's images are split evenly among its slots (a recorded
+//!    group is its syllables said one after the other, and the built-in
+//!    one moves through its slots' poses in turn) and eq. 2 maps each
+//!    slot's images onto its own syllables' frames. Over the whole span,
+//!    eq. 2 shows a group's visible slot wherever it falls in the span's
+//!    middle: "book and" as `D,A(e),D` showed the tongue for /e/ during
+//!    the /k/ of "book" and the pause after it, and hid it again by the
+//!    /ae/ of "and". By slot it shows while its syllable is said.
+//!    A slot the syllables lack (a group starting or ending visible)
+//!    shares the frames of the slot next to it.
 //!
 //! ```
 //! use innermouth::phonetics::{Catalogue, NOMINAL_GROUP_IMAGES};
@@ -39,13 +50,14 @@
 //!
 //! [`TonguePlan::to_json`] (also `serde::Serialize`) writes
 //! `{"fps", "frames", "groups": [{"syllables", "classes", "entry",
-//! "start_frame", "end_frame", "db_images", "db_length"}], "substitutions":
+//! "start_frame", "end_frame", "db_images", "slot_images", "db_length"}], "substitutions":
 //! [{"group", "wanted", "used"}], "warnings": [..]}`. `entry` is the used
 //! group's name as [`GroupKey::name`] spells it (`D,A(te),D`); `classes`
 //! are the syllables' own classes; frames are 0-based video frames with
 //! `end_frame` exclusive; `db_images[k]` is the 0-based index of the
 //! group's image shown at frame `start_frame + k`, that is
-//! `ceil((k+1) * D_N / I_N) - 1`; `db_length` is D_N.
+//! `ceil((k+1) * D_N / I_N) - 1`; `slot_images[k]` is the image shown
+//! there by slot; `db_length` is D_N.
 
 use std::fmt;
 
@@ -73,6 +85,72 @@ pub fn eq2_image(n: u32, i_n: u32, d_n: u32) -> u32 {
     v as u32
 }
 
+/// How a group's images are spread over its frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mapping {
+    /// Eq. 2 over the group's whole span (the paper's).
+    Group,
+    /// Eq. 2 per slot, over the slot's own syllables (module docs).
+    #[default]
+    Slots,
+}
+
+/// The images of a group of `d_n` images over the frames `start..end` by
+/// slot: `starts` holds each slot's first frame (None: a slot the
+/// syllables lack). Slot `j` of `k` owns images `j * d_n / k ..
+/// (j + 1) * d_n / k` and the frames from its start to the next present
+/// slot's (the first from `start`, the last to `end`); a missing slot takes
+/// an equal share of its nearest present slot's frames, on its side.
+#[must_use]
+pub fn by_slot(starts: &[Option<u32>], start: u32, end: u32, d_n: u32) -> Vec<u32> {
+    let k = starts.len();
+    let present: Vec<usize> = (0..k).filter(|&j| starts[j].is_some()).collect();
+    if k == 0 || present.is_empty() || d_n == 0 {
+        let i_n = end.saturating_sub(start);
+        return (1..=i_n)
+            .map(|n| eq2_image(n, i_n, d_n.max(1)) - 1)
+            .collect();
+    }
+    // Each present slot with the missing slots that share its frames, in
+    // slot order.
+    let owner = |j: usize| {
+        present
+            .iter()
+            .copied()
+            .min_by_key(|&n| n.abs_diff(j))
+            .unwrap_or(j)
+    };
+    let mut frames = vec![(start, start); k];
+    for (pi, &n) in present.iter().enumerate() {
+        let s = if pi == 0 {
+            start
+        } else {
+            starts[n].unwrap_or(start).clamp(start, end)
+        };
+        let e = present
+            .get(pi + 1)
+            .and_then(|&m| starts[m])
+            .unwrap_or(end)
+            .clamp(s, end);
+        let sharing: Vec<usize> = (0..k).filter(|&j| owner(j) == n).collect();
+        let parts = sharing.len() as u32;
+        for (q, &j) in sharing.iter().enumerate() {
+            let q = q as u32;
+            frames[j] = (s + (e - s) * q / parts, s + (e - s) * (q + 1) / parts);
+        }
+    }
+    let mut out = Vec::with_capacity(end.saturating_sub(start) as usize);
+    for (j, &(s, e)) in frames.iter().enumerate() {
+        let first = j as u32 * d_n / k as u32;
+        let len = ((j as u32 + 1) * d_n / k as u32)
+            .saturating_sub(first)
+            .max(1);
+        let i_n = e - s;
+        out.extend((1..=i_n).map(|n| first + eq2_image(n, i_n, len) - 1));
+    }
+    out
+}
+
 /// One group placed on the video's frames.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct PlannedGroup {
@@ -94,6 +172,8 @@ pub struct PlannedGroup {
     pub end_frame: u32,
     /// The 0-based database image for each frame of the span (eq. 2).
     pub db_images: Vec<u32>,
+    /// The same by slot ([`Mapping::Slots`]).
+    pub slot_images: Vec<u32>,
     /// D_N, the number of images of the used group.
     pub db_length: u32,
 }
@@ -241,6 +321,15 @@ impl TonguePlan {
                     ));
                 }
                 let db_images = (1..=i_n).map(|nn| eq2_image(nn, i_n, d_n) - 1).collect();
+                let starts: Vec<Option<u32>> = m
+                    .slots
+                    .iter()
+                    .map(|sl| {
+                        (!sl.syllables.is_empty())
+                            .then(|| spans[range.start + sl.syllables.start].0)
+                    })
+                    .collect();
+                let slot_images = by_slot(&starts, start_frame, end_frame, d_n);
                 groups.push(PlannedGroup {
                     syllables: (first..=last)
                         .map(|i| timeline.syllables[i].label.clone())
@@ -254,6 +343,7 @@ impl TonguePlan {
                     start_frame,
                     end_frame,
                     db_images,
+                    slot_images,
                     db_length: d_n,
                 });
             }
@@ -267,18 +357,29 @@ impl TonguePlan {
         })
     }
 
-    /// The group and image shown at `frame`, `None` where the tongue is
-    /// hidden (no group).
+    /// The group and image shown at `frame` by eq. 2 over the group
+    /// ([`Mapping::Group`], the paper's), `None` where the tongue is hidden
+    /// (no group).
     #[must_use]
     pub fn at_frame(&self, frame: u32) -> Option<FrameTongue> {
+        self.at_frame_by(frame, Mapping::Group)
+    }
+
+    /// The group and image shown at `frame` with `mapping`.
+    #[must_use]
+    pub fn at_frame_by(&self, frame: u32, mapping: Mapping) -> Option<FrameTongue> {
         let k = self.groups.partition_point(|g| g.end_frame <= frame);
         let g = self.groups.get(k)?;
         if frame < g.start_frame {
             return None;
         }
+        let images = match mapping {
+            Mapping::Group => &g.db_images,
+            Mapping::Slots => &g.slot_images,
+        };
         Some(FrameTongue {
             group: k,
-            image: g.db_images[(frame - g.start_frame) as usize],
+            image: images[(frame - g.start_frame) as usize],
         })
     }
 
@@ -406,6 +507,91 @@ mod tests {
         );
         assert_eq!(p.at_frame(3), Some(FrameTongue { group: 0, image: 1 }));
         assert_eq!(p.at_frame(20), None);
+    }
+
+    #[test]
+    fn by_slot_each_slot_plays_its_own_third_over_its_own_frames() {
+        // Three slots starting at frames 0, 4 and 10 of 0..16, 9 images:
+        // slot j owns images 3j..3j+3.
+        let v = by_slot(&[Some(0), Some(4), Some(10)], 0, 16, 9);
+        assert_eq!(v, [0, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8]);
+        // A missing first slot shares the second's frames, first half.
+        let v = by_slot(&[None, Some(0), Some(6)], 0, 12, 9);
+        assert_eq!(v, [0, 1, 2, 3, 4, 5, 6, 6, 7, 7, 8, 8]);
+        // A missing last slot takes the second half of the one before.
+        let v = by_slot(&[Some(0), Some(6), None], 0, 12, 6);
+        assert_eq!(v, [0, 0, 0, 1, 1, 1, 2, 3, 3, 4, 5, 5]);
+    }
+
+    proptest! {
+        #[test]
+        fn by_slot_covers_the_span_in_order_within_each_slots_images(
+            gaps in prop::collection::vec(0u32..20, 1..4),
+            missing_first in any::<bool>(),
+            missing_last in any::<bool>(),
+            tail in 0u32..20,
+            d_n in 1u32..80,
+        ) {
+            let mut starts = Vec::new();
+            let mut at = 5u32;
+            for g in &gaps {
+                starts.push(Some(at));
+                at += g;
+            }
+            let end = at + tail;
+            if missing_first {
+                starts.insert(0, None);
+            }
+            if missing_last {
+                starts.push(None);
+            }
+            let v = by_slot(&starts, 5, end, d_n);
+            prop_assert_eq!(v.len() as u32, end - 5);
+            prop_assert!(v.windows(2).all(|w| w[0] <= w[1]), "{:?}", v);
+            prop_assert!(v.iter().all(|&i| i < d_n));
+            // A present slot's frames show only its own images and those of
+            // the missing slots next to it, which share its frames.
+            let k = starts.len() as u32;
+            let part = |j: usize| {
+                let lo = j as u32 * d_n / k;
+                (lo, ((j as u32 + 1) * d_n / k).max(lo + 1))
+            };
+            let present: Vec<usize> = (0..starts.len()).filter(|&j| starts[j].is_some()).collect();
+            for (pi, &j) in present.iter().enumerate() {
+                let s = if pi == 0 { 5 } else { starts[j].unwrap() };
+                let e = present.get(pi + 1).map_or(end, |&n| starts[n].unwrap());
+                let first = if j > 0 && starts[j - 1].is_none() { j - 1 } else { j };
+                let last = if j + 1 < starts.len() && starts[j + 1].is_none() { j + 1 } else { j };
+                let (lo, hi) = (part(first).0, part(last).1);
+                for f in s..e {
+                    let i = v[(f - 5) as usize];
+                    prop_assert!(i >= lo && i < hi, "slot {} frame {} image {} not in {}..{}", j, f, i, lo, hi);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn by_slot_the_visible_slot_plays_while_its_syllable_is_said() {
+        // "book and": a long hidden syllable, a pause, a short visible one
+        // that ends the phrase (the closing hidden slot shares its frames).
+        let t = timeline(&[("buk", 0, 15), ("end", 20, 32)]);
+        let p = TonguePlan::new(&t, 40, &Catalogue::full(60)).unwrap();
+        let g = &p.groups[0];
+        assert_eq!(g.entry, "D,A(e),D");
+        // By slot, the visible slot's images (20..40) play over the first
+        // half of "end"; over the span, they had played during "buk" and
+        // the pause, and "end" showed the closing slot's.
+        for f in 20..26 {
+            let i = p.at_frame_by(f, Mapping::Slots).unwrap().image;
+            assert!((20..40).contains(&i), "frame {f}: image {i}");
+            assert!(
+                p.at_frame_by(f, Mapping::Group).unwrap().image >= 37,
+                "frame {f}"
+            );
+        }
+        assert!(p.at_frame_by(10, Mapping::Slots).unwrap().image < 20);
+        assert_eq!(p.at_frame(21), p.at_frame_by(21, Mapping::Group));
     }
 
     #[test]
