@@ -382,3 +382,80 @@ fn a_real_clip_keeps_its_frames_its_audio_and_everything_outside_the_mouth() {
         "the mouth changes: {inside:.2} inside vs {outside:.2}"
     );
 }
+
+/// Per frame, the pixels (frame px) where two videos of the same frames
+/// differ by more than 25 levels in some channel.
+fn differing_pixels(a: &Path, b: &Path) -> Vec<usize> {
+    let (fa, fb) = (common::frames(a), common::frames(b));
+    assert_eq!(fa.len(), fb.len());
+    fa.iter()
+        .zip(&fb)
+        .map(|(x, y)| {
+            x.pixels()
+                .zip(y.pixels())
+                .filter(|(p, q)| p.0.iter().zip(q.0).any(|(&u, v)| u.abs_diff(v) > 25))
+                .count()
+        })
+        .collect()
+}
+
+#[test]
+fn the_tongue_is_seen_while_its_visible_syllables_are_said_and_nowhere_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some((photo, _, lips)) = inputs(dir.path()) else {
+        return;
+    };
+    // A clearly articulating speaker, as the README's demo has.
+    let anim = dir.path().join("clear.mp4");
+    Command::cargo_bin("innermouth")
+        .unwrap()
+        .args(["animate", "--quiet", "--articulation", "1.6", "--photo"])
+        .arg(&photo)
+        .args(["--timing", TIMING, "--out"])
+        .arg(&anim)
+        .assert()
+        .success();
+    let with = dir.path().join("with.mp4");
+    apply_cmd(&photo, &anim, &lips, &with).assert().success();
+    let without = dir.path().join("without.mp4");
+    let mut c = Command::cargo_bin("innermouth").unwrap();
+    c.args(["apply", "--quiet", "--video"])
+        .arg(&anim)
+        .arg("--teeth")
+        .arg(&photo)
+        .arg("--lips")
+        .arg(&lips)
+        .arg("--out")
+        .arg(&without)
+        .assert()
+        .success();
+    // What the tongue adds to each frame.
+    let tongue = differing_pixels(&with, &without);
+    // The timing's syllables (frames): [ai te ik] [a je lou] [buk e nd] as
+    // D A D, D A B, D A D; no group before frame 4 or from 66 on.
+    let seen = |r: std::ops::Range<usize>| tongue[r].iter().filter(|&&n| n >= 100).count();
+    for (name, r) in [("te", 11..18), ("je", 30..37), ("e", 53..59)] {
+        assert!(
+            2 * seen(r.clone()) >= r.len(),
+            "/{name}/: the tongue is seen in {} of its {} frames: {:?}",
+            seen(r.clone()),
+            r.len(),
+            &tongue[r]
+        );
+    }
+    // The /l/ of "lou" (B: visible, then hidden) shows it as it begins.
+    assert!(seen(37..40) >= 2, "{:?}", &tongue[37..45]);
+    for (name, r) in [
+        ("before", 0..4),
+        ("ai", 4..11),
+        ("a", 24..30),
+        ("buk", 45..53),
+        ("after", 66..tongue.len()),
+    ] {
+        assert!(
+            tongue[r.clone()].iter().all(|&n| n <= 20),
+            "{name}: the tongue is hidden, yet {:?}",
+            &tongue[r]
+        );
+    }
+}

@@ -95,12 +95,20 @@ pub enum Mapping {
     Slots,
 }
 
+/// A slot the syllables lack plays over a share of the frames of the slot
+/// next to it, weighted this against the present slot's 1: a quarter of
+/// them. The syllable is the present slot's; the missing slot only takes
+/// the tongue from or back to hidden (a group that starts visible shows
+/// its visible pose from the syllable's first quarter on).
+pub const MISSING_SLOT_WEIGHT: f32 = 1.0 / 3.0;
+
 /// The images of a group of `d_n` images over the frames `start..end` by
 /// slot: `starts` holds each slot's first frame (None: a slot the
 /// syllables lack). Slot `j` of `k` owns images `j * d_n / k ..
 /// (j + 1) * d_n / k` and the frames from its start to the next present
 /// slot's (the first from `start`, the last to `end`); a missing slot takes
-/// an equal share of its nearest present slot's frames, on its side.
+/// a share of its nearest present slot's frames, on its side
+/// ([`MISSING_SLOT_WEIGHT`]).
 #[must_use]
 pub fn by_slot(starts: &[Option<u32>], start: u32, end: u32, d_n: u32) -> Vec<u32> {
     let k = starts.len();
@@ -133,10 +141,14 @@ pub fn by_slot(starts: &[Option<u32>], start: u32, end: u32, d_n: u32) -> Vec<u3
             .unwrap_or(end)
             .clamp(s, end);
         let sharing: Vec<usize> = (0..k).filter(|&j| owner(j) == n).collect();
-        let parts = sharing.len() as u32;
-        for (q, &j) in sharing.iter().enumerate() {
-            let q = q as u32;
-            frames[j] = (s + (e - s) * q / parts, s + (e - s) * (q + 1) / parts);
+        let weight = |j: usize| if j == n { 1.0 } else { MISSING_SLOT_WEIGHT };
+        let total: f32 = sharing.iter().map(|&j| weight(j)).sum();
+        let mut at = 0.0f32;
+        let frame_at = |w: f32| s + ((e - s) as f32 * w / total).round() as u32;
+        for &j in &sharing {
+            let from = frame_at(at);
+            at += weight(j);
+            frames[j] = (from, frame_at(at).min(e));
         }
     }
     let mut out = Vec::with_capacity(end.saturating_sub(start) as usize);
@@ -515,12 +527,12 @@ mod tests {
         // slot j owns images 3j..3j+3.
         let v = by_slot(&[Some(0), Some(4), Some(10)], 0, 16, 9);
         assert_eq!(v, [0, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8]);
-        // A missing first slot shares the second's frames, first half.
+        // A missing first slot takes the first quarter of the second's frames.
         let v = by_slot(&[None, Some(0), Some(6)], 0, 12, 9);
-        assert_eq!(v, [0, 1, 2, 3, 4, 5, 6, 6, 7, 7, 8, 8]);
-        // A missing last slot takes the second half of the one before.
+        assert_eq!(v, [1, 2, 3, 4, 5, 5, 6, 6, 7, 7, 8, 8]);
+        // A missing last slot takes the last quarter of the one before.
         let v = by_slot(&[Some(0), Some(6), None], 0, 12, 6);
-        assert_eq!(v, [0, 0, 0, 1, 1, 1, 2, 3, 3, 4, 5, 5]);
+        assert_eq!(v, [0, 0, 0, 1, 1, 1, 2, 2, 3, 3, 3, 5]);
     }
 
     proptest! {

@@ -235,20 +235,38 @@ impl Group {
 
     /// The group's per-frame poses: [`FRAMES_PER_GROUP`] frames from hidden
     /// through every pattern's key poses back to hidden.
+    ///
+    /// The frames are split evenly among the group's slots, one per
+    /// pattern, as the tongue plan plays them
+    /// ([`Mapping::Slots`](crate::tongue::plan::Mapping::Slots): each slot
+    /// over its own syllables), and each slot's key poses lie in its own
+    /// share: a visible slot's at a quarter and three quarters of it (its
+    /// consonant, then its vowel), a one-pose slot's (/e/) held from a
+    /// quarter to three quarters, a hidden (D) slot's held from a tenth to
+    /// nine tenths. So a hidden syllable shows the tongue hidden but for
+    /// the ends of the moves into and out of its neighbours' poses.
     #[must_use]
     pub fn poses(&self) -> Vec<Pose> {
-        let mut keys = vec![Pose::HIDDEN];
-        for p in &self.0 {
-            for k in p.key_poses() {
-                if keys.last() != Some(&k) {
-                    keys.push(k);
+        let k = self.0.len().max(1) as f32;
+        let mut keys = vec![(0.0, Pose::HIDDEN)];
+        for (j, p) in self.0.iter().enumerate() {
+            let at = |f: f32| (j as f32 + f) / k;
+            let poses = p.key_poses();
+            if *p == Pattern::D {
+                keys.push((at(0.1), Pose::HIDDEN));
+                keys.push((at(0.9), Pose::HIDDEN));
+            } else if let [pose] = poses.as_slice() {
+                keys.push((at(0.25), *pose));
+                keys.push((at(0.75), *pose));
+            } else {
+                let n = poses.len() as f32;
+                for (i, pose) in poses.into_iter().enumerate() {
+                    keys.push((at((i as f32 + 0.5) / n), pose));
                 }
             }
         }
-        if keys.last() != Some(&Pose::HIDDEN) {
-            keys.push(Pose::HIDDEN);
-        }
-        animate(&keys, FRAMES_PER_GROUP)
+        keys.push((1.0, Pose::HIDDEN));
+        animate_timed(&keys, FRAMES_PER_GROUP)
     }
 }
 
@@ -287,33 +305,53 @@ pub fn all_group_names() -> Vec<String> {
     all_groups().iter().map(Group::name).collect()
 }
 
-/// Interpolates key poses over `frames` frames: each key is held for a
-/// third of its interval, transitions use smoothstep. The first and last
-/// frames are exactly the first and last keys.
+/// Interpolates key poses at times `keys.0` (fractions of the whole, in
+/// order from 0 to 1) over `frames` frames, as [`animate`] does between
+/// neighbouring keys.
 #[must_use]
-pub fn animate(keys: &[Pose], frames: usize) -> Vec<Pose> {
+pub fn animate_timed(keys: &[(f32, Pose)], frames: usize) -> Vec<Pose> {
     match (keys.len(), frames) {
-        (_, 0) => return Vec::new(),
-        (0, _) => return Vec::new(),
-        (1, n) => return vec![keys[0]; n],
+        (_, 0) | (0, _) => return Vec::new(),
+        (1, n) => return vec![keys[0].1; n],
         _ => {}
     }
-    let segments = (keys.len() - 1) as f32;
     (0..frames)
         .map(|f| {
             let t = if frames == 1 {
                 0.0
             } else {
-                f as f32 / (frames - 1) as f32 * segments
+                f as f32 / (frames - 1) as f32
             };
-            let k = (t.floor() as usize).min(keys.len() - 2);
-            let local = t - k as f32;
+            let k = keys
+                .windows(2)
+                .position(|w| t <= w[1].0)
+                .unwrap_or(keys.len() - 2);
+            let (a, b) = (keys[k], keys[k + 1]);
+            let local = if b.0 > a.0 {
+                ((t - a.0) / (b.0 - a.0)).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
             // hold the first sixth and last sixth of each transition
             let s = ((local - 1.0 / 6.0) / (4.0 / 6.0)).clamp(0.0, 1.0);
             let s = s * s * (3.0 - 2.0 * s);
-            keys[k].lerp(&keys[k + 1], s)
+            a.1.lerp(&b.1, s)
         })
         .collect()
+}
+
+/// Interpolates key poses over `frames` frames: each key is held for a
+/// third of its interval, transitions use smoothstep. The first and last
+/// frames are exactly the first and last keys.
+#[must_use]
+pub fn animate(keys: &[Pose], frames: usize) -> Vec<Pose> {
+    let last = keys.len().saturating_sub(1).max(1) as f32;
+    let timed: Vec<(f32, Pose)> = keys
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| (i as f32 / last, p))
+        .collect();
+    animate_timed(&timed, frames)
 }
 
 /// One tongue configuration, in crop pixels.
@@ -1068,6 +1106,29 @@ mod tests {
         }
         let secs = FRAMES_PER_GROUP as f32 / FPS;
         assert!((1.5..=2.5).contains(&secs));
+    }
+
+    #[test]
+    fn each_slot_shows_its_own_poses_in_its_own_third() {
+        // D,A(te),D over 60 frames: slots of 20 frames each.
+        let g = Group::parse("D,A(te),D").unwrap();
+        let poses = g.poses();
+        // The hidden slots hold the hidden pose through their middle.
+        for f in (2..18).chain(43..58) {
+            assert_eq!(poses[f], Pose::HIDDEN, "frame {f}");
+        }
+        // The visible slot reaches /t/ at a quarter, /e/ at three quarters.
+        let near = |f: usize, p: &Pose| (poses[f].tip_y - p.tip_y).abs() < 1.0;
+        assert!(near(25, &Pose::ALVEOLAR), "{:?}", poses[25]);
+        assert!(near(35, &Pose::VOWEL_E), "{:?}", poses[35]);
+        // A B slot goes from its consonant to hidden within its third.
+        let b = Group::parse("D,B(ta)").unwrap().poses();
+        assert!(
+            (b[37].tip_y - Pose::ALVEOLAR.tip_y).abs() < 1.0,
+            "{:?}",
+            b[37]
+        );
+        assert!(b[5..25].iter().all(|p| *p == Pose::HIDDEN));
     }
 
     #[test]
