@@ -200,6 +200,16 @@ impl MouthFilter {
             {
                 // The tongue tip goes in front of the lower teeth for /th/.
                 self.layers.tongue_over_lower_teeth = *tip_between_teeth;
+                // Behind the upper teeth, it lies in their shadow as the
+                // lower teeth do.
+                if let (true, Some(upper)) = (
+                    self.renderer.config().occlusal_shade && !*tip_between_teeth,
+                    self.layers.upper_teeth.as_ref(),
+                ) {
+                    use crate::teeth::place::{shade_under_upper, OCCLUSAL_LIGHT, OCCLUSAL_REACH};
+                    let k = g.inter_eye / crate::face::mouth::WORKING_INTER_EYE;
+                    shade_under_upper(upper, layer, OCCLUSAL_LIGHT, OCCLUSAL_REACH * k);
+                }
                 outcome.tongue = Some((group.clone(), *image));
                 shown = true;
             }

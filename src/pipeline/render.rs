@@ -484,18 +484,21 @@ pub struct FrameRenderer {
     normalised: RgbImage,
 }
 
-/// A real tongue's colour over its lips', per sRGB channel.
+/// A real tongue's colour over its lips', per sRGB channel: what the part
+/// of the tongue that is seen is relit to (`seen_mean`).
 ///
-/// Measured by [`crate::tongue::learn`] on the real tongue photos, where
-/// the tongue is bluer than its lips (its docs give the figures); the luma
-/// is then held under the lips' by [`TONGUE_MAX_OF_LIPS`], which makes it
-/// (0.91, 0.94, 1.12) of the lips. Tongues inside talking mouths on video
-/// agree (`examples/tongue_in_video.rs`, the frames where the evaluation's
-/// tongue finder sees one): (0.83, 0.97, 1.10) on lp_d10_woman and
-/// (0.86, 0.84, 0.94) on lp_d12_man_glasses; a tongue stuck out into the
-/// light (lp_d6_faces_tongue) is brighter, (1.09, 1.16, 1.25), as on the
-/// photos.
-pub const TONGUE_OF_LIPS: [f32; 3] = crate::tongue::learn::LEARNED.of_lips;
+/// Measured on tongues inside talking mouths on video
+/// (`examples/tongue_in_video.rs`, the frames where the evaluation's
+/// tongue finder sees one; clips outside the tongue evaluation): (0.83,
+/// 0.96, 1.10) on lp_d10_woman and (0.86, 0.84, 0.94) on
+/// lp_d12_man_glasses; this is their mean, a luma of 0.90. Stuck out into
+/// the light, tongues are brighter and bluer: (1.09, 1.16, 1.25) on
+/// lp_d6_faces_tongue, and the flash-lit photos the built-in's surface is
+/// learned from give (1.09, 1.13, 1.34) ([`crate::tongue::learn`]). Relit
+/// to the photos' figure (held under the lips by [`TONGUE_MAX_OF_LIPS`]),
+/// the seen tongue took its lips' colour and went unseen against them in
+/// a narrow opening.
+pub const TONGUE_OF_LIPS: [f32; 3] = [0.844, 0.901, 1.016];
 
 /// The most a tongue's luma may be of its lips': a tongue lies in the
 /// lips' shade and is never the brightest thing in the mouth's red.
@@ -646,6 +649,53 @@ fn soften_lip_edge(
 /// lower row, read as a purple crescent along the lower lip. Where the
 /// lower lip hides the lower teeth (a column without them) the tongue may
 /// show down to the lip, as in a wide-open mouth.
+/// Fewer seen tongue pixels than this (at the working scale) give too
+/// uncertain a colour to relight the tongue from: it is then relit from
+/// its source's own colour ([`MouthLayers::tongue_reference`]).
+pub const TONGUE_SEEN_PIXELS: f32 = 40.0;
+
+/// The mean colour the tongue layer `tongue` will show in the opening
+/// `clip`, in front of nothing but behind the `covers` (the teeth layers it
+/// lies behind), under the inner `shade`: each pixel weighted by how much
+/// of it is seen. None when less than `least` pixels' worth is.
+///
+/// Real tongues inside talking mouths show their lips' colour times
+/// [`TONGUE_OF_LIPS`] where they are seen (`examples/tongue_in_video.rs`),
+/// whatever their pose; relit from its whole surface, the built-in's /e/
+/// showed only its receding top between the teeth, at 0.6 of its lips'
+/// luma, darker than the cavity around it.
+fn seen_mean(
+    tongue: &RgbaImage,
+    clip: &GrayImage,
+    covers: [Option<&RgbaImage>; 2],
+    shade: Option<&[f32]>,
+    least: f32,
+) -> Option<[f32; 3]> {
+    if tongue.dimensions() != clip.dimensions() {
+        return None;
+    }
+    let covers = covers.map(|c| c.filter(|c| c.dimensions() == tongue.dimensions()));
+    let mut sum = [0f64; 3];
+    let mut weight = 0f64;
+    for (i, (p, c)) in tongue.pixels().zip(clip.pixels()).enumerate() {
+        let mut w = f64::from(p.0[3]) * f64::from(c.0[0]) / (255.0 * 255.0);
+        if w <= 0.0 {
+            continue;
+        }
+        for cover in covers.iter().flatten() {
+            if let Some(q) = cover.as_raw().get(4 * i + 3) {
+                w *= 1.0 - f64::from(*q) / 255.0;
+            }
+        }
+        let sh = crate::teeth::shade::warm(shade.map_or(1.0, |m| m[i]));
+        for k in 0..3 {
+            sum[k] += w * f64::from(p.0[k]) * f64::from(sh[k]);
+        }
+        weight += w;
+    }
+    (weight >= f64::from(least)).then(|| sum.map(|v| (v / weight) as f32))
+}
+
 fn behind_lower_teeth(tongue: &RgbaImage, lower: Option<&RgbaImage>) -> RgbaImage {
     let mut out = tongue.clone();
     let Some(lower) = lower.filter(|l| l.dimensions() == tongue.dimensions()) else {
@@ -1100,10 +1150,32 @@ impl FrameRenderer {
             }
         };
         let lit = self.config.tongue_lit && layers.tongue.is_some();
-        // A reference with no colour (a fully transparent source) cannot be
-        // relit from: the tongue then takes the teeth's light.
-        let reference = layers
-            .tongue_reference
+        // The tongue as it will show: behind the lower teeth but for /th/.
+        let tongue = if layers.tongue_over_lower_teeth {
+            layers.tongue.clone()
+        } else {
+            layers
+                .tongue
+                .as_ref()
+                .map(|t| behind_lower_teeth(t, layers.lower_teeth.as_ref()))
+        };
+        // Relit from what of it will be seen, else from the source's own
+        // colour; a reference with no colour (a fully transparent source)
+        // cannot be relit from: the tongue then takes the teeth's light.
+        let seen = tongue.as_ref().filter(|_| lit).and_then(|t| {
+            let lower = (!layers.tongue_over_lower_teeth)
+                .then_some(layers.lower_teeth.as_ref())
+                .flatten();
+            seen_mean(
+                t,
+                &inner,
+                [layers.upper_teeth.as_ref(), lower],
+                shade,
+                TONGUE_SEEN_PIXELS * scale * scale,
+            )
+        });
+        let reference = seen
+            .or(layers.tongue_reference)
             .filter(|r| lit && r.iter().sum::<f32>() >= 3.0);
         let tongue_light = match reference {
             Some(reference) => {
@@ -1147,10 +1219,6 @@ impl FrameRenderer {
                 }
             }
         } else {
-            let tongue = layers
-                .tongue
-                .as_ref()
-                .map(|t| behind_lower_teeth(t, layers.lower_teeth.as_ref()));
             draw(&mut self.crop, &tongue, tongue_light, Some(tongue_cover));
             teeth(&mut self.crop, cover);
         }
@@ -1668,6 +1736,39 @@ mod tests {
         assert_eq!(open_weight(10.0), 1.0);
         let (a, b) = (open_weight(1.5), open_weight(2.0));
         assert!(0.0 < a && a < b && b < 1.0);
+    }
+
+    #[test]
+    fn the_tongue_is_relit_from_what_of_it_is_seen() {
+        let (w, h) = (20, 20);
+        // A bright top half behind the upper teeth, a dark bottom half seen.
+        let tongue = RgbaImage::from_fn(w, h, |_, y| {
+            if y < 10 {
+                image::Rgba([240, 200, 200, 255])
+            } else {
+                image::Rgba([120, 60, 70, 255])
+            }
+        });
+        let teeth = RgbaImage::from_fn(w, h, |_, y| {
+            image::Rgba([230, 220, 200, if y < 10 { 255 } else { 0 }])
+        });
+        let open = GrayImage::from_pixel(w, h, image::Luma([255]));
+        let seen = seen_mean(&tongue, &open, [Some(&teeth), None], None, 40.0).unwrap();
+        for (k, v) in seen.iter().enumerate() {
+            assert!((v - [120.0, 60.0, 70.0][k]).abs() < 1e-3, "{seen:?}");
+        }
+        // Only the opening counts, and a handful of pixels is too few.
+        let left = GrayImage::from_fn(w, h, |x, _| image::Luma([if x < 3 { 255 } else { 0 }]));
+        assert!(seen_mean(&tongue, &left, [Some(&teeth), None], None, 40.0).is_none());
+        let seen = seen_mean(&tongue, &left, [Some(&teeth), None], None, 20.0).unwrap();
+        assert!((seen[0] - 120.0).abs() < 1e-3);
+        // The shade it lies in is part of what is seen.
+        let half = vec![0.5f32; (w * h) as usize];
+        let shaded = seen_mean(&tongue, &open, [Some(&teeth), None], Some(&half), 40.0).unwrap();
+        assert!(shaded[0] < 0.6 * 120.0, "{shaded:?}");
+        // Layers of another size are not measured.
+        let small = GrayImage::new(5, 5);
+        assert!(seen_mean(&tongue, &small, [None, None], None, 1.0).is_none());
     }
 
     #[test]

@@ -10,9 +10,10 @@
 //! on real tongues instead and the built-in draws what was measured:
 //!
 //! * [`TongueLook::of_lips`]: the tongue's mean colour over the lips' in
-//!   the same photo, per sRGB channel. The renderer relights the tongue
-//!   from the footage's lips with it, so the tongue takes the frame's light
-//!   and colour cast as the lips around it do;
+//!   the same photo, per sRGB channel (in the flash-lit photos; inside a
+//!   talking mouth on video a tongue is darker against its lips, and the
+//!   renderer relights the tongue to that,
+//!   [`crate::pipeline::render::TONGUE_OF_LIPS`]);
 //! * [`TongueLook::layout`]: the tongue's local mean colour over its
 //!   overall mean on a grid in the tongue's own coordinates (across: the
 //!   distance from the midline over the half-width; along: the distance
