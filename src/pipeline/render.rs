@@ -640,15 +640,6 @@ fn soften_lip_edge(
     }
 }
 
-/// Blends the flat colour `c` over `dst` with `clip` as its alpha.
-/// The tongue layer with every pixel below the lower teeth's top edge made
-/// transparent, column by column where the lower teeth show.
-///
-/// The tongue lies behind the lower teeth, and below their edge are their
-/// crowns and the gum in front of it: a tongue seen there, under a short
-/// lower row, read as a purple crescent along the lower lip. Where the
-/// lower lip hides the lower teeth (a column without them) the tongue may
-/// show down to the lip, as in a wide-open mouth.
 /// Fewer seen tongue pixels than this (at the working scale) give too
 /// uncertain a colour to relight the tongue from: it is then relit from
 /// its source's own colour ([`MouthLayers::tongue_reference`]).
@@ -696,6 +687,14 @@ fn seen_mean(
     (weight >= f64::from(least)).then(|| sum.map(|v| (v / weight) as f32))
 }
 
+/// The tongue layer with every pixel below the lower teeth's top edge made
+/// transparent, column by column where the lower teeth show.
+///
+/// The tongue lies behind the lower teeth, and below their edge are their
+/// crowns and the gum in front of it: a tongue seen there, under a short
+/// lower row, read as a purple crescent along the lower lip. Where the
+/// lower lip hides the lower teeth (a column without them) the tongue may
+/// show down to the lip, as in a wide-open mouth.
 fn behind_lower_teeth(tongue: &RgbaImage, lower: Option<&RgbaImage>) -> RgbaImage {
     let mut out = tongue.clone();
     let Some(lower) = lower.filter(|l| l.dimensions() == tongue.dimensions()) else {
@@ -712,6 +711,7 @@ fn behind_lower_teeth(tongue: &RgbaImage, lower: Option<&RgbaImage>) -> RgbaImag
     out
 }
 
+/// Blends the flat colour `c` over `dst` with `clip` as its alpha.
 fn fill_under(dst: &mut RgbImage, c: Rgb<u8>, clip: &GrayImage) {
     for (d, m) in dst.pixels_mut().zip(clip.pixels()) {
         let a = m.0[0] as u32;
