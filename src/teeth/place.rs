@@ -238,7 +238,7 @@ impl SkullAnchors {
     ///
     /// The closed frames put the lower edge at the closed lip line and the
     /// jaw lowers it with the chin; a photo of an open, smiling mouth with
-    /// no lower teeth in it (the demo's franck_04117.jpg: a 24 px opening,
+    /// no lower teeth in it (the demo's franck_04117.jpg: a 31 px opening,
     /// upper teeth and a dark mouth) says this person's lower teeth sit
     /// lower than that. Without the bound the filter gave such a person a
     /// row of lower teeth in every open frame and no room for the tongue.

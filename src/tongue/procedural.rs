@@ -34,9 +34,11 @@
 //! dorsum, /e/ shows the dorsum in the middle of the mouth, and hidden states
 //! keep the tongue low (behind the lower teeth), /k/ with the body bunched
 //! back. A syllable group is the concatenation of its patterns' key poses,
-//! framed by the hidden pose at both ends, spread over
-//! [`FRAMES_PER_GROUP`] frames (about 2 s at 30 fps, METHOD 3.1), each key
-//! held briefly and joined by smoothstep transitions.
+//! framed by the hidden pose at both ends, over [`FRAMES_PER_GROUP`] frames
+//! (about 2 s at 30 fps, METHOD 3.1): each pattern's poses within its own
+//! share of the frames, as the tongue plan plays a group slot by slot
+//! ([`Group::poses`]), each key held briefly and joined by smoothstep
+//! transitions.
 //!
 //! Syllable classes and patterns are a local enum here ([`Pattern`]); group
 //! names use the spelling `D,A(te),B(ta)` (classes joined by commas, a
