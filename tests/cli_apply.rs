@@ -56,15 +56,26 @@ fn inputs(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
 }
 
 fn apply_cmd(photo: &Path, anim: &Path, lips: &Path, out: &Path) -> Command {
+    apply_cmd_with(photo, anim, lips, out, Some(TIMING))
+}
+
+/// `apply` on `anim`, with the tongue of `timing` (None: no tongue).
+fn apply_cmd_with(
+    photo: &Path,
+    anim: &Path,
+    lips: &Path,
+    out: &Path,
+    timing: Option<&str>,
+) -> Command {
     let mut c = Command::cargo_bin("innermouth").unwrap();
     c.args(["apply", "--quiet", "--video"])
         .arg(anim)
         .arg("--teeth")
-        .arg(photo)
-        .args(["--timing", TIMING, "--lips"])
-        .arg(lips)
-        .arg("--out")
-        .arg(out);
+        .arg(photo);
+    if let Some(t) = timing {
+        c.args(["--timing", t]);
+    }
+    c.arg("--lips").arg(lips).arg("--out").arg(out);
     c
 }
 
@@ -418,15 +429,7 @@ fn the_tongue_is_seen_while_its_visible_syllables_are_said_and_nowhere_else() {
     let with = dir.path().join("with.mp4");
     apply_cmd(&photo, &anim, &lips, &with).assert().success();
     let without = dir.path().join("without.mp4");
-    let mut c = Command::cargo_bin("innermouth").unwrap();
-    c.args(["apply", "--quiet", "--video"])
-        .arg(&anim)
-        .arg("--teeth")
-        .arg(&photo)
-        .arg("--lips")
-        .arg(&lips)
-        .arg("--out")
-        .arg(&without)
+    apply_cmd_with(&photo, &anim, &lips, &without, None)
         .assert()
         .success();
     // What the tongue adds to each frame.
