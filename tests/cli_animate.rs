@@ -110,3 +110,42 @@ fn articulation_scales_the_openings_and_is_checked() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("articulation"));
 }
+
+#[test]
+fn a_closed_mouth_from_a_laughing_photo_leaves_the_chin_as_it_is() {
+    // The franck photo laughs with a 31 px opening. The closed frames of
+    // its animation must not fold the skin below the lips: warped as a
+    // photo whose red channel is its row, the rows the warp reads down the
+    // middle of the chin only go down.
+    use innermouth::animate::{Animator, Viseme};
+    let Some(photo) = common::shared("data/teeth/fgnet_franck_04117.jpg") else {
+        return;
+    };
+    let img = innermouth::raster::read_rgb(&photo).unwrap();
+    let lm = DlibLandmarks::new(None).unwrap().faces(&img)[0].landmarks;
+    let gradient = RgbImage::from_fn(img.width(), img.height(), |_, y| {
+        image::Rgb([(y / 3) as u8, 90, 90])
+    });
+    for v in [
+        Viseme::CLOSED,
+        innermouth::animate::viseme_for("F").unwrap(),
+    ] {
+        let anim = Animator::new(gradient.clone(), lm);
+        let mut out = RgbImage::new(1, 1);
+        let target = anim.render_into(v, &mut out);
+        let x = target.get(57).x.round() as u32;
+        let (from, to) = (
+            target.get(57).y.ceil() as u32 + 2,
+            target.get(8).y as u32 - 2,
+        );
+        let rows: Vec<i32> = (from..to)
+            .map(|y| i32::from(out.get_pixel(x, y).0[0]))
+            .collect();
+        assert!(rows.len() > 20, "{from}..{to}");
+        let mut highest = rows[0];
+        for &r in &rows {
+            assert!(r >= highest - 1, "{v:?}: the chin folds: {rows:?}");
+            highest = highest.max(r);
+        }
+    }
+}

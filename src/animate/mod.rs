@@ -253,11 +253,69 @@ fn lateral_weight(i: usize) -> f32 {
     }
 }
 
+/// The least gap between the inner lips the warp is fitted with, as a
+/// share of the photo's own (see [`Animator::render_into`]).
+pub const FIT_GAP_OF_PHOTO: f32 = 1.0 / 3.0;
+
+/// Fills `cavity` (the photo's open mouth, face `lm`) with its lips'
+/// colour: the median colour of the upper lip (inside the outer lip, above
+/// the mouth's centre, outside the cavity) at the top of each column's run,
+/// the lower lip's at its bottom, blended linearly between. Medians, as
+/// the teeth a smile shows often reach past the inner lip.
+fn fill_from_the_lips(photo: &mut RgbImage, cavity: &crate::raster::GrayImage, lm: &Landmarks) {
+    let (w, h) = photo.dimensions();
+    let outer = mask::polygon(w, h, &lm.outer_lip());
+    let centre = lm
+        .get(crate::face::idx::INNER_UPPER_MID)
+        .midpoint(lm.get(crate::face::idx::INNER_LOWER_MID));
+    let mut lips: [Vec<[u8; 3]>; 2] = [Vec::new(), Vec::new()];
+    for (x, y, p) in photo.enumerate_pixels() {
+        if outer.get_pixel(x, y).0[0] >= 128 && cavity.get_pixel(x, y).0[0] < 128 {
+            lips[usize::from(y as f32 > centre.y)].push(p.0);
+        }
+    }
+    let median = |v: &mut Vec<[u8; 3]>| -> Option<[f32; 3]> {
+        (!v.is_empty()).then(|| {
+            std::array::from_fn(|k| {
+                let mut c: Vec<u8> = v.iter().map(|p| p[k]).collect();
+                c.sort_unstable();
+                f32::from(c[c.len() / 2])
+            })
+        })
+    };
+    let (Some(above), Some(below)) = (median(&mut lips[0]), median(&mut lips[1])) else {
+        return;
+    };
+    for x in 0..w {
+        let mut y = 0;
+        while y < h {
+            if cavity.get_pixel(x, y).0[0] < 128 {
+                y += 1;
+                continue;
+            }
+            let start = y;
+            while y < h && cavity.get_pixel(x, y).0[0] >= 128 {
+                y += 1;
+            }
+            let n = (y - start + 1) as f32;
+            for (i, yy) in (start..y).enumerate() {
+                let t = (i + 1) as f32 / n;
+                let c =
+                    std::array::from_fn(|k| (above[k] * (1.0 - t) + below[k] * t).round() as u8);
+                photo.put_pixel(x, yy, crate::raster::Rgb(c));
+            }
+        }
+    }
+}
+
 /// Warps one photo into speech frames.
 #[derive(Debug, Clone)]
 pub struct Animator {
     photo: RgbImage,
     photo_lm: Landmarks,
+    /// The photo's inner-lip gaps (61-67, 62-66, 63-65) along the face's
+    /// vertical, px.
+    photo_gaps: [f32; 3],
     neutral: Landmarks,
     down: Point,
     along: Point,
@@ -304,19 +362,20 @@ impl Animator {
             p.x += d.x;
             p.y += d.y;
         }
-        // Darken the photo's own inner mouth first, so that whatever the
-        // warp stretches out of it stays dark and empty.
+        // The photo's own inner mouth becomes lip first, blended from the
+        // upper lip's colour above to the lower lip's below: a nearly closed
+        // frame squeezes it between the lips (`render_into`), and there it
+        // reads as the lips meeting. The frame's own opening is painted
+        // dark afterwards.
         let mut photo = photo;
         let (pw, ph) = photo.dimensions();
         let cavity = mask::morph(&mask::polygon(pw, ph, &lm.inner_lip()), 2);
-        for (p, m) in photo.pixels_mut().zip(cavity.pixels()) {
-            if m.0[0] >= 128 {
-                *p = EMPTY_COLOUR;
-            }
-        }
+        fill_from_the_lips(&mut photo, &cavity, &lm);
+        let gaps = [gap_of(61, 67), gap_of(62, 66), gap_of(63, 65)];
         Animator {
             photo,
             photo_lm: lm,
+            photo_gaps: gaps,
             neutral,
             down,
             along,
@@ -359,7 +418,21 @@ impl Animator {
         let (w, h) = self.photo.dimensions();
         // Control points: the 68 landmarks (target -> photo) and fixed
         // anchors on a ring around the lower face and the frame border.
+        // The inner lips are fitted at least a third of the photo's gap
+        // apart (the opening itself is painted at the target's): a spline
+        // squeezing the photo's whole gap between two points a px apart
+        // rang, in rings of the photo's lips on the chin.
         let mut from: Vec<Point> = target.0.to_vec();
+        for (k, (u, l)) in [(61, 67), (62, 66), (63, 65)].into_iter().enumerate() {
+            let (a, b) = (from[u], from[l]);
+            let gap = (b.x - a.x) * self.down.x + (b.y - a.y) * self.down.y;
+            let short = FIT_GAP_OF_PHOTO * self.photo_gaps[k] - gap;
+            if short > 0.0 {
+                let d = Point::new(self.down.x * short / 2.0, self.down.y * short / 2.0);
+                from[u] = Point::new(a.x - d.x, a.y - d.y);
+                from[l] = Point::new(b.x + d.x, b.y + d.y);
+            }
+        }
         let mut to: Vec<Point> = self.photo_lm.0.to_vec();
         let c = self.neutral.centroid(48..68);
         for k in 0..16 {
