@@ -189,8 +189,8 @@ impl TongueLook {
 }
 
 /// One photo's measurement: the tongue's mean colour, its layout, its
-/// outline and texture, and the lips' mean colour (None when the photo shows too few lip
-/// pixels around the tongue).
+/// outline and texture, and the lips' mean colour (None when the photo
+/// shows too few lip pixels around the tongue).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhotoLook {
     /// Mean sRGB colour of the tongue.

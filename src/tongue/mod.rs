@@ -13,8 +13,8 @@
 //!   frame f" and is written as JSON by `innermouth plan`.
 //! - [`procedural`]: the built-in tongue database, all 149 groups drawn
 //!   from a parametric tongue, for users without a tongue capture;
-//! - [`learn`]: the built-in tongue's colour, layout, outline and texture, measured on
-//!   real tongue photos;
+//! - [`learn`]: the built-in tongue's colour, layout, outline and
+//!   texture, measured on real tongue photos;
 //! - [`segment`]: tongue / teeth / lips / cavity segmentation of mouth
 //!   images, used to build a tongue database from a capture.
 //!
