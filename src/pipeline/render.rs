@@ -1140,7 +1140,7 @@ impl FrameRenderer {
         let shade = shaded.then_some(self.shade.as_slice());
         let teeth_light = layers.light.map(|v| v * layers.teeth_light);
         let draw = |img: &mut RgbImage,
-                    l: &Option<RgbaImage>,
+                    l: Option<&RgbaImage>,
                     light: [f32; 3],
                     cover: Option<&mut [u8]>| {
             if let Some(l) = l {
@@ -1151,14 +1151,13 @@ impl FrameRenderer {
         };
         let lit = self.config.tongue_lit && layers.tongue.is_some();
         // The tongue as it will show: behind the lower teeth but for /th/.
-        let tongue = if layers.tongue_over_lower_teeth {
-            layers.tongue.clone()
-        } else {
-            layers
-                .tongue
-                .as_ref()
-                .map(|t| behind_lower_teeth(t, layers.lower_teeth.as_ref()))
-        };
+        let tongue: Option<std::borrow::Cow<'_, RgbaImage>> = layers.tongue.as_ref().map(|t| {
+            if layers.tongue_over_lower_teeth {
+                std::borrow::Cow::Borrowed(t)
+            } else {
+                std::borrow::Cow::Owned(behind_lower_teeth(t, layers.lower_teeth.as_ref()))
+            }
+        });
         // Relit from what of it will be seen, else from the source's own
         // colour; a reference with no colour (a fully transparent source)
         // cannot be relit from: the tongue then takes the teeth's light.
@@ -1201,14 +1200,19 @@ impl FrameRenderer {
         tongue_cover.resize((cw * ch) as usize, 0);
         // The upper incisors stand in front of the lower ones.
         let teeth = |img: &mut RgbImage, cover: &mut [u8]| {
-            draw(img, &layers.lower_teeth, teeth_light, Some(&mut *cover));
-            draw(img, &layers.upper_teeth, teeth_light, Some(cover));
+            draw(
+                img,
+                layers.lower_teeth.as_ref(),
+                teeth_light,
+                Some(&mut *cover),
+            );
+            draw(img, layers.upper_teeth.as_ref(), teeth_light, Some(cover));
         };
         if layers.tongue_over_lower_teeth {
             teeth(&mut self.crop, cover);
             draw(
                 &mut self.crop,
-                &layers.tongue,
+                tongue.as_deref(),
                 tongue_light,
                 Some(tongue_cover),
             );
@@ -1219,7 +1223,12 @@ impl FrameRenderer {
                 }
             }
         } else {
-            draw(&mut self.crop, &tongue, tongue_light, Some(tongue_cover));
+            draw(
+                &mut self.crop,
+                tongue.as_deref(),
+                tongue_light,
+                Some(tongue_cover),
+            );
             teeth(&mut self.crop, cover);
         }
         if lit {
