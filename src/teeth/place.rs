@@ -860,30 +860,21 @@ mod tests {
         );
         let crop = placer.crop_for(&lm);
         let (mut up, mut low) = (RgbaImage::new(1, 1), RgbaImage::new(1, 1));
-        let skull = placer
-            .place_into(&lm, &crop, &mut up, &mut low)
-            .unwrap()
-            .edges
-            .upper
-            .y;
+        let mut upper_edge = |placer: &mut TeethPlacer| {
+            placer
+                .place_into(&lm, &crop, &mut up, &mut low)
+                .unwrap()
+                .edges
+                .upper
+                .y
+        };
+        let skull = upper_edge(&mut placer);
         let edge = input_upper_edge(&frame, &crop, &lm).unwrap();
         assert!(edge > skull + 5.0, "input {edge}, skull {skull}");
         placer.set_input_edge(Some(edge));
-        let shown = placer
-            .place_into(&lm, &crop, &mut up, &mut low)
-            .unwrap()
-            .edges
-            .upper
-            .y;
-        assert_eq!(shown, edge);
+        assert_eq!(upper_edge(&mut placer), edge);
         // Once: the next frame is placed by the skull again.
-        let next = placer
-            .place_into(&lm, &crop, &mut up, &mut low)
-            .unwrap()
-            .edges
-            .upper
-            .y;
-        assert_eq!(next, skull);
+        assert_eq!(upper_edge(&mut placer), skull);
     }
 
     #[test]
